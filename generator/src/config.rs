@@ -1,0 +1,699 @@
+//! `config.toml`: one file describes a whole controller design.
+//!
+//! Every field has a default except where none is sensible (a thermal
+//! actuator's `tau_s`); unknown keys are rejected; every semantic check names
+//! the file, line and column of the offending field and what is allowed.
+//! `Config::default()` is the paper's transient hydraulic case (Fig. 5–7).
+
+use crate::engine::ActuatorKind;
+use crate::engine::core::Degradation;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Engine condition.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Condition {
+    /// A new engine.
+    #[default]
+    Nominal,
+    /// ~6000 cycles of deterioration plus a fuel-flow sensitivity shift.
+    Degraded,
+}
+
+/// `[engine]`
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EngineConfig {
+    /// `nominal` | `degraded`.
+    pub condition: Condition,
+    /// Degraded only: efficiency loss [% of fuel power] (6000 cycles ≈ 2 %).
+    pub efficiency_loss_pct: f64,
+    /// Degraded only: actual/metered fuel (0.95 = the paper's −5 %).
+    pub fuel_flow_sensitivity: f64,
+}
+
+impl Default for EngineConfig {
+    fn default() -> Self {
+        EngineConfig { condition: Condition::Nominal, efficiency_loss_pct: 2.0, fuel_flow_sensitivity: 0.95 }
+    }
+}
+
+/// Actuator kinds accepted in `[actuator] kind`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ActuatorChoice {
+    #[default]
+    Hydraulic,
+    Thermal,
+}
+
+/// `[actuator]`
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuatorConfig {
+    /// `hydraulic` | `thermal`.
+    pub kind: ActuatorChoice,
+    /// Thermal only (required): time constant [s] (paper: 1.6 fast, 5.3 slow).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_s: Option<f64>,
+}
+
+/// Internal model kinds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// Rate-based LPV (paper eq. 3–4).
+    #[default]
+    Rlpv,
+    /// Jacobian LPV without x0-dot correction (paper eq. 2, the baseline).
+    Jacobian,
+}
+
+/// How the model varies along the prediction horizon.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum PredictionMode {
+    /// The model at the current fan speed along the whole horizon; condensed
+    /// matrices precomputed per grid point ("parsed arrays").
+    #[default]
+    Frozen,
+    /// Quasi-LPV: the model follows the predicted fan speed (eq. 6).
+    Scheduled,
+}
+
+/// `[model]`
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    /// `rlpv` | `jacobian`.
+    pub kind: ModelKind,
+    /// Number of linearisation points, equispaced in PLA (paper: 9).
+    pub grid_points: usize,
+    /// Lowest grid PLA [%] (0 = ground idle).
+    pub pla_min_pct: f64,
+    /// Highest grid PLA [%] (100 = max power).
+    pub pla_max_pct: f64,
+    /// R-LPV output leak Lambda [1/s] (eq. 4; 0 = pure integrators).
+    pub output_leak_per_s: f64,
+    /// `frozen` | `scheduled`.
+    pub prediction: PredictionMode,
+    /// Actuator command at which the models are linearised [mil] (mid stroke
+    /// keeps every clamp away from the finite differences).
+    pub linearization_uact_mil: f64,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            kind: ModelKind::Rlpv,
+            grid_points: 9,
+            pla_min_pct: 0.0,
+            pla_max_pct: 100.0,
+            output_leak_per_s: 0.0,
+            prediction: PredictionMode::Frozen,
+            linearization_uact_mil: 50.0,
+        }
+    }
+}
+
+/// `[timing]`
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimingConfig {
+    /// Controller sample time [s] (paper: 50 Hz).
+    pub sample_time_s: f64,
+    /// RK4 steps of the truth engine per controller sample.
+    pub engine_substeps: usize,
+}
+
+impl Default for TimingConfig {
+    fn default() -> Self {
+        TimingConfig { sample_time_s: 0.02, engine_substeps: 20 }
+    }
+}
+
+/// `[horizon]`
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HorizonConfig {
+    /// Prediction horizon [samples].
+    pub p: usize,
+    /// Control horizon [samples], 1 ≤ m ≤ p.
+    pub m: usize,
+}
+
+impl Default for HorizonConfig {
+    fn default() -> Self {
+        HorizonConfig { p: 20, m: 2 }
+    }
+}
+
+/// `[weights]`
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WeightsConfig {
+    /// Q on the clearance tracking error [1/mil²].
+    pub clearance: f64,
+    /// R on the control moves [1/(mil/s)² for R-LPV, 1/mil² for Jacobian]
+    /// (paper: R/Q = 0.001).
+    pub moves: f64,
+    /// Quadratic penalty on the constraint slack [1/mil²].
+    pub slack_quadratic: f64,
+    /// Linear penalty on the constraint slack [1/mil] (makes the softening exact for small violations).
+    pub slack_linear: f64,
+}
+
+impl Default for WeightsConfig {
+    fn default() -> Self {
+        WeightsConfig { clearance: 1.0, moves: 0.001, slack_quadratic: 1.0e4, slack_linear: 1.0e3 }
+    }
+}
+
+/// `[constraints]`
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConstraintsConfig {
+    /// Minimum clearance (blade-rub limit) [mil].
+    pub clearance_limit_mil: f64,
+    /// Clearance set point [mil] (paper: equal to the limit).
+    pub clearance_setpoint_mil: f64,
+    /// Actuator stroke lower limit [mil].
+    pub stroke_min_mil: f64,
+    /// Actuator stroke upper limit [mil].
+    pub stroke_max_mil: f64,
+    /// Optional actuator command rate limit [mil/s].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_limit_mil_s: Option<f64>,
+}
+
+impl Default for ConstraintsConfig {
+    fn default() -> Self {
+        ConstraintsConfig {
+            clearance_limit_mil: 15.0,
+            clearance_setpoint_mil: 15.0,
+            stroke_min_mil: 0.0,
+            stroke_max_mil: 100.0,
+            rate_limit_mil_s: None,
+        }
+    }
+}
+
+/// One value per measured output, in output units (paper Table 1 order).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerOutput {
+    pub xn2_rpm: f64,
+    pub wf_kg_s: f64,
+    pub t5_k: f64,
+    pub clr_mil: f64,
+    pub xact_mil: f64,
+    pub uact_mil: f64,
+}
+
+impl PerOutput {
+    /// Values in output order.
+    pub fn to_array(&self) -> [f64; 6] {
+        [self.xn2_rpm, self.wf_kg_s, self.t5_k, self.clr_mil, self.xact_mil, self.uact_mil]
+    }
+    /// Field names in output order.
+    pub const NAMES: [&'static str; 6] = ["xn2_rpm", "wf_kg_s", "t5_k", "clr_mil", "xact_mil", "uact_mil"];
+}
+
+/// `[estimator]`: Kalman filter covariances as standard deviations.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorConfig {
+    /// Sensor noise standard deviation per output (> 0).
+    pub measurement_std: PerOutput,
+    /// Per-sample random walk of the output disturbances (≥ 0); large
+    /// against `measurement_std` makes the estimator near-deadbeat, as tuned
+    /// in the paper.
+    pub disturbance_std: PerOutput,
+    /// Process noise on the engine-model states, as a fraction of their
+    /// natural scale per sample (≥ 0).
+    pub state_std_frac: f64,
+}
+
+impl Default for EstimatorConfig {
+    fn default() -> Self {
+        EstimatorConfig {
+            measurement_std: PerOutput {
+                xn2_rpm: 1.0,
+                wf_kg_s: 1e-3,
+                t5_k: 0.5,
+                clr_mil: 0.05,
+                xact_mil: 0.05,
+                uact_mil: 0.01,
+            },
+            disturbance_std: PerOutput {
+                xn2_rpm: 20.0,
+                wf_kg_s: 2e-2,
+                t5_k: 10.0,
+                clr_mil: 1.0,
+                xact_mil: 1.0,
+                uact_mil: 0.2,
+            },
+            state_std_frac: 1e-4,
+        }
+    }
+}
+
+/// Emitted languages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Language {
+    Rust,
+    C,
+}
+
+/// Floating-point precision of the emitted code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    F32,
+    #[default]
+    F64,
+}
+
+/// `[codegen]`
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CodegenConfig {
+    /// Languages to emit.
+    pub languages: Vec<Language>,
+    /// `f32` | `f64`.
+    pub precision: Precision,
+    /// Symbol prefix: file names, C identifiers, Rust module name.
+    pub prefix: String,
+    /// Output directory, relative to the config file's directory.
+    pub out_dir: PathBuf,
+    /// Iteration cap of the emitted QP routine.
+    pub max_iterations: usize,
+}
+
+impl Default for CodegenConfig {
+    fn default() -> Self {
+        CodegenConfig {
+            languages: vec![Language::Rust, Language::C],
+            precision: Precision::F64,
+            prefix: "tcc".into(),
+            out_dir: PathBuf::from("out"),
+            max_iterations: 50,
+        }
+    }
+}
+
+/// The whole design.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub engine: EngineConfig,
+    pub actuator: ActuatorConfig,
+    pub model: ModelConfig,
+    pub timing: TimingConfig,
+    pub horizon: HorizonConfig,
+    pub weights: WeightsConfig,
+    pub constraints: ConstraintsConfig,
+    pub estimator: EstimatorConfig,
+    pub codegen: CodegenConfig,
+}
+
+/// A config problem, located in its file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    /// The file, as given.
+    pub file: PathBuf,
+    /// 1-based line and column, where known.
+    pub location: Option<(usize, usize)>,
+    /// Dotted field name, where known (`horizon.m`).
+    pub field: Option<String>,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.location {
+            write!(f, ":{l}:{c}")?;
+        }
+        write!(f, ": ")?;
+        if let Some(field) = &self.field {
+            write!(f, "[{field}] ")?;
+        }
+        write!(f, "{}", self.message)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(before.chars().count(), |i| before[i + 1..].chars().count()) + 1;
+    (line, col)
+}
+
+/// Format a TOML parse/deserialise error as `file:line:col: message`.
+pub fn describe_toml_error(path: &Path, text: &str, e: &toml::de::Error) -> String {
+    let loc = e.span().map(|s| line_col(text, s.start));
+    let msg = e.message().trim().to_string();
+    match loc {
+        Some((l, c)) => format!("{}:{l}:{c}: {msg}", path.display()),
+        None => format!("{}: {msg}", path.display()),
+    }
+}
+
+/// Byte span of the value at a dotted key path, if the text spells it out.
+fn value_span(text: &str, path: &[&str]) -> Option<std::ops::Range<usize>> {
+    use toml::de::{DeTable, DeValue};
+    let doc = DeTable::parse(text).ok()?;
+    let mut table = doc.get_ref();
+    let mut span = None;
+    for (k, key) in path.iter().enumerate() {
+        let v = table.get(*key)?;
+        span = Some(v.span());
+        if k + 1 < path.len() {
+            match v.get_ref() {
+                DeValue::Table(t) => table = t,
+                _ => return span,
+            }
+        }
+    }
+    span
+}
+
+/// Collects semantic errors with their locations.
+struct Checker<'a> {
+    file: &'a Path,
+    text: &'a str,
+    errors: Vec<ConfigError>,
+}
+
+impl Checker<'_> {
+    fn require(&mut self, ok: bool, field: &str, message: impl FnOnce() -> String) {
+        if ok {
+            return;
+        }
+        let parts: Vec<&str> = field.split('.').collect();
+        // point at the field if the file spells it out, else at its table, else nowhere
+        let span = value_span(self.text, &parts).or_else(|| value_span(self.text, &parts[..1]));
+        self.errors.push(ConfigError {
+            file: self.file.to_path_buf(),
+            location: span.map(|s| line_col(self.text, s.start)),
+            field: Some(field.to_string()),
+            message: message(),
+        });
+    }
+}
+
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+fn is_c_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_lowercase() || c == '_')
+        && chars.all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+}
+
+impl Config {
+    /// Read and validate a config file.
+    pub fn load(path: &Path) -> Result<Config, Vec<ConfigError>> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            vec![ConfigError {
+                file: path.to_path_buf(),
+                location: None,
+                field: None,
+                message: format!("cannot read: {e}"),
+            }]
+        })?;
+        Config::parse(&text, path)
+    }
+
+    /// Parse and validate config text; `path` names the file in messages.
+    pub fn parse(text: &str, path: &Path) -> Result<Config, Vec<ConfigError>> {
+        let config: Config = toml::from_str(text).map_err(|e| {
+            vec![ConfigError {
+                file: path.to_path_buf(),
+                location: e.span().map(|s| line_col(text, s.start)),
+                field: None,
+                message: e.message().trim().to_string(),
+            }]
+        })?;
+        let mut c = Checker { file: path, text, errors: vec![] };
+        config.check(&mut c);
+        if c.errors.is_empty() { Ok(config) } else { Err(c.errors) }
+    }
+
+    fn check(&self, c: &mut Checker) {
+        let e = &self.engine;
+        if e.condition == Condition::Degraded {
+            c.require(
+                e.efficiency_loss_pct.is_finite() && (0.0..20.0).contains(&e.efficiency_loss_pct),
+                "engine.efficiency_loss_pct",
+                || format!("efficiency_loss_pct = {} must be in [0, 20) % of fuel power", e.efficiency_loss_pct),
+            );
+            c.require(
+                e.fuel_flow_sensitivity.is_finite() && (0.5..=1.5).contains(&e.fuel_flow_sensitivity),
+                "engine.fuel_flow_sensitivity",
+                || {
+                    format!(
+                        "fuel_flow_sensitivity = {} must be in [0.5, 1.5] (actual/metered fuel)",
+                        e.fuel_flow_sensitivity
+                    )
+                },
+            );
+        }
+        match (self.actuator.kind, self.actuator.tau_s) {
+            (ActuatorChoice::Thermal, None) => c.require(false, "actuator.tau_s", || {
+                "a thermal actuator needs its time constant: tau_s = <seconds> (paper: 1.6 or 5.3)".into()
+            }),
+            (ActuatorChoice::Thermal, Some(t)) => {
+                c.require(positive(t), "actuator.tau_s", || format!("tau_s = {t} must be a positive number of seconds"))
+            }
+            (ActuatorChoice::Hydraulic, Some(_)) => c.require(false, "actuator.tau_s", || {
+                "tau_s applies to kind = \"thermal\" only; the hydraulic actuator's dynamics are fixed (paper eq. 8)".into()
+            }),
+            (ActuatorChoice::Hydraulic, None) => {}
+        }
+        let m = &self.model;
+        c.require(m.grid_points >= 2, "model.grid_points", || {
+            format!("grid_points = {} must be at least 2 (the paper uses 9)", m.grid_points)
+        });
+        c.require(m.grid_points <= 64, "model.grid_points", || {
+            format!("grid_points = {} must be at most 64", m.grid_points)
+        });
+        c.require(m.pla_min_pct.is_finite() && (0.0..=100.0).contains(&m.pla_min_pct), "model.pla_min_pct", || {
+            format!("pla_min_pct = {} must be in [0, 100] %", m.pla_min_pct)
+        });
+        c.require(m.pla_max_pct.is_finite() && (0.0..=100.0).contains(&m.pla_max_pct), "model.pla_max_pct", || {
+            format!("pla_max_pct = {} must be in [0, 100] %", m.pla_max_pct)
+        });
+        c.require(m.pla_min_pct < m.pla_max_pct, "model.pla_max_pct", || {
+            format!("pla_max_pct = {} must exceed pla_min_pct = {}", m.pla_max_pct, m.pla_min_pct)
+        });
+        c.require(m.output_leak_per_s.is_finite() && m.output_leak_per_s >= 0.0, "model.output_leak_per_s", || {
+            format!("output_leak_per_s = {} must be ≥ 0 1/s", m.output_leak_per_s)
+        });
+        let t = &self.timing;
+        c.require(positive(t.sample_time_s) && t.sample_time_s <= 1.0, "timing.sample_time_s", || {
+            format!("sample_time_s = {} must be in (0, 1] s (paper: 0.02)", t.sample_time_s)
+        });
+        c.require(t.engine_substeps >= 1, "timing.engine_substeps", || "engine_substeps must be at least 1".into());
+        if positive(t.sample_time_s) && t.engine_substeps >= 1 {
+            let h = t.sample_time_s / t.engine_substeps as f64;
+            c.require(h <= 2e-3, "timing.engine_substeps", || {
+                format!(
+                    "engine_substeps = {} gives a {h:.4} s truth step; the servovalve needs ≤ 0.002 s",
+                    t.engine_substeps
+                )
+            });
+        }
+        let h = &self.horizon;
+        c.require(h.p >= 1, "horizon.p", || format!("horizon.p = {} must be at least 1", h.p));
+        c.require(h.p <= 200, "horizon.p", || format!("horizon.p = {} must be at most 200", h.p));
+        c.require(h.m >= 1, "horizon.m", || format!("horizon.m = {} must be at least 1", h.m));
+        c.require(h.m <= h.p, "horizon.m", || format!("horizon.m = {} must not exceed horizon.p = {}", h.m, h.p));
+        c.require(h.m <= 10, "horizon.m", || format!("horizon.m = {} must be at most 10 (the QP is dense in m)", h.m));
+        let w = &self.weights;
+        c.require(positive(w.clearance), "weights.clearance", || {
+            format!("weights.clearance = {} must be > 0", w.clearance)
+        });
+        c.require(positive(w.moves), "weights.moves", || {
+            format!("weights.moves = {} must be > 0 (it keeps the QP Hessian positive definite)", w.moves)
+        });
+        c.require(positive(w.slack_quadratic), "weights.slack_quadratic", || {
+            format!("weights.slack_quadratic = {} must be > 0", w.slack_quadratic)
+        });
+        c.require(w.slack_linear.is_finite() && w.slack_linear >= 0.0, "weights.slack_linear", || {
+            format!("weights.slack_linear = {} must be ≥ 0", w.slack_linear)
+        });
+        let k = &self.constraints;
+        c.require(k.stroke_min_mil.is_finite() && k.stroke_min_mil >= 0.0, "constraints.stroke_min_mil", || {
+            format!("stroke_min_mil = {} must be ≥ 0 mil (the actuator's hard stop)", k.stroke_min_mil)
+        });
+        c.require(k.stroke_max_mil.is_finite() && k.stroke_max_mil <= 100.0, "constraints.stroke_max_mil", || {
+            format!("stroke_max_mil = {} must be ≤ 100 mil (the actuator's hard stop)", k.stroke_max_mil)
+        });
+        c.require(k.stroke_min_mil < k.stroke_max_mil, "constraints.stroke_max_mil", || {
+            format!("stroke_max_mil = {} must exceed stroke_min_mil = {}", k.stroke_max_mil, k.stroke_min_mil)
+        });
+        c.require(
+            k.clearance_limit_mil.is_finite() && (0.0..=100.0).contains(&k.clearance_limit_mil),
+            "constraints.clearance_limit_mil",
+            || format!("clearance_limit_mil = {} must be in [0, 100] mil", k.clearance_limit_mil),
+        );
+        c.require(
+            k.clearance_setpoint_mil.is_finite()
+                && k.clearance_setpoint_mil >= k.clearance_limit_mil
+                && k.clearance_setpoint_mil <= 100.0,
+            "constraints.clearance_setpoint_mil",
+            || {
+                format!(
+                    "clearance_setpoint_mil = {} must be in [clearance_limit_mil = {}, 100] mil",
+                    k.clearance_setpoint_mil, k.clearance_limit_mil
+                )
+            },
+        );
+        if let Some(r) = k.rate_limit_mil_s {
+            c.require(positive(r), "constraints.rate_limit_mil_s", || {
+                format!("rate_limit_mil_s = {r} must be > 0 mil/s")
+            });
+        }
+        let est = &self.estimator;
+        for (name, v) in PerOutput::NAMES.iter().zip(est.measurement_std.to_array()) {
+            c.require(positive(v), &format!("estimator.measurement_std.{name}"), || {
+                format!("measurement_std.{name} = {v} must be > 0 (V must be positive definite)")
+            });
+        }
+        for (name, v) in PerOutput::NAMES.iter().zip(est.disturbance_std.to_array()) {
+            c.require(v.is_finite() && v >= 0.0, &format!("estimator.disturbance_std.{name}"), || {
+                format!("disturbance_std.{name} = {v} must be ≥ 0 (W must be positive semidefinite)")
+            });
+        }
+        c.require(est.state_std_frac.is_finite() && est.state_std_frac >= 0.0, "estimator.state_std_frac", || {
+            format!("state_std_frac = {} must be ≥ 0", est.state_std_frac)
+        });
+        let g = &self.codegen;
+        c.require(!g.languages.is_empty(), "codegen.languages", || {
+            "languages must name at least one of \"rust\", \"c\"".into()
+        });
+        c.require(is_c_identifier(&g.prefix) && g.prefix.len() <= 40, "codegen.prefix", || {
+            format!(
+                "prefix = \"{}\" must be a lower-case C identifier of at most 40 characters ([a-z_][a-z0-9_]*)",
+                g.prefix
+            )
+        });
+        c.require(g.max_iterations >= 1 && g.max_iterations <= 10_000, "codegen.max_iterations", || {
+            format!("max_iterations = {} must be in [1, 10000]", g.max_iterations)
+        });
+        c.require(!g.out_dir.as_os_str().is_empty(), "codegen.out_dir", || "out_dir must not be empty".into());
+    }
+
+    /// The truth engine this design is for.
+    pub fn actuator_kind(&self) -> ActuatorKind {
+        match self.actuator.kind {
+            ActuatorChoice::Hydraulic => ActuatorKind::Hydraulic,
+            ActuatorChoice::Thermal => ActuatorKind::Thermal { tau_s: self.actuator.tau_s.unwrap_or(1.6) },
+        }
+    }
+
+    /// The engine's deterioration.
+    pub fn degradation(&self) -> Degradation {
+        match self.engine.condition {
+            Condition::Nominal => Degradation::NOMINAL,
+            Condition::Degraded => Degradation {
+                efficiency_loss: self.engine.efficiency_loss_pct / 100.0,
+                fuel_flow_sensitivity: self.engine.fuel_flow_sensitivity,
+            },
+        }
+    }
+
+    /// The truth engine described by this config.
+    pub fn truth_engine(&self) -> crate::engine::TruthEngine {
+        crate::engine::TruthEngine { actuator: self.actuator_kind(), degradation: self.degradation() }
+    }
+
+    /// The config as TOML text (every field spelled out).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a Config always serialises")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn errors(text: &str) -> Vec<ConfigError> {
+        Config::parse(text, Path::new("c.toml")).unwrap_err()
+    }
+
+    #[test]
+    fn empty_file_is_the_paper_transient_hydraulic_case() {
+        let c = Config::parse("", Path::new("c.toml")).unwrap();
+        assert_eq!(c, Config::default());
+        assert_eq!((c.horizon.p, c.horizon.m, c.model.grid_points), (20, 2, 9));
+        assert_eq!(c.actuator.kind, ActuatorChoice::Hydraulic);
+    }
+
+    #[test]
+    fn default_round_trips_through_toml() {
+        let c = Config::default();
+        assert_eq!(Config::parse(&c.to_toml(), Path::new("c.toml")).unwrap(), c);
+    }
+
+    #[test]
+    fn m_greater_than_p_names_line_column_and_field() {
+        let e = errors("[horizon]\np = 5\nm = 8\n");
+        assert_eq!(e.len(), 1);
+        assert_eq!(e[0].location, Some((3, 5)));
+        assert_eq!(e[0].to_string(), "c.toml:3:5: [horizon.m] horizon.m = 8 must not exceed horizon.p = 5");
+    }
+
+    #[test]
+    fn unknown_key_is_rejected_with_its_location() {
+        let e = errors("[horizon]\np = 20\nmm = 3\n");
+        assert_eq!(e[0].location.map(|l| l.0), Some(3));
+        assert!(e[0].message.contains("mm"), "{}", e[0]);
+    }
+
+    #[test]
+    fn wrong_type_and_unknown_variant_are_located() {
+        let e = errors("[horizon]\np = \"twenty\"\n");
+        assert_eq!(e[0].location.map(|l| l.0), Some(2));
+        let e = errors("[actuator]\nkind = \"pneumatic\"\n");
+        assert_eq!(e[0].location.map(|l| l.0), Some(2));
+        assert!(e[0].message.contains("hydraulic"), "{}", e[0]);
+    }
+
+    #[test]
+    fn thermal_actuator_requires_tau_and_hydraulic_refuses_it() {
+        let e = errors("[actuator]\nkind = \"thermal\"\n");
+        assert!(e[0].message.contains("tau_s"));
+        assert_eq!(e[0].location.map(|l| l.0), Some(1));
+        let e = errors("[actuator]\nkind = \"hydraulic\"\ntau_s = 1.6\n");
+        assert_eq!(e[0].location, Some((3, 9)));
+        let e = errors("[actuator]\nkind = \"thermal\"\ntau_s = -1.0\n");
+        assert!(e[0].message.contains("positive"));
+    }
+
+    #[test]
+    fn all_semantic_errors_are_reported_together() {
+        let e =
+            errors("[model]\ngrid_points = 1\npla_min_pct = 80.0\npla_max_pct = 20.0\n[timing]\nsample_time_s = 0.0\n");
+        let fields: Vec<_> = e.iter().filter_map(|e| e.field.clone()).collect();
+        for f in ["model.grid_points", "model.pla_max_pct", "timing.sample_time_s"] {
+            assert!(fields.iter().any(|x| x == f), "{f} missing from {fields:?}");
+        }
+    }
+
+    #[test]
+    fn prefix_must_be_a_c_identifier() {
+        assert!(errors("[codegen]\nprefix = \"9tcc\"\n")[0].message.contains("C identifier"));
+        assert!(errors("[codegen]\nprefix = \"tc-c\"\n")[0].message.contains("C identifier"));
+        assert!(Config::parse("[codegen]\nprefix = \"tcc_2\"\n", Path::new("c.toml")).is_ok());
+    }
+}

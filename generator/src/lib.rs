@@ -1,0 +1,14 @@
+//! mpcgen: offline generator of rate-based LPV model predictive tip-clearance
+//! controllers (DeCastro 2007). Data flows one way:
+//! config -> engine -> trims -> models -> tables -> files.
+
+// `!(x > y)` is used on purpose: it is also true for NaN, which must take the safe branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod cli;
+pub mod config;
+pub mod engine;
+pub mod report;
+pub mod scenarios;
+pub mod sim;
+pub mod trim;

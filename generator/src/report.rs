@@ -1,0 +1,171 @@
+//! Output files: trajectory CSV, summary JSON and SVG plots.
+
+use crate::sim::{Summary, Trajectory};
+use plotters::prelude::*;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// CSV header of `trajectory.csv` (units in the README).
+pub const CSV_HEADER: &str =
+    "t_s,pla_pct,xn2,wf,t5_k,clr_mil,clr_unactuated_mil,xact_mil,uact_mil,xn25,t4_k,flight_load_mil,heat_soak_w";
+
+/// The trajectory as CSV text.
+pub fn trajectory_csv(traj: &Trajectory) -> String {
+    let mut s = String::with_capacity(traj.samples.len() * 160);
+    s.push_str(CSV_HEADER);
+    s.push('\n');
+    for x in &traj.samples {
+        let o = &x.outputs;
+        let _ = writeln!(
+            s,
+            "{:.3},{:.4},{:.4},{:.6},{:.4},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.5},{:.1}",
+            x.t_s,
+            x.pla_pct,
+            o.xn2_rpm,
+            o.wf_kg_s,
+            o.t5_k,
+            o.clr_mil,
+            o.clr_unactuated_mil,
+            o.xact_mil,
+            o.uact_mil,
+            o.xn25_rpm,
+            o.t4_k,
+            x.flight_load_mil,
+            o.heat_soak_w
+        );
+    }
+    s
+}
+
+/// Write a file, creating its directory; the error names the path.
+pub fn write_file(path: &Path, contents: &str) -> Result<(), String> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    std::fs::write(path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Summary as pretty JSON.
+pub fn summary_json(summary: &Summary) -> String {
+    serde_json::to_string_pretty(summary).expect("summary serialises") + "\n"
+}
+
+/// One named line on a panel.
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    /// Dashed reference lines are drawn thinner and grey.
+    pub reference: bool,
+}
+
+/// One stacked panel of a figure.
+pub struct Panel {
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+/// Stacked time-series panels sharing the time axis, as SVG text.
+pub fn panels_svg(title: &str, x_label: &str, panels: &[Panel]) -> Result<String, String> {
+    let height = 60 + 230 * panels.len() as u32;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let root = root.titled(title, ("sans-serif", 20)).map_err(|e| e.to_string())?;
+        let areas = root.split_evenly((panels.len(), 1));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            let all = panel.series.iter().flat_map(|s| s.points.iter());
+            let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+            for &(x, y) in all.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+                x0 = x0.min(x);
+                x1 = x1.max(x);
+                y0 = y0.min(y);
+                y1 = y1.max(y);
+            }
+            if !(x0 < x1) {
+                x1 = x0 + 1.0;
+            }
+            let pad = if y1 > y0 { 0.05 * (y1 - y0) } else { 1.0 };
+            let mut chart = ChartBuilder::on(area)
+                .margin(8)
+                .x_label_area_size(35)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(panel.y_label.as_str())
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()
+                .map_err(|e| e.to_string())?;
+            for (k, s) in panel.series.iter().enumerate() {
+                let colour = if s.reference { RGBColor(90, 90, 90) } else { COLOURS[k % COLOURS.len()] };
+                let style = if s.reference { colour.stroke_width(1) } else { colour.stroke_width(2) };
+                chart
+                    .draw_series(LineSeries::new(s.points.iter().copied(), style))
+                    .map_err(|e| e.to_string())?
+                    .label(s.name.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|e| e.to_string())?;
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+fn series(traj: &Trajectory, name: &str, f: impl Fn(&crate::sim::Sample) -> f64) -> Series {
+    Series { name: name.into(), points: traj.samples.iter().map(|s| (s.t_s, f(s))).collect(), reference: false }
+}
+
+/// The standard figure of a run: clearance with the limit, actuator, fan speed, PLA/T5.
+pub fn trajectory_svg(traj: &Trajectory, clearance_limit_mil: f64, title: &str) -> Result<String, String> {
+    let t_end = traj.samples.last().map_or(1.0, |s| s.t_s);
+    let limit = Series {
+        name: "limit".into(),
+        points: vec![(0.0, clearance_limit_mil), (t_end, clearance_limit_mil)],
+        reference: true,
+    };
+    let panels = [
+        Panel {
+            y_label: "clearance [mil]".into(),
+            series: vec![
+                series(traj, "CLR", |s| s.outputs.clr_mil),
+                series(traj, "unactuated", |s| s.outputs.clr_unactuated_mil),
+                limit,
+            ],
+        },
+        Panel {
+            y_label: "actuator [mil]".into(),
+            series: vec![series(traj, "UACT", |s| s.outputs.uact_mil), series(traj, "XACT", |s| s.outputs.xact_mil)],
+        },
+        Panel {
+            y_label: "speed [rpm]".into(),
+            series: vec![
+                series(traj, "XN2 fan", |s| s.outputs.xn2_rpm),
+                series(traj, "XN25 core", |s| s.outputs.xn25_rpm),
+            ],
+        },
+        Panel {
+            y_label: "T5 [K] / PLA [%]".into(),
+            series: vec![series(traj, "T5", |s| s.outputs.t5_k), series(traj, "PLA x10", |s| 10.0 * s.pla_pct)],
+        },
+    ];
+    panels_svg(title, "time [s]", &panels)
+}
