@@ -44,6 +44,14 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Trim, linearise and build both model kinds' tables; validate them on snap-accel.
+    Models {
+        /// Controller design (config.toml).
+        config: PathBuf,
+        /// Output directory for tables.json, model_report.json and plots.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Write the built-in default config (the paper's transient hydraulic case) to a file.
     Init {
         /// File to create (refuses to overwrite).
@@ -105,6 +113,41 @@ fn simulate(
     Ok(())
 }
 
+fn models(config: &Path, out: &Path) -> Result<(), Failure> {
+    let cfg = load_config(config)?;
+    let built = crate::model_report::build(&cfg).map_err(|e| failed(format!("error: {}: {e}", config.display())))?;
+    let tables = serde_json::json!({ "rlpv": built.rlpv, "jacobian": built.jacobian });
+    let est = crate::model_report::estimator_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
+    let pred = crate::model_report::predictions_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
+    let json = |v: &dyn erased::Json| v.pretty();
+    report::write_file(&out.join("tables.json"), &json(&tables)).map_err(failed)?;
+    report::write_file(&out.join("model_report.json"), &json(&built.report)).map_err(failed)?;
+    report::write_file(&out.join("estimators.svg"), &est).map_err(failed)?;
+    report::write_file(&out.join("predictions.svg"), &pred).map_err(failed)?;
+    let r = &built.report.ratios;
+    println!(
+        "models: {} grid points, R-LPV/Jacobian residual XN2 {:.2}, CLR {:.2}; CLR p-step prediction {:.2}; wrote {}",
+        built.report.grid_pla_pct.len(),
+        r.residual_xn2,
+        r.residual_clr,
+        r.prediction_clr,
+        out.display()
+    );
+    Ok(())
+}
+
+/// Pretty JSON of anything serialisable, without a generic at the call site.
+mod erased {
+    pub trait Json {
+        fn pretty(&self) -> String;
+    }
+    impl<T: serde::Serialize> Json for T {
+        fn pretty(&self) -> String {
+            serde_json::to_string_pretty(self).expect("tables and reports serialise") + "\n"
+        }
+    }
+}
+
 fn init(file: &Path) -> Result<(), Failure> {
     if file.exists() {
         return Err(bad_input(format!("error: {} exists; not overwriting it", file.display())));
@@ -138,6 +181,7 @@ where
         Command::Simulate { config, scenario, controller, uact, out } => {
             simulate(config, scenario, *controller, *uact, out)
         }
+        Command::Models { config, out } => models(config, out),
         Command::Init { file } => init(file),
     };
     match result {

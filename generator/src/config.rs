@@ -255,7 +255,7 @@ impl Default for EstimatorConfig {
                 xact_mil: 1.0,
                 uact_mil: 0.2,
             },
-            state_std_frac: 1e-4,
+            state_std_frac: 0.03,
         }
     }
 }

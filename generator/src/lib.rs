@@ -7,8 +7,18 @@
 
 pub mod cli;
 pub mod config;
+pub mod discretize;
 pub mod engine;
+pub mod estimator;
+pub mod interp;
+pub mod kalman;
+pub mod linearize;
+pub mod lpv;
+pub mod model_report;
+pub mod predict;
 pub mod report;
 pub mod scenarios;
 pub mod sim;
+pub mod tables;
 pub mod trim;
+pub mod validation;

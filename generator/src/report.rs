@@ -111,11 +111,14 @@ pub fn panels_svg(title: &str, x_label: &str, panels: &[Panel]) -> Result<String
             for (k, s) in panel.series.iter().enumerate() {
                 let colour = if s.reference { RGBColor(90, 90, 90) } else { COLOURS[k % COLOURS.len()] };
                 let style = if s.reference { colour.stroke_width(1) } else { colour.stroke_width(2) };
-                chart
-                    .draw_series(LineSeries::new(s.points.iter().copied(), style))
-                    .map_err(|e| e.to_string())?
-                    .label(s.name.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                let drawn =
+                    chart.draw_series(LineSeries::new(s.points.iter().copied(), style)).map_err(|e| e.to_string())?;
+                // unnamed series (prediction snapshots after the first) stay out of the legend
+                if !s.name.is_empty() {
+                    drawn
+                        .label(s.name.as_str())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                }
             }
             chart
                 .configure_series_labels()

@@ -22,6 +22,7 @@ pub mod core;
 pub mod gas_path;
 pub mod heat_soak;
 pub mod hydraulic;
+pub mod modelled;
 pub mod reduced_hydraulic;
 pub mod spools;
 pub mod thermal;

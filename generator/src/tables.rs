@@ -1,0 +1,398 @@
+//! `ControllerTables`: everything the online controller needs, built from a
+//! config. The single hand-off from the mathematics to the reference
+//! controller and to the emitters.
+
+use crate::config::{Config, ModelKind, PredictionMode};
+use crate::discretize::DiscretizeError;
+use crate::engine::modelled::{CLR, ModelledEngine, N_OUTPUTS, OUTPUT_NAMES, UACT};
+use crate::interp::{Grid, GridError};
+use crate::kalman::{self, RiccatiError};
+use crate::linearize::{self, LinearPoint};
+use crate::lpv::{self, DiscreteModel};
+use crate::predict::{self, PredictError};
+use crate::trim::{self, TrimError};
+use nalgebra::{DMatrix, DVector};
+use serde::{Serialize, Serializer};
+
+/// Serialise a matrix as `{"shape": [rows, cols], "rows": [[...], ...]}`.
+pub fn ser_matrix<S: Serializer>(m: &DMatrix<f64>, s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeStruct;
+    let rows: Vec<Vec<f64>> = (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect();
+    let mut st = s.serialize_struct("Matrix", 2)?;
+    st.serialize_field("shape", &[m.nrows(), m.ncols()])?;
+    st.serialize_field("rows", &rows)?;
+    st.end()
+}
+
+/// Serialise a vector as a plain list.
+pub fn ser_vector<S: Serializer>(v: &DVector<f64>, s: S) -> Result<S::Ok, S::Error> {
+    v.as_slice().serialize(s)
+}
+
+/// Steady-state Kalman filter of one grid point.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KalmanTable {
+    /// Measurement-update gain M = P Cᵀ (C P Cᵀ + V)⁻¹ (nz × ny).
+    #[serde(serialize_with = "ser_matrix")]
+    pub gain: DMatrix<f64>,
+    /// Spectral radius of the error dynamics A(I − M C).
+    pub spectral_radius: f64,
+    /// Relative residual of the Riccati equation.
+    pub riccati_residual: f64,
+}
+
+/// Frozen-mode condensed prediction of one grid point (eq. 6–7), outputs
+/// restricted to the predicted rows: Y = Ψ z + Θ ΔU + Φ s + K with z the
+/// velocity-form state [estimator state; last input].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FrozenTable {
+    #[serde(serialize_with = "ser_matrix")]
+    pub psi: DMatrix<f64>,
+    #[serde(serialize_with = "ser_matrix")]
+    pub theta: DMatrix<f64>,
+    #[serde(serialize_with = "ser_matrix")]
+    pub phi: DMatrix<f64>,
+    #[serde(serialize_with = "ser_vector")]
+    pub k: DVector<f64>,
+    /// QP Hessian H = 2(ΘᵀQ̄Θ + R̄) over the moves.
+    #[serde(serialize_with = "ser_matrix")]
+    pub hessian: DMatrix<f64>,
+    /// Gradient maps: f = G_z z + G_s s + g_k + G_r Yr.
+    #[serde(serialize_with = "ser_matrix")]
+    pub grad_z: DMatrix<f64>,
+    #[serde(serialize_with = "ser_matrix")]
+    pub grad_s: DMatrix<f64>,
+    #[serde(serialize_with = "ser_vector")]
+    pub grad_k: DVector<f64>,
+    #[serde(serialize_with = "ser_matrix")]
+    pub grad_ref: DMatrix<f64>,
+}
+
+/// Everything about one linearisation point.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GridPoint {
+    pub pla_pct: f64,
+    /// Equilibrium fan speed XN2 [rpm]: the scheduling variable.
+    pub rho_rpm: f64,
+    /// Continuous Jacobians and equilibrium.
+    pub linear: LinearPoint,
+    /// Discrete model in the uniform form (see `lpv`).
+    pub discrete: DiscreteModel,
+    pub kalman: KalmanTable,
+    /// Present in every mode: the frozen tables are also the reference for
+    /// the scheduled mode's first stage.
+    pub frozen: FrozenTable,
+}
+
+/// The controller tables.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ControllerTables {
+    pub model_kind: ModelKind,
+    pub prediction: PredictionMode,
+    pub sample_time_s: f64,
+    pub p: usize,
+    pub m: usize,
+    /// Engine-model states n, estimator states nz = n + ny, outputs ny, inputs nu = 1.
+    pub n: usize,
+    pub nz: usize,
+    pub ny: usize,
+    pub state_names: Vec<String>,
+    pub estimator_state_names: Vec<String>,
+    /// The extra velocity-form state of the prediction.
+    pub last_input_name: String,
+    pub output_names: Vec<String>,
+    /// Output indices the prediction keeps (CLR, UACT), in order.
+    pub predicted_outputs: Vec<usize>,
+    /// Output weights of the predicted rows per step, and the move weight.
+    pub q_predicted: Vec<f64>,
+    pub r_move: f64,
+    pub slack_quadratic: f64,
+    pub slack_linear: f64,
+    pub clearance_limit_mil: f64,
+    pub clearance_setpoint_mil: f64,
+    pub stroke_min_mil: f64,
+    pub stroke_max_mil: f64,
+    pub rate_limit_mil_s: Option<f64>,
+    pub grid_pla_pct: Vec<f64>,
+    pub grid_rho_rpm: Vec<f64>,
+    /// Process and measurement covariances of the estimator.
+    #[serde(serialize_with = "ser_matrix")]
+    pub process_covariance: DMatrix<f64>,
+    #[serde(serialize_with = "ser_matrix")]
+    pub measurement_covariance: DMatrix<f64>,
+    pub points: Vec<GridPoint>,
+    /// Worst spectral radius of the estimator error dynamics over the grid
+    /// points and the midpoints between them (interpolated tables).
+    pub kalman_spectral_radius_max: f64,
+    pub riccati_residual_max: f64,
+}
+
+/// Why tables could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum TablesError {
+    #[error(transparent)]
+    Trim(#[from] TrimError),
+    #[error("the scheduling variable (equilibrium fan speed) must increase strictly along the PLA grid: {0}")]
+    Grid(#[from] GridError),
+    #[error("grid point {index} (PLA {pla_pct} %): discretisation failed: {source}")]
+    Discretize { index: usize, pla_pct: f64, source: DiscretizeError },
+    #[error("grid point {index} (PLA {pla_pct} %): no stabilising Kalman gain: {source}")]
+    Riccati { index: usize, pla_pct: f64, source: RiccatiError },
+    #[error("grid point {index} (PLA {pla_pct} %): condensed prediction failed: {source}")]
+    Predict { index: usize, pla_pct: f64, source: PredictError },
+    #[error("the interpolated estimator between grid points {index} and {} is unstable (spectral radius {spectral_radius})", index + 1)]
+    InterpolatedEstimator { index: usize, spectral_radius: f64 },
+}
+
+/// Natural scale of each output (XN2 rpm, WF kg/s, T5 K, CLR, XACT, UACT mil):
+/// the Riccati equation is solved in these units, where every variable is
+/// of order one, and the gain scaled back.
+pub const OUTPUT_SCALES: [f64; N_OUTPUTS] = [3750.0, 2.27, 1000.0, 100.0, 100.0, 100.0];
+
+/// Steady-state Kalman gain solved in scaled coordinates z = S z̃, y = S_y ỹ
+/// (the engine mixes rpm, K and mil; unscaled, the doubling iteration loses
+/// accuracy), returned in physical units: M = S M̃ S_y⁻¹.
+pub fn scaled_kalman_gain(
+    d: &DiscreteModel,
+    w: &DMatrix<f64>,
+    v: &DMatrix<f64>,
+    state_scale: &DVector<f64>,
+    output_scale: &DVector<f64>,
+) -> Result<kalman::KalmanGain, RiccatiError> {
+    let s = DMatrix::from_diagonal(state_scale);
+    let (s_inv, sy_inv) =
+        (DMatrix::from_diagonal(&state_scale.map(|x| 1.0 / x)), DMatrix::from_diagonal(&output_scale.map(|x| 1.0 / x)));
+    let a = &s_inv * &d.a * &s;
+    let c = &sy_inv * &d.c * &s;
+    let w = &s_inv * w * &s_inv;
+    let v = &sy_inv * v * &sy_inv;
+    let g = kalman::steady_state_gain(&a, &c, &w, &v)?;
+    Ok(kalman::KalmanGain { p: &s * &g.p * &s, m: &s * &g.m * &sy_inv, l: &s * &g.l * &sy_inv, ..g })
+}
+
+/// Estimator covariances W (nz × nz) and V (ny × ny) from the config.
+pub fn covariances(config: &Config, model: &ModelledEngine) -> (DMatrix<f64>, DMatrix<f64>) {
+    let est = &config.estimator;
+    let scales = linearize::state_scales(model);
+    let n = scales.len();
+    let mut w = DMatrix::zeros(n + N_OUTPUTS, n + N_OUTPUTS);
+    for (i, s) in scales.iter().enumerate() {
+        // engine-model states (or their rates, per second) scaled to their size
+        w[(i, i)] = (est.state_std_frac * s).powi(2);
+    }
+    for (i, d) in est.disturbance_std.to_array().iter().enumerate() {
+        w[(n + i, n + i)] = d * d;
+    }
+    let v = DMatrix::from_diagonal(&DVector::from_iterator(
+        N_OUTPUTS,
+        est.measurement_std.to_array().iter().map(|s| s * s),
+    ));
+    (w, v)
+}
+
+/// Names of the estimator states of a model kind.
+pub fn estimator_state_names(kind: ModelKind, state_names: &[String]) -> Vec<String> {
+    match kind {
+        ModelKind::Rlpv => state_names
+            .iter()
+            .map(|s| format!("rate_{s}_per_s"))
+            .chain(OUTPUT_NAMES.iter().map(|y| format!("{y}_plus_disturbance")))
+            .collect(),
+        ModelKind::Jacobian => {
+            state_names.iter().cloned().chain(OUTPUT_NAMES.iter().map(|y| format!("disturbance_{y}"))).collect()
+        }
+    }
+}
+
+impl ControllerTables {
+    /// Build the tables of `kind` for a config (the config's own model kind
+    /// is `config.model.kind`; `mpcgen models` builds both).
+    pub fn build(config: &Config, kind: ModelKind) -> Result<ControllerTables, TablesError> {
+        let model = ModelledEngine::from(&config.truth_engine());
+        let mc = &config.model;
+        let ts = config.timing.sample_time_s;
+        let (p, m) = (config.horizon.p, config.horizon.m);
+        let plas: Vec<f64> = (0..mc.grid_points)
+            .map(|i| mc.pla_min_pct + (mc.pla_max_pct - mc.pla_min_pct) * i as f64 / (mc.grid_points - 1) as f64)
+            .collect();
+        let linear: Vec<LinearPoint> = plas
+            .iter()
+            .map(|&pla| {
+                let t = trim::trim_core(pla, &model.degradation)?;
+                Ok(linearize::linearize(&model, &t, mc.linearization_uact_mil))
+            })
+            .collect::<Result<_, TrimError>>()?;
+        let rho: Vec<f64> = linear.iter().map(|lp| lp.y0[crate::engine::modelled::XN2]).collect();
+        let grid = Grid::new(rho.clone())?;
+        let (w, v) = covariances(config, &model);
+        let output_scale = DVector::from_row_slice(&OUTPUT_SCALES);
+        let state_scale = DVector::from_iterator(
+            model.n_states() + N_OUTPUTS,
+            linearize::state_scales(&model).into_iter().chain(OUTPUT_SCALES),
+        );
+        let predicted_outputs = vec![CLR, UACT];
+        let q_step = [config.weights.clearance, 0.0];
+        let q_diag = DVector::from_iterator(p * 2, (0..p).flat_map(|_| q_step));
+        let r_diag = DVector::from_element(m, config.weights.moves);
+        let mut points = Vec::with_capacity(linear.len());
+        for (index, lp) in linear.into_iter().enumerate() {
+            let pla_pct = lp.pla_pct;
+            let discrete = lpv::discretize_point(kind, &lp, ts, mc.output_leak_per_s)
+                .map_err(|source| TablesError::Discretize { index, pla_pct, source })?;
+            let gain = scaled_kalman_gain(&discrete, &w, &v, &state_scale, &output_scale)
+                .map_err(|source| TablesError::Riccati { index, pla_pct, source })?;
+            let stage = discrete.stage(&predicted_outputs);
+            let cond = predict::condense(&vec![stage; p], m).map_err(|source| TablesError::Predict {
+                index,
+                pla_pct,
+                source,
+            })?;
+            let qp = predict::qp_maps(&cond, &q_diag, &r_diag).map_err(|source| TablesError::Predict {
+                index,
+                pla_pct,
+                source,
+            })?;
+            points.push(GridPoint {
+                pla_pct,
+                rho_rpm: discrete.rho_rpm,
+                linear: lp,
+                kalman: KalmanTable {
+                    gain: gain.m,
+                    spectral_radius: gain.spectral_radius,
+                    riccati_residual: gain.riccati_residual,
+                },
+                frozen: FrozenTable {
+                    psi: cond.psi,
+                    theta: cond.theta,
+                    phi: cond.phi,
+                    k: cond.k,
+                    hessian: qp.hessian,
+                    grad_z: qp.grad_z,
+                    grad_s: qp.grad_s,
+                    grad_k: qp.grad_k,
+                    grad_ref: qp.grad_ref,
+                },
+                discrete,
+            });
+        }
+        // the estimator runs on interpolated tables: check between the points too
+        let mut rho_max = points.iter().map(|p| p.kalman.spectral_radius).fold(0.0, f64::max);
+        for index in 0..points.len() - 1 {
+            let r = interpolated_estimator_radius(&grid, &points, 0.5 * (rho[index] + rho[index + 1]));
+            if !(r < 1.0) {
+                return Err(TablesError::InterpolatedEstimator { index, spectral_radius: r });
+            }
+            rho_max = rho_max.max(r);
+        }
+        let state_names = model.state_names();
+        let k = &config.constraints;
+        Ok(ControllerTables {
+            model_kind: kind,
+            prediction: mc.prediction,
+            sample_time_s: ts,
+            p,
+            m,
+            n: model.n_states(),
+            nz: model.n_states() + N_OUTPUTS,
+            ny: N_OUTPUTS,
+            estimator_state_names: estimator_state_names(kind, &state_names),
+            state_names,
+            last_input_name: match kind {
+                ModelKind::Rlpv => "uact_rate_prev_mil_s".into(),
+                ModelKind::Jacobian => "uact_prev_mil".into(),
+            },
+            output_names: OUTPUT_NAMES.iter().map(|s| s.to_string()).collect(),
+            predicted_outputs,
+            q_predicted: q_step.to_vec(),
+            r_move: config.weights.moves,
+            slack_quadratic: config.weights.slack_quadratic,
+            slack_linear: config.weights.slack_linear,
+            clearance_limit_mil: k.clearance_limit_mil,
+            clearance_setpoint_mil: k.clearance_setpoint_mil,
+            stroke_min_mil: k.stroke_min_mil,
+            stroke_max_mil: k.stroke_max_mil,
+            rate_limit_mil_s: k.rate_limit_mil_s,
+            grid_pla_pct: plas,
+            grid_rho_rpm: rho,
+            process_covariance: w,
+            measurement_covariance: v,
+            riccati_residual_max: points.iter().map(|p| p.kalman.riccati_residual).fold(0.0, f64::max),
+            kalman_spectral_radius_max: rho_max,
+            points,
+        })
+    }
+
+    /// The interpolation grid.
+    pub fn grid(&self) -> Grid {
+        Grid::new(self.grid_rho_rpm.clone()).expect("validated when the tables were built")
+    }
+
+    /// The discrete models of the grid points.
+    pub fn discrete_models(&self) -> Vec<DiscreteModel> {
+        self.points.iter().map(|p| p.discrete.clone()).collect()
+    }
+
+    /// Interpolated Kalman gain at a fan speed [rpm].
+    pub fn kalman_gain(&self, rho_rpm: f64) -> DMatrix<f64> {
+        let gains: Vec<DMatrix<f64>> = self.points.iter().map(|p| p.kalman.gain.clone()).collect();
+        self.grid().interp_matrix(&gains, rho_rpm)
+    }
+}
+
+/// Spectral radius of A(I − M C) with A, C and M interpolated at rho.
+pub fn interpolated_estimator_radius(grid: &Grid, points: &[GridPoint], rho_rpm: f64) -> f64 {
+    let models: Vec<DiscreteModel> = points.iter().map(|p| p.discrete.clone()).collect();
+    let d = DiscreteModel::interpolate(grid, &models, rho_rpm);
+    let gains: Vec<DMatrix<f64>> = points.iter().map(|p| p.kalman.gain.clone()).collect();
+    let mg = grid.interp_matrix(&gains, rho_rpm);
+    let nz = d.nz();
+    kalman::spectral_radius(&(&d.a * (DMatrix::identity(nz, nz) - mg * &d.c)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_of_the_default_config_are_consistent_for_both_kinds() {
+        let c = Config::default();
+        for kind in [ModelKind::Rlpv, ModelKind::Jacobian] {
+            let t = ControllerTables::build(&c, kind).unwrap();
+            // paper: n + ny + nu = 15 + 6 + 1 = 22 velocity-form states with the hydraulic actuator
+            assert_eq!((t.n, t.nz, t.nz + 1), (15, 21, 22));
+            assert_eq!(t.points.len(), 9);
+            assert!(t.grid_rho_rpm.windows(2).all(|w| w[1] > w[0]));
+            assert!(t.riccati_residual_max <= 1e-9, "{kind:?}: {}", t.riccati_residual_max);
+            assert!(t.kalman_spectral_radius_max < 1.0);
+            for p in &t.points {
+                assert_eq!(p.frozen.theta.shape(), (2 * c.horizon.p, c.horizon.m));
+                assert_eq!(p.frozen.psi.shape(), (2 * c.horizon.p, t.nz + 1));
+                // H symmetric positive definite
+                let h = &p.frozen.hessian;
+                assert!((h - h.transpose()).amax() <= 1e-12 * h.amax());
+                assert!(h.clone().cholesky().is_some());
+            }
+        }
+    }
+
+    #[test]
+    fn interpolated_estimators_are_stable_everywhere_between_the_points() {
+        let c = Config::default();
+        for kind in [ModelKind::Rlpv, ModelKind::Jacobian] {
+            let t = ControllerTables::build(&c, kind).unwrap();
+            let grid = t.grid();
+            let (lo, hi) = (t.grid_rho_rpm[0], t.grid_rho_rpm[8]);
+            for k in 0..=64 {
+                let rho = lo + (hi - lo) * k as f64 / 64.0;
+                let r = interpolated_estimator_radius(&grid, &t.points, rho);
+                assert!(r < 1.0, "{kind:?} at {rho} rpm: {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_non_monotone_schedule_is_reported_clearly() {
+        let e = TablesError::Grid(GridError::NotStrictlyIncreasing { index: 3, previous: 2000.0, value: 1990.0 });
+        assert!(e.to_string().contains("must increase strictly"), "{e}");
+    }
+}

@@ -1,0 +1,195 @@
+//! Open-loop model validation in the manner of the paper's Fig. 5–6: the
+//! truth engine runs a scenario with the actuator held, and in parallel
+//! each model's estimator is fed the measured outputs and makes p-step
+//! predictions with the measured disturbance held over the horizon (the
+//! Jacobian model holds PLA, the R-LPV model holds its rate) and the
+//! command held. Errors are RMS over the transient window.
+
+use crate::config::ModelKind;
+use crate::engine::modelled::{CLR, XACT, XN2};
+use crate::engine::{EngineInputs, TruthEngine};
+use crate::estimator::Estimator;
+use crate::scenarios::Scenario;
+use crate::sim::{self, Timing};
+use crate::tables::ControllerTables;
+use crate::trim::TrimError;
+use nalgebra::DVector;
+use serde::Serialize;
+
+/// RMS errors of one quantity set.
+#[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
+pub struct Errors {
+    /// Fan speed XN2 [rpm].
+    pub xn2_rpm: f64,
+    /// Fan acceleration dXN2/dt [rpm/s].
+    pub xn2_rate_rpm_s: f64,
+    /// Clearance CLR [mil].
+    pub clr_mil: f64,
+    /// Unactuated clearance [mil] (Fig. 5's "unactuated clearance").
+    pub clr_unactuated_mil: f64,
+}
+
+/// The validation of one model kind.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelValidation {
+    pub kind: ModelKind,
+    /// RMS estimation errors (posterior estimate vs truth) in the window.
+    pub estimation_rms: Errors,
+    /// RMS estimator residuals: one-step prediction ŷ_k|k−1 vs the measurement
+    /// (the paper's Fig. 5 "residual errors"); the rate entry is unused (0).
+    pub residual_rms: Errors,
+    /// RMS p-step prediction errors over all horizon steps, for predictions started in the window.
+    pub prediction_rms: Errors,
+    /// Time series for plots: t, estimated XN2, estimated dXN2/dt, estimated unactuated clearance.
+    #[serde(skip)]
+    pub traces: Vec<[f64; 4]>,
+    /// Prediction snapshots of dXN2/dt: (start time, [(t, rate)]).
+    #[serde(skip)]
+    pub rate_snapshots: Vec<(f64, Vec<(f64, f64)>)>,
+}
+
+/// Truth time series used by the comparison: t, XN2, dXN2/dt, CLR, unactuated CLR.
+pub type TruthTrace = Vec<[f64; 5]>;
+
+struct Accumulator {
+    sums: [f64; 4],
+    count: f64,
+}
+
+impl Accumulator {
+    fn new() -> Self {
+        Accumulator { sums: [0.0; 4], count: 0.0 }
+    }
+    fn add(&mut self, e: [f64; 4]) {
+        for (s, v) in self.sums.iter_mut().zip(e) {
+            *s += v * v;
+        }
+        self.count += 1.0;
+    }
+    fn rms(&self) -> Errors {
+        let r = |s: f64| if self.count > 0.0 { (s / self.count).sqrt() } else { 0.0 };
+        Errors {
+            xn2_rpm: r(self.sums[0]),
+            xn2_rate_rpm_s: r(self.sums[1]),
+            clr_mil: r(self.sums[2]),
+            clr_unactuated_mil: r(self.sums[3]),
+        }
+    }
+}
+
+/// What the estimators see of an open-loop truth run, and the truth itself.
+pub struct TruthRun {
+    /// Measured outputs per sample (Table 1 order).
+    pub measured: Vec<DVector<f64>>,
+    /// PLA per sample [%].
+    pub pla_pct: Vec<f64>,
+    /// Truth trace for the comparison.
+    pub trace: TruthTrace,
+}
+
+/// Run the truth open loop and record what the estimators see.
+pub fn truth_run(
+    engine: &TruthEngine,
+    scenario: &Scenario,
+    timing: Timing,
+    uact_mil: f64,
+) -> Result<TruthRun, TrimError> {
+    let x0 = sim::initial_state(engine, scenario, uact_mil)?;
+    let traj = sim::run(engine, scenario, timing, x0, &mut sim::OpenLoop { uact_mil });
+    // the fan acceleration needs the state: rerun the integration alongside
+    let mut x = x0;
+    let mut truth = Vec::with_capacity(traj.samples.len());
+    let mut ys = Vec::with_capacity(traj.samples.len());
+    let mut plas = Vec::with_capacity(traj.samples.len());
+    for (k, s) in traj.samples.iter().enumerate() {
+        let u = EngineInputs { pla_pct: s.pla_pct, uact_mil, flight_load_mil: s.flight_load_mil };
+        let rate = engine.derivatives(&x, &u)[0];
+        let o = &s.outputs;
+        ys.push(DVector::from_row_slice(&[o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil]));
+        plas.push(s.pla_pct);
+        truth.push([s.t_s, o.xn2_rpm, rate, o.clr_mil, o.clr_unactuated_mil]);
+        if k + 1 < traj.samples.len() {
+            let t = s.t_s;
+            engine.advance(&mut x, t, timing.sample_time_s, timing.substeps, |t| EngineInputs {
+                pla_pct: scenario.pla_pct.at(t),
+                uact_mil,
+                flight_load_mil: scenario.flight_load_mil.at(t),
+            });
+        }
+    }
+    Ok(TruthRun { measured: ys, pla_pct: plas, trace: truth })
+}
+
+/// Validate one model against a recorded truth run, errors over `window_s`.
+pub fn validate(
+    tables: &ControllerTables,
+    run: &TruthRun,
+    uact_mil: f64,
+    window_s: (f64, f64),
+    snapshot_every: usize,
+) -> ModelValidation {
+    let (ys, plas, truth) = (&run.measured, &run.pla_pct, &run.trace);
+    let ts = tables.sample_time_s;
+    let p = tables.p;
+    let mut est = Estimator::new(tables, &ys[0], uact_mil, plas[0]);
+    let (mut e_acc, mut p_acc, mut r_acc) = (Accumulator::new(), Accumulator::new(), Accumulator::new());
+    let mut traces = Vec::with_capacity(ys.len());
+    let mut rate_snapshots = vec![];
+    let input = match tables.model_kind {
+        ModelKind::Rlpv => 0.0,
+        ModelKind::Jacobian => uact_mil,
+    };
+    // dXN2/dt of the model: a state for R-LPV; the model's step for Jacobian
+    let rate_of = |kind: ModelKind, z: &DVector<f64>, next: &DVector<f64>| match kind {
+        ModelKind::Rlpv => z[0],
+        ModelKind::Jacobian => (next[0] - z[0]) / ts,
+    };
+    for k in 0..ys.len() {
+        let up = est.update(tables, &ys[k], plas[k]);
+        let prior = up.model.output(&est.prior, est.last_input, up.disturbance_input);
+        let next = up.model.advance(&up.posterior, input, up.disturbance_input);
+        let y_hat = &up.outputs;
+        let est_rate = rate_of(tables.model_kind, &up.posterior, &next);
+        let unact_hat = y_hat[CLR] + y_hat[XACT];
+        let t = truth[k][0];
+        traces.push([t, y_hat[XN2], est_rate, unact_hat]);
+        let in_window = t >= window_s.0 && t <= window_s.1;
+        if in_window {
+            let r = &prior - &ys[k];
+            r_acc.add([r[XN2], 0.0, r[CLR], r[CLR] + r[XACT]]);
+            e_acc.add([
+                y_hat[XN2] - truth[k][1],
+                est_rate - truth[k][2],
+                y_hat[CLR] - truth[k][3],
+                unact_hat - truth[k][4],
+            ]);
+        }
+        // p-step prediction, frozen model, inputs held
+        if in_window && k + p < ys.len() {
+            let mut z = up.posterior.clone();
+            let mut snap = vec![];
+            for i in 1..=p {
+                let z_next = up.model.advance(&z, input, up.disturbance_input);
+                let z_after = up.model.advance(&z_next, input, up.disturbance_input);
+                let y = up.model.output(&z_next, input, up.disturbance_input);
+                let rate = rate_of(tables.model_kind, &z_next, &z_after);
+                let tr = truth[k + i];
+                p_acc.add([y[XN2] - tr[1], rate - tr[2], y[CLR] - tr[3], y[CLR] + y[XACT] - tr[4]]);
+                snap.push((tr[0], rate));
+                z = z_next;
+            }
+            if snapshot_every > 0 && k % snapshot_every == 0 {
+                rate_snapshots.push((t, snap));
+            }
+        }
+        est.advance(&up, input, plas[k]);
+    }
+    ModelValidation {
+        kind: tables.model_kind,
+        estimation_rms: e_acc.rms(),
+        residual_rms: r_acc.rms(),
+        prediction_rms: p_acc.rms(),
+        traces,
+        rate_snapshots,
+    }
+}
