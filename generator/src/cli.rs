@@ -23,6 +23,10 @@ struct Cli {
 enum ControllerChoice {
     /// Open loop: the actuator holds `--uact`.
     None,
+    /// Reference MPC on the rate-based LPV model.
+    Rlpv,
+    /// Reference MPC on the Jacobian LPV model.
+    Jacobian,
 }
 
 #[derive(Subcommand)]
@@ -37,10 +41,23 @@ enum Command {
         /// Which controller closes the loop.
         #[arg(long, value_enum, default_value = "none")]
         controller: ControllerChoice,
-        /// Open-loop actuator command [mil].
+        /// Open-loop actuator command [mil] (controller `none` only).
         #[arg(long, default_value_t = 0.0)]
         uact: f64,
-        /// Output directory for trajectory.csv, summary.json and plots.
+        /// Remove the clearance constraint (the LQG-like controller).
+        #[arg(long)]
+        unconstrained: bool,
+        /// Corrupt the PLA the controller sees: `gain:1.05` (sensitivity) or
+        /// `noise:0.06` (white noise of variance 0.06 × full scale, i.e. σ = √6 %).
+        #[arg(long)]
+        pla_fault: Option<String>,
+        /// Add sensor noise with the config's `estimator.measurement_std`.
+        #[arg(long)]
+        sensor_noise: bool,
+        /// Seed of every noise source.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory for trajectory.csv, predictions.csv, summary.json and plots.
         #[arg(long)]
         out: PathBuf,
     },
@@ -51,6 +68,18 @@ enum Command {
         /// Output directory for tables.json, model_report.json and plots.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Run the paper's closed-loop study on configs and write report.md (Table 3, Fig. 7, Fig. 10 analogues).
+    Report {
+        /// Controller designs (config.toml), e.g. configs/*.toml.
+        #[arg(required = true)]
+        configs: Vec<PathBuf>,
+        /// Output directory for report.md, report.json and figures.
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Write the built-in default config (the paper's transient hydraulic case) to a file.
     Init {
@@ -78,36 +107,102 @@ fn load_config(path: &Path) -> Result<Config, Failure> {
         .map_err(|errs| bad_input(errs.iter().map(|e| format!("error: {e}")).collect::<Vec<_>>().join("\n")))
 }
 
+/// Parse `gain:X` or `noise:X` into simulator faults.
+pub fn parse_pla_fault(text: &str) -> Result<(f64, f64), String> {
+    let (kind, value) = text
+        .split_once(':')
+        .ok_or_else(|| format!("--pla-fault '{text}': expected gain:<factor> or noise:<variance fraction>"))?;
+    let v: f64 = value.trim().parse().map_err(|_| format!("--pla-fault '{text}': '{value}' is not a number"))?;
+    match kind {
+        "gain" if v.is_finite() && v > 0.0 && v < 2.0 => Ok((v, 0.0)),
+        "noise" if v.is_finite() && (0.0..=1.0).contains(&v) => Ok((1.0, (v * 100.0 * 100.0).sqrt())),
+        "gain" => Err(format!("--pla-fault gain:{v}: the factor must be in (0, 2)")),
+        "noise" => Err(format!("--pla-fault noise:{v}: the variance fraction must be in [0, 1]")),
+        _ => Err(format!("--pla-fault '{text}': unknown fault '{kind}', expected gain or noise")),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn simulate(
     config: &Path,
     scenario: &str,
-    _controller: ControllerChoice,
+    controller: ControllerChoice,
     uact: f64,
+    unconstrained: bool,
+    pla_fault: Option<&str>,
+    sensor_noise: bool,
+    seed: u64,
     out: &Path,
 ) -> Result<(), Failure> {
+    use crate::closed_loop::{self, ControllerKind};
+    use crate::config::ModelKind;
     let cfg = load_config(config)?;
     let scenario = scenarios::load(scenario).map_err(|e| bad_input(format!("error: {e}")))?;
     if !uact.is_finite() {
         return Err(bad_input(format!("error: --uact {uact} must be a finite command in mil")));
     }
-    let engine = cfg.truth_engine();
-    let x0 = sim::initial_state(&engine, &scenario, uact).map_err(|e| failed(format!("error: {e}")))?;
+    let (pla_gain, pla_noise_std_pct) = match pla_fault {
+        Some(f) => parse_pla_fault(f).map_err(|e| bad_input(format!("error: {e}")))?,
+        None => (1.0, 0.0),
+    };
+    let faults = sim::Faults {
+        pla_gain,
+        pla_noise_std_pct,
+        sensor_noise_std: sensor_noise.then(|| {
+            let m = cfg.estimator.measurement_std.to_array();
+            [m[0], m[1], m[2], m[3], m[4]]
+        }),
+        seed,
+    };
+    let kind = match controller {
+        ControllerChoice::None => ControllerKind::None,
+        ControllerChoice::Rlpv => ControllerKind::Mpc { model: ModelKind::Rlpv, constrained: !unconstrained },
+        ControllerChoice::Jacobian => ControllerKind::Mpc { model: ModelKind::Jacobian, constrained: !unconstrained },
+    };
     let timing = sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
-    let traj = sim::run(&engine, &scenario, timing, x0, &mut sim::OpenLoop { uact_mil: uact });
+    let traj = match kind {
+        ControllerKind::None => {
+            let engine = cfg.truth_engine();
+            let x0 = sim::initial_state(&engine, &scenario, uact).map_err(|e| failed(format!("error: {e}")))?;
+            sim::run_with_faults(&engine, &scenario, timing, x0, &mut sim::OpenLoop { uact_mil: uact }, faults)
+        }
+        _ => closed_loop::run(&cfg, kind, &scenario, faults)
+            .map_err(|e| failed(format!("error: {}: {e}", config.display())))?,
+    };
     let limit = cfg.constraints.clearance_limit_mil;
-    let summary = traj.summary(limit, timing.sample_time_s);
-    let svg = report::trajectory_svg(&traj, limit, &format!("{} — open loop, UACT = {uact} mil", scenario.name))
+    let summary = crate::sim::RunSummary::new(&traj, limit, timing.sample_time_s, &kind, pla_fault, seed);
+    let every = (0.2 / timing.sample_time_s).round().max(1.0) as usize;
+    let snapshots = report::prediction_snapshots(&traj, timing.sample_time_s, every);
+    let title = match kind {
+        ControllerKind::None => format!("{} — open loop, UACT = {uact} mil", scenario.name),
+        ControllerKind::Mpc { model, constrained } => format!(
+            "{} — {} MPC{}",
+            scenario.name,
+            if model == ModelKind::Rlpv { "R-LPV" } else { "Jacobian LPV" },
+            if constrained { "" } else { " without clearance constraint" }
+        ),
+    };
+    let svg = report::trajectory_svg(&traj, limit, &title, &snapshots)
         .map_err(|e| failed(format!("error: plotting: {e}")))?;
     report::write_file(&out.join("trajectory.csv"), &report::trajectory_csv(&traj)).map_err(failed)?;
-    report::write_file(&out.join("summary.json"), &report::summary_json(&summary)).map_err(failed)?;
+    if kind != ControllerKind::None {
+        report::write_file(&out.join("predictions.csv"), &report::predictions_csv(&traj, timing.sample_time_s, every))
+            .map_err(failed)?;
+    }
+    report::write_file(
+        &out.join("summary.json"),
+        &(serde_json::to_string_pretty(&summary).expect("summary serialises") + "\n"),
+    )
+    .map_err(failed)?;
     report::write_file(&out.join("trajectory.svg"), &svg).map_err(failed)?;
+    let s = &summary.summary;
     println!(
         "{}: min clearance {:.3} mil at {:.2} s (limit {:.1} mil, max violation {:.3} mil); wrote {}",
         scenario.name,
-        summary.min_clearance_mil,
-        summary.t_min_clearance_s,
+        s.min_clearance_mil,
+        s.t_min_clearance_s,
         limit,
-        summary.max_violation_mil,
+        s.max_violation_mil,
         out.display()
     );
     Ok(())
@@ -148,6 +243,78 @@ mod erased {
     }
 }
 
+fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>) -> Result<(), Failure> {
+    use crate::study;
+    let mut cases = vec![];
+    for c in configs {
+        let name = c.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| c.display().to_string());
+        cases.push((name, load_config(c)?));
+    }
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+    let total = study::jobs(&cases).len() as u64;
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs")
+            .expect("static template")
+            .progress_chars("=> "),
+    );
+    let result = study::run(&cases, threads, &|done, _| bar.set_position(done as u64));
+    bar.finish_and_clear();
+    let st = result.map_err(|e| failed(format!("error: {e}")))?;
+    let md = st.markdown(&cases);
+    report::write_file(&out.join("report.md"), &md).map_err(failed)?;
+    report::write_file(&out.join("report.json"), &(serde_json::to_string_pretty(&st).expect("serialises") + "\n"))
+        .map_err(failed)?;
+    for (case, cfg) in &cases {
+        let limit = cfg.constraints.clearance_limit_mil;
+        let runs: Vec<&study::Outcome> = st.outcomes.iter().filter(|o| &o.case == case && o.fault.is_none()).collect();
+        let mut panels = vec![];
+        for o in runs {
+            let label = format!(
+                "{} {}{}",
+                o.scenario,
+                if o.model == crate::config::ModelKind::Rlpv { "R-LPV" } else { "Jacobian" },
+                if o.constrained { "" } else { " unconstr." }
+            );
+            panels.push(report::Panel {
+                y_label: format!("{label} [mil]"),
+                series: vec![
+                    report::Series {
+                        name: "CLR".into(),
+                        points: o.trajectory.samples.iter().map(|s| (s.t_s, s.outputs.clr_mil)).collect(),
+                        reference: false,
+                    },
+                    report::Series {
+                        name: "UACT/10".into(),
+                        points: o
+                            .trajectory
+                            .samples
+                            .iter()
+                            .map(|s| (s.t_s, limit + s.outputs.uact_mil / 10.0))
+                            .collect(),
+                        reference: false,
+                    },
+                    report::Series {
+                        name: "limit".into(),
+                        points: vec![(0.0, limit), (o.trajectory.samples.last().map_or(1.0, |s| s.t_s), limit)],
+                        reference: true,
+                    },
+                ],
+            });
+        }
+        let svg = report::panels_svg(
+            &format!("{case}: closed loop (clearance; actuator command offset to the limit, /10)"),
+            "time [s]",
+            &panels,
+        )
+        .map_err(|e| failed(format!("error: plotting: {e}")))?;
+        report::write_file(&out.join(format!("{case}.svg")), &svg).map_err(failed)?;
+    }
+    println!("{}", md);
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
 fn init(file: &Path) -> Result<(), Failure> {
     if file.exists() {
         return Err(bad_input(format!("error: {} exists; not overwriting it", file.display())));
@@ -178,10 +345,21 @@ where
         }
     };
     let result = match &cli.command {
-        Command::Simulate { config, scenario, controller, uact, out } => {
-            simulate(config, scenario, *controller, *uact, out)
+        Command::Simulate { config, scenario, controller, uact, unconstrained, pla_fault, sensor_noise, seed, out } => {
+            simulate(
+                config,
+                scenario,
+                *controller,
+                *uact,
+                *unconstrained,
+                pla_fault.as_deref(),
+                *sensor_noise,
+                *seed,
+                out,
+            )
         }
         Command::Models { config, out } => models(config, out),
+        Command::Report { configs, out, threads } => report_cmd(configs, out, *threads),
         Command::Init { file } => init(file),
     };
     match result {

@@ -156,8 +156,10 @@ impl Default for HorizonConfig {
 pub struct WeightsConfig {
     /// Q on the clearance tracking error [1/mil²].
     pub clearance: f64,
-    /// R on the control moves [1/(mil/s)² for R-LPV, 1/mil² for Jacobian]
-    /// (paper: R/Q = 0.001).
+    /// R on the actuator command steps [1/mil²] (both model kinds). The
+    /// paper's R/Q = 0.001 is in its units — clearance in inches, command
+    /// normalised to the 0.1 in stroke — which is (1e-4 / 1e-6) · 0.001 = 0.1
+    /// per mil² here.
     pub moves: f64,
     /// Quadratic penalty on the constraint slack [1/mil²].
     pub slack_quadratic: f64,
@@ -167,7 +169,7 @@ pub struct WeightsConfig {
 
 impl Default for WeightsConfig {
     fn default() -> Self {
-        WeightsConfig { clearance: 1.0, moves: 0.001, slack_quadratic: 1.0e4, slack_linear: 1.0e3 }
+        WeightsConfig { clearance: 1.0, moves: 0.1, slack_quadratic: 1.0e4, slack_linear: 1.0e3 }
     }
 }
 

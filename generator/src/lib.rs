@@ -6,6 +6,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod cli;
+pub mod closed_loop;
 pub mod config;
 pub mod discretize;
 pub mod engine;
@@ -15,10 +16,14 @@ pub mod kalman;
 pub mod linearize;
 pub mod lpv;
 pub mod model_report;
+pub mod mpc_qp;
 pub mod predict;
+pub mod reference;
 pub mod report;
+pub mod rng;
 pub mod scenarios;
 pub mod sim;
+pub mod study;
 pub mod tables;
 pub mod trim;
 pub mod validation;

@@ -9,14 +9,22 @@ use std::path::Path;
 pub const CSV_HEADER: &str =
     "t_s,pla_pct,xn2,wf,t5_k,clr_mil,clr_unactuated_mil,xact_mil,uact_mil,xn25,t4_k,flight_load_mil,heat_soak_w";
 
-/// The trajectory as CSV text.
+/// Extra CSV columns written when a controller closed the loop.
+pub const CSV_CONTROL_HEADER: &str = "pla_seen_pct,clr_estimate_mil,qp_status,qp_iterations,slack_mil";
+
+/// The trajectory as CSV text (controller columns when a controller ran).
 pub fn trajectory_csv(traj: &Trajectory) -> String {
-    let mut s = String::with_capacity(traj.samples.len() * 160);
+    let controlled = traj.samples.iter().any(|s| s.control.is_some());
+    let mut s = String::with_capacity(traj.samples.len() * 200);
     s.push_str(CSV_HEADER);
+    if controlled {
+        s.push(',');
+        s.push_str(CSV_CONTROL_HEADER);
+    }
     s.push('\n');
     for x in &traj.samples {
         let o = &x.outputs;
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{:.3},{:.4},{:.4},{:.6},{:.4},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.5},{:.1}",
             x.t_s,
@@ -33,8 +41,54 @@ pub fn trajectory_csv(traj: &Trajectory) -> String {
             x.flight_load_mil,
             o.heat_soak_w
         );
+        if controlled {
+            match &x.control {
+                Some(c) => {
+                    let _ = write!(
+                        s,
+                        ",{:.4},{:.5},{},{},{:.5}",
+                        x.pla_seen_pct, c.clr_estimate_mil, c.qp_status, c.qp_iterations, c.slack_mil
+                    );
+                }
+                None => {
+                    let _ = write!(s, ",{:.4},,Hold,0,", x.pla_seen_pct);
+                }
+            }
+        }
+        s.push('\n');
     }
     s
+}
+
+/// Prediction snapshots every `every` samples: `t_start_s,t_s,clr_predicted_mil`.
+pub fn predictions_csv(traj: &Trajectory, sample_time_s: f64, every: usize) -> String {
+    let mut s = String::from("t_start_s,t_s,clr_predicted_mil\n");
+    for (t0, snap) in prediction_snapshots(traj, sample_time_s, every) {
+        for (t, c) in snap {
+            let _ = writeln!(s, "{t0:.3},{t:.3},{c:.5}");
+        }
+    }
+    s
+}
+
+/// The predicted clearance trajectories every `every` samples.
+pub fn prediction_snapshots(traj: &Trajectory, sample_time_s: f64, every: usize) -> Vec<(f64, Vec<(f64, f64)>)> {
+    traj.samples
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| every > 0 && k % every == 0)
+        .filter_map(|(_, x)| {
+            x.control.as_ref().map(|c| {
+                let pts = c
+                    .predicted_clr_mil
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| (x.t_s + (i + 1) as f64 * sample_time_s, *v))
+                    .collect();
+                (x.t_s, pts)
+            })
+        })
+        .collect()
 }
 
 /// Write a file, creating its directory; the error names the path.
@@ -137,22 +191,33 @@ fn series(traj: &Trajectory, name: &str, f: impl Fn(&crate::sim::Sample) -> f64)
     Series { name: name.into(), points: traj.samples.iter().map(|s| (s.t_s, f(s))).collect(), reference: false }
 }
 
-/// The standard figure of a run: clearance with the limit, actuator, fan speed, PLA/T5.
-pub fn trajectory_svg(traj: &Trajectory, clearance_limit_mil: f64, title: &str) -> Result<String, String> {
+/// The standard figure of a run: clearance with the limit (and the
+/// controller's prediction snapshots), actuator, fan speed, PLA/T5.
+pub fn trajectory_svg(
+    traj: &Trajectory,
+    clearance_limit_mil: f64,
+    title: &str,
+    snapshots: &[(f64, Vec<(f64, f64)>)],
+) -> Result<String, String> {
     let t_end = traj.samples.last().map_or(1.0, |s| s.t_s);
     let limit = Series {
         name: "limit".into(),
         points: vec![(0.0, clearance_limit_mil), (t_end, clearance_limit_mil)],
         reference: true,
     };
+    let mut clearance = vec![series(traj, "CLR", |s| s.outputs.clr_mil), limit];
+    for (k, (_, pts)) in snapshots.iter().enumerate() {
+        clearance.push(Series {
+            name: if k == 0 { "predictions".into() } else { String::new() },
+            points: pts.clone(),
+            reference: false,
+        });
+    }
     let panels = [
+        Panel { y_label: "clearance [mil]".into(), series: clearance },
         Panel {
-            y_label: "clearance [mil]".into(),
-            series: vec![
-                series(traj, "CLR", |s| s.outputs.clr_mil),
-                series(traj, "unactuated", |s| s.outputs.clr_unactuated_mil),
-                limit,
-            ],
+            y_label: "unactuated clearance [mil]".into(),
+            series: vec![series(traj, "unactuated", |s| s.outputs.clr_unactuated_mil)],
         },
         Panel {
             y_label: "actuator [mil]".into(),

@@ -1,9 +1,10 @@
 //! Scenarios: PLA profiles and flight-load clearance disturbances.
 //!
 //! Built-in events follow the paper (Fig. 5–10, Table 2: flight loads up to
-//! 0.02 in at ~1 Hz) and the engine notes (PROPOSAL magnitudes from NASA
-//! CR-165573 flight data: takeoff rotation 3–5 mil, thrust reverse 2–4 mil,
-//! aircraft stall 3–6 mil). Scenario files are TOML:
+//! 0.02 in with ~1 Hz bandwidth, i.e. rise times of 0.4–1 s) and the engine
+//! notes (PROPOSAL magnitudes from NASA CR-165573 flight data: takeoff
+//! rotation 3–5 mil, thrust reverse 2–4 mil, aircraft stall 3–6 mil).
+//! Scenario files are TOML:
 //!
 //! ```toml
 //! duration_s = 30.0
@@ -96,13 +97,13 @@ pub fn built_in(name: &str) -> Option<Scenario> {
     Some(match name {
         // the paper's large PLA transient (Fig. 5–7): ground idle to max in 0.5 s
         "snap-accel" => built(name, 60.0, &[(0.0, 0.0), (1.0, 0.0), (1.5, 100.0)], &[(0.0, 0.0)]),
-        // idle-soaked engine to takeoff power; rotation load ramps in 2.5 s,
+        // idle-soaked engine to takeoff power; rotation load rises in 1 s,
         // held through the climb-out, then eases
         "takeoff" => built(
             name,
             40.0,
             &[(0.0, 0.0), (1.0, 0.0), (2.5, 100.0)],
-            &[(0.0, 0.0), (8.0, 0.0), (10.5, 4.0), (22.0, 4.0), (27.0, 1.0)],
+            &[(0.0, 0.0), (8.0, 0.0), (9.0, 5.0), (22.0, 5.0), (27.0, 1.0)],
         ),
         // landing roll: approach power, reverse thrust near max with reverser
         // loads, then back to idle
@@ -110,11 +111,11 @@ pub fn built_in(name: &str) -> Option<Scenario> {
             name,
             35.0,
             &[(0.0, 15.0), (1.0, 15.0), (2.5, 85.0), (18.0, 85.0), (20.0, 0.0)],
-            &[(0.0, 0.0), (2.0, 0.0), (3.0, 3.0), (18.0, 3.0), (21.0, 0.0)],
+            &[(0.0, 0.0), (2.0, 0.0), (2.5, 4.0), (18.0, 4.0), (21.0, 0.0)],
         ),
         // purely exogenous: constant power, stall buffet/manoeuvre load
         "aircraft-stall" => {
-            built(name, 20.0, &[(0.0, 70.0)], &[(0.0, 0.0), (2.0, 0.0), (3.0, 5.0), (9.0, 5.0), (11.0, 0.0)])
+            built(name, 20.0, &[(0.0, 70.0)], &[(0.0, 0.0), (2.0, 0.0), (2.5, 5.0), (8.0, 5.0), (10.0, 0.0)])
         }
         // max-power soaked engine: chop to idle, dwell 90 s, re-accelerate
         "reburst" => {

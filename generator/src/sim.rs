@@ -14,6 +14,26 @@ use serde::Serialize;
 pub trait Controller {
     /// New actuator command UACT [mil] from the measured outputs and PLA [%].
     fn command_mil(&mut self, t_s: f64, measured: &EngineOutputs, pla_pct: f64) -> f64;
+
+    /// What the controller did in its last step, for the trajectory.
+    fn record(&self) -> Option<ControlRecord> {
+        None
+    }
+}
+
+/// A controller's view of one step.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ControlRecord {
+    /// Estimated clearance ŷ_k|k [mil].
+    pub clr_estimate_mil: f64,
+    /// QP status name.
+    pub qp_status: String,
+    /// QP iterations.
+    pub qp_iterations: u32,
+    /// Constraint slack ε [mil].
+    pub slack_mil: f64,
+    /// Predicted clearance at k+1..k+p with the chosen moves [mil].
+    pub predicted_clr_mil: Vec<f64>,
 }
 
 /// Holds the actuator at a fixed command (the `none` controller).
@@ -30,7 +50,7 @@ impl Controller for OpenLoop {
 }
 
 /// One recorded sample.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Sample {
     /// Time [s].
     pub t_s: f64,
@@ -40,6 +60,10 @@ pub struct Sample {
     pub flight_load_mil: f64,
     /// Engine outputs at t_s, with the command applied from t_s.
     pub outputs: EngineOutputs,
+    /// PLA the controller saw [%] (differs from `pla_pct` under a PLA fault).
+    pub pla_seen_pct: f64,
+    /// The controller's record of this sample, if it keeps one.
+    pub control: Option<ControlRecord>,
 }
 
 /// A simulated run.
@@ -68,13 +92,45 @@ pub fn initial_state(engine: &TruthEngine, scenario: &Scenario, uact_mil: f64) -
 }
 
 /// Run a scenario from `x0` with a controller.
+/// How the controller's view of the engine is corrupted.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Faults {
+    /// PLA sensitivity: the controller sees gain·PLA (1.05 = +5 %).
+    pub pla_gain: f64,
+    /// Additive white noise on the PLA seen, standard deviation [%].
+    pub pla_noise_std_pct: f64,
+    /// Sensor noise on XN2, WF, T5, CLR, XACT (Table 1 order), standard deviations.
+    pub sensor_noise_std: Option<[f64; 5]>,
+    /// Seed of the noise.
+    pub seed: u64,
+}
+
+impl Faults {
+    /// No faults.
+    pub const NONE: Faults = Faults { pla_gain: 1.0, pla_noise_std_pct: 0.0, sensor_noise_std: None, seed: 0 };
+}
+
+/// Run a scenario from `x0` with a controller and no faults.
 pub fn run(
+    engine: &TruthEngine,
+    scenario: &Scenario,
+    timing: Timing,
+    x: TruthState,
+    controller: &mut dyn Controller,
+) -> Trajectory {
+    run_with_faults(engine, scenario, timing, x, controller, Faults::NONE)
+}
+
+/// Run a scenario from `x0` with a controller whose view is corrupted by `faults`.
+pub fn run_with_faults(
     engine: &TruthEngine,
     scenario: &Scenario,
     timing: Timing,
     mut x: TruthState,
     controller: &mut dyn Controller,
+    faults: Faults,
 ) -> Trajectory {
+    let mut rng = crate::rng::Rng::new(faults.seed);
     let ts = timing.sample_time_s;
     let n = (scenario.duration_s / ts).round() as usize;
     let mut samples = Vec::with_capacity(n + 1);
@@ -88,15 +144,30 @@ pub fn run(
             uact_mil,
             flight_load_mil: scenario.flight_load_mil.at(t),
         };
-        let measured = engine.outputs(&x, &inputs_at(t, applied_mil));
+        let mut measured = engine.outputs(&x, &inputs_at(t, applied_mil));
+        if let Some(std) = faults.sensor_noise_std {
+            let noisy = [
+                &mut measured.xn2_rpm,
+                &mut measured.wf_kg_s,
+                &mut measured.t5_k,
+                &mut measured.clr_mil,
+                &mut measured.xact_mil,
+            ];
+            for (v, s) in noisy.into_iter().zip(std) {
+                *v += s * rng.normal();
+            }
+        }
         let pla = scenario.pla_pct.at(t);
-        applied_mil = controller.command_mil(t, &measured, pla);
+        let pla_seen = faults.pla_gain * pla + faults.pla_noise_std_pct * rng.normal();
+        applied_mil = controller.command_mil(t, &measured, pla_seen);
         let now = inputs_at(t, applied_mil);
         samples.push(Sample {
             t_s: t,
             pla_pct: pla,
             flight_load_mil: now.flight_load_mil,
             outputs: engine.outputs(&x, &now),
+            pla_seen_pct: pla_seen,
+            control: controller.record(),
         });
         if k < n {
             let u = applied_mil;
@@ -146,6 +217,56 @@ impl Trajectory {
             t_min_unactuated_clearance_s: t_un,
             max_t5_k: s.iter().map(|x| x.outputs.t5_k).fold(f64::NEG_INFINITY, f64::max),
             max_xn2_rpm: s.iter().map(|x| x.outputs.xn2_rpm).fold(f64::NEG_INFINITY, f64::max),
+        }
+    }
+}
+
+/// The summary of a run with what ran it, as written to `summary.json`.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct RunSummary {
+    #[serde(flatten)]
+    pub summary: Summary,
+    /// `none`, `rlpv` or `jacobian`.
+    pub controller: String,
+    /// Whether the clearance constraint was imposed.
+    pub constrained: bool,
+    /// The PLA fault, if any (`gain:1.05`, `noise:0.06`).
+    pub pla_fault: Option<String>,
+    pub seed: u64,
+    /// QP outcomes over the run.
+    pub qp_optimal_steps: usize,
+    pub qp_other_steps: usize,
+    pub qp_max_iterations: u32,
+    /// Largest slack the QP needed [mil].
+    pub max_slack_mil: f64,
+}
+
+impl RunSummary {
+    /// Summarise a run.
+    pub fn new(
+        traj: &Trajectory,
+        clearance_limit_mil: f64,
+        sample_time_s: f64,
+        controller: &crate::closed_loop::ControllerKind,
+        pla_fault: Option<&str>,
+        seed: u64,
+    ) -> RunSummary {
+        use crate::closed_loop::ControllerKind;
+        let records: Vec<&ControlRecord> = traj.samples.iter().filter_map(|s| s.control.as_ref()).collect();
+        let (name, constrained) = match controller {
+            ControllerKind::None => ("none".to_string(), false),
+            ControllerKind::Mpc { model, constrained } => (format!("{model:?}").to_lowercase(), *constrained),
+        };
+        RunSummary {
+            summary: traj.summary(clearance_limit_mil, sample_time_s),
+            controller: name,
+            constrained,
+            pla_fault: pla_fault.map(str::to_string),
+            seed,
+            qp_optimal_steps: records.iter().filter(|r| r.qp_status == "Optimal").count(),
+            qp_other_steps: records.iter().filter(|r| r.qp_status != "Optimal").count(),
+            qp_max_iterations: records.iter().map(|r| r.qp_iterations).max().unwrap_or(0),
+            max_slack_mil: records.iter().map(|r| r.slack_mil).fold(0.0, f64::max),
         }
     }
 }

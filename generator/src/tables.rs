@@ -144,6 +144,42 @@ pub enum TablesError {
     InterpolatedEstimator { index: usize, spectral_radius: f64 },
 }
 
+/// Weights on the decision moves ΔU. Jacobian LPV: the moves are command
+/// steps, weighted by R. R-LPV: the moves change the command *rate*, and the
+/// command steps Ts·u' are weighted through `add_command_move_cost`; a
+/// vanishing weight (1e-6 R) on the rate changes themselves keeps the maps
+/// well defined.
+pub fn move_weights(kind: ModelKind, m: usize, r: f64) -> DVector<f64> {
+    match kind {
+        ModelKind::Jacobian => DVector::from_element(m, r),
+        ModelKind::Rlpv => DVector::from_element(m, 1e-6 * r),
+    }
+}
+
+/// R-LPV: add the cost of the command steps Σ_{i<p} R (Ts u'_{k+i})² to the
+/// QP maps, with u'_{k+i} = u'_{k−1} + Σ_{j≤min(i,m−1)} Δ_j (the rate is held
+/// beyond the control horizon, so a ramp left running is paid for at every
+/// step). This is eq. 5's control penalty for the rate-based input, and the
+/// same R on the same command steps as the Jacobian controller: both
+/// models are tuned alike. u'_{k−1} is the last entry of the velocity-form state.
+pub fn add_command_move_cost(kind: ModelKind, qp: &mut predict::QpMaps, p: usize, m: usize, ts_s: f64, r: f64) {
+    if kind != ModelKind::Rlpv {
+        return;
+    }
+    let w = 2.0 * r * ts_s * ts_s;
+    let last = qp.grad_z.ncols() - 1;
+    for i in 0..p {
+        let k = i.min(m - 1);
+        // S_i = [1 … 1 (k+1 ones), 0 …]
+        for a in 0..=k {
+            for b in 0..=k {
+                qp.hessian[(a, b)] += w;
+            }
+            qp.grad_z[(a, last)] += w;
+        }
+    }
+}
+
 /// Natural scale of each output (XN2 rpm, WF kg/s, T5 K, CLR, XACT, UACT mil):
 /// the Riccati equation is solved in these units, where every variable is
 /// of order one, and the gain scaled back.
@@ -233,7 +269,7 @@ impl ControllerTables {
         let predicted_outputs = vec![CLR, UACT];
         let q_step = [config.weights.clearance, 0.0];
         let q_diag = DVector::from_iterator(p * 2, (0..p).flat_map(|_| q_step));
-        let r_diag = DVector::from_element(m, config.weights.moves);
+        let r_diag = move_weights(kind, m, config.weights.moves);
         let mut points = Vec::with_capacity(linear.len());
         for (index, lp) in linear.into_iter().enumerate() {
             let pla_pct = lp.pla_pct;
@@ -247,11 +283,12 @@ impl ControllerTables {
                 pla_pct,
                 source,
             })?;
-            let qp = predict::qp_maps(&cond, &q_diag, &r_diag).map_err(|source| TablesError::Predict {
+            let mut qp = predict::qp_maps(&cond, &q_diag, &r_diag).map_err(|source| TablesError::Predict {
                 index,
                 pla_pct,
                 source,
             })?;
+            add_command_move_cost(kind, &mut qp, p, m, ts, config.weights.moves);
             points.push(GridPoint {
                 pla_pct,
                 rho_rpm: discrete.rho_rpm,

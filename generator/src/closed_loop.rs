@@ -1,0 +1,80 @@
+//! Closed-loop runs of a config: the truth engine with the reference MPC
+//! (or open loop), started in equilibrium with the clearance at its set point.
+
+use crate::config::{Config, ModelKind};
+use crate::engine::{EngineInputs, TruthState};
+use crate::reference::ReferenceController;
+use crate::scenarios::Scenario;
+use crate::sim::{self, Faults, Timing, Trajectory};
+use crate::tables::{ControllerTables, TablesError};
+
+/// Which controller closes the loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerKind {
+    /// The actuator holds its initial command.
+    None,
+    /// Reference MPC on a model kind; `constrained = false` is the LQG-like variant.
+    Mpc { model: ModelKind, constrained: bool },
+}
+
+/// Truth equilibrium at the scenario's initial PLA with the actuator
+/// extended so that the clearance sits at the set point.
+pub fn initial_state_at_setpoint(config: &Config, scenario: &Scenario) -> Result<TruthState, crate::trim::TrimError> {
+    let engine = config.truth_engine();
+    let x = sim::initial_state(&engine, scenario, 0.0)?;
+    let y = engine.outputs(
+        &x,
+        &EngineInputs {
+            pla_pct: scenario.pla_pct.at(0.0),
+            uact_mil: 0.0,
+            flight_load_mil: scenario.flight_load_mil.at(0.0),
+        },
+    );
+    let uact = (y.clr_unactuated_mil - config.constraints.clearance_setpoint_mil)
+        .clamp(config.constraints.stroke_min_mil, config.constraints.stroke_max_mil);
+    sim::initial_state(&engine, scenario, uact)
+}
+
+/// Run a scenario with tables already built for the model kind (saves
+/// rebuilding them across a sweep).
+pub fn run_with_tables(
+    config: &Config,
+    tables: Option<&ControllerTables>,
+    constrained: bool,
+    scenario: &Scenario,
+    faults: Faults,
+) -> Result<Trajectory, TablesError> {
+    let engine = config.truth_engine();
+    let timing = Timing { sample_time_s: config.timing.sample_time_s, substeps: config.timing.engine_substeps };
+    let x0 = initial_state_at_setpoint(config, scenario)?;
+    Ok(match tables {
+        None => sim::run_with_faults(
+            &engine,
+            scenario,
+            timing,
+            x0,
+            &mut sim::OpenLoop { uact_mil: x0[crate::engine::ACTUATOR] },
+            faults,
+        ),
+        Some(t) => {
+            let mut c = ReferenceController::new(t.clone(), constrained);
+            sim::run_with_faults(&engine, scenario, timing, x0, &mut c, faults)
+        }
+    })
+}
+
+/// Run a scenario with a controller kind.
+pub fn run(
+    config: &Config,
+    controller: ControllerKind,
+    scenario: &Scenario,
+    faults: Faults,
+) -> Result<Trajectory, TablesError> {
+    match controller {
+        ControllerKind::None => run_with_tables(config, None, true, scenario, faults),
+        ControllerKind::Mpc { model, constrained } => {
+            let t = ControllerTables::build(config, model)?;
+            run_with_tables(config, Some(&t), constrained, scenario, faults)
+        }
+    }
+}

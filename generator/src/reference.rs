@@ -1,0 +1,260 @@
+//! The full reference MPC (f64): at each sample it differentiates PLA,
+//! updates the Kalman estimate on interpolated tables, forms the QP of
+//! `mpc_qp` online — `frozen` (interpolated per-point condensed tables) or
+//! `scheduled` (condensed along the predicted fan speed) — and solves it
+//! with Clarabel. It integrates its rate to the actuator command (R-LPV,
+//! paper Fig. 4) and exposes the QP and its solution of every step.
+
+use crate::config::{ModelKind, PredictionMode};
+use crate::engine::EngineOutputs;
+use crate::estimator::Estimator;
+use crate::lpv;
+use crate::mpc_qp::{self, QpData, QpInputs};
+use crate::predict;
+use crate::sim::{ControlRecord, Controller};
+use crate::tables::{ControllerTables, FrozenTable};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// How a reference step ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum StepStatus {
+    /// Clarabel solved the QP.
+    Optimal,
+    /// Clarabel solved it to reduced accuracy (the solution is used).
+    ReducedAccuracy,
+    /// Clarabel failed; the previous rate (R-LPV) or command (Jacobian) is held.
+    SolverFailed,
+    /// A measurement was not finite; the command is held and the estimator coasts.
+    BadMeasurement,
+}
+
+/// Everything about one step, for validation and dumps.
+#[derive(Clone, Debug, Serialize)]
+pub struct StepData {
+    pub qp: QpData,
+    /// QP solution [ΔU; ε].
+    #[serde(serialize_with = "crate::tables::ser_vector")]
+    pub solution: DVector<f64>,
+    pub status: StepStatus,
+    pub iterations: u32,
+    /// Active constraint rows (multiplier > 1e-7 · scale).
+    pub active_set: Vec<usize>,
+    /// Predicted clearance over the horizon with the optimal moves [mil].
+    pub predicted_clr_mil: Vec<f64>,
+    /// Estimated outputs ŷ_k|k.
+    #[serde(serialize_with = "crate::tables::ser_vector")]
+    pub estimate: DVector<f64>,
+    /// Command applied from this sample [mil].
+    pub command_mil: f64,
+}
+
+/// The reference controller.
+pub struct ReferenceController {
+    tables: ControllerTables,
+    clearance_constraint: bool,
+    estimator: Option<Estimator>,
+    /// Command applied over the last sample u_{k−1} [mil].
+    command_mil: f64,
+    /// Rate applied over the last sample u'_{k−1} [mil/s] (R-LPV).
+    rate_mil_s: f64,
+    setpoint_mil: f64,
+    /// The last step's data.
+    pub last: Option<StepData>,
+}
+
+/// Interpolate the frozen tables at a fan speed.
+pub fn interpolate_frozen(t: &ControllerTables, rho_rpm: f64) -> FrozenTable {
+    let s = t.grid().locate(rho_rpm);
+    let (a, b) = (&t.points[s.index].frozen, &t.points[(s.index + 1).min(t.points.len() - 1)].frozen);
+    let w = s.weight;
+    let m = |x: &DMatrix<f64>, y: &DMatrix<f64>| x * (1.0 - w) + y * w;
+    let v = |x: &DVector<f64>, y: &DVector<f64>| x * (1.0 - w) + y * w;
+    FrozenTable {
+        psi: m(&a.psi, &b.psi),
+        theta: m(&a.theta, &b.theta),
+        phi: m(&a.phi, &b.phi),
+        k: v(&a.k, &b.k),
+        hessian: m(&a.hessian, &b.hessian),
+        grad_z: m(&a.grad_z, &b.grad_z),
+        grad_s: m(&a.grad_s, &b.grad_s),
+        grad_k: v(&a.grad_k, &b.grad_k),
+        grad_ref: m(&a.grad_ref, &b.grad_ref),
+    }
+}
+
+/// Condense online along the predicted fan speed (the `scheduled` mode).
+pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>, s: f64) -> FrozenTable {
+    let stages = lpv::scheduled_stages(&t.grid(), &t.discrete_models(), rho_rpm, z, s, t.p, &t.predicted_outputs);
+    let c = predict::condense(&stages, t.m).expect("stage dimensions come from validated tables");
+    let q = DVector::from_iterator(2 * t.p, (0..t.p).flat_map(|_| t.q_predicted.iter().copied()));
+    let r = crate::tables::move_weights(t.model_kind, t.m, t.r_move);
+    let mut qp = predict::qp_maps(&c, &q, &r).expect("weights come from a validated config");
+    crate::tables::add_command_move_cost(t.model_kind, &mut qp, t.p, t.m, t.sample_time_s, t.r_move);
+    FrozenTable {
+        psi: c.psi,
+        theta: c.theta,
+        phi: c.phi,
+        k: c.k,
+        hessian: qp.hessian,
+        grad_z: qp.grad_z,
+        grad_s: qp.grad_s,
+        grad_k: qp.grad_k,
+        grad_ref: qp.grad_ref,
+    }
+}
+
+/// Solve a QP with Clarabel: (solution, status, iterations, multipliers).
+pub fn solve_clarabel(qp: &QpData) -> (DVector<f64>, SolverStatus, u32, DVector<f64>) {
+    let nv = qp.hessian.nrows();
+    let nc = qp.g.nrows();
+    let upper: Vec<Vec<f64>> =
+        (0..nv).map(|i| (0..nv).map(|j| if j >= i { qp.hessian[(i, j)] } else { 0.0 }).collect()).collect();
+    let g_rows: Vec<Vec<f64>> = (0..nc).map(|i| qp.g.row(i).iter().copied().collect()).collect();
+    let p = CscMatrix::from(&upper);
+    let a = CscMatrix::from(&g_rows);
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .max_iter(200)
+        .build()
+        .expect("static settings are valid");
+    let cones = [SupportedConeT::NonnegativeConeT(nc)];
+    match DefaultSolver::new(&p, qp.gradient.as_slice(), &a, qp.w.as_slice(), &cones, settings) {
+        Ok(mut solver) => {
+            solver.solve();
+            let s = &solver.solution;
+            (DVector::from_column_slice(&s.x), s.status, s.iterations, DVector::from_column_slice(&s.z))
+        }
+        Err(_) => (DVector::zeros(nv), SolverStatus::NumericalError, 0, DVector::zeros(nc)),
+    }
+}
+
+fn measured_vector(y: &EngineOutputs) -> DVector<f64> {
+    DVector::from_row_slice(&[y.xn2_rpm, y.wf_kg_s, y.t5_k, y.clr_mil, y.xact_mil, y.uact_mil])
+}
+
+impl ReferenceController {
+    /// A controller on `tables`; `clearance_constraint = false` is the
+    /// unconstrained (LQG-like) variant. It initialises at the first sample.
+    pub fn new(tables: ControllerTables, clearance_constraint: bool) -> ReferenceController {
+        let setpoint_mil = tables.clearance_setpoint_mil;
+        ReferenceController {
+            tables,
+            clearance_constraint,
+            estimator: None,
+            command_mil: 0.0,
+            rate_mil_s: 0.0,
+            setpoint_mil,
+            last: None,
+        }
+    }
+
+    /// The tables the controller runs on.
+    pub fn tables(&self) -> &ControllerTables {
+        &self.tables
+    }
+
+    /// Change the clearance set point [mil] (≥ the limit is the caller's business).
+    pub fn set_setpoint(&mut self, setpoint_mil: f64) {
+        self.setpoint_mil = setpoint_mil;
+    }
+
+    /// One sample: measured outputs and PLA in, command [mil] out.
+    pub fn step(&mut self, measured: &EngineOutputs, pla_pct: f64) -> f64 {
+        let y = measured_vector(measured);
+        if y.iter().any(|v| !v.is_finite()) || !pla_pct.is_finite() {
+            self.last = None;
+            return self.command_mil;
+        }
+        let t = &self.tables;
+        if self.estimator.is_none() {
+            // start at rest on the first sample, holding the command found there
+            self.command_mil = measured.uact_mil;
+            self.estimator = Some(Estimator::new(t, &y, measured.uact_mil, pla_pct));
+        }
+        let Some(est) = self.estimator.as_mut() else { return self.command_mil };
+        let update = est.update(t, &y, pla_pct);
+        let last_input = match t.model_kind {
+            ModelKind::Rlpv => self.rate_mil_s,
+            ModelKind::Jacobian => self.command_mil,
+        };
+        let mut z = DVector::zeros(t.nz + 1);
+        z.rows_mut(0, t.nz).copy_from(&update.posterior);
+        z[t.nz] = last_input;
+        let s = update.disturbance_input;
+        let rho = y[crate::engine::modelled::XN2];
+        let prediction = match t.prediction {
+            PredictionMode::Frozen => interpolate_frozen(t, rho),
+            PredictionMode::Scheduled => scheduled_prediction(t, rho, &z, s),
+        };
+        let qp = mpc_qp::assemble(
+            t,
+            &QpInputs {
+                prediction: &prediction,
+                z: &z,
+                s,
+                setpoint_mil: self.setpoint_mil,
+                clearance_constraint: self.clearance_constraint,
+            },
+        );
+        let (x, solver_status, iterations, duals) = solve_clarabel(&qp);
+        let status = match solver_status {
+            SolverStatus::Solved => StepStatus::Optimal,
+            SolverStatus::AlmostSolved => StepStatus::ReducedAccuracy,
+            _ => StepStatus::SolverFailed,
+        };
+        let first_move = if status == StepStatus::SolverFailed { 0.0 } else { x[0] };
+        // integrate the rate (R-LPV, Fig. 4) or step the command (Jacobian); the
+        // actuator saturates at the stroke, and the estimator is told what was applied
+        let (lo, hi) = (t.stroke_min_mil, t.stroke_max_mil);
+        let (command, input) = match t.model_kind {
+            ModelKind::Rlpv => {
+                let rate = self.rate_mil_s + first_move;
+                let command = (self.command_mil + t.sample_time_s * rate).clamp(lo, hi);
+                (command, (command - self.command_mil) / t.sample_time_s)
+            }
+            ModelKind::Jacobian => {
+                let command = (self.command_mil + first_move).clamp(lo, hi);
+                (command, command)
+            }
+        };
+        let moves = x.rows(0, t.m).into_owned();
+        let y_pred = mpc_qp::free_response(&prediction, &z, s) + &prediction.theta * &moves;
+        let scale = duals.amax().max(1.0);
+        self.last = Some(StepData {
+            active_set: duals.iter().enumerate().filter(|(_, d)| **d > 1e-7 * scale).map(|(i, _)| i).collect(),
+            predicted_clr_mil: (0..t.p).map(|i| y_pred[2 * i]).collect(),
+            estimate: update.outputs.clone(),
+            qp,
+            solution: x,
+            status,
+            iterations,
+            command_mil: command,
+        });
+        est.advance(&update, input, pla_pct);
+        self.rate_mil_s = if t.model_kind == ModelKind::Rlpv { input } else { 0.0 };
+        self.command_mil = command;
+        command
+    }
+}
+
+impl Controller for ReferenceController {
+    fn command_mil(&mut self, _t_s: f64, measured: &EngineOutputs, pla_pct: f64) -> f64 {
+        self.step(measured, pla_pct)
+    }
+
+    fn record(&self) -> Option<ControlRecord> {
+        self.last.as_ref().map(|d| ControlRecord {
+            clr_estimate_mil: d.estimate[crate::engine::modelled::CLR],
+            qp_status: format!("{:?}", d.status),
+            qp_iterations: d.iterations,
+            slack_mil: d.solution[self.tables.m],
+            predicted_clr_mil: d.predicted_clr_mil.clone(),
+        })
+    }
+}

@@ -1,0 +1,287 @@
+//! `mpcgen report`: the paper's whole closed-loop study on a set of configs.
+//!
+//! - Table 3 analogue: minimum clearance relative to the limit for the
+//!   constrained and unconstrained R-LPV MPC, per config and flight event.
+//! - Fig. 7 comparison: Jacobian vs R-LPV MPC on `snap-accel` for configs
+//!   with the paper's transient horizons (p = 20, m = 2).
+//! - Fig. 10: PLA faults (sensitivity ±5 %, white noise) on thrust reverse
+//!   for hydraulic configs.
+//! - Set-point benefit: how much tighter the constrained MPC's set point can
+//!   be than the unconstrained one's, in mil, % TSFC and K EGT by the
+//!   paper's rule of thumb (2 mil ≈ 0.2 % TSFC ≈ 2 K EGT).
+//!
+//! Every run is independent and seeded, so the sweep runs in parallel and
+//! gives the same numbers whatever the thread count.
+
+use crate::closed_loop;
+use crate::config::{Config, ModelKind};
+use crate::scenarios;
+use crate::sim::{Faults, Trajectory};
+use crate::tables::{ControllerTables, TablesError};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The paper's flight events (Table 3).
+pub const EVENTS: [&str; 3] = ["takeoff", "thrust-reverse", "aircraft-stall"];
+
+/// Paper Table 3 (min clearance relative to the limit, mil): unconstrained,
+/// constrained, for the four actuator/engine cases in the paper's order.
+pub const PAPER_TABLE_3: [(&str, [(f64, f64); 3]); 4] = [
+    ("thermal τ = 1.6 s, nominal", [(-0.28, -0.01), (-1.93, -0.01), (-1.00, -0.04)]),
+    ("thermal τ = 5.3 s, nominal", [(-5.01, -4.69), (-10.5, -9.80), (-8.71, -8.02)]),
+    ("hydraulic, nominal", [(-0.80, -0.18), (-2.29, -0.50), (-3.26, -0.71)]),
+    ("hydraulic, off-nominal", [(-0.60, -0.13), (-2.15, -0.50), (-3.26, -0.70)]),
+];
+
+/// One closed-loop run of the study.
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub case: String,
+    pub config: Config,
+    pub model: ModelKind,
+    pub constrained: bool,
+    pub scenario: String,
+    pub fault: Option<String>,
+}
+
+/// Its result.
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    pub case: String,
+    pub model: ModelKind,
+    pub constrained: bool,
+    pub scenario: String,
+    pub fault: Option<String>,
+    /// Minimum clearance minus the limit [mil] (negative = below the limit).
+    pub min_clearance_rel_mil: f64,
+    pub t_min_s: f64,
+    pub qp_non_optimal_steps: usize,
+    #[serde(skip)]
+    pub trajectory: Trajectory,
+}
+
+/// The study's results.
+#[derive(Clone, Debug, Serialize)]
+pub struct Study {
+    pub outcomes: Vec<Outcome>,
+    /// Wall time of the sweep [s] (informational; not used in any check).
+    pub wall_time_s: f64,
+    pub threads: usize,
+}
+
+/// The jobs for a set of (case name, config).
+pub fn jobs(cases: &[(String, Config)]) -> Vec<Job> {
+    let mut v = vec![];
+    for (case, cfg) in cases {
+        let job = |model, constrained, scenario: &str, fault: Option<&str>| Job {
+            case: case.clone(),
+            config: cfg.clone(),
+            model,
+            constrained,
+            scenario: scenario.into(),
+            fault: fault.map(str::to_string),
+        };
+        if cfg.horizon.p == 20 && cfg.horizon.m == 2 {
+            for model in [ModelKind::Jacobian, ModelKind::Rlpv] {
+                for constrained in [true, false] {
+                    v.push(job(model, constrained, "snap-accel", None));
+                }
+            }
+        } else {
+            for event in EVENTS {
+                for constrained in [false, true] {
+                    v.push(job(cfg.model.kind, constrained, event, None));
+                }
+            }
+            if cfg.actuator.kind == crate::config::ActuatorChoice::Hydraulic
+                && cfg.engine.condition == crate::config::Condition::Nominal
+            {
+                for fault in ["gain:1.05", "gain:0.95", "noise:0.06"] {
+                    v.push(job(cfg.model.kind, true, "thrust-reverse", Some(fault)));
+                }
+            }
+        }
+    }
+    v
+}
+
+fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, TablesError> {
+    let mut scenario = scenarios::built_in(&job.scenario).expect("study scenarios are built in");
+    if job.scenario == "snap-accel" {
+        scenario.duration_s = 15.0;
+    }
+    let (pla_gain, pla_noise_std_pct) = match &job.fault {
+        Some(f) => crate::cli::parse_pla_fault(f).expect("study faults are well formed"),
+        None => (1.0, 0.0),
+    };
+    let faults = Faults { pla_gain, pla_noise_std_pct, sensor_noise_std: None, seed: 1 };
+    let traj = closed_loop::run_with_tables(&job.config, Some(tables), job.constrained, &scenario, faults)?;
+    let limit = job.config.constraints.clearance_limit_mil;
+    let s = traj.summary(limit, job.config.timing.sample_time_s);
+    Ok(Outcome {
+        case: job.case.clone(),
+        model: job.model,
+        constrained: job.constrained,
+        scenario: job.scenario.clone(),
+        fault: job.fault.clone(),
+        min_clearance_rel_mil: s.min_clearance_mil - limit,
+        t_min_s: s.t_min_clearance_s,
+        qp_non_optimal_steps: traj
+            .samples
+            .iter()
+            .filter(|x| x.control.as_ref().is_some_and(|c| c.qp_status != "Optimal"))
+            .count(),
+        trajectory: traj,
+    })
+}
+
+/// Run the study on `threads` worker threads; `progress` is called after each run.
+pub fn run(
+    cases: &[(String, Config)],
+    threads: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Study, TablesError> {
+    let start = std::time::Instant::now();
+    // tables once per (case, model kind)
+    let mut tables = vec![];
+    for (case, cfg) in cases {
+        for model in [ModelKind::Rlpv, ModelKind::Jacobian] {
+            tables.push(((case.clone(), model), ControllerTables::build(cfg, model)?));
+        }
+    }
+    let jobs = jobs(cases);
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<Outcome, TablesError>>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = jobs.get(i) else { break };
+                    let t = &tables
+                        .iter()
+                        .find(|((c, m), _)| *c == job.case && *m == job.model)
+                        .expect("tables built for every case")
+                        .1;
+                    let r = run_job(job, t);
+                    results.lock().expect("no worker panics while holding the lock")[i] = Some(r);
+                    progress(done.fetch_add(1, Ordering::SeqCst) + 1, jobs.len());
+                }
+            });
+        }
+    });
+    let outcomes = results
+        .into_inner()
+        .expect("workers finished")
+        .into_iter()
+        .map(|r| r.expect("every job ran"))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Study { outcomes, wall_time_s: start.elapsed().as_secs_f64(), threads })
+}
+
+impl Study {
+    /// The outcome of a run, if the study has it.
+    pub fn find(
+        &self,
+        case: &str,
+        model: ModelKind,
+        constrained: bool,
+        scenario: &str,
+        fault: Option<&str>,
+    ) -> Option<&Outcome> {
+        self.outcomes.iter().find(|o| {
+            o.case == case
+                && o.model == model
+                && o.constrained == constrained
+                && o.scenario == scenario
+                && o.fault.as_deref() == fault
+        })
+    }
+
+    /// The Markdown report.
+    pub fn markdown(&self, cases: &[(String, Config)]) -> String {
+        let mut md = String::from("# mpcgen closed-loop study (DeCastro 2007 reproduction)\n\n");
+        let _ = writeln!(
+            md,
+            "Generated by `mpcgen report` ({} runs on {} threads, {:.1} s wall time). Clearances are the minimum over each run **relative to the limit** in mil (negative = below the rub limit), as in the paper's Table 3. The controller is the reference MPC (Clarabel) on each config's model; the unconstrained variant is the same MPC without the clearance constraint.\n",
+            self.outcomes.len(),
+            self.threads,
+            self.wall_time_s
+        );
+        // Fig. 7
+        let transient: Vec<&String> =
+            cases.iter().filter(|(_, c)| c.horizon.p == 20 && c.horizon.m == 2).map(|(n, _)| n).collect();
+        if !transient.is_empty() {
+            md.push_str("## Fig. 7: Jacobian vs R-LPV MPC on snap-accel (p = 20, m = 2)\n\n| case | model | constrained | unconstrained |\n|---|---|---|---|\n");
+            for case in &transient {
+                for (model, name) in [(ModelKind::Jacobian, "Jacobian LPV"), (ModelKind::Rlpv, "R-LPV")] {
+                    let c =
+                        self.find(case, model, true, "snap-accel", None).map_or(f64::NAN, |o| o.min_clearance_rel_mil);
+                    let u =
+                        self.find(case, model, false, "snap-accel", None).map_or(f64::NAN, |o| o.min_clearance_rel_mil);
+                    let _ = writeln!(md, "| {case} | {name} | {c:+.3} | {u:+.3} |");
+                }
+            }
+            md.push_str(
+                "\nPaper: the Jacobian MPC violates the limit by about 1 mil at 1.3 s, the R-LPV MPC does not.\n\n",
+            );
+        }
+        // Table 3
+        md.push_str("## Table 3 analogue: constrained vs unconstrained R-LPV MPC\n\n| case | event | unconstrained | constrained | delta | paper (unc. / con.) |\n|---|---|---|---|---|---|\n");
+        let mut benefits = vec![];
+        for (case, cfg) in cases.iter().filter(|(_, c)| !(c.horizon.p == 20 && c.horizon.m == 2)) {
+            let paper = paper_row(cfg);
+            let (mut worst_u, mut worst_c) = (f64::INFINITY, f64::INFINITY);
+            for (k, event) in EVENTS.iter().enumerate() {
+                let u =
+                    self.find(case, cfg.model.kind, false, event, None).map_or(f64::NAN, |o| o.min_clearance_rel_mil);
+                let c =
+                    self.find(case, cfg.model.kind, true, event, None).map_or(f64::NAN, |o| o.min_clearance_rel_mil);
+                worst_u = worst_u.min(u);
+                worst_c = worst_c.min(c);
+                let paper_txt = paper.map_or("—".to_string(), |p| format!("{:+.2} / {:+.2}", p[k].0, p[k].1));
+                let _ = writeln!(md, "| {case} | {event} | {u:+.3} | {c:+.3} | {:.3} | {paper_txt} |", c - u);
+            }
+            benefits.push((case.clone(), worst_u, worst_c));
+        }
+        md.push_str("\n## Set-point benefit\n\nWorst case over the three events: the unconstrained controller's set point must rise by its worst violation to stay rub-free; the constrained one's by its own. The difference is what the constraint buys (paper's rule of thumb: 1 mil ≈ 0.1 % TSFC ≈ 1 K EGT).\n\n| case | worst unconstrained | worst constrained | tighter set point [mil] | TSFC [%] | EGT [K] |\n|---|---|---|---|---|---|\n");
+        for (case, u, c) in &benefits {
+            let gain = (-u).max(0.0) - (-c).max(0.0);
+            let _ = writeln!(md, "| {case} | {u:+.3} | {c:+.3} | {gain:.2} | {:.2} | {:.1} |", 0.1 * gain, gain);
+        }
+        md.push_str("\nPaper: 2 mil tighter with the fast thermal actuator, worth 0.2 % TSFC and 2 K EGT.\n");
+        // Fig. 10
+        let faults: Vec<&Outcome> = self.outcomes.iter().filter(|o| o.fault.is_some()).collect();
+        if !faults.is_empty() {
+            md.push_str("\n## Fig. 10: thrust reverse with a corrupted PLA (constrained R-LPV)\n\n| case | fault | min clearance rel. limit | non-optimal QP steps |\n|---|---|---|---|\n");
+            for o in faults {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:+.3} | {} |",
+                    o.case,
+                    o.fault.as_deref().unwrap_or(""),
+                    o.min_clearance_rel_mil,
+                    o.qp_non_optimal_steps
+                );
+            }
+            md.push_str("\n`noise:0.06`: white noise of variance 6 % of full scale (σ = 2.45 % PLA) on the PLA the controller differentiates.\n");
+        }
+        md
+    }
+}
+
+/// The paper's Table 3 row for a config, if it is one of the paper's cases.
+pub fn paper_row(cfg: &Config) -> Option<[(f64, f64); 3]> {
+    use crate::config::{ActuatorChoice, Condition};
+    let idx = match (cfg.actuator.kind, cfg.actuator.tau_s, cfg.engine.condition) {
+        (ActuatorChoice::Thermal, Some(t), Condition::Nominal) if (t - 1.6).abs() < 1e-9 => 0,
+        (ActuatorChoice::Thermal, Some(t), Condition::Nominal) if (t - 5.3).abs() < 1e-9 => 1,
+        (ActuatorChoice::Hydraulic, _, Condition::Nominal) => 2,
+        (ActuatorChoice::Hydraulic, _, Condition::Degraded) => 3,
+        _ => return None,
+    };
+    Some(PAPER_TABLE_3[idx].1)
+}
