@@ -81,6 +81,17 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Generate the Rust and C controllers (and manifest.json) for a config.
+    Build {
+        /// Controller design (config.toml); without one, the built-in default (the paper's transient hydraulic case).
+        config: Option<PathBuf>,
+        /// Output directory (default: the config's codegen.out_dir, relative to the config file).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Write nothing; exit 1 and name the files on disk that differ from what would be generated.
+        #[arg(long)]
+        check: bool,
+    },
     /// Write the built-in default config (the paper's transient hydraulic case) to a file.
     Init {
         /// File to create (refuses to overwrite).
@@ -315,6 +326,50 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>) -> Result
     Ok(())
 }
 
+fn build(config: Option<&Path>, out: Option<&Path>, check: bool) -> Result<(), Failure> {
+    let (cfg, base) = match config {
+        Some(p) => (load_config(p)?, p.parent().map(Path::to_path_buf).unwrap_or_default()),
+        None => (Config::default(), PathBuf::new()),
+    };
+    let dir = match out {
+        Some(o) => o.to_path_buf(),
+        None => base.join(&cfg.codegen.out_dir),
+    };
+    let name = config.map_or("the built-in default".to_string(), |p| p.display().to_string());
+    let tables = crate::tables::ControllerTables::build(&cfg, cfg.model.kind)
+        .map_err(|e| failed(format!("error: {name}: {e}")))?;
+    let emitted = crate::codegen::emit(&cfg, &tables).map_err(|e| failed(format!("error: {name}: rendering: {e}")))?;
+    let files = crate::output::files_with_manifest(&cfg, &tables, &emitted);
+    if check {
+        let stale = crate::output::stale(&dir, &files);
+        if stale.is_empty() {
+            println!("{}: up to date ({} files)", dir.display(), files.len());
+            return Ok(());
+        }
+        for s in &stale {
+            eprintln!("stale: {s}");
+        }
+        return Err(Failure {
+            code: 1,
+            message: format!(
+                "error: {} differs from what mpcgen would generate; run mpcgen build {}",
+                dir.display(),
+                config.map_or(String::new(), |p| p.display().to_string())
+            ),
+        });
+    }
+    crate::output::write_all(&dir, &files).map_err(|e| failed(format!("error: {e}")))?;
+    println!(
+        "{}: wrote {} to {} (tables {} bytes, state ~{} bytes)",
+        name,
+        files.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", "),
+        dir.display(),
+        emitted.footprint.table_bytes,
+        emitted.footprint.state_bytes_estimate
+    );
+    Ok(())
+}
+
 fn init(file: &Path) -> Result<(), Failure> {
     if file.exists() {
         return Err(bad_input(format!("error: {} exists; not overwriting it", file.display())));
@@ -360,6 +415,7 @@ where
         }
         Command::Models { config, out } => models(config, out),
         Command::Report { configs, out, threads } => report_cmd(configs, out, *threads),
+        Command::Build { config, out, check } => build(config.as_deref(), out.as_deref(), *check),
         Command::Init { file } => init(file),
     };
     match result {

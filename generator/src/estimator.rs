@@ -49,22 +49,21 @@ impl Estimator {
         match tables.model_kind {
             ModelKind::Rlpv => z.rows_mut(n, tables.ny).copy_from(y),
             ModelKind::Jacobian => {
-                // at rest for the held command and PLA: x = x0 − A⁻¹(B1 δu + B2 δv),
-                // all interpolated at the measured fan speed; d takes up the rest
+                // at rest for the held command and PLA: x = x0 + S_u (u − u0) + S_v (v − v0),
+                // every map interpolated at the measured fan speed; d takes up the rest
                 let grid = tables.grid();
                 let rho = y[XN2];
-                let pick = |f: &dyn Fn(&crate::tables::GridPoint) -> DMatrix<f64>| {
-                    grid.interp_matrix(&tables.points.iter().map(f).collect::<Vec<_>>(), rho)
+                let vec_of = |f: &dyn Fn(&crate::tables::GridPoint) -> DVector<f64>| {
+                    grid.interp_vector(&tables.points.iter().map(f).collect::<Vec<_>>(), rho)
                 };
-                let x0 = pick(&|p| DMatrix::from_column_slice(n, 1, p.linear.x0.as_slice()));
-                let a = pick(&|p| p.linear.a.clone());
-                let b1 = pick(&|p| p.linear.b1.clone());
-                let b2 = pick(&|p| p.linear.b2.clone());
-                let u0 = grid.interp_scalar(&tables.points.iter().map(|p| p.linear.u0).collect::<Vec<_>>(), rho);
-                let v0 = grid.interp_scalar(&tables.points.iter().map(|p| p.pla_pct).collect::<Vec<_>>(), rho);
-                let forcing = b1 * (uact_mil - u0) + b2 * (pla_pct - v0);
-                let dx = a.lu().solve(&(-forcing)).unwrap_or_else(|| DMatrix::zeros(n, 1));
-                z.rows_mut(0, n).copy_from(&(x0 + dx).column(0));
+                let scalar_of = |f: &dyn Fn(&crate::tables::GridPoint) -> f64| {
+                    grid.interp_scalar(&tables.points.iter().map(f).collect::<Vec<_>>(), rho)
+                };
+                let x0 = vec_of(&|p| p.linear.x0.clone());
+                let su = vec_of(&|p| p.rest_per_uact.clone());
+                let sv = vec_of(&|p| p.rest_per_pla.clone());
+                let (u0, v0) = (scalar_of(&|p| p.linear.u0), scalar_of(&|p| p.pla_pct));
+                z.rows_mut(0, n).copy_from(&(x0 + su * (uact_mil - u0) + sv * (pla_pct - v0)));
                 let m = DiscreteModel::interpolate(&grid, &tables.discrete_models(), y[XN2]);
                 let bias = y - m.output(&z, uact_mil, pla_pct);
                 z.rows_mut(n, tables.ny).copy_from(&bias);

@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod closed_loop;
+pub mod codegen;
 pub mod config;
 pub mod discretize;
 pub mod engine;
@@ -17,6 +18,7 @@ pub mod linearize;
 pub mod lpv;
 pub mod model_report;
 pub mod mpc_qp;
+pub mod output;
 pub mod predict;
 pub mod reference;
 pub mod report;

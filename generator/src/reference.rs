@@ -117,9 +117,10 @@ pub fn solve_clarabel(qp: &QpData) -> (DVector<f64>, SolverStatus, u32, DVector<
     let a = CscMatrix::from(&g_rows);
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
+        .tol_ktratio(1e-10)
         .max_iter(200)
         .build()
         .expect("static settings are valid");
@@ -166,6 +167,14 @@ impl ReferenceController {
 
     /// One sample: measured outputs and PLA in, command [mil] out.
     pub fn step(&mut self, measured: &EngineOutputs, pla_pct: f64) -> f64 {
+        self.step_applying(measured, pla_pct, None)
+    }
+
+    /// One sample in which, if `applied_mil` is given, that command is
+    /// applied instead of the controller's own (clamped to the stroke), and
+    /// the estimator is told so. Used to keep the reference's state in step
+    /// with another implementation while comparing their QPs.
+    pub fn step_applying(&mut self, measured: &EngineOutputs, pla_pct: f64, applied_mil: Option<f64>) -> f64 {
         let y = measured_vector(measured);
         if y.iter().any(|v| !v.is_finite()) || !pla_pct.is_finite() {
             self.last = None;
@@ -215,11 +224,12 @@ impl ReferenceController {
         let (command, input) = match t.model_kind {
             ModelKind::Rlpv => {
                 let rate = self.rate_mil_s + first_move;
-                let command = (self.command_mil + t.sample_time_s * rate).clamp(lo, hi);
+                let own = self.command_mil + t.sample_time_s * rate;
+                let command = applied_mil.unwrap_or(own).clamp(lo, hi);
                 (command, (command - self.command_mil) / t.sample_time_s)
             }
             ModelKind::Jacobian => {
-                let command = (self.command_mil + first_move).clamp(lo, hi);
+                let command = applied_mil.unwrap_or(self.command_mil + first_move).clamp(lo, hi);
                 (command, command)
             }
         };

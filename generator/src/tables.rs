@@ -79,6 +79,12 @@ pub struct GridPoint {
     /// Discrete model in the uniform form (see `lpv`).
     pub discrete: DiscreteModel,
     pub kalman: KalmanTable,
+    /// Rest-state sensitivities of the linear model, −A⁻¹B1 and −A⁻¹B2: the
+    /// Jacobian estimator starts at x0 + S_u (u − u0) + S_v (v − v0).
+    #[serde(serialize_with = "ser_vector")]
+    pub rest_per_uact: DVector<f64>,
+    #[serde(serialize_with = "ser_vector")]
+    pub rest_per_pla: DVector<f64>,
     /// Present in every mode: the frozen tables are also the reference for
     /// the scheduled mode's first stage.
     pub frozen: FrozenTable,
@@ -140,6 +146,10 @@ pub enum TablesError {
     Riccati { index: usize, pla_pct: f64, source: RiccatiError },
     #[error("grid point {index} (PLA {pla_pct} %): condensed prediction failed: {source}")]
     Predict { index: usize, pla_pct: f64, source: PredictError },
+    #[error(
+        "grid point {index} (PLA {pla_pct} %): the linear model is singular (A has an eigenvalue at 0), so it has no rest state"
+    )]
+    SingularModel { index: usize, pla_pct: f64 },
     #[error("the interpolated estimator between grid points {index} and {} is unstable (spectral radius {spectral_radius})", index + 1)]
     InterpolatedEstimator { index: usize, spectral_radius: f64 },
 }
@@ -289,9 +299,17 @@ impl ControllerTables {
                 source,
             })?;
             add_command_move_cost(kind, &mut qp, p, m, ts, config.weights.moves);
+            let lu = lp.a.clone().lu();
+            let rest = |b: &DMatrix<f64>| lu.solve(&(-b)).map(|m| m.column(0).into_owned());
+            let (rest_per_uact, rest_per_pla) = match (rest(&lp.b1), rest(&lp.b2)) {
+                (Some(su), Some(sv)) => (su, sv),
+                _ => return Err(TablesError::SingularModel { index, pla_pct }),
+            };
             points.push(GridPoint {
                 pla_pct,
                 rho_rpm: discrete.rho_rpm,
+                rest_per_uact,
+                rest_per_pla,
                 linear: lp,
                 kalman: KalmanTable {
                     gain: gain.m,

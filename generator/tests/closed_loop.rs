@@ -21,28 +21,36 @@ fn min_rel(cfg: &Config, kind: ControllerKind, scenario: &str, faults: Faults) -
         s.duration_s = 15.0;
     }
     let t = closed_loop::run(cfg, kind, &s, faults).unwrap();
-    t.summary(cfg.constraints.clearance_limit_mil, cfg.timing.sample_time_s).min_clearance_mil - cfg.constraints.clearance_limit_mil
+    t.summary(cfg.constraints.clearance_limit_mil, cfg.timing.sample_time_s).min_clearance_mil
+        - cfg.constraints.clearance_limit_mil
 }
 
 #[test]
 fn snap_accel_jacobian_mpc_goes_below_the_limit_and_rlpv_mpc_does_not() {
     // paper Fig. 7: hydraulic actuator, p = 20, m = 2
     let cfg = config("transient-hydraulic");
-    let run = |model, constrained| min_rel(&cfg, ControllerKind::Mpc { model, constrained }, "snap-accel", Faults::NONE);
+    let run =
+        |model, constrained| min_rel(&cfg, ControllerKind::Mpc { model, constrained }, "snap-accel", Faults::NONE);
     let (jc, rc) = (run(ModelKind::Jacobian, true), run(ModelKind::Rlpv, true));
     let (ju, ru) = (run(ModelKind::Jacobian, false), run(ModelKind::Rlpv, false));
-    eprintln!("snap-accel min clearance rel. limit: Jacobian {jc:+.3} (unconstrained {ju:+.3}), R-LPV {rc:+.3} (unconstrained {ru:+.3})");
+    eprintln!(
+        "snap-accel min clearance rel. limit: Jacobian {jc:+.3} (unconstrained {ju:+.3}), R-LPV {rc:+.3} (unconstrained {ru:+.3})"
+    );
     assert!(rc > -0.05, "R-LPV MPC holds the limit: {rc}");
     assert!(jc < -0.1, "Jacobian MPC goes below it: {jc}");
-    assert!(ju < -0.5 && ru > 0.5 * ju, "without the constraint the gap is the paper's ~1 mil: Jacobian {ju}, R-LPV {ru}");
+    assert!(
+        ju < -0.5 && ru > 0.5 * ju,
+        "without the constraint the gap is the paper's ~1 mil: Jacobian {ju}, R-LPV {ru}"
+    );
 }
 
 #[test]
 fn table_3_shape_constrained_beats_unconstrained_and_the_slow_actuator_loses_authority() {
-    let cases: Vec<(String, Config)> = ["flight-thermal-fast", "flight-hydraulic", "flight-hydraulic-degraded", "flight-thermal-slow"]
-        .iter()
-        .map(|n| (n.to_string(), config(n)))
-        .collect();
+    let cases: Vec<(String, Config)> =
+        ["flight-thermal-fast", "flight-hydraulic", "flight-hydraulic-degraded", "flight-thermal-slow"]
+            .iter()
+            .map(|n| (n.to_string(), config(n)))
+            .collect();
     // only the Table 3 runs (no faults) of the study
     let st = study::run(&cases, 2, &|_, _| {}).unwrap();
     for (case, cfg) in &cases {
@@ -83,7 +91,12 @@ fn a_corrupted_pla_does_not_degrade_the_constrained_controller() {
 fn the_same_seed_gives_the_same_run_and_threads_do_not_change_the_study() {
     let cfg = config("flight-thermal-fast");
     let kind = ControllerKind::Mpc { model: ModelKind::Rlpv, constrained: true };
-    let f = Faults { pla_gain: 1.0, pla_noise_std_pct: 2.0, sensor_noise_std: Some([1.0, 1e-3, 0.5, 0.05, 0.05]), seed: 11 };
+    let f = Faults {
+        pla_gain: 1.0,
+        pla_noise_std_pct: 2.0,
+        sensor_noise_std: Some([1.0, 1e-3, 0.5, 0.05, 0.05]),
+        seed: 11,
+    };
     let s = scenarios::built_in("aircraft-stall").unwrap();
     let a = closed_loop::run(&cfg, kind, &s, f).unwrap();
     let b = closed_loop::run(&cfg, kind, &s, f).unwrap();
@@ -125,7 +138,10 @@ fn reference_qp_solutions_are_feasible_and_locally_optimal_in_both_modes() {
                     let mut y = x.clone();
                     y[k] += step;
                     if qp.max_violation(&y) <= 1e-9 {
-                        assert!(qp.objective(&y) >= f0 - 1e-8 * f0.abs().max(1.0), "{model:?} {prediction:?}: descent along {k}");
+                        assert!(
+                            qp.objective(&y) >= f0 - 1e-8 * f0.abs().max(1.0),
+                            "{model:?} {prediction:?}: descent along {k}"
+                        );
                     }
                 }
             }

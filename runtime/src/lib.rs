@@ -1,34 +1,177 @@
 //! Runtime validation of emitted controllers.
 //!
-//! Every controller the project can run in closed loop — the generated Rust,
-//! the generated C behind FFI, the reference controller, or the open-loop
-//! hold — is driven through one trait, so tests and simulations treat them
-//! alike. The generated modules are compiled into this crate as they appear
-//! in `generated/`.
+//! Every controller in `generated/` is compiled into this crate: the Rust
+//! modules as modules, the C through `cc` (see `build.rs`). The generated
+//! Rust, the generated C behind FFI and the reference controller all
+//! implement [`OnlineController`], so tests and the closed loop treat them
+//! alike.
 
 use mpcgen::engine::EngineOutputs;
+use mpcgen::sim::{ControlRecord, Controller};
+
+/// What one controller step reports, whatever the implementation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepReport {
+    /// Actuator command UACT [mil].
+    pub command_mil: f64,
+    /// 0 optimal, 1 QP iteration limit, 2 QP failed, 3 bad input (the emitted code's statuses).
+    pub status: u8,
+    /// QP iterations.
+    pub iterations: u32,
+    /// Constraint slack [mil].
+    pub slack_mil: f64,
+}
 
 /// A controller that runs once per sample on an engine control unit.
 pub trait OnlineController {
-    /// One sample: measured outputs and PLA [%] in, actuator command UACT [mil] out.
-    fn step(&mut self, measured: &EngineOutputs, pla_pct: f64) -> f64;
+    /// One sample: measured outputs `[XN2 rpm, WF kg/s, T5 K, CLR mil, XACT mil, UACT mil]`,
+    /// PLA [%], optional set point [mil].
+    fn step(&mut self, y: &[f64; 6], pla_pct: f64, setpoint_mil: Option<f64>) -> StepReport;
 }
 
-/// Any closed-loop controller of the simulator is an online controller.
-impl<C: mpcgen::sim::Controller> OnlineController for C {
-    fn step(&mut self, measured: &EngineOutputs, pla_pct: f64) -> f64 {
-        self.command_mil(0.0, measured, pla_pct)
+/// C entry points of one generated controller (through the build script's shim).
+#[derive(Clone, Copy)]
+pub struct CEntry {
+    pub create: unsafe extern "C" fn() -> *mut core::ffi::c_void,
+    pub destroy: unsafe extern "C" fn(*mut core::ffi::c_void),
+    pub state_bytes: unsafe extern "C" fn() -> core::ffi::c_ulong,
+    pub step: unsafe extern "C" fn(*mut core::ffi::c_void, *const f64, f64, *const f64, *mut f64),
+}
+
+/// A generated C controller, owned safely.
+pub struct CController {
+    entry: CEntry,
+    state: *mut core::ffi::c_void,
+}
+
+impl CController {
+    /// Create the C controller with `prefix`, if it was generated.
+    pub fn new(prefix: &str) -> Option<CController> {
+        let entry = generated::c_entry(prefix)?;
+        // SAFETY: the shim allocates and initialises a state of the right size, or returns null.
+        let state = unsafe { (entry.create)() };
+        (!state.is_null()).then_some(CController { entry, state })
+    }
+
+    /// sizeof the caller-owned state struct [bytes].
+    pub fn state_bytes(&self) -> usize {
+        // SAFETY: a pure function of the compiled type.
+        unsafe { (self.entry.state_bytes)() as usize }
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+impl Drop for CController {
+    fn drop(&mut self) {
+        // SAFETY: `state` came from `create` and is freed once.
+        unsafe { (self.entry.destroy)(self.state) }
+    }
+}
 
-    #[test]
-    fn open_loop_holds_its_command_through_the_trait() {
-        let mut c = mpcgen::sim::OpenLoop { uact_mil: 42.0 };
-        let y = EngineOutputs::default();
-        assert_eq!(OnlineController::step(&mut c, &y, 50.0), 42.0);
+impl OnlineController for CController {
+    fn step(&mut self, y: &[f64; 6], pla_pct: f64, setpoint_mil: Option<f64>) -> StepReport {
+        let mut out = [0.0f64; 4];
+        let sp = setpoint_mil.unwrap_or(0.0);
+        let sp_ptr = if setpoint_mil.is_some() { &sp as *const f64 } else { core::ptr::null() };
+        // SAFETY: `state` is live and exclusively borrowed; `y` holds 6 values and `out` 4, as the shim expects.
+        unsafe { (self.entry.step)(self.state, y.as_ptr(), pla_pct, sp_ptr, out.as_mut_ptr()) };
+        StepReport { command_mil: out[0], status: out[1] as u8, iterations: out[2] as u32, slack_mil: out[3] }
+    }
+}
+
+/// Wrap a generated Rust module's controller.
+#[macro_export]
+macro_rules! rust_wrapper {
+    ($m:ident) => {{
+        struct Wrapped(Box<$crate::generated::$m::Controller>);
+        impl $crate::OnlineController for Wrapped {
+            fn step(&mut self, y: &[f64; 6], pla_pct: f64, setpoint_mil: Option<f64>) -> $crate::StepReport {
+                use $crate::generated::$m as g;
+                let yr: [g::Real; 6] = y.map(|v| v as g::Real);
+                let o = self.0.step(&yr, pla_pct as g::Real, setpoint_mil.map(|s| s as g::Real));
+                let status = match o.status {
+                    g::Status::Optimal => 0,
+                    g::Status::IterationLimit => 1,
+                    g::Status::QpFailed => 2,
+                    g::Status::BadInput => 3,
+                };
+                $crate::StepReport {
+                    command_mil: o.command_mil as f64,
+                    status,
+                    iterations: o.qp_iterations,
+                    slack_mil: o.slack_mil as f64,
+                }
+            }
+        }
+        Box::new(Wrapped(Box::new($crate::generated::$m::Controller::new()))) as Box<dyn $crate::OnlineController>
+    }};
+}
+
+/// The generated controllers, compiled from `generated/`.
+#[allow(clippy::all, missing_docs)]
+pub mod generated {
+    include!(concat!(env!("OUT_DIR"), "/generated_modules.rs"));
+}
+
+fn outputs_of(y: &[f64; 6]) -> EngineOutputs {
+    EngineOutputs {
+        xn2_rpm: y[0],
+        wf_kg_s: y[1],
+        t5_k: y[2],
+        clr_mil: y[3],
+        xact_mil: y[4],
+        uact_mil: y[5],
+        ..Default::default()
+    }
+}
+
+/// The reference controller (Clarabel) as an online controller.
+pub struct Reference(pub mpcgen::reference::ReferenceController);
+
+impl OnlineController for Reference {
+    fn step(&mut self, y: &[f64; 6], pla_pct: f64, setpoint_mil: Option<f64>) -> StepReport {
+        if let Some(sp) = setpoint_mil {
+            self.0.set_setpoint(sp);
+        }
+        let command_mil = self.0.step(&outputs_of(y), pla_pct);
+        let (status, iterations, slack_mil) = match &self.0.last {
+            None => (3, 0, 0.0),
+            Some(d) => {
+                let s = match d.status {
+                    mpcgen::reference::StepStatus::Optimal | mpcgen::reference::StepStatus::ReducedAccuracy => 0,
+                    mpcgen::reference::StepStatus::SolverFailed => 2,
+                    mpcgen::reference::StepStatus::BadMeasurement => 3,
+                };
+                (s, d.iterations, d.solution[self.0.tables().m])
+            }
+        };
+        StepReport { command_mil, status, iterations, slack_mil }
+    }
+}
+
+/// Any online controller closes the simulator's loop.
+pub struct InLoop<'a> {
+    pub controller: &'a mut dyn OnlineController,
+    pub last: Option<StepReport>,
+}
+
+impl Controller for InLoop<'_> {
+    fn command_mil(&mut self, _t_s: f64, m: &EngineOutputs, pla_pct: f64) -> f64 {
+        let y = [m.xn2_rpm, m.wf_kg_s, m.t5_k, m.clr_mil, m.xact_mil, m.uact_mil];
+        let r = self.controller.step(&y, pla_pct, None);
+        self.last = Some(r);
+        r.command_mil
+    }
+
+    fn record(&self) -> Option<ControlRecord> {
+        self.last.map(|r| ControlRecord {
+            clr_estimate_mil: f64::NAN,
+            qp_status: ["Optimal", "IterationLimit", "QpFailed", "BadInput"]
+                .get(r.status as usize)
+                .unwrap_or(&"Unknown")
+                .to_string(),
+            qp_iterations: r.iterations,
+            slack_mil: r.slack_mil,
+            predicted_clr_mil: vec![],
+        })
     }
 }

@@ -1,0 +1,397 @@
+//! Tables → askama contexts → files. The emitters see only the
+//! `ControllerTables` (plus the code-generation options of the config);
+//! the Rust and the C templates print the same arrays, so they cannot
+//! drift apart. Everything that depends only on the grid point is a table;
+//! what depends only on the config is a constant.
+
+use crate::config::{Config, Language, ModelKind, Precision, PredictionMode};
+use crate::engine::modelled::{CLR, UACT, XN2};
+use crate::tables::ControllerTables;
+use askama::Template;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// One static table: `outer` grid points (1 for a config constant) of `inner` values each.
+pub struct Table {
+    /// Upper-case name (`MODEL_A`); C prefixes it.
+    pub name: String,
+    /// What it holds, its shape and layout.
+    pub doc: String,
+    pub outer: usize,
+    pub inner: usize,
+    /// Printed literals, one string of comma-separated values per grid point.
+    pub rows: Vec<String>,
+}
+
+/// One scalar constant.
+pub struct Constant {
+    pub name: String,
+    pub doc: String,
+    /// Printed literal.
+    pub value: String,
+}
+
+/// Everything the templates print.
+pub struct Context {
+    pub version: String,
+    pub config_hash: String,
+    pub prefix: String,
+    pub prefix_upper: String,
+    /// `f64` / `f32`.
+    pub real: String,
+    /// `double` / `float`.
+    pub c_real: String,
+    pub model_kind: String,
+    pub prediction: String,
+    pub rate_based: bool,
+    pub scheduled: bool,
+    pub has_rate_limit: bool,
+    pub nz: usize,
+    pub n: usize,
+    pub ny: usize,
+    pub ng: usize,
+    pub p: usize,
+    pub m: usize,
+    pub nq: usize,
+    pub nzv: usize,
+    pub nv: usize,
+    pub nc: usize,
+    pub n_clr_rows: usize,
+    pub idx_xn2: usize,
+    pub idx_clr: usize,
+    pub idx_uact: usize,
+    pub max_iterations: usize,
+    pub constants: Vec<Constant>,
+    pub tables: Vec<Table>,
+    pub state_names: Vec<String>,
+}
+
+#[derive(Template)]
+#[template(path = "controller.rs", escape = "none")]
+struct RustModule<'a> {
+    c: &'a Context,
+}
+
+#[derive(Template)]
+#[template(path = "controller.h", escape = "none")]
+struct CHeader<'a> {
+    c: &'a Context,
+    prefix: &'a str,
+    prefix_upper: &'a str,
+    c_real: &'a str,
+    nv: usize,
+    nc: usize,
+}
+
+#[derive(Template)]
+#[template(path = "controller.c", escape = "none")]
+struct CSource<'a> {
+    c: &'a Context,
+    prefix: &'a str,
+    prefix_upper: &'a str,
+}
+
+/// Sizes reported in the manifest.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Footprint {
+    /// Bytes of static tables.
+    pub table_bytes: usize,
+    /// Bytes of the caller-owned controller state (C `sizeof`, same layout in Rust).
+    pub state_bytes_estimate: usize,
+}
+
+/// The emitted files.
+pub struct Emitted {
+    /// (file name, contents) in a fixed order.
+    pub files: Vec<(String, String)>,
+    pub footprint: Footprint,
+    pub context_summary: serde_json::Value,
+}
+
+fn literal(v: f64, precision: Precision, c: bool) -> String {
+    match precision {
+        Precision::F64 => format!("{v:?}"),
+        Precision::F32 => {
+            let s = format!("{:?}", v as f32);
+            if c { format!("{s}f") } else { s }
+        }
+    }
+}
+
+fn flat_rows(m: &DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| (i, j))).map(|(i, j)| m[(i, j)]).collect()
+}
+
+struct Builder {
+    precision: Precision,
+    c: bool,
+    tables: Vec<Table>,
+}
+
+impl Builder {
+    fn table(&mut self, name: &str, doc: &str, per_point: Vec<Vec<f64>>) {
+        let inner = per_point.first().map_or(0, |v| v.len());
+        let rows = per_point
+            .iter()
+            .map(|v| v.iter().map(|x| literal(*x, self.precision, self.c)).collect::<Vec<_>>().join(", "))
+            .collect();
+        self.tables.push(Table { name: name.into(), doc: doc.into(), outer: per_point.len(), inner, rows });
+    }
+}
+
+/// A stable 64-bit FNV-1a hash of the config text as TOML (every field
+/// spelled out), printed in hex: the same design gives the same hash.
+pub fn config_hash(config: &Config) -> String {
+    let text = config.to_toml();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Build the template context for one language.
+pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Context {
+    let precision = config.codegen.precision;
+    let lit = |v: f64| literal(v, precision, c_language);
+    let mut b = Builder { precision, c: c_language, tables: vec![] };
+    let (nz, n, ny, ng, p, m) = (t.nz, t.n, t.ny, t.points.len(), t.p, t.m);
+    let nzv = nz + 1;
+    let nq = 2 * p;
+    let pts = &t.points;
+    b.table(
+        "GRID_RHO_RPM",
+        "Scheduling grid: equilibrium fan speed XN2 [rpm] of each linearisation point, increasing.",
+        vec![t.grid_rho_rpm.clone()],
+    );
+    b.table(
+        "MODEL_A",
+        "Discrete state matrix A (NZ x NZ, row-major) per grid point: z+ = A z + B_u u + B_v v + e.",
+        pts.iter().map(|g| flat_rows(&g.discrete.a)).collect(),
+    );
+    b.table(
+        "MODEL_BU",
+        "Input column B_u (NZ) per grid point (u = command rate u' [mil/s] for R-LPV, command [mil] for Jacobian).",
+        pts.iter().map(|g| g.discrete.b_u.column(0).iter().copied().collect()).collect(),
+    );
+    b.table(
+        "MODEL_BV",
+        "Measured-disturbance column B_v (NZ) per grid point (v = PLA rate [%/s] for R-LPV, PLA [%] for Jacobian).",
+        pts.iter().map(|g| g.discrete.b_v.column(0).iter().copied().collect()).collect(),
+    );
+    b.table(
+        "MODEL_E",
+        "Affine state term e (NZ) per grid point (zero for R-LPV).",
+        pts.iter().map(|g| g.discrete.e.iter().copied().collect()).collect(),
+    );
+    b.table(
+        "MODEL_C",
+        "Output matrix C (NY x NZ, row-major) per grid point: y = C z + D_u u + D_v v + f.",
+        pts.iter().map(|g| flat_rows(&g.discrete.c)).collect(),
+    );
+    b.table(
+        "MODEL_DU",
+        "Output feed-through of the last applied input D_u (NY) per grid point.",
+        pts.iter().map(|g| g.discrete.d_u.column(0).iter().copied().collect()).collect(),
+    );
+    b.table(
+        "MODEL_DV",
+        "Output feed-through of the measured disturbance D_v (NY) per grid point.",
+        pts.iter().map(|g| g.discrete.d_v.column(0).iter().copied().collect()).collect(),
+    );
+    b.table(
+        "MODEL_F",
+        "Affine output term f (NY) per grid point (zero for R-LPV).",
+        pts.iter().map(|g| g.discrete.f.iter().copied().collect()).collect(),
+    );
+    b.table(
+        "KALMAN_M",
+        "Steady-state Kalman measurement-update gain M (NZ x NY, row-major) per grid point.",
+        pts.iter().map(|g| flat_rows(&g.kalman.gain)).collect(),
+    );
+    if t.model_kind == ModelKind::Jacobian {
+        b.table(
+            "REST_X0",
+            "Jacobian LPV: equilibrium state x0 (N) per grid point.",
+            pts.iter().map(|g| g.linear.x0.iter().copied().collect()).collect(),
+        );
+        b.table(
+            "REST_SU",
+            "Jacobian LPV: rest-state sensitivity to the command -A^-1 B1 (N) per grid point.",
+            pts.iter().map(|g| g.rest_per_uact.iter().copied().collect()).collect(),
+        );
+        b.table(
+            "REST_SV",
+            "Jacobian LPV: rest-state sensitivity to PLA -A^-1 B2 (N) per grid point.",
+            pts.iter().map(|g| g.rest_per_pla.iter().copied().collect()).collect(),
+        );
+        b.table(
+            "REST_UV0",
+            "Jacobian LPV: equilibrium command u0 [mil] and PLA v0 [%] per grid point.",
+            pts.iter().map(|g| vec![g.linear.u0, g.pla_pct]).collect(),
+        );
+    }
+    let scheduled = t.prediction == PredictionMode::Scheduled;
+    if scheduled {
+        // config-only QP terms: 2R on the moves plus the R-LPV command-step cost
+        let r = crate::tables::move_weights(t.model_kind, m, t.r_move);
+        let mut qp = crate::predict::QpMaps {
+            hessian: DMatrix::from_diagonal(&(&r * 2.0)),
+            grad_z: DMatrix::zeros(m, nzv),
+            grad_s: DMatrix::zeros(m, 1),
+            grad_k: DVector::zeros(m),
+            grad_ref: DMatrix::zeros(m, 1),
+        };
+        crate::tables::add_command_move_cost(t.model_kind, &mut qp, p, m, t.sample_time_s, t.r_move);
+        b.table(
+            "MOVE_COST_H",
+            "Move cost added to the Hessian, 2R plus the R-LPV command-step cost (M x M, row-major).",
+            vec![flat_rows(&qp.hessian)],
+        );
+        b.table(
+            "MOVE_COST_F",
+            "Move cost gradient per unit last rate u'_{k-1} (M; zero for Jacobian).",
+            vec![qp.grad_z.column(nzv - 1).iter().copied().collect()],
+        );
+    } else {
+        b.table("PSI", "Frozen prediction: free response to z = [estimate; last input] (NQ x NZV, rows CLR_1, UACT_1, CLR_2, ...) per grid point.", pts.iter().map(|g| flat_rows(&g.frozen.psi)).collect());
+        b.table(
+            "THETA",
+            "Frozen prediction: response to the moves (NQ x M, row-major) per grid point.",
+            pts.iter().map(|g| flat_rows(&g.frozen.theta)).collect(),
+        );
+        b.table(
+            "PHI",
+            "Frozen prediction: response to the held measured disturbance (NQ) per grid point.",
+            pts.iter().map(|g| g.frozen.phi.column(0).iter().copied().collect()).collect(),
+        );
+        b.table(
+            "KVEC",
+            "Frozen prediction: response to the affine terms (NQ) per grid point.",
+            pts.iter().map(|g| g.frozen.k.iter().copied().collect()).collect(),
+        );
+        b.table(
+            "HESS",
+            "QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.",
+            pts.iter().map(|g| flat_rows(&g.frozen.hessian)).collect(),
+        );
+        b.table(
+            "GRAD_Z",
+            "QP gradient map of z (M x NZV, row-major) per grid point.",
+            pts.iter().map(|g| flat_rows(&g.frozen.grad_z)).collect(),
+        );
+        b.table(
+            "GRAD_S",
+            "QP gradient map of the measured disturbance (M) per grid point.",
+            pts.iter().map(|g| g.frozen.grad_s.column(0).iter().copied().collect()).collect(),
+        );
+        b.table(
+            "GRAD_K",
+            "QP gradient constant (M) per grid point.",
+            pts.iter().map(|g| g.frozen.grad_k.iter().copied().collect()).collect(),
+        );
+        // the reference uses grad_ref · Yr with Yr = set point on the CLR rows, 0 on UACT
+        b.table(
+            "GRAD_SP",
+            "QP gradient per mil of clearance set point (M) per grid point.",
+            pts.iter().map(|g| (0..m).map(|i| (0..p).map(|k| g.frozen.grad_ref[(i, 2 * k)]).sum()).collect()).collect(),
+        );
+    }
+    let rate_limit = t.rate_limit_mil_s;
+    let n_clr_rows = p;
+    let nc = n_clr_rows + 2 * p + if rate_limit.is_some() { 2 * m } else { 0 } + 1;
+    let mut constants = vec![];
+    let mut k =
+        |name: &str, doc: &str, value: String| constants.push(Constant { name: name.into(), doc: doc.into(), value });
+    k("SAMPLE_TIME_S", "Controller sample time [s].", lit(t.sample_time_s));
+    k("CLEARANCE_LIMIT_MIL", "Blade-rub limit: minimum clearance [mil].", lit(t.clearance_limit_mil));
+    k("CLEARANCE_SETPOINT_MIL", "Default clearance set point [mil].", lit(t.clearance_setpoint_mil));
+    k("STROKE_MIN_MIL", "Actuator stroke lower limit [mil].", lit(t.stroke_min_mil));
+    k("STROKE_MAX_MIL", "Actuator stroke upper limit [mil].", lit(t.stroke_max_mil));
+    k(
+        "RATE_LIMIT_MIL_S",
+        "Actuator command rate limit [mil/s] (used only if rate-limit rows are present).",
+        lit(rate_limit.unwrap_or(0.0)),
+    );
+    k("Q_CLEARANCE", "Weight on the clearance error [1/mil^2].", lit(t.q_predicted[0]));
+    k("SLACK_QUADRATIC", "Quadratic slack penalty [1/mil^2].", lit(t.slack_quadratic));
+    k("SLACK_LINEAR", "Linear slack penalty [1/mil].", lit(t.slack_linear));
+    Context {
+        version: env!("CARGO_PKG_VERSION").into(),
+        config_hash: config_hash(config),
+        prefix: config.codegen.prefix.clone(),
+        prefix_upper: config.codegen.prefix.to_uppercase(),
+        real: match precision {
+            Precision::F64 => "f64",
+            Precision::F32 => "f32",
+        }
+        .into(),
+        c_real: match precision {
+            Precision::F64 => "double",
+            Precision::F32 => "float",
+        }
+        .into(),
+        model_kind: format!("{:?}", t.model_kind).to_lowercase(),
+        prediction: format!("{:?}", t.prediction).to_lowercase(),
+        rate_based: t.model_kind == ModelKind::Rlpv,
+        scheduled,
+        has_rate_limit: rate_limit.is_some(),
+        nz,
+        n,
+        ny,
+        ng,
+        p,
+        m,
+        nq,
+        nzv,
+        nv: m + 1,
+        nc,
+        n_clr_rows,
+        idx_xn2: XN2,
+        idx_clr: CLR,
+        idx_uact: UACT,
+        max_iterations: config.codegen.max_iterations,
+        constants,
+        tables: b.tables,
+        state_names: t.estimator_state_names.clone(),
+    }
+}
+
+/// Emit every requested file for a config.
+pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Error> {
+    let prefix = &config.codegen.prefix;
+    let mut files = vec![];
+    let rust_ctx = context(config, t, false);
+    let c_ctx = context(config, t, true);
+    if config.codegen.languages.contains(&Language::C) {
+        let h = CHeader {
+            c: &c_ctx,
+            prefix,
+            prefix_upper: &c_ctx.prefix_upper,
+            c_real: &c_ctx.c_real,
+            nv: c_ctx.nv,
+            nc: c_ctx.nc,
+        }
+        .render()?;
+        let c = CSource { c: &c_ctx, prefix, prefix_upper: &c_ctx.prefix_upper }.render()?;
+        files.push((format!("{prefix}.h"), h));
+        files.push((format!("{prefix}.c"), c));
+    }
+    if config.codegen.languages.contains(&Language::Rust) {
+        files.push((format!("{prefix}.rs"), RustModule { c: &rust_ctx }.render()?));
+    }
+    let real_bytes = if config.codegen.precision == Precision::F64 { 8 } else { 4 };
+    let table_bytes = rust_ctx.tables.iter().map(|x| x.outer * x.inner).sum::<usize>() * real_bytes;
+    let (nv, nc, nz, nq, m) = (rust_ctx.nv, rust_ctx.nc, rust_ctx.nz, rust_ctx.nq, rust_ctx.m);
+    // state: estimator, scalars, QP warm start and workspace, QP scratch
+    let qp_ws = real_bytes * (3 * nv * nv + 15 * nv) + 8 * nv + nc + 16;
+    let scratch = real_bytes
+        * (nz + nq + nq * m + nv * nv + nv + nc * nv + nc + nv + if rust_ctx.scheduled { nz * (m + 1) } else { 0 });
+    let state_bytes_estimate = real_bytes * (nz + 6) + 8 * (nv + 2) + real_bytes * nv + qp_ws + scratch;
+    let context_summary = serde_json::json!({
+        "nz": nz, "ny": rust_ctx.ny, "grid_points": rust_ctx.ng, "p": rust_ctx.p, "m": m,
+        "qp_variables": nv, "qp_rows": nc, "predicted_rows": nq,
+    });
+    Ok(Emitted { files, footprint: Footprint { table_bytes, state_bytes_estimate }, context_summary })
+}

@@ -1,0 +1,130 @@
+//! Compiles every controller in `generated/`: the Rust modules are included
+//! as modules, the C files are compiled by `cc` with the strict flags of the
+//! product (C99, all warnings as errors) and wrapped by a small shim that
+//! gives every controller the same f64 entry points.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+struct Generated {
+    prefix: String,
+    dir: PathBuf,
+    config: String,
+}
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let gen_dir = root.join("generated");
+    println!("cargo:rerun-if-changed={}", gen_dir.display());
+    let mut found = vec![];
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&gen_dir)
+        .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_dir()).collect())
+        .unwrap_or_default();
+    dirs.sort();
+    for dir in dirs {
+        println!("cargo:rerun-if-changed={}", dir.display());
+        let Ok(manifest) = std::fs::read_to_string(dir.join("manifest.json")) else { continue };
+        let prefix = manifest
+            .lines()
+            .find_map(|l| {
+                l.trim()
+                    .strip_prefix("\"prefix\": \"")
+                    .map(|r| r.trim_end_matches("\",").trim_end_matches('"').to_string())
+            })
+            .expect("manifest.json names its prefix");
+        let config = dir.file_name().unwrap().to_string_lossy().to_string();
+        for f in ["manifest.json", &format!("{prefix}.rs"), &format!("{prefix}.c"), &format!("{prefix}.h")] {
+            println!("cargo:rerun-if-changed={}", dir.join(f).display());
+        }
+        found.push(Generated { prefix, dir, config });
+    }
+    let out = PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    let mut shims = String::from("#include <stdlib.h>\n");
+    let mut rust = String::new();
+    let mut build = cc::Build::new();
+    build
+        .std("c99")
+        .flag("-Wall")
+        .flag("-Wextra")
+        .flag("-Werror")
+        .flag("-pedantic")
+        .flag("-ffp-contract=off")
+        .opt_level(2);
+    for g in &found {
+        let p = &g.prefix;
+        let c_file = g.dir.join(format!("{p}.c"));
+        if c_file.exists() {
+            build.file(&c_file).include(&g.dir);
+            let _ = write!(
+                shims,
+                r#"#include "{p}.h"
+void *{p}_shim_create(void) {{ {p}_state *s = malloc(sizeof *s); if (s) {p}_init(s); return s; }}
+void {p}_shim_destroy(void *s) {{ free(s); }}
+unsigned long {p}_shim_state_bytes(void) {{ return (unsigned long)sizeof({p}_state); }}
+void {p}_shim_step(void *s, const double *y, double pla, const double *sp, double *out) {{
+    {p}_real yr[{P}_NY]; {p}_real spr = sp ? ({p}_real)*sp : 0; int k; {p}_output o;
+    for (k = 0; k < {P}_NY; k++) yr[k] = ({p}_real)y[k];
+    o = {p}_step(({p}_state *)s, yr, ({p}_real)pla, sp ? &spr : NULL);
+    out[0] = (double)o.command_mil; out[1] = (double)o.status; out[2] = (double)o.qp_iterations; out[3] = (double)o.slack_mil;
+}}
+"#,
+                P = p.to_uppercase()
+            );
+        }
+        let rs_file = g.dir.join(format!("{p}.rs"));
+        if rs_file.exists() {
+            let _ = writeln!(rust, "#[path = {:?}]\npub mod {p};", rs_file.display().to_string());
+        }
+    }
+    let _ = writeln!(
+        rust,
+        "\n/// (config name, prefix, has Rust, has C) of every generated controller.\npub const GENERATED: &[(&str, &str, bool, bool)] = &["
+    );
+    for g in &found {
+        let p = &g.prefix;
+        let _ = writeln!(
+            rust,
+            "    ({:?}, {:?}, {}, {}),",
+            g.config,
+            p,
+            g.dir.join(format!("{p}.rs")).exists(),
+            g.dir.join(format!("{p}.c")).exists()
+        );
+    }
+    rust.push_str(
+        "];\n\n/// The C entry points of every generated controller.\npub mod c_api {\n    unsafe extern \"C\" {\n",
+    );
+    for g in found.iter().filter(|g| g.dir.join(format!("{}.c", g.prefix)).exists()) {
+        let p = &g.prefix;
+        let _ = write!(
+            rust,
+            "        pub fn {p}_shim_create() -> *mut core::ffi::c_void;\n        pub fn {p}_shim_destroy(s: *mut core::ffi::c_void);\n        pub fn {p}_shim_state_bytes() -> core::ffi::c_ulong;\n        pub fn {p}_shim_step(s: *mut core::ffi::c_void, y: *const f64, pla: f64, sp: *const f64, out: *mut f64);\n"
+        );
+    }
+    rust.push_str("    }\n}\n");
+    rust.push_str("\n/// The generated Rust controller by prefix.\npub fn rust_controller(prefix: &str) -> Option<Box<dyn crate::OnlineController>> {\n    match prefix {\n");
+    for g in found.iter().filter(|g| g.dir.join(format!("{}.rs", g.prefix)).exists()) {
+        let _ = writeln!(rust, "        {:?} => Some(crate::rust_wrapper!({})),", g.prefix, g.prefix);
+    }
+    rust.push_str("        _ => None,\n    }\n}\n");
+    // a dispatch table from prefix to C entry points
+    rust.push_str("\n/// C entry points by prefix.\npub fn c_entry(prefix: &str) -> Option<crate::CEntry> {\n    match prefix {\n");
+    for g in found.iter().filter(|g| g.dir.join(format!("{}.c", g.prefix)).exists()) {
+        let p = &g.prefix;
+        let _ = writeln!(
+            rust,
+            "        {p:?} => Some(crate::CEntry {{ create: c_api::{p}_shim_create, destroy: c_api::{p}_shim_destroy, state_bytes: c_api::{p}_shim_state_bytes, step: c_api::{p}_shim_step }}),"
+        );
+    }
+    rust.push_str("        _ => None,\n    }\n}\n");
+    std::fs::write(out.join("generated_modules.rs"), rust).unwrap();
+    let shim = out.join("shims.c");
+    std::fs::write(&shim, shims).unwrap();
+    if found.iter().any(|g| g.dir.join(format!("{}.c", g.prefix)).exists()) {
+        build.file(&shim);
+        for g in &found {
+            build.include(&g.dir);
+        }
+        build.compile("generated_controllers");
+    }
+}

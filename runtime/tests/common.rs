@@ -1,0 +1,51 @@
+//! Shared helpers of the runtime tests.
+#![allow(dead_code)]
+
+use mpcgen::closed_loop;
+use mpcgen::config::Config;
+use mpcgen::scenarios::Scenario;
+use mpcgen::sim::{self, Trajectory};
+use mpcgen::tables::ControllerTables;
+use runtime::{CController, InLoop, OnlineController, Reference};
+use std::path::{Path, PathBuf};
+
+/// Path of a shipped config by its generated folder name.
+pub fn config_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(format!("{name}.toml"))
+}
+
+pub fn config(name: &str) -> Config {
+    Config::load(&config_path(name)).expect("shipped config loads")
+}
+
+/// Which implementation closes the loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Impl {
+    Reference,
+    Rust,
+    C,
+}
+
+/// A controller of an implementation for a generated folder.
+pub fn controller(name: &str, prefix: &str, which: Impl) -> Box<dyn OnlineController> {
+    match which {
+        Impl::Reference => {
+            let cfg = config(name);
+            let t = ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+            Box::new(Reference(mpcgen::reference::ReferenceController::new(t, true)))
+        }
+        Impl::Rust => runtime::generated::rust_controller(prefix).expect("generated Rust"),
+        Impl::C => Box::new(CController::new(prefix).expect("generated C")),
+    }
+}
+
+/// Closed loop of a scenario from equilibrium at the set point.
+pub fn run(name: &str, prefix: &str, which: Impl, scenario: &Scenario) -> Trajectory {
+    let cfg = config(name);
+    let engine = cfg.truth_engine();
+    let x0 = closed_loop::initial_state_at_setpoint(&cfg, scenario).unwrap();
+    let timing = sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
+    let mut c = controller(name, prefix, which);
+    let mut l = InLoop { controller: c.as_mut(), last: None };
+    sim::run(&engine, scenario, timing, x0, &mut l)
+}

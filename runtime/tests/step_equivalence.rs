@@ -1,0 +1,46 @@
+//! Step level: the generated Rust and C and the reference controller, fed
+//! the same measurements, compute the same commands (to Clarabel's accuracy);
+//! Rust and C agree bitwise.
+
+mod common;
+use common::{Impl, run};
+
+#[test]
+fn same_measurements_give_the_same_commands() {
+    for &(name, prefix, has_rust, has_c) in runtime::generated::GENERATED {
+        let cfg = common::config(name);
+        let sc = if cfg.horizon.p == 20 { "snap-accel" } else { "aircraft-stall" };
+        let mut s = mpcgen::scenarios::built_in(sc).unwrap();
+        s.duration_s = 8.0;
+        // a closed-loop record of measurements, replayed into every implementation
+        let rec = run(name, prefix, Impl::Reference, &s);
+        let mut reference = common::controller(name, prefix, Impl::Reference);
+        let mut rust = has_rust.then(|| common::controller(name, prefix, Impl::Rust));
+        let mut c = has_c.then(|| common::controller(name, prefix, Impl::C));
+        let mut applied = rec.samples[0].outputs.uact_mil;
+        let (mut worst_ref, mut worst_rc) = (0.0f64, 0.0f64);
+        for smp in &rec.samples {
+            let o = &smp.outputs;
+            let y = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, applied];
+            let r = reference.step(&y, smp.pla_pct, None);
+            let g = rust.as_mut().map(|x| x.step(&y, smp.pla_pct, None));
+            let h = c.as_mut().map(|x| x.step(&y, smp.pla_pct, None));
+            for x in [g, h].into_iter().flatten() {
+                worst_ref = worst_ref.max((x.command_mil - r.command_mil).abs());
+                assert_eq!(x.status, 0, "{name}: QP status at t = {}", smp.t_s);
+            }
+            if let (Some(g), Some(h)) = (g, h) {
+                worst_rc = worst_rc.max((g.command_mil - h.command_mil).abs());
+                assert_eq!((g.status, g.iterations), (h.status, h.iterations), "{name} at t = {}", smp.t_s);
+            }
+            applied = r.command_mil;
+        }
+        eprintln!("{name}: worst |generated − reference| command {worst_ref:.2e} mil, |Rust − C| {worst_rc:.2e} mil");
+        // Riding the clearance constraint the QP is nearly flat along the rate
+        // moves; Clarabel stops at a 1e-12 duality gap and can sit up to a few
+        // hundredths of a mil away from the exact optimum there, which the
+        // generated solution attains (qp_level.rs proves it objective-wise).
+        assert!(worst_ref <= 0.05, "{name}: {worst_ref}");
+        assert!(worst_rc <= 1e-9, "{name}: Rust and C disagree by {worst_rc}");
+    }
+}

@@ -1,0 +1,608 @@
+/*
+ * Dense dual active-set QP solver, square-root free (types in the header).
+ *
+ * Algorithm (identical, operation by operation, to the Rust module):
+ *  - H = L D L' (unit lower L, D > 0).  With z_u = -H^-1 f and
+ *    v = L'(z - z_u) the QP is min 1/2 v'Dv s.t. M v <= d, m_i = L^-1 g_i,
+ *    d_i = w_i - g_i'z_u (m_i computed when row i enters the working set W).
+ *  - K_W = M_W D^-1 M_W' = L_K D_K L_K' is updated by bordering on an add and
+ *    by deleting a row/column plus a sqrt-free rank-one update (Gill, Golub,
+ *    Murray, Saunders, method C1) on a remove.
+ *  - Each pass solves K_W lambda* = -d_W.  If lambda* >= -dual_tol the primal
+ *    (relaxed optimum over W) is formed, refined (refine_steps times: residual
+ *    of the W rows in the original data, K d = r, lambda += d, z -= H^-1 G_W' d),
+ *    and, among the violated rows, the one
+ *    with the largest r_j^2 / (g_j'H^-1 g_j) is added, or the routine stops
+ *    optimal; otherwise a partial dual step is taken and the
+ *    first multiplier reaching zero is removed.
+ *  - A row whose bordered pivot is <= pivot_tol*K_jj (or |W| = nv) is linearly
+ *    dependent: a dual step along the null vector (p, 1) removes a blocking row
+ *    and the add is retried; no blocking row means infeasible.
+ * All constants are written as casts so that {{ prefix }}_qp_real may be float.
+ */
+
+#define {{ prefix_upper }}_QP_ZERO (({{ prefix }}_qp_real)0)
+#define {{ prefix_upper }}_QP_ONE (({{ prefix }}_qp_real)1)
+#define {{ prefix_upper }}_QP_IX(i, j) ((i) * {{ prefix_upper }}_QP_NV_MAX + (j))
+
+static int {{ prefix }}_qp_isfinite({{ prefix }}_qp_real x)
+{
+    {{ prefix }}_qp_real y = x - x; /* NaN for inf and NaN, 0 otherwise */
+    return y == y;
+}
+
+static int {{ prefix }}_qp_all_finite(const {{ prefix }}_qp_real *a, int n)
+{
+    int i;
+    for (i = 0; i < n; i++) {
+        if (!{{ prefix }}_qp_isfinite(a[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static int {{ prefix }}_qp_factor_h({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_real *h, int nv, {{ prefix }}_qp_real pd_tol)
+{
+    int i, j, k;
+    {{ prefix }}_qp_real hmax = {{ prefix_upper }}_QP_ZERO;
+    {{ prefix }}_qp_real thr;
+    for (i = 0; i < nv; i++) {
+        const {{ prefix }}_qp_real hii = h[i * nv + i];
+        if (hii > hmax) {
+            hmax = hii;
+        }
+    }
+    thr = pd_tol * hmax;
+    for (i = 0; i < nv; i++) {
+        {{ prefix }}_qp_real hii, d, di;
+        int ok;
+        for (j = 0; j < i; j++) {
+            {{ prefix }}_qp_real a = h[i * nv + j];
+            for (k = 0; k < j; k++) {
+                a -= ws->tv[k] * ws->lh[{{ prefix_upper }}_QP_IX(j, k)];
+            }
+            ws->tv[j] = a;
+            ws->lh[{{ prefix_upper }}_QP_IX(i, j)] = a * ws->dinv[j];
+        }
+        hii = h[i * nv + i];
+        d = hii;
+        for (k = 0; k < i; k++) {
+            d -= ws->tv[k] * ws->lh[{{ prefix_upper }}_QP_IX(i, k)];
+        }
+        ok = (hii > {{ prefix_upper }}_QP_ZERO) && (d > thr);
+        if (!ok) {
+            return 0;
+        }
+        di = {{ prefix_upper }}_QP_ONE / d;
+        if (!{{ prefix }}_qp_isfinite(di)) {
+            return 0;
+        }
+        ws->dh[i] = d;
+        ws->dinv[i] = di;
+    }
+    return 1;
+}
+
+static void {{ prefix }}_qp_solve_unconstrained({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_real *f, int nv)
+{
+    int i, k, ii, c;
+    for (i = 0; i < nv; i++) {
+        {{ prefix }}_qp_real a = -f[i];
+        for (k = 0; k < i; k++) {
+            a -= ws->lh[{{ prefix_upper }}_QP_IX(i, k)] * ws->zu[k];
+        }
+        ws->zu[i] = a;
+    }
+    for (i = 0; i < nv; i++) {
+        ws->zu[i] = ws->zu[i] * ws->dinv[i];
+    }
+    for (ii = 0; ii < nv; ii++) {
+        {{ prefix }}_qp_real a;
+        i = nv - 1 - ii;
+        a = ws->zu[i];
+        for (c = i + 1; c < nv; c++) {
+            a -= ws->lh[{{ prefix_upper }}_QP_IX(c, i)] * ws->zu[c];
+        }
+        ws->zu[i] = a;
+    }
+}
+
+static int {{ prefix }}_qp_candidate({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_problem *p, int j, {{ prefix }}_qp_real pivot_tol)
+{
+    const int nv = p->nv;
+    const int nw = ws->nw;
+    int i, k, t, c;
+    {{ prefix }}_qp_real kjj = {{ prefix_upper }}_QP_ZERO;
+    {{ prefix }}_qp_real dnew;
+    for (i = 0; i < nv; i++) {
+        {{ prefix }}_qp_real a = p->G[j * nv + i];
+        for (k = 0; k < i; k++) {
+            a -= ws->lh[{{ prefix_upper }}_QP_IX(i, k)] * ws->cm[k];
+        }
+        ws->cm[i] = a;
+        ws->cs[i] = a * ws->dinv[i];
+    }
+    for (t = 0; t < nv; t++) {
+        kjj += ws->cm[t] * ws->cs[t];
+    }
+    for (k = 0; k < nw; k++) {
+        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        for (t = 0; t < nv; t++) {
+            a += ws->m[{{ prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
+        }
+        ws->ck[k] = a;
+    }
+    dnew = kjj;
+    for (i = 0; i < nw; i++) {
+        {{ prefix }}_qp_real a = ws->ck[i];
+        {{ prefix }}_qp_real l;
+        for (c = 0; c < i; c++) {
+            a -= ws->lk[{{ prefix_upper }}_QP_IX(i, c)] * ws->tv[c];
+        }
+        ws->tv[i] = a;
+        l = a * ws->dkinv[i];
+        ws->cl[i] = l;
+        dnew -= l * a;
+    }
+    if (nw < {{ prefix_upper }}_QP_NV_MAX) {
+        ws->dk[nw] = dnew;
+    }
+    return nw < nv && dnew > {{ prefix_upper }}_QP_ZERO && dnew > pivot_tol * kjj &&
+           {{ prefix }}_qp_isfinite({{ prefix_upper }}_QP_ONE / dnew);
+}
+
+static void {{ prefix }}_qp_append({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_problem *p, int j, {{ prefix }}_qp_real lam_j)
+{
+    const int nv = p->nv;
+    const int nw = ws->nw;
+    int c, t;
+    {{ prefix }}_qp_real dnew;
+    {{ prefix }}_qp_real gz = {{ prefix_upper }}_QP_ZERO;
+    if (nw >= {{ prefix_upper }}_QP_NV_MAX) {
+        return;
+    }
+    for (c = 0; c < nw; c++) {
+        ws->lk[{{ prefix_upper }}_QP_IX(nw, c)] = ws->cl[c];
+    }
+    dnew = ws->dk[nw];
+    ws->dkinv[nw] = {{ prefix_upper }}_QP_ONE / dnew;
+    for (t = 0; t < nv; t++) {
+        ws->m[{{ prefix_upper }}_QP_IX(nw, t)] = ws->cm[t];
+        ws->s[{{ prefix_upper }}_QP_IX(nw, t)] = ws->cs[t];
+        gz += p->G[j * nv + t] * ws->zu[t];
+    }
+    ws->dw[nw] = p->w[j] - gz;
+    ws->idx[nw] = j;
+    ws->in_w[j] = 1;
+    ws->lam[nw] = lam_j;
+    ws->nw = nw + 1;
+}
+
+static void {{ prefix }}_qp_remove({{ prefix }}_qp_workspace *ws, int nv, int r)
+{
+    const int nw = ws->nw;
+    int i, c, t, jj, n;
+    {{ prefix }}_qp_real alpha;
+    if (r < 0 || r >= nw) {
+        return;
+    }
+    ws->in_w[ws->idx[r]] = 0;
+    for (i = r + 1; i < nw; i++) {
+        ws->tv[i - r - 1] = ws->lk[{{ prefix_upper }}_QP_IX(i, r)];
+    }
+    alpha = ws->dk[r];
+    for (i = r + 1; i < nw; i++) {
+        for (c = 0; c < i; c++) {
+            {{ prefix }}_qp_real v = ws->lk[{{ prefix_upper }}_QP_IX(i, c)];
+            if (c < r) {
+                ws->lk[{{ prefix_upper }}_QP_IX(i - 1, c)] = v;
+            } else if (c > r) {
+                ws->lk[{{ prefix_upper }}_QP_IX(i - 1, c - 1)] = v;
+            }
+        }
+        ws->dk[i - 1] = ws->dk[i];
+        ws->dkinv[i - 1] = ws->dkinv[i];
+        ws->lam[i - 1] = ws->lam[i];
+        ws->dw[i - 1] = ws->dw[i];
+        for (t = 0; t < nv; t++) {
+            ws->m[{{ prefix_upper }}_QP_IX(i - 1, t)] = ws->m[{{ prefix_upper }}_QP_IX(i, t)];
+            ws->s[{{ prefix_upper }}_QP_IX(i - 1, t)] = ws->s[{{ prefix_upper }}_QP_IX(i, t)];
+        }
+        ws->idx[i - 1] = ws->idx[i];
+    }
+    n = nw - 1;
+    for (jj = r; jj < n; jj++) {
+        const {{ prefix }}_qp_real pj = ws->tv[jj - r];
+        const {{ prefix }}_qp_real dj = ws->dk[jj];
+        const {{ prefix }}_qp_real dbar = dj + alpha * pj * pj;
+        const {{ prefix }}_qp_real q = {{ prefix_upper }}_QP_ONE / dbar;
+        const {{ prefix }}_qp_real beta = pj * alpha * q;
+        alpha = dj * alpha * q;
+        ws->dk[jj] = dbar;
+        ws->dkinv[jj] = q;
+        for (i = jj + 1; i < n; i++) {
+            const {{ prefix }}_qp_real tw = ws->tv[i - r] - pj * ws->lk[{{ prefix_upper }}_QP_IX(i, jj)];
+            ws->tv[i - r] = tw;
+            ws->lk[{{ prefix_upper }}_QP_IX(i, jj)] = ws->lk[{{ prefix_upper }}_QP_IX(i, jj)] + beta * tw;
+        }
+    }
+    ws->nw = n;
+}
+
+static void {{ prefix }}_qp_solve_k_in_place({{ prefix }}_qp_workspace *ws);
+
+static void {{ prefix }}_qp_solve_lam_star({{ prefix }}_qp_workspace *ws)
+{
+    int i;
+    for (i = 0; i < ws->nw; i++) {
+        ws->lam_star[i] = -ws->dw[i];
+    }
+    {{ prefix }}_qp_solve_k_in_place(ws);
+}
+
+/* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
+ * lambda <- max(lambda + d, 0), z <- z - H^-1 G_W' d (as a correction).
+ * Returns 0 if z is not finite. */
+static int {{ prefix }}_qp_refine({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_problem *p)
+{
+    const int nv = p->nv;
+    int k, t, ii, i, c, nw;
+    int ok = 1;
+    for (k = 0; k < ws->nw; k++) {
+        const int j = ws->idx[k];
+        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        for (t = 0; t < nv; t++) {
+            a += p->G[j * nv + t] * ws->z[t];
+        }
+        ws->lam_star[k] = a - p->w[j];
+    }
+    {{ prefix }}_qp_solve_k_in_place(ws);
+    nw = ws->nw;
+    for (k = 0; k < nw; k++) {
+        const {{ prefix }}_qp_real v = ws->lam[k] + ws->lam_star[k];
+        ws->lam[k] = v > {{ prefix_upper }}_QP_ZERO ? v : {{ prefix_upper }}_QP_ZERO;
+    }
+    for (t = 0; t < nv; t++) {
+        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        for (k = 0; k < nw; k++) {
+            a += ws->lam_star[k] * ws->s[{{ prefix_upper }}_QP_IX(k, t)];
+        }
+        ws->tv[t] = -a;
+    }
+    for (ii = 0; ii < nv; ii++) {
+        {{ prefix }}_qp_real a;
+        i = nv - 1 - ii;
+        a = ws->tv[i];
+        for (c = i + 1; c < nv; c++) {
+            a -= ws->lh[{{ prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+        }
+        ws->tv[i] = a;
+    }
+    for (i = 0; i < nv; i++) {
+        const {{ prefix }}_qp_real v = ws->z[i] + ws->tv[i];
+        ok = ok && {{ prefix }}_qp_isfinite(v);
+        ws->z[i] = v;
+    }
+    return ok;
+}
+
+static void {{ prefix }}_qp_solve_k_in_place({{ prefix }}_qp_workspace *ws)
+{
+    const int nw = ws->nw;
+    int i, c, ii;
+    for (i = 0; i < nw; i++) {
+        {{ prefix }}_qp_real a = ws->lam_star[i];
+        for (c = 0; c < i; c++) {
+            a -= ws->lk[{{ prefix_upper }}_QP_IX(i, c)] * ws->lam_star[c];
+        }
+        ws->lam_star[i] = a;
+    }
+    for (i = 0; i < nw; i++) {
+        ws->lam_star[i] = ws->lam_star[i] * ws->dkinv[i];
+    }
+    for (ii = 0; ii < nw; ii++) {
+        {{ prefix }}_qp_real a;
+        i = nw - 1 - ii;
+        a = ws->lam_star[i];
+        for (c = i + 1; c < nw; c++) {
+            a -= ws->lk[{{ prefix_upper }}_QP_IX(c, i)] * ws->lam_star[c];
+        }
+        ws->lam_star[i] = a;
+    }
+}
+
+static int {{ prefix }}_qp_compute_primal({{ prefix }}_qp_workspace *ws, int nv)
+{
+    const int nw = ws->nw;
+    int t, k, ii, i, c;
+    int ok = 1;
+    for (t = 0; t < nv; t++) {
+        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        for (k = 0; k < nw; k++) {
+            a += ws->lam[k] * ws->s[{{ prefix_upper }}_QP_IX(k, t)];
+        }
+        ws->tv[t] = -a;
+    }
+    for (ii = 0; ii < nv; ii++) {
+        {{ prefix }}_qp_real a;
+        i = nv - 1 - ii;
+        a = ws->tv[i];
+        for (c = i + 1; c < nv; c++) {
+            a -= ws->lh[{{ prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+        }
+        ws->tv[i] = a;
+    }
+    for (i = 0; i < nv; i++) {
+        const {{ prefix }}_qp_real v = ws->zu[i] + ws->tv[i];
+        ok = ok && {{ prefix }}_qp_isfinite(v);
+        ws->z[i] = v;
+    }
+    return ok;
+}
+
+static int {{ prefix }}_qp_most_violated(const {{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_problem *p, {{ prefix }}_qp_real tol)
+{
+    const int nv = p->nv;
+    int best = p->nc;
+    {{ prefix }}_qp_real best_r = {{ prefix_upper }}_QP_ZERO;
+    int j, t;
+    for (j = 0; j < p->nc; j++) {
+        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        {{ prefix }}_qp_real wj, r, thr;
+        if (ws->in_w[j]) {
+            continue;
+        }
+        for (t = 0; t < nv; t++) {
+            a += p->G[j * nv + t] * ws->z[t];
+        }
+        wj = p->w[j];
+        r = a - wj;
+        thr = tol * ({{ prefix_upper }}_QP_ONE + (wj < {{ prefix_upper }}_QP_ZERO ? -wj : wj));
+        if (r > thr) {
+            /* score r^2 / K_jj (dual gain of adding j alone) */
+            {{ prefix }}_qp_real kjj = {{ prefix_upper }}_QP_ZERO;
+            {{ prefix }}_qp_real y[{{ prefix_upper }}_QP_NV_MAX];
+            {{ prefix }}_qp_real sc;
+            int i, k;
+            for (i = 0; i < nv; i++) {
+                {{ prefix }}_qp_real a2 = p->G[j * nv + i];
+                for (k = 0; k < i; k++) {
+                    a2 -= ws->lh[{{ prefix_upper }}_QP_IX(i, k)] * y[k];
+                }
+                y[i] = a2;
+                kjj += a2 * a2 * ws->dinv[i];
+            }
+            if (!(kjj > {{ prefix_upper }}_QP_ZERO)) {
+                return j; /* violated zero row: adding it proves infeasibility */
+            }
+            sc = r * r / kjj;
+            if (best == p->nc || sc > best_r) {
+                best = j;
+                best_r = sc;
+            }
+        }
+    }
+    return best;
+}
+
+static {{ prefix }}_qp_status {{ prefix }}_qp_finish({{ prefix }}_qp_status st, int iters, const {{ prefix }}_qp_workspace *ws, int nv,
+                           {{ prefix }}_qp_active_set *as, {{ prefix }}_qp_real *z, int *iterations)
+{
+    const {{ prefix }}_qp_real *src = (st == {{ prefix_upper }}_QP_OPTIMAL) ? ws->z : ws->zr;
+    int i, k;
+    for (i = 0; i < nv; i++) {
+        z[i] = src[i];
+    }
+    as->n = ws->nw;
+    for (k = 0; k < {{ prefix_upper }}_QP_NV_MAX; k++) {
+        const int on = k < ws->nw;
+        as->idx[k] = on ? ws->idx[k] : 0;
+        as->lambda[k] = on ? ws->lam[k] : {{ prefix_upper }}_QP_ZERO;
+    }
+    *iterations = iters;
+    return st;
+}
+
+static {{ prefix }}_qp_status {{ prefix }}_qp_fail({{ prefix }}_qp_status st, int nv, {{ prefix }}_qp_active_set *as, {{ prefix }}_qp_real *z,
+                         int *iterations)
+{
+    int i;
+    if (z != 0 && nv >= 1 && nv <= {{ prefix_upper }}_QP_NV_MAX) {
+        for (i = 0; i < nv; i++) {
+            z[i] = {{ prefix_upper }}_QP_ZERO;
+        }
+    }
+    if (as != 0) {
+        as->n = 0;
+    }
+    if (iterations != 0) {
+        *iterations = 0;
+    }
+    return st;
+}
+
+static int {{ prefix }}_qp_tol_ok({{ prefix }}_qp_real x)
+{
+    return {{ prefix }}_qp_isfinite(x) && x >= {{ prefix_upper }}_QP_ZERO;
+}
+
+static void {{ prefix }}_qp_default_settings({{ prefix }}_qp_settings *s)
+{
+    const int f64 = sizeof({{ prefix }}_qp_real) == 8;
+    if (s == 0) {
+        return;
+    }
+    s->max_iter = 100;
+    s->primal_tol = f64 ? ({{ prefix }}_qp_real)1e-9 : ({{ prefix }}_qp_real)1e-5;
+    s->dual_tol = f64 ? ({{ prefix }}_qp_real)1e-12 : ({{ prefix }}_qp_real)1e-6;
+    s->pivot_tol = f64 ? ({{ prefix }}_qp_real)1e-10 : ({{ prefix }}_qp_real)1e-4;
+    s->pd_tol = f64 ? ({{ prefix }}_qp_real)1e-13 : ({{ prefix }}_qp_real)1e-6;
+    s->refine_steps = 1;
+}
+
+static {{ prefix }}_qp_status {{ prefix }}_qp_solve(const {{ prefix }}_qp_problem *p, const {{ prefix }}_qp_settings *set,
+                   {{ prefix }}_qp_workspace *ws, {{ prefix }}_qp_active_set *as, {{ prefix }}_qp_real *z,
+                   int *iterations)
+{
+    int nv, nc, i, k, nwarm, iters, pending;
+    {{ prefix }}_qp_real lam_pending;
+    if (p == 0 || set == 0 || ws == 0 || as == 0 || z == 0 || iterations == 0) {
+        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_INVALID_INPUT, p != 0 ? p->nv : 0, as, z, iterations);
+    }
+    nv = p->nv;
+    nc = p->nc;
+    if (nv < 1 || nv > {{ prefix_upper }}_QP_NV_MAX || nc < 0 || nc > {{ prefix_upper }}_QP_NC_MAX || p->H == 0 ||
+        p->f == 0 || (nc > 0 && (p->G == 0 || p->w == 0)) || set->max_iter < 0 || set->refine_steps < 0 ||
+        !{{ prefix }}_qp_tol_ok(set->primal_tol) || !{{ prefix }}_qp_tol_ok(set->dual_tol) ||
+        !{{ prefix }}_qp_tol_ok(set->pivot_tol) || !{{ prefix }}_qp_tol_ok(set->pd_tol)) {
+        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_INVALID_INPUT, nv, as, z, iterations);
+    }
+    if (!({{ prefix }}_qp_all_finite(p->H, nv * nv) && {{ prefix }}_qp_all_finite(p->f, nv) &&
+          (nc == 0 || ({{ prefix }}_qp_all_finite(p->G, nc * nv) && {{ prefix }}_qp_all_finite(p->w, nc))))) {
+        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NON_FINITE_INPUT, nv, as, z, iterations);
+    }
+    if (!{{ prefix }}_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
+        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NOT_CONVEX, nv, as, z, iterations);
+    }
+    {{ prefix }}_qp_solve_unconstrained(ws, p->f, nv);
+    if (!{{ prefix }}_qp_all_finite(ws->zu, nv)) {
+        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+    }
+    for (i = 0; i < {{ prefix_upper }}_QP_NC_MAX; i++) {
+        ws->in_w[i] = 0;
+    }
+    ws->nw = 0;
+    for (i = 0; i < nv; i++) {
+        ws->zr[i] = ws->zu[i];
+        ws->z[i] = ws->zu[i];
+    }
+    nwarm = as->n < {{ prefix_upper }}_QP_NV_MAX ? as->n : {{ prefix_upper }}_QP_NV_MAX;
+    for (k = 0; k < nwarm; k++) {
+        const int j = as->idx[k];
+        if (j >= 0 && j < nc && !ws->in_w[j] && {{ prefix }}_qp_candidate(ws, p, j, set->pivot_tol)) {
+            {{ prefix }}_qp_append(ws, p, j, {{ prefix_upper }}_QP_ZERO);
+        }
+    }
+
+    iters = 0;
+    pending = nc;
+    lam_pending = {{ prefix_upper }}_QP_ZERO;
+    for (;;) {
+        int nw, r;
+        {{ prefix }}_qp_real alpha;
+        if (pending < nc) {
+            int ii, c;
+            if (iters >= set->max_iter) {
+                return {{ prefix }}_qp_finish({{ prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+            }
+            if ({{ prefix }}_qp_candidate(ws, p, pending, set->pivot_tol)) {
+                {{ prefix }}_qp_append(ws, p, pending, lam_pending);
+                pending = nc;
+                iters += 1;
+                continue;
+            }
+            nw = ws->nw;
+            for (ii = 0; ii < nw; ii++) {
+                {{ prefix }}_qp_real a;
+                i = nw - 1 - ii;
+                a = ws->cl[i];
+                for (c = i + 1; c < nw; c++) {
+                    a -= ws->lk[{{ prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+                }
+                ws->tv[i] = a;
+            }
+            if (!{{ prefix }}_qp_all_finite(ws->tv, nw)) {
+                return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            }
+            r = nw;
+            alpha = {{ prefix_upper }}_QP_ZERO;
+            for (k = 0; k < nw; k++) {
+                const {{ prefix }}_qp_real x = ws->tv[k];
+                if (x > {{ prefix_upper }}_QP_ZERO) {
+                    const {{ prefix }}_qp_real ratio = ws->lam[k] / x;
+                    if (r == nw || ratio < alpha) {
+                        r = k;
+                        alpha = ratio;
+                    }
+                }
+            }
+            if (r == nw) {
+                return {{ prefix }}_qp_finish({{ prefix_upper }}_QP_INFEASIBLE, iters, ws, nv, as, z, iterations);
+            }
+            if (!{{ prefix }}_qp_isfinite(alpha)) {
+                return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            }
+            for (k = 0; k < nw; k++) {
+                const {{ prefix }}_qp_real v = ws->lam[k] - alpha * ws->tv[k];
+                ws->lam[k] = v > {{ prefix_upper }}_QP_ZERO ? v : {{ prefix_upper }}_QP_ZERO;
+            }
+            ws->lam[r] = {{ prefix_upper }}_QP_ZERO;
+            lam_pending += alpha;
+            if (!({{ prefix }}_qp_all_finite(ws->lam, nw) && {{ prefix }}_qp_isfinite(lam_pending))) {
+                return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            }
+            {{ prefix }}_qp_remove(ws, nv, r);
+            iters += 1;
+            continue;
+        }
+
+        {{ prefix }}_qp_solve_lam_star(ws);
+        nw = ws->nw;
+        if (!{{ prefix }}_qp_all_finite(ws->lam_star, nw)) {
+            return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+        }
+        r = nw;
+        alpha = {{ prefix_upper }}_QP_ZERO;
+        for (k = 0; k < nw; k++) {
+            const {{ prefix }}_qp_real ls = ws->lam_star[k];
+            if (ls < -set->dual_tol) {
+                const {{ prefix }}_qp_real l = ws->lam[k];
+                const {{ prefix }}_qp_real ratio = l / (l - ls);
+                if (r == nw || ratio < alpha) {
+                    r = k;
+                    alpha = ratio;
+                }
+            }
+        }
+        if (r == nw) {
+            int j;
+            for (k = 0; k < nw; k++) {
+                const {{ prefix }}_qp_real ls = ws->lam_star[k];
+                ws->lam[k] = ls > {{ prefix_upper }}_QP_ZERO ? ls : {{ prefix_upper }}_QP_ZERO;
+            }
+            if (!{{ prefix }}_qp_compute_primal(ws, nv)) {
+                return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            }
+            for (i = 0; i < set->refine_steps; i++) {
+                if (!{{ prefix }}_qp_refine(ws, p)) {
+                    return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+                }
+            }
+            for (i = 0; i < nv; i++) {
+                ws->zr[i] = ws->z[i];
+            }
+            j = {{ prefix }}_qp_most_violated(ws, p, set->primal_tol);
+            if (j >= nc) {
+                return {{ prefix }}_qp_finish({{ prefix_upper }}_QP_OPTIMAL, iters, ws, nv, as, z, iterations);
+            }
+            pending = j;
+            lam_pending = {{ prefix_upper }}_QP_ZERO;
+            continue;
+        }
+        if (iters >= set->max_iter) {
+            return {{ prefix }}_qp_finish({{ prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+        }
+        for (k = 0; k < nw; k++) {
+            const {{ prefix }}_qp_real l = ws->lam[k];
+            const {{ prefix }}_qp_real v = l + alpha * (ws->lam_star[k] - l);
+            ws->lam[k] = v > {{ prefix_upper }}_QP_ZERO ? v : {{ prefix_upper }}_QP_ZERO;
+        }
+        ws->lam[r] = {{ prefix_upper }}_QP_ZERO;
+        if (!{{ prefix }}_qp_all_finite(ws->lam, nw)) {
+            return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+        }
+        {{ prefix }}_qp_remove(ws, nv, r);
+        iters += 1;
+    }
+}

@@ -1,0 +1,798 @@
+//! Dense dual active-set QP solver (Goldfarb–Idnani / DAQP family), square-root free.
+//!
+//! Solves   minimise ½ zᵀ H z + fᵀ z   subject to   G z ≤ w   (row-wise)
+//! for small dense strictly convex problems (nv ≤ NV_MAX variables, nc ≤ NC_MAX rows).
+//!
+//! # Algorithm
+//! * H = L D Lᵀ (unit lower L, diagonal D > 0, no square roots).  With
+//!   z_u = −H⁻¹ f and v = Lᵀ (z − z_u) the problem becomes the least-distance problem
+//!   min ½ vᵀ D v  s.t.  M v ≤ d,  with m_i = L⁻¹ g_i (row i of G, as a column) and
+//!   d_i = w_i − g_iᵀ z_u.  m_i is computed only when row i enters the working set W.
+//! * The dual over W needs K_W = M_W D⁻¹ M_Wᵀ (= G_W H⁻¹ G_Wᵀ).  K_W = L_K D_K L_Kᵀ is kept
+//!   factorised and updated by one row per add (bordering, O(|W|² + |W|·nv)) and per
+//!   remove (delete row/column, then a sqrt-free rank-one LDLᵀ update of the trailing
+//!   block, Gill–Golub–Murray–Saunders method C1; pivots only grow).
+//! * Each pass solves K_W λ* = −d_W.  If λ* ≥ −dual_tol: λ = max(λ*, 0), the primal
+//!   z = z_u + L⁻ᵀ(−D⁻¹ M_Wᵀ λ) is the exact minimiser of the QP relaxed to the rows in
+//!   W (followed by `refine_steps` (default 1) steps of iterative refinement: residual
+//!   of the W rows in the original data, K_W δ = r, λ += δ, z −= H⁻¹G_Wᵀδ as a
+//!   correction); among the violated rows j ∉ W (r_j = g_jᵀ z − w_j > primal_tol·(1 + |w_j|)) the
+//!   one with the largest r_j² / (g_jᵀ H⁻¹ g_j) is added (the most violated in the H⁻¹
+//!   metric, sqrt-free), or the routine stops with `Optimal`.  Otherwise a partial dual step
+//!   λ ← λ + α(λ* − λ) is taken until the first λ_k hits 0 and row k is removed.
+//! * Adding j is refused when the bordered pivot d_new ≤ pivot_tol · K_jj (or |W| = nv):
+//!   g_j is then (numerically) a combination of the rows in W.  The null vector (p, 1)
+//!   of the bordered K gives a dual direction that leaves the primal unchanged; the
+//!   step λ_W += α p, λ_j += α is taken until the first λ_k (p_k < 0) reaches 0, row k
+//!   is removed, and the addition of j is retried.  No p_k < 0 means the dual is
+//!   unbounded: the rows are inconsistent, status `Infeasible`.
+//! * One add or one remove is one iteration; the warm-start rows are factorised before
+//!   the loop (bordering, rows that are out of range, duplicated or dependent are
+//!   skipped) and are not counted.
+//!
+//! # What the caller gets (see [`qp_solve`])
+//! * `Optimal`: z optimal, `act` = final working set (every listed row active, λ ≥ 0).
+//! * `IterationLimit`, `Infeasible`: z = the last relaxed optimum (the exact minimiser
+//!   subject only to the rows that were in W at the last full dual step; z_u if there
+//!   was none).  It may violate rows outside that set.  `act` = working set and
+//!   multipliers (dual feasible, λ ≥ 0) at the stop; valid as the next warm start.
+//! * `NotConvex`, `NonFiniteInput`, `InvalidInput`, `NumericalError`: z = 0, act.n = 0.
+//!
+//! # Tolerances (defaults; f64 / f32)
+//! primal_tol 1e-9 / 1e-5 (row i is satisfied if g_iᵀz − w_i ≤ primal_tol·(1+|w_i|)),
+//! dual_tol 1e-12 / 1e-6 (λ*_k ≥ −dual_tol counts as non-negative and is clamped to 0),
+//! pivot_tol 1e-10 / 1e-4 (relative pivot of the active-set factor),
+//! pd_tol 1e-13 / 1e-6 (H is rejected as `NotConvex` if a pivot d_i ≤ pd_tol·max_k H_kk).
+//! Rows should be scaled to comparable magnitude (O(1) entries) by the caller.
+//!
+//! `no_std` compatible, no allocation, no `unsafe`, no recursion, no panicking path:
+//! every array access goes through `get`/`get_mut` on fixed-size arrays or slices.
+//! Only the lower triangle (j ≤ i) of H is read.  `Real` is the controller's precision.
+
+use super::Real;
+
+/// Maximum number of variables (this controller's exact size).
+pub const NV_MAX: usize = super::NV;
+/// Maximum number of inequality rows (this controller's exact size).
+pub const NC_MAX: usize = super::NC;
+
+const IS_F64: bool = core::mem::size_of::<Real>() == 8;
+pub const DEFAULT_PRIMAL_TOL: Real = if IS_F64 { 1e-9 } else { 1e-5 };
+pub const DEFAULT_DUAL_TOL: Real = if IS_F64 { 1e-12 } else { 1e-6 };
+pub const DEFAULT_PIVOT_TOL: Real = if IS_F64 { 1e-10 } else { 1e-4 };
+pub const DEFAULT_PD_TOL: Real = if IS_F64 { 1e-13 } else { 1e-6 };
+pub const DEFAULT_MAX_ITER: u32 = 100;
+pub const DEFAULT_REFINE_STEPS: u32 = 1;
+
+/// Exit status; the numeric values are the same as the C `qp_status`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QpStatus {
+    Optimal = 0,
+    IterationLimit = 1,
+    Infeasible = 2,
+    NotConvex = 3,
+    NonFiniteInput = 4,
+    InvalidInput = 5,
+    NumericalError = 6,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct QpOutcome {
+    pub status: QpStatus,
+    /// Number of adds + removes performed in the main loop.
+    pub iterations: u32,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct QpSettings {
+    pub max_iter: u32,
+    pub primal_tol: Real,
+    pub dual_tol: Real,
+    pub pivot_tol: Real,
+    pub pd_tol: Real,
+    /// Iterative-refinement steps after each full dual step (0 = none; default 1).
+    pub refine_steps: u32,
+}
+
+impl QpSettings {
+    pub const fn new() -> Self {
+        QpSettings {
+            max_iter: DEFAULT_MAX_ITER,
+            primal_tol: DEFAULT_PRIMAL_TOL,
+            dual_tol: DEFAULT_DUAL_TOL,
+            pivot_tol: DEFAULT_PIVOT_TOL,
+            pd_tol: DEFAULT_PD_TOL,
+            refine_steps: DEFAULT_REFINE_STEPS,
+        }
+    }
+}
+
+impl Default for QpSettings {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Problem data.  `h`: nv×nv row-major (only j ≤ i read), `f`: nv, `g`: nc×nv row-major,
+/// `w`: nc.  Slices may be longer than needed.
+#[derive(Clone, Copy, Debug)]
+pub struct QpProblem<'a> {
+    pub nv: usize,
+    pub nc: usize,
+    pub h: &'a [Real],
+    pub f: &'a [Real],
+    pub g: &'a [Real],
+    pub w: &'a [Real],
+}
+
+/// Working set, in and out.  On entry `idx[0..n]` is the warm start (n = 0: cold start;
+/// out-of-range, duplicate or dependent entries are ignored); on exit it is the final
+/// working set with `lambda[k]` the multiplier of row `idx[k]`.
+#[derive(Clone, Copy, Debug)]
+pub struct QpActiveSet {
+    pub n: usize,
+    pub idx: [usize; NV_MAX],
+    pub lambda: [Real; NV_MAX],
+}
+
+impl QpActiveSet {
+    pub const fn new() -> Self {
+        QpActiveSet { n: 0, idx: [0; NV_MAX], lambda: [0.0; NV_MAX] }
+    }
+}
+
+impl Default for QpActiveSet {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+const NN: usize = NV_MAX * NV_MAX;
+
+/// Caller-owned scratch memory; its contents between calls are irrelevant.
+#[derive(Clone, Debug)]
+pub struct QpWorkspace {
+    lh: [Real; NN],      // L of H, strict lower part, stride NV_MAX
+    dh: [Real; NV_MAX],  // D of H
+    dinv: [Real; NV_MAX],
+    zu: [Real; NV_MAX],  // unconstrained minimiser
+    m: [Real; NN],       // slot k: m_k = L⁻¹ g_k
+    s: [Real; NN],       // slot k: D⁻¹ m_k
+    dw: [Real; NV_MAX],  // slot k: d_k = w_k − g_kᵀ z_u
+    lk: [Real; NN],      // L of K_W, strict lower part
+    dk: [Real; NV_MAX],  // D of K_W
+    dkinv: [Real; NV_MAX],
+    lam: [Real; NV_MAX],
+    lam_star: [Real; NV_MAX],
+    idx: [usize; NV_MAX],
+    nw: usize,
+    in_w: [bool; NC_MAX],
+    cm: [Real; NV_MAX],  // candidate m_j
+    cs: [Real; NV_MAX],  // candidate D⁻¹ m_j
+    ck: [Real; NV_MAX],  // candidate column of K
+    cl: [Real; NV_MAX],  // candidate new row of L_K
+    tv: [Real; NV_MAX],  // temporary
+    z: [Real; NV_MAX],   // current primal
+    zr: [Real; NV_MAX],  // last relaxed optimum
+}
+
+impl QpWorkspace {
+    pub const fn new() -> Self {
+        QpWorkspace {
+            lh: [0.0; NN],
+            dh: [0.0; NV_MAX],
+            dinv: [0.0; NV_MAX],
+            zu: [0.0; NV_MAX],
+            m: [0.0; NN],
+            s: [0.0; NN],
+            dw: [0.0; NV_MAX],
+            lk: [0.0; NN],
+            dk: [0.0; NV_MAX],
+            dkinv: [0.0; NV_MAX],
+            lam: [0.0; NV_MAX],
+            lam_star: [0.0; NV_MAX],
+            idx: [0; NV_MAX],
+            nw: 0,
+            in_w: [false; NC_MAX],
+            cm: [0.0; NV_MAX],
+            cs: [0.0; NV_MAX],
+            ck: [0.0; NV_MAX],
+            cl: [0.0; NV_MAX],
+            tv: [0.0; NV_MAX],
+            z: [0.0; NV_MAX],
+            zr: [0.0; NV_MAX],
+        }
+    }
+}
+
+impl Default for QpWorkspace {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+#[inline(always)]
+fn rd(a: &[Real], i: usize) -> Real {
+    match a.get(i) {
+        Some(v) => *v,
+        None => 0.0,
+    }
+}
+
+#[inline(always)]
+fn wr(a: &mut [Real], i: usize, v: Real) {
+    if let Some(x) = a.get_mut(i) {
+        *x = v;
+    }
+}
+
+#[inline(always)]
+const fn ix(i: usize, j: usize) -> usize {
+    i * NV_MAX + j
+}
+
+fn all_finite(a: &[Real], n: usize) -> bool {
+    a.iter().take(n).all(|x| x.is_finite())
+}
+
+/// H = L D Lᵀ (row-oriented); false if some H_ii ≤ 0, a pivot is not > pd_tol·max_k H_kk,
+/// or 1/d overflows.
+fn factor_h(ws: &mut QpWorkspace, h: &[Real], nv: usize, pd_tol: Real) -> bool {
+    let mut hmax: Real = 0.0;
+    for i in 0..nv {
+        let hii = rd(h, i * nv + i);
+        if hii > hmax {
+            hmax = hii;
+        }
+    }
+    let thr = pd_tol * hmax;
+    for i in 0..nv {
+        for j in 0..i {
+            let mut a = rd(h, i * nv + j);
+            for k in 0..j {
+                a -= rd(&ws.tv, k) * rd(&ws.lh, ix(j, k));
+            }
+            wr(&mut ws.tv, j, a);
+            wr(&mut ws.lh, ix(i, j), a * rd(&ws.dinv, j));
+        }
+        let hii = rd(h, i * nv + i);
+        let mut d = hii;
+        for k in 0..i {
+            d -= rd(&ws.tv, k) * rd(&ws.lh, ix(i, k));
+        }
+        let ok = hii > 0.0 && d > thr;
+        if !ok {
+            return false;
+        }
+        let di = 1.0 / d;
+        if !di.is_finite() {
+            return false;
+        }
+        wr(&mut ws.dh, i, d);
+        wr(&mut ws.dinv, i, di);
+    }
+    true
+}
+
+/// z_u = −H⁻¹ f.
+fn solve_unconstrained(ws: &mut QpWorkspace, f: &[Real], nv: usize) {
+    for i in 0..nv {
+        let mut a = -rd(f, i);
+        for k in 0..i {
+            a -= rd(&ws.lh, ix(i, k)) * rd(&ws.zu, k);
+        }
+        wr(&mut ws.zu, i, a);
+    }
+    for i in 0..nv {
+        let a = rd(&ws.zu, i) * rd(&ws.dinv, i);
+        wr(&mut ws.zu, i, a);
+    }
+    for ii in 0..nv {
+        let i = nv - 1 - ii;
+        let mut a = rd(&ws.zu, i);
+        for c in (i + 1)..nv {
+            a -= rd(&ws.lh, ix(c, i)) * rd(&ws.zu, c);
+        }
+        wr(&mut ws.zu, i, a);
+    }
+}
+
+/// Border the active-set factor with row j: fills cm, cs, ck, cl and returns
+/// (nonsingular, d_new).  Does not modify the factor.
+fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real) -> bool {
+    let nv = p.nv;
+    let nw = ws.nw;
+    for i in 0..nv {
+        let mut a = rd(p.g, j * nv + i);
+        for k in 0..i {
+            a -= rd(&ws.lh, ix(i, k)) * rd(&ws.cm, k);
+        }
+        wr(&mut ws.cm, i, a);
+        wr(&mut ws.cs, i, a * rd(&ws.dinv, i));
+    }
+    let mut kjj: Real = 0.0;
+    for t in 0..nv {
+        kjj += rd(&ws.cm, t) * rd(&ws.cs, t);
+    }
+    for k in 0..nw {
+        let mut a: Real = 0.0;
+        for t in 0..nv {
+            a += rd(&ws.m, ix(k, t)) * rd(&ws.cs, t);
+        }
+        wr(&mut ws.ck, k, a);
+    }
+    let mut dnew = kjj;
+    for i in 0..nw {
+        let mut a = rd(&ws.ck, i);
+        for c in 0..i {
+            a -= rd(&ws.lk, ix(i, c)) * rd(&ws.tv, c);
+        }
+        wr(&mut ws.tv, i, a);
+        let l = a * rd(&ws.dkinv, i);
+        wr(&mut ws.cl, i, l);
+        dnew -= l * a;
+    }
+    wr(&mut ws.dk, nw, dnew); // slot nw of dk is free while |W| < NV_MAX; read by append
+    nw < nv && dnew > 0.0 && dnew > pivot_tol * kjj && (1.0 / dnew).is_finite()
+}
+
+/// Append candidate row j (after a successful `candidate`) with multiplier lam_j.
+fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
+    let nv = p.nv;
+    let nw = ws.nw;
+    if nw >= NV_MAX {
+        return;
+    }
+    for c in 0..nw {
+        let v = rd(&ws.cl, c);
+        wr(&mut ws.lk, ix(nw, c), v);
+    }
+    let dnew = rd(&ws.dk, nw);
+    wr(&mut ws.dkinv, nw, 1.0 / dnew);
+    let mut gz: Real = 0.0;
+    for t in 0..nv {
+        let cm = rd(&ws.cm, t);
+        let cs = rd(&ws.cs, t);
+        wr(&mut ws.m, ix(nw, t), cm);
+        wr(&mut ws.s, ix(nw, t), cs);
+        gz += rd(p.g, j * nv + t) * rd(&ws.zu, t);
+    }
+    wr(&mut ws.dw, nw, rd(p.w, j) - gz);
+    if let Some(x) = ws.idx.get_mut(nw) {
+        *x = j;
+    }
+    if let Some(x) = ws.in_w.get_mut(j) {
+        *x = true;
+    }
+    wr(&mut ws.lam, nw, lam_j);
+    ws.nw = nw + 1;
+}
+
+/// Remove slot r from W and downdate the factor of K_W.
+fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
+    let nw = ws.nw;
+    if r >= nw {
+        return;
+    }
+    if let Some(&j) = ws.idx.get(r) {
+        if let Some(x) = ws.in_w.get_mut(j) {
+            *x = false;
+        }
+    }
+    // column r below the diagonal, and the pivot of r
+    for i in (r + 1)..nw {
+        let v = rd(&ws.lk, ix(i, r));
+        wr(&mut ws.tv, i - r - 1, v);
+    }
+    let mut alpha = rd(&ws.dk, r);
+    // shift rows/columns of the factor and the slot data
+    for i in (r + 1)..nw {
+        for c in 0..i {
+            let v = rd(&ws.lk, ix(i, c));
+            if c < r {
+                wr(&mut ws.lk, ix(i - 1, c), v);
+            } else if c > r {
+                wr(&mut ws.lk, ix(i - 1, c - 1), v);
+            }
+        }
+        let d = rd(&ws.dk, i);
+        wr(&mut ws.dk, i - 1, d);
+        let d = rd(&ws.dkinv, i);
+        wr(&mut ws.dkinv, i - 1, d);
+        let d = rd(&ws.lam, i);
+        wr(&mut ws.lam, i - 1, d);
+        let d = rd(&ws.dw, i);
+        wr(&mut ws.dw, i - 1, d);
+        for t in 0..nv {
+            let v = rd(&ws.m, ix(i, t));
+            wr(&mut ws.m, ix(i - 1, t), v);
+            let v = rd(&ws.s, ix(i, t));
+            wr(&mut ws.s, ix(i - 1, t), v);
+        }
+        if let Some(&v) = ws.idx.get(i) {
+            if let Some(x) = ws.idx.get_mut(i - 1) {
+                *x = v;
+            }
+        }
+    }
+    let n = nw - 1;
+    // trailing block (rows/cols r..n) += alpha * t tᵀ  (method C1, alpha > 0)
+    for jj in r..n {
+        let pj = rd(&ws.tv, jj - r);
+        let dj = rd(&ws.dk, jj);
+        let dbar = dj + alpha * pj * pj;
+        let q = 1.0 / dbar;
+        let beta = pj * alpha * q;
+        alpha = dj * alpha * q;
+        wr(&mut ws.dk, jj, dbar);
+        wr(&mut ws.dkinv, jj, q);
+        for i in (jj + 1)..n {
+            let tw = rd(&ws.tv, i - r) - pj * rd(&ws.lk, ix(i, jj));
+            wr(&mut ws.tv, i - r, tw);
+            let l = rd(&ws.lk, ix(i, jj)) + beta * tw;
+            wr(&mut ws.lk, ix(i, jj), l);
+        }
+    }
+    ws.nw = n;
+}
+
+/// K_W λ* = −d_W.
+fn solve_lam_star(ws: &mut QpWorkspace) {
+    for i in 0..ws.nw {
+        let v = -rd(&ws.dw, i);
+        wr(&mut ws.lam_star, i, v);
+    }
+    solve_k_in_place(ws);
+}
+
+/// One step of iterative refinement of the full step: r_k = g_kᵀz − w_k (original data)
+/// over W, K_W δ = r, λ ← max(λ + δ, 0), z ← z − H⁻¹ G_Wᵀ δ (applied as a correction so
+/// that the rounding error of the large terms of z is not repeated).  False if z is not
+/// finite.
+fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
+    let nv = p.nv;
+    for k in 0..ws.nw {
+        let j = ws.idx.get(k).copied().unwrap_or(0);
+        let mut a: Real = 0.0;
+        for t in 0..nv {
+            a += rd(p.g, j * nv + t) * rd(&ws.z, t);
+        }
+        wr(&mut ws.lam_star, k, a - rd(p.w, j));
+    }
+    solve_k_in_place(ws);
+    let nw = ws.nw;
+    for k in 0..nw {
+        let v = rd(&ws.lam, k) + rd(&ws.lam_star, k);
+        wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
+    }
+    for t in 0..nv {
+        let mut a: Real = 0.0;
+        for k in 0..nw {
+            a += rd(&ws.lam_star, k) * rd(&ws.s, ix(k, t));
+        }
+        wr(&mut ws.tv, t, -a);
+    }
+    for ii in 0..nv {
+        let i = nv - 1 - ii;
+        let mut a = rd(&ws.tv, i);
+        for c in (i + 1)..nv {
+            a -= rd(&ws.lh, ix(c, i)) * rd(&ws.tv, c);
+        }
+        wr(&mut ws.tv, i, a);
+    }
+    let mut ok = true;
+    for i in 0..nv {
+        let v = rd(&ws.z, i) + rd(&ws.tv, i);
+        ok = ok && v.is_finite();
+        wr(&mut ws.z, i, v);
+    }
+    ok
+}
+
+/// lam_star ← K_W⁻¹ lam_star.
+fn solve_k_in_place(ws: &mut QpWorkspace) {
+    let nw = ws.nw;
+    for i in 0..nw {
+        let mut a = rd(&ws.lam_star, i);
+        for c in 0..i {
+            a -= rd(&ws.lk, ix(i, c)) * rd(&ws.lam_star, c);
+        }
+        wr(&mut ws.lam_star, i, a);
+    }
+    for i in 0..nw {
+        let a = rd(&ws.lam_star, i) * rd(&ws.dkinv, i);
+        wr(&mut ws.lam_star, i, a);
+    }
+    for ii in 0..nw {
+        let i = nw - 1 - ii;
+        let mut a = rd(&ws.lam_star, i);
+        for c in (i + 1)..nw {
+            a -= rd(&ws.lk, ix(c, i)) * rd(&ws.lam_star, c);
+        }
+        wr(&mut ws.lam_star, i, a);
+    }
+}
+
+/// z = z_u + L⁻ᵀ v,  v = −Σ_k λ_k s_k.  Returns false if z is not finite.
+fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
+    let nw = ws.nw;
+    for t in 0..nv {
+        let mut a: Real = 0.0;
+        for k in 0..nw {
+            a += rd(&ws.lam, k) * rd(&ws.s, ix(k, t));
+        }
+        wr(&mut ws.tv, t, -a);
+    }
+    for ii in 0..nv {
+        let i = nv - 1 - ii;
+        let mut a = rd(&ws.tv, i);
+        for c in (i + 1)..nv {
+            a -= rd(&ws.lh, ix(c, i)) * rd(&ws.tv, c);
+        }
+        wr(&mut ws.tv, i, a);
+    }
+    let mut ok = true;
+    for i in 0..nv {
+        let v = rd(&ws.zu, i) + rd(&ws.tv, i);
+        ok = ok && v.is_finite();
+        wr(&mut ws.z, i, v);
+    }
+    ok
+}
+
+/// Row to add: among rows j ∉ W with r_j = g_jᵀz − w_j > tol·(1+|w_j|), the one with the
+/// largest r_j² / (g_jᵀH⁻¹g_j) (the dual gain of adding j alone; ties: lowest index;
+/// a violated row with K_jj = 0 is returned at once).  Returns nc if no row is violated.
+fn most_violated(ws: &QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
+    let nv = p.nv;
+    let mut best = p.nc;
+    let mut best_r: Real = 0.0;
+    for j in 0..p.nc {
+        if ws.in_w.get(j).copied().unwrap_or(true) {
+            continue;
+        }
+        let mut a: Real = 0.0;
+        for t in 0..nv {
+            a += rd(p.g, j * nv + t) * rd(&ws.z, t);
+        }
+        let wj = rd(p.w, j);
+        let r = a - wj;
+        let thr = tol * (1.0 + if wj < 0.0 { -wj } else { wj });
+        if r > thr {
+            // score r^2 / K_jj  (dual-objective gain of adding j alone)
+            let mut kjj: Real = 0.0;
+            let mut y: [Real; NV_MAX] = [0.0; NV_MAX];
+            for i in 0..nv {
+                let mut a2 = rd(p.g, j * nv + i);
+                for k in 0..i {
+                    a2 -= rd(&ws.lh, ix(i, k)) * rd(&y, k);
+                }
+                wr(&mut y, i, a2);
+                kjj += a2 * a2 * rd(&ws.dinv, i);
+            }
+            if kjj <= 0.0 || kjj.is_nan() {
+                return j; // violated zero row: adding it proves infeasibility
+            }
+            let sc = r * r / kjj;
+            if best == p.nc || sc > best_r {
+                best = j;
+                best_r = sc;
+            }
+        }
+    }
+    best
+}
+
+fn finish(
+    st: QpStatus,
+    iters: u32,
+    ws: &QpWorkspace,
+    nv: usize,
+    act: &mut QpActiveSet,
+    z: &mut [Real],
+) -> QpOutcome {
+    let src: &[Real] = match st {
+        QpStatus::Optimal => &ws.z,
+        _ => &ws.zr,
+    };
+    for (i, zi) in z.iter_mut().enumerate() {
+        *zi = if i < nv { rd(src, i) } else { 0.0 };
+    }
+    act.n = ws.nw;
+    for k in 0..NV_MAX {
+        let on = k < ws.nw;
+        if let Some(x) = act.idx.get_mut(k) {
+            *x = if on { ws.idx.get(k).copied().unwrap_or(0) } else { 0 };
+        }
+        wr(&mut act.lambda, k, if on { rd(&ws.lam, k) } else { 0.0 });
+    }
+    QpOutcome { status: st, iterations: iters }
+}
+
+fn fail(st: QpStatus, act: &mut QpActiveSet, z: &mut [Real]) -> QpOutcome {
+    for zi in z.iter_mut() {
+        *zi = 0.0;
+    }
+    act.n = 0;
+    QpOutcome { status: st, iterations: 0 }
+}
+
+fn settings_valid(s: &QpSettings) -> bool {
+    let t = [s.primal_tol, s.dual_tol, s.pivot_tol, s.pd_tol];
+    t.iter().all(|x| x.is_finite() && *x >= 0.0)
+}
+
+/// Solve the QP.  `z` must hold at least nv values (entries beyond nv are set to 0).
+/// `act` is the warm start on entry and the working set on exit (see module doc).
+pub fn qp_solve(
+    p: &QpProblem<'_>,
+    set: &QpSettings,
+    ws: &mut QpWorkspace,
+    act: &mut QpActiveSet,
+    z: &mut [Real],
+) -> QpOutcome {
+    let nv = p.nv;
+    let nc = p.nc;
+    let sizes_ok = (1..=NV_MAX).contains(&nv)
+        && nc <= NC_MAX
+        && z.len() >= nv
+        && p.h.len() >= nv * nv
+        && p.f.len() >= nv
+        && p.g.len() >= nc * nv
+        && p.w.len() >= nc;
+    if !sizes_ok || !settings_valid(set) {
+        return fail(QpStatus::InvalidInput, act, z);
+    }
+    if !(all_finite(p.h, nv * nv)
+        && all_finite(p.f, nv)
+        && all_finite(p.g, nc * nv)
+        && all_finite(p.w, nc))
+    {
+        return fail(QpStatus::NonFiniteInput, act, z);
+    }
+    if !factor_h(ws, p.h, nv, set.pd_tol) {
+        return fail(QpStatus::NotConvex, act, z);
+    }
+    solve_unconstrained(ws, p.f, nv);
+    if !all_finite(&ws.zu, nv) {
+        return fail(QpStatus::NumericalError, act, z);
+    }
+    for x in ws.in_w.iter_mut() {
+        *x = false;
+    }
+    ws.nw = 0;
+    for i in 0..nv {
+        let v = rd(&ws.zu, i);
+        wr(&mut ws.zr, i, v);
+        wr(&mut ws.z, i, v);
+    }
+    // warm start: border the factor with the given rows (not counted as iterations)
+    let nwarm = if act.n < NV_MAX { act.n } else { NV_MAX };
+    for k in 0..nwarm {
+        let j = act.idx.get(k).copied().unwrap_or(nc);
+        if j < nc && !ws.in_w.get(j).copied().unwrap_or(true) && candidate(ws, p, j, set.pivot_tol)
+        {
+            append(ws, p, j, 0.0);
+        }
+    }
+
+    let mut iters: u32 = 0;
+    let mut pending = nc; // row waiting to be added (nc: none)
+    let mut lam_pending: Real = 0.0;
+    loop {
+        if pending < nc {
+            if iters >= set.max_iter {
+                return finish(QpStatus::IterationLimit, iters, ws, nv, act, z);
+            }
+            if candidate(ws, p, pending, set.pivot_tol) {
+                append(ws, p, pending, lam_pending);
+                pending = nc;
+                iters += 1;
+                continue;
+            }
+            // dependent: null vector (p, 1), p = −L_K⁻ᵀ cl; tv holds x = −p
+            let nw = ws.nw;
+            for ii in 0..nw {
+                let i = nw - 1 - ii;
+                let mut a = rd(&ws.cl, i);
+                for c in (i + 1)..nw {
+                    a -= rd(&ws.lk, ix(c, i)) * rd(&ws.tv, c);
+                }
+                wr(&mut ws.tv, i, a);
+            }
+            if !all_finite(&ws.tv, nw) {
+                return fail(QpStatus::NumericalError, act, z);
+            }
+            let mut r = nw;
+            let mut alpha: Real = 0.0;
+            for k in 0..nw {
+                let x = rd(&ws.tv, k);
+                if x > 0.0 {
+                    let ratio = rd(&ws.lam, k) / x;
+                    if r == nw || ratio < alpha {
+                        r = k;
+                        alpha = ratio;
+                    }
+                }
+            }
+            if r == nw {
+                return finish(QpStatus::Infeasible, iters, ws, nv, act, z);
+            }
+            if !alpha.is_finite() {
+                return fail(QpStatus::NumericalError, act, z);
+            }
+            for k in 0..nw {
+                let v = rd(&ws.lam, k) - alpha * rd(&ws.tv, k);
+                wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
+            }
+            wr(&mut ws.lam, r, 0.0);
+            lam_pending += alpha;
+            if !(all_finite(&ws.lam, nw) && lam_pending.is_finite()) {
+                return fail(QpStatus::NumericalError, act, z);
+            }
+            remove(ws, nv, r);
+            iters += 1;
+            continue;
+        }
+
+        solve_lam_star(ws);
+        let nw = ws.nw;
+        if !all_finite(&ws.lam_star, nw) {
+            return fail(QpStatus::NumericalError, act, z);
+        }
+        let mut r = nw;
+        let mut alpha: Real = 0.0;
+        for k in 0..nw {
+            let ls = rd(&ws.lam_star, k);
+            if ls < -set.dual_tol {
+                let l = rd(&ws.lam, k);
+                let ratio = l / (l - ls);
+                if r == nw || ratio < alpha {
+                    r = k;
+                    alpha = ratio;
+                }
+            }
+        }
+        if r == nw {
+            // full step: λ = max(λ*, 0), primal = relaxed optimum over W
+            for k in 0..nw {
+                let ls = rd(&ws.lam_star, k);
+                wr(&mut ws.lam, k, if ls > 0.0 { ls } else { 0.0 });
+            }
+            if !compute_primal(ws, nv) {
+                return fail(QpStatus::NumericalError, act, z);
+            }
+            for _ in 0..set.refine_steps {
+                if !refine(ws, p) {
+                    return fail(QpStatus::NumericalError, act, z);
+                }
+            }
+            for i in 0..nv {
+                let v = rd(&ws.z, i);
+                wr(&mut ws.zr, i, v);
+            }
+            let j = most_violated(ws, p, set.primal_tol);
+            if j >= nc {
+                return finish(QpStatus::Optimal, iters, ws, nv, act, z);
+            }
+            pending = j;
+            lam_pending = 0.0;
+            continue;
+        }
+        if iters >= set.max_iter {
+            return finish(QpStatus::IterationLimit, iters, ws, nv, act, z);
+        }
+        // partial step towards λ*, drop the first multiplier that reaches zero
+        for k in 0..nw {
+            let l = rd(&ws.lam, k);
+            let v = l + alpha * (rd(&ws.lam_star, k) - l);
+            wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
+        }
+        wr(&mut ws.lam, r, 0.0);
+        if !all_finite(&ws.lam, nw) {
+            return fail(QpStatus::NumericalError, act, z);
+        }
+        remove(ws, nv, r);
+        iters += 1;
+    }
+}
