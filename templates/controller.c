@@ -315,8 +315,10 @@ static void predict({{ prefix }}_state *s, int seg, real w, const real post[NZ],
         (void)i;
     }
 {%- endif %}
-    s->hessian[M * NV + M] = (real)2 * SLACK_QUADRATIC;
-    s->gradient[M] = SLACK_LINEAR;
+    /* the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1 */
+    s->hessian[M * NV + M] = (real)1;
+    s->gradient[M] = SLACK_SCALE * SLACK_LINEAR;
+    (void)SLACK_QUADRATIC;
 }
 
 /* Inequality rows G x <= w over x = [moves; slack]: clearance lower bounds, stroke lower
@@ -334,21 +336,21 @@ static void assemble_rows({{ prefix }}_state *s)
         for (j = 0; j < M; j++) {
             s->rows[r * NV + j] = -s->theta[2 * i * M + j];
         }
-        s->rows[r * NV + M] = (real)-1;
+        s->rows[r * NV + M] = -SLACK_SCALE;
         s->bounds[r] = s->y_free[2 * i] - CLEARANCE_LIMIT_MIL;
     }
     for (i = 0; i < P; i++, r++) {
         for (j = 0; j < M; j++) {
             s->rows[r * NV + j] = -s->theta[(2 * i + 1) * M + j];
         }
-        s->rows[r * NV + M] = (real)-1;
+        s->rows[r * NV + M] = -SLACK_SCALE;
         s->bounds[r] = s->y_free[2 * i + 1] - STROKE_MIN_MIL;
     }
     for (i = 0; i < P; i++, r++) {
         for (j = 0; j < M; j++) {
             s->rows[r * NV + j] = s->theta[(2 * i + 1) * M + j];
         }
-        s->rows[r * NV + M] = (real)-1;
+        s->rows[r * NV + M] = -SLACK_SCALE;
         s->bounds[r] = STROKE_MAX_MIL - s->y_free[2 * i + 1];
     }
 #if HAS_RATE_LIMIT
@@ -436,7 +438,7 @@ static void assemble_rows({{ prefix }}_state *s)
         out.status = {{ prefix_upper }}_QP_FAILED;
     }
     first_move = out.status == {{ prefix_upper }}_QP_FAILED ? (real)0 : first;
-    out.slack_mil = out.status == {{ prefix_upper }}_QP_FAILED ? (real)0 : s->solution[M];
+    out.slack_mil = out.status == {{ prefix_upper }}_QP_FAILED ? (real)0 : SLACK_SCALE * s->solution[M];
     /* integrate the rate (R-LPV) or step the command (Jacobian); saturate at the stroke */
     if (RATE_BASED) {
         real rate = s->last_input + first_move;

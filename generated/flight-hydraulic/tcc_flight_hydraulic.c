@@ -45,6 +45,8 @@ static const real Q_CLEARANCE = 1.0;
 static const real SLACK_QUADRATIC = 10000.0;
 /* Linear slack penalty [1/mil]. */
 static const real SLACK_LINEAR = 1000.0;
+/* Scale of the slack variable: slack [mil] = SLACK_SCALE * x_slack, 1/sqrt(2 SLACK_QUADRATIC). */
+static const real SLACK_SCALE = 0.007071067811865475;
 
 /* Scheduling grid: equilibrium fan speed XN2 [rpm] of each linearisation point, increasing. */
 static const real GRID_RHO_RPM[1][9] = {
@@ -1047,8 +1049,10 @@ static void predict(tcc_flight_hydraulic_state *s, int seg, real w, const real p
         }
         (void)i;
     }
-    s->hessian[M * NV + M] = (real)2 * SLACK_QUADRATIC;
-    s->gradient[M] = SLACK_LINEAR;
+    /* the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1 */
+    s->hessian[M * NV + M] = (real)1;
+    s->gradient[M] = SLACK_SCALE * SLACK_LINEAR;
+    (void)SLACK_QUADRATIC;
 }
 
 /* Inequality rows G x <= w over x = [moves; slack]: clearance lower bounds, stroke lower
@@ -1066,21 +1070,21 @@ static void assemble_rows(tcc_flight_hydraulic_state *s)
         for (j = 0; j < M; j++) {
             s->rows[r * NV + j] = -s->theta[2 * i * M + j];
         }
-        s->rows[r * NV + M] = (real)-1;
+        s->rows[r * NV + M] = -SLACK_SCALE;
         s->bounds[r] = s->y_free[2 * i] - CLEARANCE_LIMIT_MIL;
     }
     for (i = 0; i < P; i++, r++) {
         for (j = 0; j < M; j++) {
             s->rows[r * NV + j] = -s->theta[(2 * i + 1) * M + j];
         }
-        s->rows[r * NV + M] = (real)-1;
+        s->rows[r * NV + M] = -SLACK_SCALE;
         s->bounds[r] = s->y_free[2 * i + 1] - STROKE_MIN_MIL;
     }
     for (i = 0; i < P; i++, r++) {
         for (j = 0; j < M; j++) {
             s->rows[r * NV + j] = s->theta[(2 * i + 1) * M + j];
         }
-        s->rows[r * NV + M] = (real)-1;
+        s->rows[r * NV + M] = -SLACK_SCALE;
         s->bounds[r] = STROKE_MAX_MIL - s->y_free[2 * i + 1];
     }
 #if HAS_RATE_LIMIT
@@ -1168,7 +1172,7 @@ tcc_flight_hydraulic_output tcc_flight_hydraulic_step(tcc_flight_hydraulic_state
         out.status = TCC_FLIGHT_HYDRAULIC_QP_FAILED;
     }
     first_move = out.status == TCC_FLIGHT_HYDRAULIC_QP_FAILED ? (real)0 : first;
-    out.slack_mil = out.status == TCC_FLIGHT_HYDRAULIC_QP_FAILED ? (real)0 : s->solution[M];
+    out.slack_mil = out.status == TCC_FLIGHT_HYDRAULIC_QP_FAILED ? (real)0 : SLACK_SCALE * s->solution[M];
     /* integrate the rate (R-LPV) or step the command (Jacobian); saturate at the stroke */
     if (RATE_BASED) {
         real rate = s->last_input + first_move;

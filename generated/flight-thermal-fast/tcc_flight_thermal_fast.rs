@@ -80,6 +80,8 @@ pub const Q_CLEARANCE: Real = 1.0;
 pub const SLACK_QUADRATIC: Real = 10000.0;
 /// Linear slack penalty [1/mil].
 pub const SLACK_LINEAR: Real = 1000.0;
+/// Scale of the slack variable: slack [mil] = SLACK_SCALE * x_slack, 1/sqrt(2 SLACK_QUADRATIC).
+pub const SLACK_SCALE: Real = 0.007071067811865475;
 
 /// Scheduling grid: equilibrium fan speed XN2 [rpm] of each linearisation point, increasing.
 pub static GRID_RHO_RPM: [[Real; 9]; 1] = [
@@ -330,6 +332,21 @@ pub struct Output {
     pub slack_mil: Real,
 }
 
+/// The QP of a step: minimise ½ xᵀHx + fᵀx subject to G x ≤ w, x = [moves; slack].
+#[derive(Clone, Copy, Debug)]
+pub struct QpView<'a> {
+    /// H (NV x NV, row-major).
+    pub hessian: &'a [Real; NV * NV],
+    /// f (NV).
+    pub gradient: &'a [Real; NV],
+    /// G (NC x NV, row-major).
+    pub rows: &'a [Real; NC * NV],
+    /// w (NC).
+    pub bounds: &'a [Real; NC],
+    /// The solution x (NV).
+    pub solution: &'a [Real; NV],
+}
+
 /// The controller: all mutable state, owned by the caller.
 #[derive(Clone, Debug)]
 pub struct Controller {
@@ -377,13 +394,9 @@ fn locate(rho: Real) -> (usize, Real) {
     if rho >= last {
         return (NG - 2, 1.0);
     }
-    let mut seg = 0;
-    for (k, pair) in g.windows(2).enumerate() {
-        seg = k;
-        if rho < pair[1] {
-            break;
-        }
-    }
+    // first grid point above rho; the segment ends there
+    let upper = g.iter().skip(1).position(|x| rho < *x).unwrap_or(NG - 2);
+    let seg = if upper < NG - 1 { upper } else { NG - 2 };
     let (a, b) = (get(g, seg), get(g, seg + 1));
     let w = (rho - a) / (b - a);
     (seg, if w.is_finite() { w } else { 0.0 })
@@ -497,10 +510,9 @@ impl Controller {
         &self.posterior
     }
 
-    /// The QP of the last step, for validation and dumps:
-    /// (Hessian NV x NV row-major, gradient NV, rows NC x NV row-major, bounds NC, solution NV).
-    pub fn last_qp(&self) -> (&[Real; NV * NV], &[Real; NV], &[Real; NC * NV], &[Real; NC], &[Real; NV]) {
-        (&self.hessian, &self.gradient, &self.rows, &self.bounds, &self.solution)
+    /// The QP of the last step, for validation and dumps.
+    pub fn last_qp(&self) -> QpView<'_> {
+        QpView { hessian: &self.hessian, gradient: &self.gradient, rows: &self.rows, bounds: &self.bounds, solution: &self.solution }
     }
 
     /// One sample: measured outputs `y` (order and units in the module doc),
@@ -554,7 +566,7 @@ impl Controller {
             status = Status::QpFailed;
         }
         let first_move = if status == Status::QpFailed { 0.0 } else { first };
-        let slack_mil = if status == Status::QpFailed { 0.0 } else { self.solution[M] };
+        let slack_mil = if status == Status::QpFailed { 0.0 } else { SLACK_SCALE * self.solution[M] };
         // integrate the rate (R-LPV) or step the command (Jacobian); the
         // actuator saturates at the stroke and the estimator is told what was applied
         let (command, input) = if RATE_BASED {
@@ -619,8 +631,9 @@ impl Controller {
             let v = *gk + entry(&GRAD_S, seg, w, k) * s + entry(&GRAD_K, seg, w, k) + entry(&GRAD_SP, seg, w, k) * sp;
             set(&mut self.gradient, k, v);
         }
-        self.hessian[M * NV + M] = 2.0 * SLACK_QUADRATIC;
-        self.gradient[M] = SLACK_LINEAR;
+        // the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1
+        self.hessian[M * NV + M] = 1.0;
+        self.gradient[M] = SLACK_SCALE * SLACK_LINEAR;
     }
 
     /// Inequality rows G x ≤ w over x = [moves; slack], in the order:
@@ -634,7 +647,7 @@ impl Controller {
             for j in 0..M {
                 set(&mut self.rows, r * NV + j, -get(&self.theta, 2 * i * M + j));
             }
-            set(&mut self.rows, r * NV + M, -1.0);
+            set(&mut self.rows, r * NV + M, -SLACK_SCALE);
             set(&mut self.bounds, r, get(&self.y_free, 2 * i) - CLEARANCE_LIMIT_MIL);
             r += 1;
         }
@@ -642,7 +655,7 @@ impl Controller {
             for j in 0..M {
                 set(&mut self.rows, r * NV + j, -get(&self.theta, (2 * i + 1) * M + j));
             }
-            set(&mut self.rows, r * NV + M, -1.0);
+            set(&mut self.rows, r * NV + M, -SLACK_SCALE);
             set(&mut self.bounds, r, get(&self.y_free, 2 * i + 1) - STROKE_MIN_MIL);
             r += 1;
         }
@@ -650,7 +663,7 @@ impl Controller {
             for j in 0..M {
                 set(&mut self.rows, r * NV + j, get(&self.theta, (2 * i + 1) * M + j));
             }
-            set(&mut self.rows, r * NV + M, -1.0);
+            set(&mut self.rows, r * NV + M, -SLACK_SCALE);
             set(&mut self.bounds, r, STROKE_MAX_MIL - get(&self.y_free, 2 * i + 1));
             r += 1;
         }

@@ -317,6 +317,11 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     k("Q_CLEARANCE", "Weight on the clearance error [1/mil^2].", lit(t.q_predicted[0]));
     k("SLACK_QUADRATIC", "Quadratic slack penalty [1/mil^2].", lit(t.slack_quadratic));
     k("SLACK_LINEAR", "Linear slack penalty [1/mil].", lit(t.slack_linear));
+    k(
+        "SLACK_SCALE",
+        "Scale of the slack variable: slack [mil] = SLACK_SCALE * x_slack, 1/sqrt(2 SLACK_QUADRATIC).",
+        lit(1.0 / (2.0 * t.slack_quadratic).sqrt()),
+    );
     Context {
         version: env!("CARGO_PKG_VERSION").into(),
         config_hash: config_hash(config),

@@ -1,8 +1,10 @@
 //! The MPC quadratic programme of one sample (DESIGN §3.5, paper eq. 5–7),
 //! assembled from a condensed prediction:
 //!
-//!   variables  x = [ΔU (m moves); ε (slack, mil)]
-//!   minimise   ½ xᵀ H x + fᵀ x,   H = [[H_u, 0], [0, 2 ρ_q]],  f = [f_u; ρ_l]
+//!   variables  x = [ΔU (m moves); ε̃ = ε / σ (scaled slack)]
+//!   minimise   ½ xᵀ H x + fᵀ x,   H = [[H_u, 0], [0, 1]],  f = [f_u; σ ρ_l]
+//!   (the slack ε [mil] costs ρ_q ε² + ρ_l ε; σ = 1/√(2 ρ_q) scales it so that its
+//!   Hessian entry is 1 instead of ~1e4, which keeps the QP well conditioned in f32)
 //!   subject to G x ≤ w, rows in this order:
 //!     CLR_i + ε ≥ CLR_min            i = 1..p   (omitted when unconstrained)
 //!     UACT_i + ε ≥ stroke_min        i = 1..p
@@ -50,6 +52,11 @@ pub struct QpInputs<'a> {
     pub clearance_constraint: bool,
 }
 
+/// Scale σ of the slack variable: ε [mil] = σ · x_slack.
+pub fn slack_scale(t: &ControllerTables) -> f64 {
+    1.0 / (2.0 * t.slack_quadratic).sqrt()
+}
+
 /// Free response Y_free = Ψ z + Φ s + K.
 pub fn free_response(f: &FrozenTable, z: &DVector<f64>, s: f64) -> DVector<f64> {
     &f.psi * z + &f.phi * s + &f.k
@@ -72,10 +79,11 @@ pub fn assemble(t: &ControllerTables, q: &QpInputs) -> QpData {
     let grad_u = &f.grad_z * q.z + &f.grad_s * q.s + &f.grad_k + &f.grad_ref * &y_ref;
     let mut hessian = DMatrix::zeros(nv, nv);
     hessian.view_mut((0, 0), (m, m)).copy_from(&f.hessian);
-    hessian[(eps, eps)] = 2.0 * t.slack_quadratic;
+    let sigma = slack_scale(t);
+    hessian[(eps, eps)] = 1.0;
     let mut gradient = DVector::zeros(nv);
     gradient.rows_mut(0, m).copy_from(&grad_u);
-    gradient[eps] = t.slack_linear;
+    gradient[eps] = sigma * t.slack_linear;
     let nc = row_count(t, q.clearance_constraint);
     let mut g = DMatrix::zeros(nc, nv);
     let mut w = DVector::zeros(nc);
@@ -85,7 +93,7 @@ pub fn assemble(t: &ControllerTables, q: &QpInputs) -> QpData {
         for j in 0..m {
             g[(r, j)] = sign * f.theta[(output_row, j)];
         }
-        g[(r, eps)] = -1.0;
+        g[(r, eps)] = -sigma;
         w[r] = sign * (bound - y_free[output_row]);
         r += 1;
     };

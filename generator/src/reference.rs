@@ -35,7 +35,7 @@ pub enum StepStatus {
 #[derive(Clone, Debug, Serialize)]
 pub struct StepData {
     pub qp: QpData,
-    /// QP solution [ΔU; ε].
+    /// QP solution [ΔU; ε/σ] (see `mpc_qp::slack_scale`).
     #[serde(serialize_with = "crate::tables::ser_vector")]
     pub solution: DVector<f64>,
     pub status: StepStatus,
@@ -49,6 +49,9 @@ pub struct StepData {
     pub estimate: DVector<f64>,
     /// Command applied from this sample [mil].
     pub command_mil: f64,
+    /// The command this controller decided [mil] (differs from
+    /// `command_mil` only under `step_applying`).
+    pub own_command_mil: f64,
 }
 
 /// The reference controller.
@@ -221,14 +224,17 @@ impl ReferenceController {
         // integrate the rate (R-LPV, Fig. 4) or step the command (Jacobian); the
         // actuator saturates at the stroke, and the estimator is told what was applied
         let (lo, hi) = (t.stroke_min_mil, t.stroke_max_mil);
+        let own_command;
         let (command, input) = match t.model_kind {
             ModelKind::Rlpv => {
                 let rate = self.rate_mil_s + first_move;
                 let own = self.command_mil + t.sample_time_s * rate;
+                own_command = own.clamp(lo, hi);
                 let command = applied_mil.unwrap_or(own).clamp(lo, hi);
                 (command, (command - self.command_mil) / t.sample_time_s)
             }
             ModelKind::Jacobian => {
+                own_command = (self.command_mil + first_move).clamp(lo, hi);
                 let command = applied_mil.unwrap_or(self.command_mil + first_move).clamp(lo, hi);
                 (command, command)
             }
@@ -245,6 +251,7 @@ impl ReferenceController {
             status,
             iterations,
             command_mil: command,
+            own_command_mil: own_command,
         });
         est.advance(&update, input, pla_pct);
         self.rate_mil_s = if t.model_kind == ModelKind::Rlpv { input } else { 0.0 };
@@ -263,7 +270,7 @@ impl Controller for ReferenceController {
             clr_estimate_mil: d.estimate[crate::engine::modelled::CLR],
             qp_status: format!("{:?}", d.status),
             qp_iterations: d.iterations,
-            slack_mil: d.solution[self.tables.m],
+            slack_mil: mpc_qp::slack_scale(&self.tables) * d.solution[self.tables.m],
             predicted_clr_mil: d.predicted_clr_mil.clone(),
         })
     }

@@ -141,7 +141,7 @@ impl OnlineController for Reference {
                     mpcgen::reference::StepStatus::SolverFailed => 2,
                     mpcgen::reference::StepStatus::BadMeasurement => 3,
                 };
-                (s, d.iterations, d.solution[self.0.tables().m])
+                (s, d.iterations, mpcgen::mpc_qp::slack_scale(self.0.tables()) * d.solution[self.0.tables().m])
             }
         };
         StepReport { command_mil, status, iterations, slack_mil }

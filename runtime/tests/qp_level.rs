@@ -30,7 +30,8 @@ macro_rules! check_module {
             let out = g.step(&y, smp.pla_pct, None);
             applied = reference.step_applying(&o, smp.pla_pct, Some(out.command_mil as f64));
             let d = reference.last.as_ref().unwrap();
-            let (h, f, rows, w, x) = g.last_qp();
+            let v = g.last_qp();
+            let (h, f, rows, w, x) = (v.hessian, v.gradient, v.rows, v.bounds, v.solution);
             let qp = QpData {
                 hessian: DMatrix::from_row_slice($m::NV, $m::NV, h),
                 gradient: DVector::from_column_slice(f),

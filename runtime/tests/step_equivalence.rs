@@ -14,26 +14,32 @@ fn same_measurements_give_the_same_commands() {
         s.duration_s = 8.0;
         // a closed-loop record of measurements, replayed into every implementation
         let rec = run(name, prefix, Impl::Reference, &s);
-        let mut reference = common::controller(name, prefix, Impl::Reference);
+        let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+        let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
         let mut rust = has_rust.then(|| common::controller(name, prefix, Impl::Rust));
         let mut c = has_c.then(|| common::controller(name, prefix, Impl::C));
         let mut applied = rec.samples[0].outputs.uact_mil;
         let (mut worst_ref, mut worst_rc) = (0.0f64, 0.0f64);
         for smp in &rec.samples {
-            let o = &smp.outputs;
-            let y = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, applied];
-            let r = reference.step(&y, smp.pla_pct, None);
+            let mut o = smp.outputs;
+            o.uact_mil = applied;
+            let y = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil];
             let g = rust.as_mut().map(|x| x.step(&y, smp.pla_pct, None));
             let h = c.as_mut().map(|x| x.step(&y, smp.pla_pct, None));
+            let decided = g.or(h).expect("a generated implementation").command_mil;
+            // the reference applies the generated command, so all estimators see the
+            // same inputs; compare the decisions taken from the same state
+            let _ = reference.step_applying(&o, smp.pla_pct, Some(decided));
+            let own = reference.last.as_ref().unwrap().own_command_mil;
             for x in [g, h].into_iter().flatten() {
-                worst_ref = worst_ref.max((x.command_mil - r.command_mil).abs());
+                worst_ref = worst_ref.max((x.command_mil - own).abs());
                 assert_eq!(x.status, 0, "{name}: QP status at t = {}", smp.t_s);
             }
             if let (Some(g), Some(h)) = (g, h) {
                 worst_rc = worst_rc.max((g.command_mil - h.command_mil).abs());
                 assert_eq!((g.status, g.iterations), (h.status, h.iterations), "{name} at t = {}", smp.t_s);
             }
-            applied = r.command_mil;
+            applied = decided;
         }
         eprintln!("{name}: worst |generated − reference| command {worst_ref:.2e} mil, |Rust − C| {worst_rc:.2e} mil");
         // Riding the clearance constraint the QP is nearly flat along the rate

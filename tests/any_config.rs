@@ -1,0 +1,120 @@
+//! End-to-end for configs the project does not ship: other horizons, grid
+//! sizes, precisions, actuators, model kinds and prediction modes →
+//! `mpcgen build` → compile the C with a small driver → replay a closed-loop
+//! record through it and through the reference controller → same commands.
+
+use mpcgen::config::Config;
+use mpcgen_e2e::{mpcgen, scratch_dir};
+use std::io::Write as _;
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+/// (name, config text, command tolerance [mil]: f64 1e-3, f32 1e-2).
+const CASES: [(&str, &str, f64); 3] = [
+    (
+        "jacobian-scheduled-thermal",
+        "[actuator]\nkind = \"thermal\"\ntau_s = 2.0\n[model]\nkind = \"jacobian\"\nprediction = \"scheduled\"\ngrid_points = 5\n[horizon]\np = 15\nm = 3\n[constraints]\nrate_limit_mil_s = 40.0\n[codegen]\nprefix = \"ecu_a\"\nout_dir = \"out\"\n",
+        1e-3,
+    ),
+    (
+        "rlpv-scheduled-hydraulic-f32",
+        "[model]\nprediction = \"scheduled\"\ngrid_points = 4\n[horizon]\np = 10\nm = 1\n[codegen]\nprecision = \"f32\"\nprefix = \"ecu_b\"\nout_dir = \"out\"\n",
+        1e-2,
+    ),
+    (
+        "rlpv-frozen-thermal-degraded",
+        "[engine]\ncondition = \"degraded\"\n[actuator]\nkind = \"thermal\"\ntau_s = 1.6\n[model]\ngrid_points = 7\n[horizon]\np = 30\nm = 4\n[constraints]\nrate_limit_mil_s = 60.0\nclearance_limit_mil = 14.0\nclearance_setpoint_mil = 15.0\n[codegen]\nprefix = \"ecu_c\"\nout_dir = \"out\"\n",
+        1e-3,
+    ),
+];
+
+const DRIVER: &str = r#"
+#include <stdio.h>
+#include "PREFIX.h"
+int main(void)
+{
+    static PREFIX_state s;
+    double v[7];
+    PREFIX_init(&s);
+    while (scanf("%lf %lf %lf %lf %lf %lf %lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6]) == 7) {
+        PREFIX_real y[6];
+        PREFIX_output o;
+        int k;
+        for (k = 0; k < 6; k++) y[k] = (PREFIX_real)v[k];
+        o = PREFIX_step(&s, y, (PREFIX_real)v[6], NULL);
+        printf("%.17g %d %d\n", (double)o.command_mil, (int)o.status, o.qp_iterations);
+    }
+    return 0;
+}
+"#;
+
+fn compile_driver(dir: &Path, prefix: &str) -> std::path::PathBuf {
+    let driver = dir.join("driver.c");
+    std::fs::write(&driver, DRIVER.replace("PREFIX", prefix)).unwrap();
+    let exe = dir.join("driver");
+    let out = Command::new("gcc")
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-ffp-contract=off", "-I"])
+        .arg(dir)
+        .arg(&driver)
+        .arg(dir.join(format!("{prefix}.c")))
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    exe
+}
+
+#[test]
+fn freshly_written_configs_generate_code_that_matches_the_reference() {
+    for (name, text, tolerance_mil) in CASES {
+        let dir = scratch_dir(&format!("any-{name}"));
+        let cfg_path = dir.join("config.toml");
+        std::fs::write(&cfg_path, text).unwrap();
+        assert_eq!(mpcgen(&["build", cfg_path.to_str().unwrap()]), 0, "{name}");
+        let cfg = Config::load(&cfg_path).unwrap();
+        let out = dir.join("out");
+        let prefix = &cfg.codegen.prefix;
+        assert!(out.join(format!("{prefix}.rs")).exists());
+        let exe = compile_driver(&out, prefix);
+        // closed-loop record with the reference controller
+        let mut sc = mpcgen::scenarios::built_in("takeoff").unwrap();
+        sc.duration_s = 12.0;
+        let rec = mpcgen::closed_loop::run(
+            &cfg,
+            mpcgen::closed_loop::ControllerKind::Mpc { model: cfg.model.kind, constrained: true },
+            &sc,
+            mpcgen::sim::Faults::NONE,
+        )
+        .unwrap();
+        // replay: the reference decides, both see its applied command
+        let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+        let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
+        let mut input = String::new();
+        let mut expected = vec![];
+        let mut applied = rec.samples[0].outputs.uact_mil;
+        for s in &rec.samples {
+            let mut o = s.outputs;
+            o.uact_mil = applied;
+            input.push_str(&format!(
+                "{:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}\n",
+                o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, s.pla_pct
+            ));
+            applied = reference.step(&o, s.pla_pct);
+            expected.push(applied);
+        }
+        let mut child = Command::new(&exe).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+        child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+        let result = child.wait_with_output().unwrap();
+        let lines: Vec<Vec<f64>> = String::from_utf8_lossy(&result.stdout)
+            .lines()
+            .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(lines.len(), expected.len(), "{name}");
+        let worst = lines.iter().zip(&expected).map(|(l, e)| (l[0] - e).abs()).fold(0.0, f64::max);
+        let statuses_ok = lines.iter().all(|l| l[1] == 0.0 || l[1] == 1.0);
+        eprintln!("{name}: worst command difference C vs reference {worst:.2e} mil over {} steps", lines.len());
+        assert!(statuses_ok, "{name}: a QP failed");
+        assert!(worst <= tolerance_mil, "{name}: {worst} mil");
+    }
+}

@@ -1,0 +1,220 @@
+//! End-to-end: `mpcgen build` → files → compile. What is checked in under
+//! `generated/` is what the current generator emits; the emitted C is clean
+//! C99 without heap or libm; the emitted Rust is a clean `#![no_std]` library.
+
+use mpcgen_e2e::{mpcgen, scratch_dir, shipped_configs, workspace_root};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn generated_dir(cfg: &Path) -> PathBuf {
+    workspace_root().join("generated").join(cfg.file_stem().unwrap())
+}
+
+fn read_dir_sorted(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_file())
+        .map(|e| (e.file_name().to_string_lossy().to_string(), std::fs::read(e.path()).unwrap()))
+        .collect();
+    v.sort();
+    v
+}
+
+fn tool(name: &str) -> bool {
+    Command::new(name).arg("--version").output().is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn generated_folder_is_what_the_generator_emits_and_builds_are_reproducible() {
+    for cfg in shipped_configs() {
+        let name = cfg.file_stem().unwrap().to_string_lossy().to_string();
+        let (a, b) = (scratch_dir(&format!("build-a-{name}")), scratch_dir(&format!("build-b-{name}")));
+        assert_eq!(mpcgen(&["build", cfg.to_str().unwrap(), "--out", a.to_str().unwrap()]), 0);
+        assert_eq!(mpcgen(&["build", cfg.to_str().unwrap(), "--out", b.to_str().unwrap()]), 0);
+        let (fa, fb) = (read_dir_sorted(&a), read_dir_sorted(&b));
+        assert_eq!(fa, fb, "{name}: two builds differ");
+        let checked_in = read_dir_sorted(&generated_dir(&cfg));
+        assert_eq!(fa, checked_in, "{name}: generated/ is stale; run mpcgen build {}", cfg.display());
+        // and the CLI's own check agrees
+        assert_eq!(mpcgen(&["build", cfg.to_str().unwrap(), "--check"]), 0, "{name}");
+    }
+}
+
+#[test]
+fn check_names_stale_files_and_exits_1() {
+    let cfg = workspace_root().join("configs/transient-hydraulic.toml");
+    let dir = scratch_dir("check-stale");
+    assert_eq!(mpcgen(&["build", cfg.to_str().unwrap(), "--out", dir.to_str().unwrap()]), 0);
+    assert_eq!(mpcgen(&["build", cfg.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--check"]), 0);
+    let c = dir.join("tcc_transient_hydraulic.c");
+    let mut text = std::fs::read_to_string(&c).unwrap();
+    text.push_str("/* edited */\n");
+    std::fs::write(&c, text).unwrap();
+    assert_eq!(mpcgen(&["build", cfg.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--check"]), 1);
+}
+
+#[test]
+fn a_bad_config_exits_2_and_writes_nothing() {
+    let dir = scratch_dir("build-bad");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[horizon]\np = 5\nm = 8\n[codegen]\nout_dir = \"out\"\n").unwrap();
+    assert_eq!(mpcgen(&["build", bad.to_str().unwrap()]), 2);
+    assert!(!dir.join("out").exists(), "nothing written");
+}
+
+#[test]
+fn build_without_a_config_emits_the_default_and_init_writes_it() {
+    let dir = scratch_dir("build-default");
+    assert_eq!(mpcgen(&["build", "--out", dir.to_str().unwrap()]), 0);
+    for f in ["tcc.rs", "tcc.h", "tcc.c", "manifest.json"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["model_kind"], "rlpv");
+    assert_eq!(manifest["dimensions"]["p"], 20);
+    assert_eq!(manifest["dimensions"]["nz"], 21);
+    for key in
+        ["version", "config_hash", "prediction", "precision", "table_bytes", "state_bytes_estimate", "max_iterations"]
+    {
+        assert!(manifest.get(key).is_some(), "manifest lacks {key}");
+    }
+}
+
+fn compile_c(dir: &Path, compiler: &str, extra: &[&str]) -> PathBuf {
+    let c = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|x| x == "c"))
+        .unwrap();
+    let obj = dir.join(format!("{}.{compiler}.o", c.file_stem().unwrap().to_string_lossy()));
+    let out = Command::new(compiler)
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-c"])
+        .args(extra)
+        .arg(&c)
+        .arg("-o")
+        .arg(&obj)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{compiler} {}:\n{}", c.display(), String::from_utf8_lossy(&out.stderr));
+    obj
+}
+
+fn undefined_symbols(obj: &Path, nm: &str) -> Vec<String> {
+    let out = Command::new(nm).arg("-u").arg(obj).output().unwrap();
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split_whitespace().last().map(str::to_string))
+        .collect()
+}
+
+#[test]
+fn emitted_c_is_clean_c99_with_no_heap_and_no_math_library() {
+    let have_clang = tool("clang");
+    if !have_clang {
+        eprintln!("SKIP (clang part): clang is not installed; gcc checks still run");
+    }
+    for cfg in shipped_configs() {
+        let dir = generated_dir(&cfg);
+        let obj = compile_c(&dir, "gcc", &[]);
+        let undefined = undefined_symbols(&obj, "nm");
+        // freestanding C may need the compiler's memset/memmove/memcpy; nothing else
+        for s in &undefined {
+            assert!(
+                ["memset", "memmove", "memcpy"].contains(&s.as_str()),
+                "{}: unexpected external symbol {s}",
+                cfg.display()
+            );
+        }
+        let _ = std::fs::remove_file(&obj);
+        if have_clang {
+            let obj = compile_c(&dir, "clang", &[]);
+            let _ = std::fs::remove_file(obj);
+        }
+    }
+}
+
+#[test]
+fn emitted_rust_is_a_clippy_clean_no_std_library_without_unsafe() {
+    let krate = scratch_dir("no-std-crate");
+    std::fs::create_dir_all(krate.join("src")).unwrap();
+    std::fs::write(krate.join("Cargo.toml"), "[package]\nname = \"generated_no_std\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n[lib]\npath = \"src/lib.rs\"\n\n[workspace]\n").unwrap();
+    let mut lib = String::from("#![no_std]\n#![forbid(unsafe_code)]\n");
+    for cfg in shipped_configs() {
+        let dir = generated_dir(&cfg);
+        let rs = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .find(|p| p.extension().is_some_and(|x| x == "rs"))
+            .unwrap();
+        let name = rs.file_stem().unwrap().to_string_lossy().to_string();
+        std::fs::copy(&rs, krate.join("src").join(format!("{name}.rs"))).unwrap();
+        lib.push_str(&format!("pub mod {name};\n"));
+    }
+    std::fs::write(krate.join("src/lib.rs"), lib).unwrap();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args([
+            "clippy",
+            "--quiet",
+            "--offline",
+            "--",
+            "-D",
+            "warnings",
+            "-D",
+            "clippy::unwrap_used",
+            "-D",
+            "clippy::expect_used",
+            "-D",
+            "clippy::panic",
+            "-D",
+            "clippy::indexing_slicing",
+        ])
+        .current_dir(&krate)
+        .env("CARGO_TARGET_DIR", krate.join("target"))
+        .env_remove("RUSTFLAGS")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "clippy on the generated modules:\n{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn f32_output_builds_and_compiles_for_a_cortex_m4f() {
+    // an f32 variant of the paper's transient case
+    let dir = scratch_dir("f32-build");
+    let cfg = dir.join("f32.toml");
+    let text = std::fs::read_to_string(workspace_root().join("configs/transient-hydraulic.toml")).unwrap();
+    let text = text
+        .replace("[codegen]\n", "[codegen]\nprecision = \"f32\"\n")
+        .replace("out_dir = \"../generated/transient-hydraulic\"", "out_dir = \"out\"");
+    std::fs::write(&cfg, text).unwrap();
+    assert_eq!(mpcgen(&["build", cfg.to_str().unwrap()]), 0);
+    let out = dir.join("out");
+    let _ = compile_c(&out, "gcc", &[]);
+    if !tool("arm-none-eabi-gcc") {
+        eprintln!(
+            "SKIP: arm-none-eabi-gcc is not installed (apt-get install -y gcc-arm-none-eabi); the Cortex-M4F build was not checked"
+        );
+        return;
+    }
+    let obj = compile_c(
+        &out,
+        "arm-none-eabi-gcc",
+        &[
+            "-mcpu=cortex-m4",
+            "-mthumb",
+            "-mfloat-abi=hard",
+            "-mfpu=fpv4-sp-d16",
+            "-ffreestanding",
+            "-fno-math-errno",
+            "-fsingle-precision-constant",
+            "-Wdouble-promotion",
+        ],
+    );
+    for s in undefined_symbols(&obj, "arm-none-eabi-nm") {
+        assert!(["memset", "memmove", "memcpy"].contains(&s.as_str()), "unexpected external symbol {s}");
+    }
+    let size = Command::new("arm-none-eabi-size").arg(&obj).output().unwrap();
+    eprintln!("Cortex-M4F f32 transient-hydraulic:\n{}", String::from_utf8_lossy(&size.stdout));
+}
