@@ -158,6 +158,14 @@ impl ReferenceController {
         }
     }
 
+    /// Forget everything: the next step initialises at rest again.
+    pub fn reset(&mut self) {
+        self.estimator = None;
+        self.command_mil = 0.0;
+        self.rate_mil_s = 0.0;
+        self.last = None;
+    }
+
     /// The tables the controller runs on.
     pub fn tables(&self) -> &ControllerTables {
         &self.tables

@@ -1,0 +1,101 @@
+//! Closed loop with a generated controller:
+//!
+//!     cargo run --release -p runtime --example closed_loop -- <config> --scenario <name|file> --impl rust|c|reference --out <dir>
+//!
+//! Writes the same `trajectory.csv` and `summary.json` as `mpcgen simulate`.
+//! The config's controller must have been generated into `generated/` (its
+//! `codegen.prefix` names it) before this crate was built.
+
+use mpcgen::config::Config;
+use mpcgen::tables::ControllerTables;
+use runtime::{CController, InLoop, OnlineController, Reference};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+fn usage(msg: &str) -> ExitCode {
+    eprintln!("error: {msg}\nusage: closed_loop <config> --scenario <name|file> --impl rust|c|reference --out <dir>");
+    ExitCode::from(2)
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut config = None;
+    let (mut scenario, mut which, mut out) = (None, None, None);
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--scenario" => scenario = it.next().cloned(),
+            "--impl" => which = it.next().cloned(),
+            "--out" => out = it.next().map(PathBuf::from),
+            s if !s.starts_with("--") && config.is_none() => config = Some(PathBuf::from(s)),
+            s => return usage(&format!("unexpected argument '{s}'")),
+        }
+    }
+    let (Some(config), Some(scenario), Some(which), Some(out)) = (config, scenario, which, out) else {
+        return usage("missing arguments");
+    };
+    let cfg = match Config::load(&config) {
+        Ok(c) => c,
+        Err(errs) => {
+            for e in errs {
+                eprintln!("error: {e}");
+            }
+            return ExitCode::from(2);
+        }
+    };
+    let scenario = match mpcgen::scenarios::load(&scenario) {
+        Ok(s) => s,
+        Err(e) => return usage(&e),
+    };
+    let prefix = cfg.codegen.prefix.clone();
+    let mut controller: Box<dyn OnlineController> = match which.as_str() {
+        "rust" => match runtime::generated::rust_controller(&prefix) {
+            Some(c) => c,
+            None => {
+                return usage(&format!(
+                    "no generated Rust controller '{prefix}' in this build (run mpcgen build {} first)",
+                    config.display()
+                ));
+            }
+        },
+        "c" => match CController::new(&prefix) {
+            Some(c) => Box::new(c),
+            None => return usage(&format!("no generated C controller '{prefix}' in this build")),
+        },
+        "reference" => match ControllerTables::build(&cfg, cfg.model.kind) {
+            Ok(t) => Box::new(Reference(mpcgen::reference::ReferenceController::new(t, true))),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(1);
+            }
+        },
+        other => return usage(&format!("--impl {other}: expected rust, c or reference")),
+    };
+    let engine = cfg.truth_engine();
+    let x0 = match mpcgen::closed_loop::initial_state_at_setpoint(&cfg, &scenario) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let timing = mpcgen::sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
+    let mut l = InLoop { controller: controller.as_mut(), last: None };
+    let traj = mpcgen::sim::run(&engine, &scenario, timing, x0, &mut l);
+    let limit = cfg.constraints.clearance_limit_mil;
+    let summary = traj.summary(limit, timing.sample_time_s);
+    let csv = mpcgen::report::trajectory_csv(&traj);
+    for (name, text) in [("trajectory.csv", csv), ("summary.json", mpcgen::report::summary_json(&summary))] {
+        if let Err(e) = mpcgen::report::write_file(&out.join(name), &text) {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    }
+    println!(
+        "{} with {which}: min clearance {:.3} mil (limit {limit}); wrote {}",
+        scenario.name,
+        summary.min_clearance_mil,
+        out.display()
+    );
+    ExitCode::SUCCESS
+}
