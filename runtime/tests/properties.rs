@@ -5,6 +5,7 @@
 //!   its solution is feasible and no worse than Clarabel's on it;
 //! - step level: the same commands (to Clarabel's accuracy) and statuses;
 //! - Rust vs C: bitwise the same command, status and iteration count.
+//!
 //! Cases: 10 000 in total by default; MPCGEN_PROPTEST_CASES=N per config overrides.
 
 mod common;
