@@ -120,10 +120,9 @@ pub fn solve_clarabel(qp: &QpData) -> (DVector<f64>, SolverStatus, u32, DVector<
     let a = CscMatrix::from(&g_rows);
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
-        .tol_gap_abs(1e-12)
-        .tol_gap_rel(1e-12)
-        .tol_feas(1e-12)
-        .tol_ktratio(1e-10)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
         .max_iter(200)
         .build()
         .expect("static settings are valid");
@@ -132,10 +131,63 @@ pub fn solve_clarabel(qp: &QpData) -> (DVector<f64>, SolverStatus, u32, DVector<
         Ok(mut solver) => {
             solver.solve();
             let s = &solver.solution;
-            (DVector::from_column_slice(&s.x), s.status, s.iterations, DVector::from_column_slice(&s.z))
+            let x = DVector::from_column_slice(&s.x);
+            let z = DVector::from_column_slice(&s.z);
+            let slack = DVector::from_column_slice(&s.s);
+            // a stalled interior point is still a usable answer if it is feasible
+            let usable = matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+                || (matches!(s.status, SolverStatus::InsufficientProgress | SolverStatus::MaxIterations)
+                    && x.iter().all(|v| v.is_finite())
+                    && qp.max_violation(&x) <= 1e-7 * (1.0 + qp.w.amax()));
+            let status = if usable && s.status != SolverStatus::Solved { SolverStatus::AlmostSolved } else { s.status };
+            match polish(qp, &x, &z, &slack) {
+                Some((xp, zp)) if usable => (xp, status, s.iterations, zp),
+                _ => (x, status, s.iterations, z),
+            }
         }
         Err(_) => (DVector::zeros(nv), SolverStatus::NumericalError, 0, DVector::zeros(nc)),
     }
+}
+
+/// Polish an interior-point solution: take the rows Clarabel leaves active
+/// (multiplier above slack), solve the equality-constrained QP on them
+/// exactly, and keep the result if it is primal and dual feasible and no
+/// worse. Interior-point solutions stop at a duality gap; where the QP is
+/// nearly flat that leaves the point measurably off the exact optimum.
+fn polish(qp: &QpData, x: &DVector<f64>, z: &DVector<f64>, s: &DVector<f64>) -> Option<(DVector<f64>, DVector<f64>)> {
+    let nv = qp.hessian.nrows();
+    // rows Clarabel leaves (nearly) active, the nv most binding of them
+    let scale = 1.0 + qp.w.amax();
+    let mut active: Vec<usize> = (0..qp.g.nrows()).filter(|&i| z[i] > s[i] && s[i] < 1e-6 * scale).collect();
+    active.sort_by(|&a, &b| z[b].total_cmp(&z[a]));
+    active.truncate(nv);
+    active.sort_unstable();
+    let na = active.len();
+    let mut kkt = DMatrix::zeros(nv + na, nv + na);
+    kkt.view_mut((0, 0), (nv, nv)).copy_from(&qp.hessian);
+    let mut rhs = DVector::zeros(nv + na);
+    rhs.rows_mut(0, nv).copy_from(&(-&qp.gradient));
+    for (k, &i) in active.iter().enumerate() {
+        for j in 0..nv {
+            kkt[(nv + k, j)] = qp.g[(i, j)];
+            kkt[(j, nv + k)] = qp.g[(i, j)];
+        }
+        rhs[nv + k] = qp.w[i];
+    }
+    let sol = kkt.lu().solve(&rhs)?;
+    let xp = sol.rows(0, nv).into_owned();
+    let lambda = sol.rows(nv, na).into_owned();
+    if lambda.iter().any(|l| *l < -1e-9 * scale)
+        || qp.max_violation(&xp) > 1e-9 * scale
+        || !(qp.objective(&xp) <= qp.objective(x) + 1e-12 * qp.objective(x).abs().max(1.0))
+    {
+        return None;
+    }
+    let mut zp = DVector::zeros(qp.g.nrows());
+    for (k, &i) in active.iter().enumerate() {
+        zp[i] = lambda[k].max(0.0);
+    }
+    Some((xp, zp))
 }
 
 fn measured_vector(y: &EngineOutputs) -> DVector<f64> {

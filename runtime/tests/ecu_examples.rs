@@ -31,7 +31,8 @@ fn ecu_c_example_runs_its_50_hz_loop_over_the_recorded_feed() {
     let run = Command::new(&exe).stdin(feed).output().unwrap();
     assert!(run.status.success());
     let text = String::from_utf8_lossy(&run.stdout);
-    let lines: Vec<Vec<f64>> = text.lines().map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
+    let lines: Vec<Vec<f64>> =
+        text.lines().map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
     assert_eq!(lines.len(), 501, "one command per 20 ms sample over 10 s");
     for l in &lines {
         assert!((0.0..=100.0).contains(&l[1]), "command inside the stroke: {l:?}");

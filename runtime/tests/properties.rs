@@ -6,7 +6,8 @@
 //! - step level: the same commands (to Clarabel's accuracy) and statuses;
 //! - Rust vs C: bitwise the same command, status and iteration count.
 //!
-//! Cases: 10 000 in total by default; MPCGEN_PROPTEST_CASES=N per config overrides.
+//! Cases: 10 000 in total by default; MPCGEN_PROPTEST_CASES=N per config and
+//! MPCGEN_PROPTEST_SEED=S (default fixed, for reproducible CI) override.
 
 mod common;
 use mpcgen::engine::EngineOutputs;
@@ -15,7 +16,7 @@ use mpcgen::reference::ReferenceController;
 use mpcgen::tables::ControllerTables;
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
-use proptest::test_runner::{Config as PtConfig, TestRunner};
+use proptest::test_runner::{Config as PtConfig, RngSeed, TestRunner};
 use runtime::{CController, OnlineController};
 
 /// One random case: operating point, measurement offsets per step, set point.
@@ -50,6 +51,8 @@ struct Worst {
     violation: f64,
     command: f64,
     cases: u32,
+    /// steps where Clarabel did not reach full accuracy (or failed)
+    reference_failures: u32,
 }
 
 fn cases_per_config() -> u32 {
@@ -66,9 +69,15 @@ macro_rules! property_for {
         let reference = std::cell::RefCell::new(ReferenceController::new(tables, true));
         let prefix = cfg.codegen.prefix.clone();
         let worst =
-            std::cell::RefCell::new(Worst { qp_data: 0.0, objective: 0.0, violation: 0.0, command: 0.0, cases: 0 });
-        let mut runner =
-            TestRunner::new(PtConfig { cases: cases_per_config(), failure_persistence: None, ..PtConfig::default() });
+            std::cell::RefCell::new(Worst { qp_data: 0.0, objective: 0.0, violation: 0.0, command: 0.0, cases: 0, reference_failures: 0 });
+        // a fixed seed keeps CI reproducible; MPCGEN_PROPTEST_SEED explores others
+        let seed = std::env::var("MPCGEN_PROPTEST_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(0x6d70_6367_656e);
+        let mut runner = TestRunner::new(PtConfig {
+            cases: cases_per_config(),
+            failure_persistence: None,
+            rng_seed: RngSeed::Fixed(seed),
+            ..PtConfig::default()
+        });
         let result = runner.run(&case_strategy(), |case| {
             // the equilibrium at the case's PLA is the base of every measurement
             let pla0 = case.pla_pct.clamp(0.0, 100.0);
@@ -123,10 +132,17 @@ macro_rules! property_for {
                     .max(relv(&qp.gradient, &d.qp.gradient))
                     .max(relv(&qp.w, &d.qp.w));
                 let x = DVector::from_column_slice(v.solution);
-                let (jg, jc) = (qp.objective(&x), d.qp.objective(&d.solution));
+                let (xc, _, _, _) = mpcgen::reference::solve_clarabel(&qp);
+                let (jg, jc) = (qp.objective(&x), qp.objective(&xc));
                 let excess = (jg - jc) / jc.abs().max(1.0);
                 let viol = qp.max_violation(&x);
-                let dcmd = (gr.command_mil as f64 - d.own_command_mil).abs();
+                // Clarabel failed, or stopped at reduced accuracy (far-out states give
+                // objectives of ~1e6 where it can stall): its point is not the optimum
+                let reference_failed = d.status != mpcgen::reference::StepStatus::Optimal;
+                worst.reference_failures += u32::from(reference_failed);
+                // when Clarabel fails the reference falls back to holding its rate:
+                // only the objective comparison above is meaningful then
+                let dcmd = if reference_failed { 0.0 } else { (gr.command_mil as f64 - d.own_command_mil).abs() };
                 worst.qp_data = worst.qp_data.max(data);
                 worst.objective = worst.objective.max(excess);
                 worst.violation = worst.violation.max(viol);
@@ -134,7 +150,7 @@ macro_rules! property_for {
                 prop_assert!(data <= 1e-9, "QP data differ by {}", data);
                 prop_assert!(excess <= 1e-8, "generated objective exceeds Clarabel's by {}", excess);
                 prop_assert!(viol <= 1e-7 * (1.0 + qp.w.amax()), "row violation {}", viol);
-                prop_assert!(dcmd <= 0.05, "command differs by {}", dcmd);
+                prop_assert!(dcmd <= 1e-2, "command differs by {} (reference {:?}, J gen {:e}, J clarabel {:e}, J ref own {:e})", dcmd, d.status, jg, jc, d.qp.objective(&d.solution));
                 applied = gr.command_mil as f64;
             }
             worst.cases += 1;
@@ -142,8 +158,8 @@ macro_rules! property_for {
         });
         let worst = worst.into_inner();
         eprintln!(
-            "{name}: {} cases, worst QP data {:.1e}, objective excess {:.1e}, violation {:.1e} mil, command {:.1e} mil",
-            worst.cases, worst.qp_data, worst.objective, worst.violation, worst.command
+            "{name}: {} cases, worst QP data {:.1e}, objective excess {:.1e}, violation {:.1e} mil, command {:.1e} mil; Clarabel not fully accurate on {} steps",
+            worst.cases, worst.qp_data, worst.objective, worst.violation, worst.command, worst.reference_failures
         );
         if let Err(e) = result {
             panic!("{name}: {e}");

@@ -1,5 +1,5 @@
 //! Step level: the generated Rust and C and the reference controller, fed
-//! the same measurements, compute the same commands (to Clarabel's accuracy);
+//! the same measurements, compute the same commands (to 1e-4 mil);
 //! Rust and C agree bitwise.
 
 mod common;
@@ -42,11 +42,9 @@ fn same_measurements_give_the_same_commands() {
             applied = decided;
         }
         eprintln!("{name}: worst |generated − reference| command {worst_ref:.2e} mil, |Rust − C| {worst_rc:.2e} mil");
-        // Riding the clearance constraint the QP is nearly flat along the rate
-        // moves; Clarabel stops at a 1e-12 duality gap and can sit up to a few
-        // hundredths of a mil away from the exact optimum there, which the
-        // generated solution attains (qp_level.rs proves it objective-wise).
-        assert!(worst_ref <= 0.05, "{name}: {worst_ref}");
+        // Clarabel's interior point, polished on its active set, against the
+        // exact active-set solution
+        assert!(worst_ref <= 1e-4, "{name}: {worst_ref}");
         assert!(worst_rc <= 1e-9, "{name}: Rust and C disagree by {worst_rc}");
     }
 }
