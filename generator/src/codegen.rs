@@ -142,13 +142,7 @@ impl Builder {
 /// A stable 64-bit FNV-1a hash of the config text as TOML (every field
 /// spelled out), printed in hex: the same design gives the same hash.
 pub fn config_hash(config: &Config) -> String {
-    let text = config.to_toml();
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    crate::output::fnv1a64(&config.to_toml())
 }
 
 /// Build the template context for one language.

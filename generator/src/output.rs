@@ -35,7 +35,8 @@ pub struct Manifest {
     pub files: Vec<FileEntry>,
 }
 
-fn fnv(text: &str) -> String {
+/// FNV-1a 64-bit hash of a text, in hex (stable across platforms and versions).
+pub fn fnv1a64(text: &str) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= u64::from(b);
@@ -60,7 +61,7 @@ pub fn files_with_manifest(config: &Config, tables: &ControllerTables, emitted: 
         table_bytes: emitted.footprint.table_bytes,
         state_bytes_estimate: emitted.footprint.state_bytes_estimate,
         max_iterations: config.codegen.max_iterations,
-        files: files.iter().map(|(n, c)| FileEntry { name: n.clone(), bytes: c.len(), fnv1a64: fnv(c) }).collect(),
+        files: files.iter().map(|(n, c)| FileEntry { name: n.clone(), bytes: c.len(), fnv1a64: fnv1a64(c) }).collect(),
     };
     files.push(("manifest.json".into(), serde_json::to_string_pretty(&manifest).expect("manifest serialises") + "\n"));
     files
