@@ -118,21 +118,6 @@ fn load_config(path: &Path) -> Result<Config, Failure> {
         .map_err(|errs| bad_input(errs.iter().map(|e| format!("error: {e}")).collect::<Vec<_>>().join("\n")))
 }
 
-/// Parse `gain:X` or `noise:X` into simulator faults.
-pub fn parse_pla_fault(text: &str) -> Result<(f64, f64), String> {
-    let (kind, value) = text
-        .split_once(':')
-        .ok_or_else(|| format!("--pla-fault '{text}': expected gain:<factor> or noise:<variance fraction>"))?;
-    let v: f64 = value.trim().parse().map_err(|_| format!("--pla-fault '{text}': '{value}' is not a number"))?;
-    match kind {
-        "gain" if v.is_finite() && v > 0.0 && v < 2.0 => Ok((v, 0.0)),
-        "noise" if v.is_finite() && (0.0..=1.0).contains(&v) => Ok((1.0, (v * 100.0 * 100.0).sqrt())),
-        "gain" => Err(format!("--pla-fault gain:{v}: the factor must be in (0, 2)")),
-        "noise" => Err(format!("--pla-fault noise:{v}: the variance fraction must be in [0, 1]")),
-        _ => Err(format!("--pla-fault '{text}': unknown fault '{kind}', expected gain or noise")),
-    }
-}
-
 #[allow(clippy::too_many_arguments)]
 fn simulate(
     config: &Path,
@@ -153,7 +138,7 @@ fn simulate(
         return Err(bad_input(format!("error: --uact {uact} must be a finite command in mil")));
     }
     let (pla_gain, pla_noise_std_pct) = match pla_fault {
-        Some(f) => parse_pla_fault(f).map_err(|e| bad_input(format!("error: {e}")))?,
+        Some(f) => sim::parse_pla_fault(f).map_err(|e| bad_input(format!("error: {e}")))?,
         None => (1.0, 0.0),
     };
     let faults = sim::Faults {

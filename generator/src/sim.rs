@@ -110,6 +110,22 @@ impl Faults {
     pub const NONE: Faults = Faults { pla_gain: 1.0, pla_noise_std_pct: 0.0, sensor_noise_std: None, seed: 0 };
 }
 
+/// Parse a PLA fault `gain:X` (sensitivity factor) or `noise:X` (white noise of
+/// variance X × full scale, i.e. σ = √(X·100²) %) into (gain, noise σ [%]).
+pub fn parse_pla_fault(text: &str) -> Result<(f64, f64), String> {
+    let (kind, value) = text
+        .split_once(':')
+        .ok_or_else(|| format!("--pla-fault '{text}': expected gain:<factor> or noise:<variance fraction>"))?;
+    let v: f64 = value.trim().parse().map_err(|_| format!("--pla-fault '{text}': '{value}' is not a number"))?;
+    match kind {
+        "gain" if v.is_finite() && v > 0.0 && v < 2.0 => Ok((v, 0.0)),
+        "noise" if v.is_finite() && (0.0..=1.0).contains(&v) => Ok((1.0, (v * 100.0 * 100.0).sqrt())),
+        "gain" => Err(format!("--pla-fault gain:{v}: the factor must be in (0, 2)")),
+        "noise" => Err(format!("--pla-fault noise:{v}: the variance fraction must be in [0, 1]")),
+        _ => Err(format!("--pla-fault '{text}': unknown fault '{kind}', expected gain or noise")),
+    }
+}
+
 /// Run a scenario from `x0` with a controller and no faults.
 pub fn run(
     engine: &TruthEngine,
@@ -267,6 +283,22 @@ impl RunSummary {
             qp_other_steps: records.iter().filter(|r| r.qp_status != "Optimal").count(),
             qp_max_iterations: records.iter().map(|r| r.qp_iterations).max().unwrap_or(0),
             max_slack_mil: records.iter().map(|r| r.slack_mil).fold(0.0, f64::max),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pla_faults_parse_and_bad_ones_explain_themselves() {
+        assert_eq!(parse_pla_fault("gain:1.05"), Ok((1.05, 0.0)));
+        let (g, s) = parse_pla_fault("noise:0.06").unwrap();
+        assert_eq!(g, 1.0);
+        assert!((s * s - 600.0).abs() < 1e-9, "variance 6 % of (100 %)²");
+        for bad in ["gain", "gain:abc", "gain:-1", "noise:2", "drift:0.1"] {
+            assert!(parse_pla_fault(bad).is_err(), "{bad}");
         }
     }
 }

@@ -113,7 +113,7 @@ fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, TablesError>
         scenario.duration_s = 15.0;
     }
     let (pla_gain, pla_noise_std_pct) = match &job.fault {
-        Some(f) => crate::cli::parse_pla_fault(f).expect("study faults are well formed"),
+        Some(f) => crate::sim::parse_pla_fault(f).expect("study faults are well formed"),
         None => (1.0, 0.0),
     };
     let faults = Faults { pla_gain, pla_noise_std_pct, sensor_noise_std: None, seed: 1 };
