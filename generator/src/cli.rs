@@ -48,7 +48,7 @@ enum Command {
         #[arg(long)]
         unconstrained: bool,
         /// Corrupt the PLA the controller sees: `gain:1.05` (sensitivity) or
-        /// `noise:0.06` (white noise of variance 0.06 × full scale, i.e. σ = √6 %).
+        /// `noise:0.06` (white noise of variance 0.06 × (100 % full scale)², i.e. σ ≈ 24.5 % PLA).
         #[arg(long)]
         pla_fault: Option<String>,
         /// Add sensor noise with the config's `estimator.measurement_std`.

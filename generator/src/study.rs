@@ -267,7 +267,7 @@ impl Study {
                     o.qp_non_optimal_steps
                 );
             }
-            md.push_str("\n`noise:0.06`: white noise of variance 6 % of full scale (σ = 2.45 % PLA) on the PLA the controller differentiates.\n");
+            md.push_str("\n`noise:0.06`: white noise of 6 % of the full-scale variance, 0.06 × (100 %)² (σ ≈ 24.5 % PLA), on the PLA the controller differentiates.\n");
         }
         md
     }
