@@ -75,9 +75,7 @@ fn build_without_a_config_emits_the_default_and_init_writes_it() {
     assert_eq!(manifest["model_kind"], "rlpv");
     assert_eq!(manifest["dimensions"]["p"], 20);
     assert_eq!(manifest["dimensions"]["nz"], 21);
-    for key in
-        ["version", "config_hash", "prediction", "precision", "table_bytes", "state_bytes_estimate", "max_iterations"]
-    {
+    for key in ["version", "config_hash", "prediction", "precision", "table_bytes", "state_bytes", "max_iterations"] {
         assert!(manifest.get(key).is_some(), "manifest lacks {key}");
     }
 }

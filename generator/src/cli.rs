@@ -345,12 +345,12 @@ fn build(config: Option<&Path>, out: Option<&Path>, check: bool) -> Result<(), F
     }
     crate::output::write_all(&dir, &files).map_err(|e| failed(format!("error: {e}")))?;
     println!(
-        "{}: wrote {} to {} (tables {} bytes, state ~{} bytes)",
+        "{}: wrote {} to {} (tables {} bytes, state {} bytes)",
         name,
         files.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", "),
         dir.display(),
         emitted.footprint.table_bytes,
-        emitted.footprint.state_bytes_estimate
+        emitted.footprint.state_bytes
     );
     Ok(())
 }

@@ -96,8 +96,8 @@ struct CSource<'a> {
 pub struct Footprint {
     /// Bytes of static tables.
     pub table_bytes: usize,
-    /// Bytes of the caller-owned controller state (C `sizeof`, same layout in Rust).
-    pub state_bytes_estimate: usize,
+    /// Bytes of the caller-owned C state struct (`sizeof`, natural alignment).
+    pub state_bytes: usize,
 }
 
 /// The emitted files.
@@ -357,6 +357,71 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     }
 }
 
+/// Size of the C state struct with natural alignment (int 4 bytes, real 4
+/// or 8, as on x86-64 and ARM EABI), field by field as `controller.h` and
+/// `qp_types.h` declare it.
+pub fn c_state_bytes(c: &Context, real: usize) -> usize {
+    // (element size, count) in declaration order; a struct is laid out the same way
+    fn layout(fields: &[(usize, usize)]) -> (usize, usize) {
+        let (mut offset, mut align) = (0usize, 1usize);
+        for &(size, count) in fields {
+            let a = size;
+            offset = offset.div_ceil(a) * a + size * count;
+            align = align.max(a);
+        }
+        (offset.div_ceil(align) * align, align)
+    }
+    let (nz, nv, nc, nq, m) = (c.nz, c.nv, c.nc, c.nq, c.m);
+    let nn = nv * nv;
+    let active = layout(&[(4, 1), (4, nv), (real, nv)]);
+    let workspace = layout(&[
+        (real, nn),
+        (real, nv),
+        (real, nv),
+        (real, nv),
+        (real, nn),
+        (real, nn),
+        (real, nv),
+        (real, nn),
+        (real, nv),
+        (real, nv),
+        (real, nv),
+        (real, nv),
+        (4, nv),
+        (4, 1),
+        (1, nc),
+        (real, nv),
+        (real, nv),
+        (real, nv),
+        (real, nv),
+        (real, nv),
+        (real, nv),
+        (real, nv),
+    ]);
+    // nested structs are placed at their own alignment, sized as a block
+    let mut fields = vec![(4, 1), (real, nz), (real, nz), (real, 4)];
+    let mut offset = layout(&fields).0;
+    let place = |offset: usize, s: (usize, usize)| offset.div_ceil(s.1) * s.1 + s.0;
+    offset = place(place(offset, active), workspace);
+    fields = vec![
+        (real, nq),
+        (real, nq * m),
+        (real, nv * nv),
+        (real, nv),
+        (real, nc * nv),
+        (real, nc),
+        (real, nv),
+        (real, nz),
+        (real, nz),
+        (real, m * nz),
+        (real, m * nz),
+    ];
+    for (size, count) in fields {
+        offset = offset.div_ceil(size) * size + size * count;
+    }
+    offset.div_ceil(real.max(4)) * real.max(4)
+}
+
 /// Emit every requested file for a config.
 pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Error> {
     let prefix = &config.codegen.prefix;
@@ -382,15 +447,10 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     }
     let real_bytes = if config.codegen.precision == Precision::F64 { 8 } else { 4 };
     let table_bytes = rust_ctx.tables.iter().map(|x| x.outer * x.inner).sum::<usize>() * real_bytes;
-    let (nv, nc, nz, nq, m) = (rust_ctx.nv, rust_ctx.nc, rust_ctx.nz, rust_ctx.nq, rust_ctx.m);
-    // state: estimator, scalars, QP warm start and workspace, QP scratch
-    let qp_ws = real_bytes * (3 * nv * nv + 15 * nv) + 8 * nv + nc + 16;
-    let scratch = real_bytes
-        * (nz + nq + nq * m + nv * nv + nv + nc * nv + nc + nv + if rust_ctx.scheduled { nz * (m + 1) } else { 0 });
-    let state_bytes_estimate = real_bytes * (nz + 6) + 8 * (nv + 2) + real_bytes * nv + qp_ws + scratch;
+    let state_bytes = c_state_bytes(&rust_ctx, real_bytes);
     let context_summary = serde_json::json!({
-        "nz": nz, "ny": rust_ctx.ny, "grid_points": rust_ctx.ng, "p": rust_ctx.p, "m": m,
-        "qp_variables": nv, "qp_rows": nc, "predicted_rows": nq,
+        "nz": rust_ctx.nz, "ny": rust_ctx.ny, "grid_points": rust_ctx.ng, "p": rust_ctx.p, "m": rust_ctx.m,
+        "qp_variables": rust_ctx.nv, "qp_rows": rust_ctx.nc, "predicted_rows": rust_ctx.nq,
     });
-    Ok(Emitted { files, footprint: Footprint { table_bytes, state_bytes_estimate }, context_summary })
+    Ok(Emitted { files, footprint: Footprint { table_bytes, state_bytes }, context_summary })
 }

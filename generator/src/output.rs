@@ -30,7 +30,7 @@ pub struct Manifest {
     pub precision: String,
     pub dimensions: serde_json::Value,
     pub table_bytes: usize,
-    pub state_bytes_estimate: usize,
+    pub state_bytes: usize,
     pub max_iterations: usize,
     pub files: Vec<FileEntry>,
 }
@@ -59,7 +59,7 @@ pub fn files_with_manifest(config: &Config, tables: &ControllerTables, emitted: 
         precision: format!("{:?}", config.codegen.precision).to_lowercase(),
         dimensions: emitted.context_summary.clone(),
         table_bytes: emitted.footprint.table_bytes,
-        state_bytes_estimate: emitted.footprint.state_bytes_estimate,
+        state_bytes: emitted.footprint.state_bytes,
         max_iterations: config.codegen.max_iterations,
         files: files.iter().map(|(n, c)| FileEntry { name: n.clone(), bytes: c.len(), fnv1a64: fnv1a64(c) }).collect(),
     };
