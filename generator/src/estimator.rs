@@ -64,7 +64,7 @@ impl Estimator {
                 let sv = vec_of(&|p| p.rest_per_pla.clone());
                 let (u0, v0) = (scalar_of(&|p| p.linear.u0), scalar_of(&|p| p.pla_pct));
                 z.rows_mut(0, n).copy_from(&(x0 + su * (uact_mil - u0) + sv * (pla_pct - v0)));
-                let m = DiscreteModel::interpolate(&grid, &tables.discrete_models(), y[XN2]);
+                let m = tables.model_at(y[XN2]);
                 let bias = y - m.output(&z, uact_mil, pla_pct);
                 z.rows_mut(n, tables.ny).copy_from(&bias);
             }
@@ -81,8 +81,7 @@ impl Estimator {
 
     /// Measurement update with outputs `y` and PLA [%] at sample k.
     pub fn update(&self, tables: &ControllerTables, y: &DVector<f64>, pla_pct: f64) -> Update {
-        let grid = tables.grid();
-        let model = DiscreteModel::interpolate(&grid, &tables.discrete_models(), y[XN2]);
+        let model = tables.model_at(y[XN2]);
         let gain: DMatrix<f64> = tables.kalman_gain(y[XN2]);
         let disturbance_input = match self.kind {
             ModelKind::Rlpv => (pla_pct - self.last_pla_pct) / self.sample_time_s,

@@ -152,7 +152,11 @@ impl DiscreteModel {
     /// Linear interpolation of every matrix in rho (clamped outside the grid).
     pub fn interpolate(grid: &Grid, points: &[DiscreteModel], rho_rpm: f64) -> DiscreteModel {
         let s = grid.locate(rho_rpm);
-        let (p, q, w) = (&points[s.index], &points[(s.index + 1).min(points.len() - 1)], s.weight);
+        DiscreteModel::between(&points[s.index], &points[(s.index + 1).min(points.len() - 1)], s.weight)
+    }
+
+    /// (1 − w)·p + w·q for every matrix.
+    pub fn between(p: &DiscreteModel, q: &DiscreteModel, w: f64) -> DiscreteModel {
         let mix_m = |a: &DMatrix<f64>, b: &DMatrix<f64>| a * (1.0 - w) + b * w;
         let mix_v = |a: &DVector<f64>, b: &DVector<f64>| a * (1.0 - w) + b * w;
         DiscreteModel {
@@ -206,27 +210,26 @@ impl DiscreteModel {
 }
 
 /// The stage sequence of the `scheduled` (quasi-LPV) mode: each stage uses
-/// the model interpolated at the fan speed the previous stage predicts, with
+/// the model (`model_at`, interpolated in rho) at the fan speed the previous stage predicts, with
 /// the moves beyond the current one taken as zero for the schedule (the
 /// clearance actuator hardly moves the fan, which keeps the QP convex — paper
 /// p. 7). `z0` is the velocity-form state [estimator state; last input] and
 /// `rho0_rpm` the measured fan speed that schedules the first stage.
 pub fn scheduled_stages(
-    grid: &Grid,
-    points: &[DiscreteModel],
+    model_at: &dyn Fn(f64) -> DiscreteModel,
     rho0_rpm: f64,
     z0: &DVector<f64>,
     s: f64,
     p: usize,
     rows: &[usize],
 ) -> Vec<Stage> {
-    let nz = points[0].nz();
+    let nz = z0.len() - 1;
     let mut z = z0.rows(0, nz).into_owned();
     let u_prev = z0[nz];
     let mut rho = rho0_rpm;
     let mut stages = Vec::with_capacity(p);
     for _ in 0..p {
-        let model = DiscreteModel::interpolate(grid, points, rho);
+        let model = model_at(rho);
         stages.push(model.stage(rows));
         z = model.advance(&z, u_prev, s);
         rho = model.output(&z, u_prev, s)[crate::engine::modelled::XN2];

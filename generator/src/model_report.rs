@@ -3,7 +3,6 @@
 
 use crate::config::{Config, ModelKind};
 use crate::engine::modelled::{CLR, UACT};
-use crate::lpv::DiscreteModel;
 use crate::predict;
 use crate::report::{Panel, Series, panels_svg};
 use crate::scenarios;
@@ -69,8 +68,6 @@ pub struct ModelsOutput {
 }
 
 fn interpolation_gap(t: &ControllerTables) -> f64 {
-    let grid = t.grid();
-    let models = t.discrete_models();
     let mut worst: f64 = 0.0;
     for i in 0..t.points.len() - 1 {
         let rho = 0.5 * (t.grid_rho_rpm[i] + t.grid_rho_rpm[i + 1]);
@@ -82,7 +79,7 @@ fn interpolation_gap(t: &ControllerTables) -> f64 {
             m
         };
         let interp = (free(&a.psi, &a.phi) + free(&b.psi, &b.phi)) * 0.5;
-        let stage = DiscreteModel::interpolate(&grid, &models, rho).stage(&[CLR, UACT]);
+        let stage = t.model_at(rho).stage(&[CLR, UACT]);
         if let Ok(c) = predict::condense(&vec![stage; t.p], t.m) {
             let exact = free(&c.psi, &c.phi);
             worst = worst.max((&interp - &exact).norm() / exact.norm());

@@ -90,7 +90,7 @@ pub fn interpolate_frozen(t: &ControllerTables, rho_rpm: f64) -> FrozenTable {
 
 /// Condense online along the predicted fan speed (the `scheduled` mode).
 pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>, s: f64) -> FrozenTable {
-    let stages = lpv::scheduled_stages(&t.grid(), &t.discrete_models(), rho_rpm, z, s, t.p, &t.predicted_outputs);
+    let stages = lpv::scheduled_stages(&|r| t.model_at(r), rho_rpm, z, s, t.p, &t.predicted_outputs);
     let c = predict::condense(&stages, t.m).expect("stage dimensions come from validated tables");
     let q = DVector::from_iterator(2 * t.p, (0..t.p).flat_map(|_| t.q_predicted.iter().copied()));
     let r = crate::tables::move_weights(t.model_kind, t.m, t.r_move);

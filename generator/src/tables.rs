@@ -387,10 +387,22 @@ impl ControllerTables {
         self.points.iter().map(|p| p.discrete.clone()).collect()
     }
 
+    /// The two grid points around a fan speed and the weight of the second.
+    fn segment(&self, rho_rpm: f64) -> (&GridPoint, &GridPoint, f64) {
+        let s = self.grid().locate(rho_rpm);
+        (&self.points[s.index], &self.points[(s.index + 1).min(self.points.len() - 1)], s.weight)
+    }
+
+    /// The discrete model interpolated at a fan speed [rpm].
+    pub fn model_at(&self, rho_rpm: f64) -> DiscreteModel {
+        let (p, q, w) = self.segment(rho_rpm);
+        DiscreteModel::between(&p.discrete, &q.discrete, w)
+    }
+
     /// Interpolated Kalman gain at a fan speed [rpm].
     pub fn kalman_gain(&self, rho_rpm: f64) -> DMatrix<f64> {
-        let gains: Vec<DMatrix<f64>> = self.points.iter().map(|p| p.kalman.gain.clone()).collect();
-        self.grid().interp_matrix(&gains, rho_rpm)
+        let (p, q, w) = self.segment(rho_rpm);
+        &p.kalman.gain * (1.0 - w) + &q.kalman.gain * w
     }
 }
 
@@ -447,7 +459,13 @@ mod tests {
 
     #[test]
     fn a_non_monotone_schedule_is_reported_clearly() {
-        let e = TablesError::Grid(GridError::NotStrictlyIncreasing { index: 3, previous: 2000.0, value: 1990.0 });
-        assert!(e.to_string().contains("must increase strictly"), "{e}");
+        // the real grid, one point swapped: Grid::new must refuse it and the
+        // tables error must say what and where
+        let t = ControllerTables::build(&Config::default(), ModelKind::Rlpv).unwrap();
+        let mut rho = t.grid_rho_rpm.clone();
+        rho.swap(3, 4);
+        let e = TablesError::from(Grid::new(rho).unwrap_err());
+        let text = e.to_string();
+        assert!(text.contains("must increase strictly") && text.contains('4'), "{text}");
     }
 }

@@ -6,8 +6,8 @@
 //! command held. Errors are RMS over the transient window.
 
 use crate::config::ModelKind;
+use crate::engine::TruthEngine;
 use crate::engine::modelled::{CLR, XACT, XN2};
-use crate::engine::{EngineInputs, TruthEngine};
 use crate::estimator::Estimator;
 use crate::scenarios::Scenario;
 use crate::sim::{self, Timing};
@@ -96,26 +96,14 @@ pub fn truth_run(
 ) -> Result<TruthRun, TrimError> {
     let x0 = sim::initial_state(engine, scenario, uact_mil)?;
     let traj = sim::run(engine, scenario, timing, x0, &mut sim::OpenLoop { uact_mil });
-    // the fan acceleration needs the state: rerun the integration alongside
-    let mut x = x0;
     let mut truth = Vec::with_capacity(traj.samples.len());
     let mut ys = Vec::with_capacity(traj.samples.len());
     let mut plas = Vec::with_capacity(traj.samples.len());
-    for (k, s) in traj.samples.iter().enumerate() {
-        let u = EngineInputs { pla_pct: s.pla_pct, uact_mil, flight_load_mil: s.flight_load_mil };
-        let rate = engine.derivatives(&x, &u)[0];
+    for s in &traj.samples {
         let o = &s.outputs;
         ys.push(DVector::from_row_slice(&[o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil]));
         plas.push(s.pla_pct);
-        truth.push([s.t_s, o.xn2_rpm, rate, o.clr_mil, o.clr_unactuated_mil]);
-        if k + 1 < traj.samples.len() {
-            let t = s.t_s;
-            engine.advance(&mut x, t, timing.sample_time_s, timing.substeps, |t| EngineInputs {
-                pla_pct: scenario.pla_pct.at(t),
-                uact_mil,
-                flight_load_mil: scenario.flight_load_mil.at(t),
-            });
-        }
+        truth.push([s.t_s, o.xn2_rpm, o.xn2_rate_rpm_s, o.clr_mil, o.clr_unactuated_mil]);
     }
     Ok(TruthRun { measured: ys, pla_pct: plas, trace: truth })
 }

@@ -118,7 +118,7 @@ fn scheduled_stages_at_a_steady_grid_point_reduce_to_the_frozen_tables() {
                 point.pla_pct
             }
         };
-        let stages = lpv::scheduled_stages(&t.grid(), &t.discrete_models(), point.rho_rpm, &z, s, t.p, &[CLR, UACT]);
+        let stages = lpv::scheduled_stages(&|r| t.model_at(r), point.rho_rpm, &z, s, t.p, &[CLR, UACT]);
         let c = predict::condense(&stages, t.m).unwrap();
         let scale = point.frozen.theta.amax();
         assert!((&c.theta - &point.frozen.theta).amax() <= 1e-9 * scale, "{kind:?}");
@@ -135,7 +135,7 @@ fn scheduled_stages_follow_the_predicted_fan_speed() {
     let mut z = DVector::zeros(t.nz + 1);
     z.rows_mut(t.n, t.ny).copy_from(&p.linear.y0);
     z[0] = 800.0; // rpm/s fan acceleration
-    let stages = lpv::scheduled_stages(&t.grid(), &t.discrete_models(), p.rho_rpm, &z, 0.0, t.p, &[CLR, UACT]);
+    let stages = lpv::scheduled_stages(&|r| t.model_at(r), p.rho_rpm, &z, 0.0, t.p, &[CLR, UACT]);
     let models = t.discrete_models();
     let at = |rho: f64| DiscreteModel::interpolate(&t.grid(), &models, rho).stage(&[CLR, UACT]).a;
     let first: &DMatrix<f64> = &stages[0].a;

@@ -69,6 +69,8 @@ pub struct EngineInputs {
 pub struct EngineOutputs {
     /// Fan speed XN2 [rpm].
     pub xn2_rpm: f64,
+    /// Fan acceleration dXN2/dt [rpm/s] (what the R-LPV model estimates as a state).
+    pub xn2_rate_rpm_s: f64,
     /// Metered fuel flow WF [kg/s].
     pub wf_kg_s: f64,
     /// Exhaust gas temperature T5 [K].
@@ -127,7 +129,7 @@ impl TruthEngine {
     /// Outputs at a state.
     pub fn outputs(&self, x: &TruthState, u: &EngineInputs) -> EngineOutputs {
         let (c, d, a) = split(x);
-        let (_, sig) = core::evaluate(&c, u.pla_pct, &self.degradation);
+        let (dc, sig) = core::evaluate(&c, u.pla_pct, &self.degradation);
         let xact_mil = match self.actuator {
             ActuatorKind::Hydraulic => hydraulic::position_mil(&a),
             ActuatorKind::Thermal { .. } => a[0],
@@ -136,6 +138,7 @@ impl TruthEngine {
         let clr_unactuated_mil = clearance::unactuated_clearance_mil(core_frac, &d, u.flight_load_mil);
         EngineOutputs {
             xn2_rpm: c[FAN],
+            xn2_rate_rpm_s: dc[FAN],
             wf_kg_s: sig.wf_kg_s,
             t5_k: sig.gas.t5_k,
             clr_mil: clr_unactuated_mil - xact_mil,
