@@ -24,14 +24,8 @@ fn main() {
     for dir in dirs {
         println!("cargo:rerun-if-changed={}", dir.display());
         let Ok(manifest) = std::fs::read_to_string(dir.join("manifest.json")) else { continue };
-        let prefix = manifest
-            .lines()
-            .find_map(|l| {
-                l.trim()
-                    .strip_prefix("\"prefix\": \"")
-                    .map(|r| r.trim_end_matches("\",").trim_end_matches('"').to_string())
-            })
-            .expect("manifest.json names its prefix");
+        let manifest: serde_json::Value = serde_json::from_str(&manifest).expect("manifest.json is JSON");
+        let prefix = manifest["prefix"].as_str().expect("manifest.json names its prefix").to_string();
         let config = dir.file_name().unwrap().to_string_lossy().to_string();
         for f in ["manifest.json", &format!("{prefix}.rs"), &format!("{prefix}.c"), &format!("{prefix}.h")] {
             println!("cargo:rerun-if-changed={}", dir.join(f).display());

@@ -18,64 +18,64 @@
  *  - A row whose bordered pivot is <= pivot_tol*K_jj (or |W| = nv) is linearly
  *    dependent: a dual step along the null vector (p, 1) removes a blocking row
  *    and the add is retried; no blocking row means infeasible.
- * All constants are written as casts so that {{ prefix }}_qp_real may be float.
+ * All constants are written as casts so that {{ c.prefix }}_qp_real may be float.
  */
 
-#define {{ prefix_upper }}_QP_ZERO (({{ prefix }}_qp_real)0)
-#define {{ prefix_upper }}_QP_ONE (({{ prefix }}_qp_real)1)
-#define {{ prefix_upper }}_QP_IX(i, j) ((i) * {{ prefix_upper }}_QP_NV_MAX + (j))
+#define {{ c.prefix_upper }}_QP_ZERO (({{ c.prefix }}_qp_real)0)
+#define {{ c.prefix_upper }}_QP_ONE (({{ c.prefix }}_qp_real)1)
+#define {{ c.prefix_upper }}_QP_IX(i, j) ((i) * {{ c.prefix_upper }}_QP_NV_MAX + (j))
 
-static int {{ prefix }}_qp_isfinite({{ prefix }}_qp_real x)
+static int {{ c.prefix }}_qp_isfinite({{ c.prefix }}_qp_real x)
 {
-    {{ prefix }}_qp_real y = x - x; /* NaN for inf and NaN, 0 otherwise */
+    {{ c.prefix }}_qp_real y = x - x; /* NaN for inf and NaN, 0 otherwise */
     return y == y;
 }
 
-static int {{ prefix }}_qp_all_finite(const {{ prefix }}_qp_real *a, int n)
+static int {{ c.prefix }}_qp_all_finite(const {{ c.prefix }}_qp_real *a, int n)
 {
     int i;
     for (i = 0; i < n; i++) {
-        if (!{{ prefix }}_qp_isfinite(a[i])) {
+        if (!{{ c.prefix }}_qp_isfinite(a[i])) {
             return 0;
         }
     }
     return 1;
 }
 
-static int {{ prefix }}_qp_factor_h({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_real *h, int nv, {{ prefix }}_qp_real pd_tol)
+static int {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *h, int nv, {{ c.prefix }}_qp_real pd_tol)
 {
     int i, j, k;
-    {{ prefix }}_qp_real hmax = {{ prefix_upper }}_QP_ZERO;
-    {{ prefix }}_qp_real thr;
+    {{ c.prefix }}_qp_real hmax = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real thr;
     for (i = 0; i < nv; i++) {
-        const {{ prefix }}_qp_real hii = h[i * nv + i];
+        const {{ c.prefix }}_qp_real hii = h[i * nv + i];
         if (hii > hmax) {
             hmax = hii;
         }
     }
     thr = pd_tol * hmax;
     for (i = 0; i < nv; i++) {
-        {{ prefix }}_qp_real hii, d, di;
+        {{ c.prefix }}_qp_real hii, d, di;
         int ok;
         for (j = 0; j < i; j++) {
-            {{ prefix }}_qp_real a = h[i * nv + j];
+            {{ c.prefix }}_qp_real a = h[i * nv + j];
             for (k = 0; k < j; k++) {
-                a -= ws->tv[k] * ws->lh[{{ prefix_upper }}_QP_IX(j, k)];
+                a -= ws->tv[k] * ws->lh[{{ c.prefix_upper }}_QP_IX(j, k)];
             }
             ws->tv[j] = a;
-            ws->lh[{{ prefix_upper }}_QP_IX(i, j)] = a * ws->dinv[j];
+            ws->lh[{{ c.prefix_upper }}_QP_IX(i, j)] = a * ws->dinv[j];
         }
         hii = h[i * nv + i];
         d = hii;
         for (k = 0; k < i; k++) {
-            d -= ws->tv[k] * ws->lh[{{ prefix_upper }}_QP_IX(i, k)];
+            d -= ws->tv[k] * ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)];
         }
-        ok = (hii > {{ prefix_upper }}_QP_ZERO) && (d > thr);
+        ok = (hii > {{ c.prefix_upper }}_QP_ZERO) && (d > thr);
         if (!ok) {
             return 0;
         }
-        di = {{ prefix_upper }}_QP_ONE / d;
-        if (!{{ prefix }}_qp_isfinite(di)) {
+        di = {{ c.prefix_upper }}_QP_ONE / d;
+        if (!{{ c.prefix }}_qp_isfinite(di)) {
             return 0;
         }
         ws->dh[i] = d;
@@ -84,13 +84,13 @@ static int {{ prefix }}_qp_factor_h({{ prefix }}_qp_workspace *ws, const {{ pref
     return 1;
 }
 
-static void {{ prefix }}_qp_solve_unconstrained({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_real *f, int nv)
+static void {{ c.prefix }}_qp_solve_unconstrained({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *f, int nv)
 {
     int i, k, ii, c;
     for (i = 0; i < nv; i++) {
-        {{ prefix }}_qp_real a = -f[i];
+        {{ c.prefix }}_qp_real a = -f[i];
         for (k = 0; k < i; k++) {
-            a -= ws->lh[{{ prefix_upper }}_QP_IX(i, k)] * ws->zu[k];
+            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * ws->zu[k];
         }
         ws->zu[i] = a;
     }
@@ -98,27 +98,27 @@ static void {{ prefix }}_qp_solve_unconstrained({{ prefix }}_qp_workspace *ws, c
         ws->zu[i] = ws->zu[i] * ws->dinv[i];
     }
     for (ii = 0; ii < nv; ii++) {
-        {{ prefix }}_qp_real a;
+        {{ c.prefix }}_qp_real a;
         i = nv - 1 - ii;
         a = ws->zu[i];
         for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[{{ prefix_upper }}_QP_IX(c, i)] * ws->zu[c];
+            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->zu[c];
         }
         ws->zu[i] = a;
     }
 }
 
-static int {{ prefix }}_qp_candidate({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_problem *p, int j, {{ prefix }}_qp_real pivot_tol)
+static int {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j, {{ c.prefix }}_qp_real pivot_tol)
 {
     const int nv = p->nv;
     const int nw = ws->nw;
     int i, k, t, c;
-    {{ prefix }}_qp_real kjj = {{ prefix_upper }}_QP_ZERO;
-    {{ prefix }}_qp_real dnew;
+    {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real dnew;
     for (i = 0; i < nv; i++) {
-        {{ prefix }}_qp_real a = p->G[j * nv + i];
+        {{ c.prefix }}_qp_real a = p->G[j * nv + i];
         for (k = 0; k < i; k++) {
-            a -= ws->lh[{{ prefix_upper }}_QP_IX(i, k)] * ws->cm[k];
+            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * ws->cm[k];
         }
         ws->cm[i] = a;
         ws->cs[i] = a * ws->dinv[i];
@@ -127,49 +127,49 @@ static int {{ prefix }}_qp_candidate({{ prefix }}_qp_workspace *ws, const {{ pre
         kjj += ws->cm[t] * ws->cs[t];
     }
     for (k = 0; k < nw; k++) {
-        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
         for (t = 0; t < nv; t++) {
-            a += ws->m[{{ prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
+            a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
         }
         ws->ck[k] = a;
     }
     dnew = kjj;
     for (i = 0; i < nw; i++) {
-        {{ prefix }}_qp_real a = ws->ck[i];
-        {{ prefix }}_qp_real l;
+        {{ c.prefix }}_qp_real a = ws->ck[i];
+        {{ c.prefix }}_qp_real l;
         for (c = 0; c < i; c++) {
-            a -= ws->lk[{{ prefix_upper }}_QP_IX(i, c)] * ws->tv[c];
+            a -= ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)] * ws->tv[c];
         }
         ws->tv[i] = a;
         l = a * ws->dkinv[i];
         ws->cl[i] = l;
         dnew -= l * a;
     }
-    if (nw < {{ prefix_upper }}_QP_NV_MAX) {
+    if (nw < {{ c.prefix_upper }}_QP_NV_MAX) {
         ws->dk[nw] = dnew;
     }
-    return nw < nv && dnew > {{ prefix_upper }}_QP_ZERO && dnew > pivot_tol * kjj &&
-           {{ prefix }}_qp_isfinite({{ prefix_upper }}_QP_ONE / dnew);
+    return nw < nv && dnew > {{ c.prefix_upper }}_QP_ZERO && dnew > pivot_tol * kjj &&
+           {{ c.prefix }}_qp_isfinite({{ c.prefix_upper }}_QP_ONE / dnew);
 }
 
-static void {{ prefix }}_qp_append({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_problem *p, int j, {{ prefix }}_qp_real lam_j)
+static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j, {{ c.prefix }}_qp_real lam_j)
 {
     const int nv = p->nv;
     const int nw = ws->nw;
     int c, t;
-    {{ prefix }}_qp_real dnew;
-    {{ prefix }}_qp_real gz = {{ prefix_upper }}_QP_ZERO;
-    if (nw >= {{ prefix_upper }}_QP_NV_MAX) {
+    {{ c.prefix }}_qp_real dnew;
+    {{ c.prefix }}_qp_real gz = {{ c.prefix_upper }}_QP_ZERO;
+    if (nw >= {{ c.prefix_upper }}_QP_NV_MAX) {
         return;
     }
     for (c = 0; c < nw; c++) {
-        ws->lk[{{ prefix_upper }}_QP_IX(nw, c)] = ws->cl[c];
+        ws->lk[{{ c.prefix_upper }}_QP_IX(nw, c)] = ws->cl[c];
     }
     dnew = ws->dk[nw];
-    ws->dkinv[nw] = {{ prefix_upper }}_QP_ONE / dnew;
+    ws->dkinv[nw] = {{ c.prefix_upper }}_QP_ONE / dnew;
     for (t = 0; t < nv; t++) {
-        ws->m[{{ prefix_upper }}_QP_IX(nw, t)] = ws->cm[t];
-        ws->s[{{ prefix_upper }}_QP_IX(nw, t)] = ws->cs[t];
+        ws->m[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cm[t];
+        ws->s[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cs[t];
         gz += p->G[j * nv + t] * ws->zu[t];
     }
     ws->dw[nw] = p->w[j] - gz;
@@ -179,26 +179,26 @@ static void {{ prefix }}_qp_append({{ prefix }}_qp_workspace *ws, const {{ prefi
     ws->nw = nw + 1;
 }
 
-static void {{ prefix }}_qp_remove({{ prefix }}_qp_workspace *ws, int nv, int r)
+static void {{ c.prefix }}_qp_remove({{ c.prefix }}_qp_workspace *ws, int nv, int r)
 {
     const int nw = ws->nw;
     int i, c, t, jj, n;
-    {{ prefix }}_qp_real alpha;
+    {{ c.prefix }}_qp_real alpha;
     if (r < 0 || r >= nw) {
         return;
     }
     ws->in_w[ws->idx[r]] = 0;
     for (i = r + 1; i < nw; i++) {
-        ws->tv[i - r - 1] = ws->lk[{{ prefix_upper }}_QP_IX(i, r)];
+        ws->tv[i - r - 1] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, r)];
     }
     alpha = ws->dk[r];
     for (i = r + 1; i < nw; i++) {
         for (c = 0; c < i; c++) {
-            {{ prefix }}_qp_real v = ws->lk[{{ prefix_upper }}_QP_IX(i, c)];
+            {{ c.prefix }}_qp_real v = ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)];
             if (c < r) {
-                ws->lk[{{ prefix_upper }}_QP_IX(i - 1, c)] = v;
+                ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c)] = v;
             } else if (c > r) {
-                ws->lk[{{ prefix_upper }}_QP_IX(i - 1, c - 1)] = v;
+                ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c - 1)] = v;
             }
         }
         ws->dk[i - 1] = ws->dk[i];
@@ -206,95 +206,95 @@ static void {{ prefix }}_qp_remove({{ prefix }}_qp_workspace *ws, int nv, int r)
         ws->lam[i - 1] = ws->lam[i];
         ws->dw[i - 1] = ws->dw[i];
         for (t = 0; t < nv; t++) {
-            ws->m[{{ prefix_upper }}_QP_IX(i - 1, t)] = ws->m[{{ prefix_upper }}_QP_IX(i, t)];
-            ws->s[{{ prefix_upper }}_QP_IX(i - 1, t)] = ws->s[{{ prefix_upper }}_QP_IX(i, t)];
+            ws->m[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->m[{{ c.prefix_upper }}_QP_IX(i, t)];
+            ws->s[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->s[{{ c.prefix_upper }}_QP_IX(i, t)];
         }
         ws->idx[i - 1] = ws->idx[i];
     }
     n = nw - 1;
     for (jj = r; jj < n; jj++) {
-        const {{ prefix }}_qp_real pj = ws->tv[jj - r];
-        const {{ prefix }}_qp_real dj = ws->dk[jj];
-        const {{ prefix }}_qp_real dbar = dj + alpha * pj * pj;
-        const {{ prefix }}_qp_real q = {{ prefix_upper }}_QP_ONE / dbar;
-        const {{ prefix }}_qp_real beta = pj * alpha * q;
+        const {{ c.prefix }}_qp_real pj = ws->tv[jj - r];
+        const {{ c.prefix }}_qp_real dj = ws->dk[jj];
+        const {{ c.prefix }}_qp_real dbar = dj + alpha * pj * pj;
+        const {{ c.prefix }}_qp_real q = {{ c.prefix_upper }}_QP_ONE / dbar;
+        const {{ c.prefix }}_qp_real beta = pj * alpha * q;
         alpha = dj * alpha * q;
         ws->dk[jj] = dbar;
         ws->dkinv[jj] = q;
         for (i = jj + 1; i < n; i++) {
-            const {{ prefix }}_qp_real tw = ws->tv[i - r] - pj * ws->lk[{{ prefix_upper }}_QP_IX(i, jj)];
+            const {{ c.prefix }}_qp_real tw = ws->tv[i - r] - pj * ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)];
             ws->tv[i - r] = tw;
-            ws->lk[{{ prefix_upper }}_QP_IX(i, jj)] = ws->lk[{{ prefix_upper }}_QP_IX(i, jj)] + beta * tw;
+            ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] + beta * tw;
         }
     }
     ws->nw = n;
 }
 
-static void {{ prefix }}_qp_solve_k_in_place({{ prefix }}_qp_workspace *ws);
+static void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws);
 
-static void {{ prefix }}_qp_solve_lam_star({{ prefix }}_qp_workspace *ws)
+static void {{ c.prefix }}_qp_solve_lam_star({{ c.prefix }}_qp_workspace *ws)
 {
     int i;
     for (i = 0; i < ws->nw; i++) {
         ws->lam_star[i] = -ws->dw[i];
     }
-    {{ prefix }}_qp_solve_k_in_place(ws);
+    {{ c.prefix }}_qp_solve_k_in_place(ws);
 }
 
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
  * lambda <- max(lambda + d, 0), z <- z - H^-1 G_W' d (as a correction).
  * Returns 0 if z is not finite. */
-static int {{ prefix }}_qp_refine({{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_problem *p)
+static int {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p)
 {
     const int nv = p->nv;
     int k, t, ii, i, c, nw;
     int ok = 1;
     for (k = 0; k < ws->nw; k++) {
         const int j = ws->idx[k];
-        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
         for (t = 0; t < nv; t++) {
             a += p->G[j * nv + t] * ws->z[t];
         }
         ws->lam_star[k] = a - p->w[j];
     }
-    {{ prefix }}_qp_solve_k_in_place(ws);
+    {{ c.prefix }}_qp_solve_k_in_place(ws);
     nw = ws->nw;
     for (k = 0; k < nw; k++) {
-        const {{ prefix }}_qp_real v = ws->lam[k] + ws->lam_star[k];
-        ws->lam[k] = v > {{ prefix_upper }}_QP_ZERO ? v : {{ prefix_upper }}_QP_ZERO;
+        const {{ c.prefix }}_qp_real v = ws->lam[k] + ws->lam_star[k];
+        ws->lam[k] = v > {{ c.prefix_upper }}_QP_ZERO ? v : {{ c.prefix_upper }}_QP_ZERO;
     }
     for (t = 0; t < nv; t++) {
-        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
         for (k = 0; k < nw; k++) {
-            a += ws->lam_star[k] * ws->s[{{ prefix_upper }}_QP_IX(k, t)];
+            a += ws->lam_star[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
         }
         ws->tv[t] = -a;
     }
     for (ii = 0; ii < nv; ii++) {
-        {{ prefix }}_qp_real a;
+        {{ c.prefix }}_qp_real a;
         i = nv - 1 - ii;
         a = ws->tv[i];
         for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[{{ prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
         }
         ws->tv[i] = a;
     }
     for (i = 0; i < nv; i++) {
-        const {{ prefix }}_qp_real v = ws->z[i] + ws->tv[i];
-        ok = ok && {{ prefix }}_qp_isfinite(v);
+        const {{ c.prefix }}_qp_real v = ws->z[i] + ws->tv[i];
+        ok = ok && {{ c.prefix }}_qp_isfinite(v);
         ws->z[i] = v;
     }
     return ok;
 }
 
-static void {{ prefix }}_qp_solve_k_in_place({{ prefix }}_qp_workspace *ws)
+static void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws)
 {
     const int nw = ws->nw;
     int i, c, ii;
     for (i = 0; i < nw; i++) {
-        {{ prefix }}_qp_real a = ws->lam_star[i];
+        {{ c.prefix }}_qp_real a = ws->lam_star[i];
         for (c = 0; c < i; c++) {
-            a -= ws->lk[{{ prefix_upper }}_QP_IX(i, c)] * ws->lam_star[c];
+            a -= ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)] * ws->lam_star[c];
         }
         ws->lam_star[i] = a;
     }
@@ -302,54 +302,54 @@ static void {{ prefix }}_qp_solve_k_in_place({{ prefix }}_qp_workspace *ws)
         ws->lam_star[i] = ws->lam_star[i] * ws->dkinv[i];
     }
     for (ii = 0; ii < nw; ii++) {
-        {{ prefix }}_qp_real a;
+        {{ c.prefix }}_qp_real a;
         i = nw - 1 - ii;
         a = ws->lam_star[i];
         for (c = i + 1; c < nw; c++) {
-            a -= ws->lk[{{ prefix_upper }}_QP_IX(c, i)] * ws->lam_star[c];
+            a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->lam_star[c];
         }
         ws->lam_star[i] = a;
     }
 }
 
-static int {{ prefix }}_qp_compute_primal({{ prefix }}_qp_workspace *ws, int nv)
+static int {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws, int nv)
 {
     const int nw = ws->nw;
     int t, k, ii, i, c;
     int ok = 1;
     for (t = 0; t < nv; t++) {
-        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
         for (k = 0; k < nw; k++) {
-            a += ws->lam[k] * ws->s[{{ prefix_upper }}_QP_IX(k, t)];
+            a += ws->lam[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
         }
         ws->tv[t] = -a;
     }
     for (ii = 0; ii < nv; ii++) {
-        {{ prefix }}_qp_real a;
+        {{ c.prefix }}_qp_real a;
         i = nv - 1 - ii;
         a = ws->tv[i];
         for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[{{ prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
         }
         ws->tv[i] = a;
     }
     for (i = 0; i < nv; i++) {
-        const {{ prefix }}_qp_real v = ws->zu[i] + ws->tv[i];
-        ok = ok && {{ prefix }}_qp_isfinite(v);
+        const {{ c.prefix }}_qp_real v = ws->zu[i] + ws->tv[i];
+        ok = ok && {{ c.prefix }}_qp_isfinite(v);
         ws->z[i] = v;
     }
     return ok;
 }
 
-static int {{ prefix }}_qp_most_violated(const {{ prefix }}_qp_workspace *ws, const {{ prefix }}_qp_problem *p, {{ prefix }}_qp_real tol)
+static int {{ c.prefix }}_qp_most_violated(const {{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, {{ c.prefix }}_qp_real tol)
 {
     const int nv = p->nv;
     int best = p->nc;
-    {{ prefix }}_qp_real best_r = {{ prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real best_r = {{ c.prefix_upper }}_QP_ZERO;
     int j, t;
     for (j = 0; j < p->nc; j++) {
-        {{ prefix }}_qp_real a = {{ prefix_upper }}_QP_ZERO;
-        {{ prefix }}_qp_real wj, r, thr;
+        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real wj, r, thr;
         if (ws->in_w[j]) {
             continue;
         }
@@ -358,22 +358,22 @@ static int {{ prefix }}_qp_most_violated(const {{ prefix }}_qp_workspace *ws, co
         }
         wj = p->w[j];
         r = a - wj;
-        thr = tol * ({{ prefix_upper }}_QP_ONE + (wj < {{ prefix_upper }}_QP_ZERO ? -wj : wj));
+        thr = tol * ({{ c.prefix_upper }}_QP_ONE + (wj < {{ c.prefix_upper }}_QP_ZERO ? -wj : wj));
         if (r > thr) {
             /* score r^2 / K_jj (dual gain of adding j alone) */
-            {{ prefix }}_qp_real kjj = {{ prefix_upper }}_QP_ZERO;
-            {{ prefix }}_qp_real y[{{ prefix_upper }}_QP_NV_MAX];
-            {{ prefix }}_qp_real sc;
+            {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
+            {{ c.prefix }}_qp_real y[{{ c.prefix_upper }}_QP_NV_MAX];
+            {{ c.prefix }}_qp_real sc;
             int i, k;
             for (i = 0; i < nv; i++) {
-                {{ prefix }}_qp_real a2 = p->G[j * nv + i];
+                {{ c.prefix }}_qp_real a2 = p->G[j * nv + i];
                 for (k = 0; k < i; k++) {
-                    a2 -= ws->lh[{{ prefix_upper }}_QP_IX(i, k)] * y[k];
+                    a2 -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * y[k];
                 }
                 y[i] = a2;
                 kjj += a2 * a2 * ws->dinv[i];
             }
-            if (!(kjj > {{ prefix_upper }}_QP_ZERO)) {
+            if (!(kjj > {{ c.prefix_upper }}_QP_ZERO)) {
                 return j; /* violated zero row: adding it proves infeasibility */
             }
             sc = r * r / kjj;
@@ -386,31 +386,31 @@ static int {{ prefix }}_qp_most_violated(const {{ prefix }}_qp_workspace *ws, co
     return best;
 }
 
-static {{ prefix }}_qp_status {{ prefix }}_qp_finish({{ prefix }}_qp_status st, int iters, const {{ prefix }}_qp_workspace *ws, int nv,
-                           {{ prefix }}_qp_active_set *as, {{ prefix }}_qp_real *z, int *iterations)
+static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_finish({{ c.prefix }}_qp_status st, int iters, const {{ c.prefix }}_qp_workspace *ws, int nv,
+                           {{ c.prefix }}_qp_active_set *as, {{ c.prefix }}_qp_real *z, int *iterations)
 {
-    const {{ prefix }}_qp_real *src = (st == {{ prefix_upper }}_QP_OPTIMAL) ? ws->z : ws->zr;
+    const {{ c.prefix }}_qp_real *src = (st == {{ c.prefix_upper }}_QP_OPTIMAL) ? ws->z : ws->zr;
     int i, k;
     for (i = 0; i < nv; i++) {
         z[i] = src[i];
     }
     as->n = ws->nw;
-    for (k = 0; k < {{ prefix_upper }}_QP_NV_MAX; k++) {
+    for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
         const int on = k < ws->nw;
         as->idx[k] = on ? ws->idx[k] : 0;
-        as->lambda[k] = on ? ws->lam[k] : {{ prefix_upper }}_QP_ZERO;
+        as->lambda[k] = on ? ws->lam[k] : {{ c.prefix_upper }}_QP_ZERO;
     }
     *iterations = iters;
     return st;
 }
 
-static {{ prefix }}_qp_status {{ prefix }}_qp_fail({{ prefix }}_qp_status st, int nv, {{ prefix }}_qp_active_set *as, {{ prefix }}_qp_real *z,
+static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_fail({{ c.prefix }}_qp_status st, int nv, {{ c.prefix }}_qp_active_set *as, {{ c.prefix }}_qp_real *z,
                          int *iterations)
 {
     int i;
-    if (z != 0 && nv >= 1 && nv <= {{ prefix_upper }}_QP_NV_MAX) {
+    if (z != 0 && nv >= 1 && nv <= {{ c.prefix_upper }}_QP_NV_MAX) {
         for (i = 0; i < nv; i++) {
-            z[i] = {{ prefix_upper }}_QP_ZERO;
+            z[i] = {{ c.prefix_upper }}_QP_ZERO;
         }
     }
     if (as != 0) {
@@ -422,54 +422,54 @@ static {{ prefix }}_qp_status {{ prefix }}_qp_fail({{ prefix }}_qp_status st, in
     return st;
 }
 
-static int {{ prefix }}_qp_tol_ok({{ prefix }}_qp_real x)
+static int {{ c.prefix }}_qp_tol_ok({{ c.prefix }}_qp_real x)
 {
-    return {{ prefix }}_qp_isfinite(x) && x >= {{ prefix_upper }}_QP_ZERO;
+    return {{ c.prefix }}_qp_isfinite(x) && x >= {{ c.prefix_upper }}_QP_ZERO;
 }
 
-static void {{ prefix }}_qp_default_settings({{ prefix }}_qp_settings *s)
+static void {{ c.prefix }}_qp_default_settings({{ c.prefix }}_qp_settings *s)
 {
-    const int f64 = sizeof({{ prefix }}_qp_real) == 8;
+    const int f64 = sizeof({{ c.prefix }}_qp_real) == 8;
     if (s == 0) {
         return;
     }
     s->max_iter = 100;
-    s->primal_tol = f64 ? ({{ prefix }}_qp_real)1e-9 : ({{ prefix }}_qp_real)1e-5;
-    s->dual_tol = f64 ? ({{ prefix }}_qp_real)1e-12 : ({{ prefix }}_qp_real)1e-6;
-    s->pivot_tol = f64 ? ({{ prefix }}_qp_real)1e-10 : ({{ prefix }}_qp_real)1e-4;
-    s->pd_tol = f64 ? ({{ prefix }}_qp_real)1e-13 : ({{ prefix }}_qp_real)1e-6;
+    s->primal_tol = f64 ? ({{ c.prefix }}_qp_real)1e-9 : ({{ c.prefix }}_qp_real)1e-5;
+    s->dual_tol = f64 ? ({{ c.prefix }}_qp_real)1e-12 : ({{ c.prefix }}_qp_real)1e-6;
+    s->pivot_tol = f64 ? ({{ c.prefix }}_qp_real)1e-10 : ({{ c.prefix }}_qp_real)1e-4;
+    s->pd_tol = f64 ? ({{ c.prefix }}_qp_real)1e-13 : ({{ c.prefix }}_qp_real)1e-6;
     s->refine_steps = 1;
 }
 
-static {{ prefix }}_qp_status {{ prefix }}_qp_solve(const {{ prefix }}_qp_problem *p, const {{ prefix }}_qp_settings *set,
-                   {{ prefix }}_qp_workspace *ws, {{ prefix }}_qp_active_set *as, {{ prefix }}_qp_real *z,
+static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_problem *p, const {{ c.prefix }}_qp_settings *set,
+                   {{ c.prefix }}_qp_workspace *ws, {{ c.prefix }}_qp_active_set *as, {{ c.prefix }}_qp_real *z,
                    int *iterations)
 {
     int nv, nc, i, k, nwarm, iters, pending;
-    {{ prefix }}_qp_real lam_pending;
+    {{ c.prefix }}_qp_real lam_pending;
     if (p == 0 || set == 0 || ws == 0 || as == 0 || z == 0 || iterations == 0) {
-        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_INVALID_INPUT, p != 0 ? p->nv : 0, as, z, iterations);
+        return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_INVALID_INPUT, p != 0 ? p->nv : 0, as, z, iterations);
     }
     nv = p->nv;
     nc = p->nc;
-    if (nv < 1 || nv > {{ prefix_upper }}_QP_NV_MAX || nc < 0 || nc > {{ prefix_upper }}_QP_NC_MAX || p->H == 0 ||
+    if (nv < 1 || nv > {{ c.prefix_upper }}_QP_NV_MAX || nc < 0 || nc > {{ c.prefix_upper }}_QP_NC_MAX || p->H == 0 ||
         p->f == 0 || (nc > 0 && (p->G == 0 || p->w == 0)) || set->max_iter < 0 || set->refine_steps < 0 ||
-        !{{ prefix }}_qp_tol_ok(set->primal_tol) || !{{ prefix }}_qp_tol_ok(set->dual_tol) ||
-        !{{ prefix }}_qp_tol_ok(set->pivot_tol) || !{{ prefix }}_qp_tol_ok(set->pd_tol)) {
-        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_INVALID_INPUT, nv, as, z, iterations);
+        !{{ c.prefix }}_qp_tol_ok(set->primal_tol) || !{{ c.prefix }}_qp_tol_ok(set->dual_tol) ||
+        !{{ c.prefix }}_qp_tol_ok(set->pivot_tol) || !{{ c.prefix }}_qp_tol_ok(set->pd_tol)) {
+        return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_INVALID_INPUT, nv, as, z, iterations);
     }
-    if (!({{ prefix }}_qp_all_finite(p->H, nv * nv) && {{ prefix }}_qp_all_finite(p->f, nv) &&
-          (nc == 0 || ({{ prefix }}_qp_all_finite(p->G, nc * nv) && {{ prefix }}_qp_all_finite(p->w, nc))))) {
-        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NON_FINITE_INPUT, nv, as, z, iterations);
+    if (!({{ c.prefix }}_qp_all_finite(p->H, nv * nv) && {{ c.prefix }}_qp_all_finite(p->f, nv) &&
+          (nc == 0 || ({{ c.prefix }}_qp_all_finite(p->G, nc * nv) && {{ c.prefix }}_qp_all_finite(p->w, nc))))) {
+        return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
-    if (!{{ prefix }}_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
-        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NOT_CONVEX, nv, as, z, iterations);
+    if (!{{ c.prefix }}_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
+        return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NOT_CONVEX, nv, as, z, iterations);
     }
-    {{ prefix }}_qp_solve_unconstrained(ws, p->f, nv);
-    if (!{{ prefix }}_qp_all_finite(ws->zu, nv)) {
-        return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+    {{ c.prefix }}_qp_solve_unconstrained(ws, p->f, nv);
+    if (!{{ c.prefix }}_qp_all_finite(ws->zu, nv)) {
+        return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
     }
-    for (i = 0; i < {{ prefix_upper }}_QP_NC_MAX; i++) {
+    for (i = 0; i < {{ c.prefix_upper }}_QP_NC_MAX; i++) {
         ws->in_w[i] = 0;
     }
     ws->nw = 0;
@@ -477,50 +477,50 @@ static {{ prefix }}_qp_status {{ prefix }}_qp_solve(const {{ prefix }}_qp_proble
         ws->zr[i] = ws->zu[i];
         ws->z[i] = ws->zu[i];
     }
-    nwarm = as->n < {{ prefix_upper }}_QP_NV_MAX ? as->n : {{ prefix_upper }}_QP_NV_MAX;
+    nwarm = as->n < {{ c.prefix_upper }}_QP_NV_MAX ? as->n : {{ c.prefix_upper }}_QP_NV_MAX;
     for (k = 0; k < nwarm; k++) {
         const int j = as->idx[k];
-        if (j >= 0 && j < nc && !ws->in_w[j] && {{ prefix }}_qp_candidate(ws, p, j, set->pivot_tol)) {
-            {{ prefix }}_qp_append(ws, p, j, {{ prefix_upper }}_QP_ZERO);
+        if (j >= 0 && j < nc && !ws->in_w[j] && {{ c.prefix }}_qp_candidate(ws, p, j, set->pivot_tol)) {
+            {{ c.prefix }}_qp_append(ws, p, j, {{ c.prefix_upper }}_QP_ZERO);
         }
     }
 
     iters = 0;
     pending = nc;
-    lam_pending = {{ prefix_upper }}_QP_ZERO;
+    lam_pending = {{ c.prefix_upper }}_QP_ZERO;
     for (;;) {
         int nw, r;
-        {{ prefix }}_qp_real alpha;
+        {{ c.prefix }}_qp_real alpha;
         if (pending < nc) {
             int ii, c;
             if (iters >= set->max_iter) {
-                return {{ prefix }}_qp_finish({{ prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
             }
-            if ({{ prefix }}_qp_candidate(ws, p, pending, set->pivot_tol)) {
-                {{ prefix }}_qp_append(ws, p, pending, lam_pending);
+            if ({{ c.prefix }}_qp_candidate(ws, p, pending, set->pivot_tol)) {
+                {{ c.prefix }}_qp_append(ws, p, pending, lam_pending);
                 pending = nc;
                 iters += 1;
                 continue;
             }
             nw = ws->nw;
             for (ii = 0; ii < nw; ii++) {
-                {{ prefix }}_qp_real a;
+                {{ c.prefix }}_qp_real a;
                 i = nw - 1 - ii;
                 a = ws->cl[i];
                 for (c = i + 1; c < nw; c++) {
-                    a -= ws->lk[{{ prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+                    a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
                 }
                 ws->tv[i] = a;
             }
-            if (!{{ prefix }}_qp_all_finite(ws->tv, nw)) {
-                return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            if (!{{ c.prefix }}_qp_all_finite(ws->tv, nw)) {
+                return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             r = nw;
-            alpha = {{ prefix_upper }}_QP_ZERO;
+            alpha = {{ c.prefix_upper }}_QP_ZERO;
             for (k = 0; k < nw; k++) {
-                const {{ prefix }}_qp_real x = ws->tv[k];
-                if (x > {{ prefix_upper }}_QP_ZERO) {
-                    const {{ prefix }}_qp_real ratio = ws->lam[k] / x;
+                const {{ c.prefix }}_qp_real x = ws->tv[k];
+                if (x > {{ c.prefix_upper }}_QP_ZERO) {
+                    const {{ c.prefix }}_qp_real ratio = ws->lam[k] / x;
                     if (r == nw || ratio < alpha) {
                         r = k;
                         alpha = ratio;
@@ -528,37 +528,37 @@ static {{ prefix }}_qp_status {{ prefix }}_qp_solve(const {{ prefix }}_qp_proble
                 }
             }
             if (r == nw) {
-                return {{ prefix }}_qp_finish({{ prefix_upper }}_QP_INFEASIBLE, iters, ws, nv, as, z, iterations);
+                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_INFEASIBLE, iters, ws, nv, as, z, iterations);
             }
-            if (!{{ prefix }}_qp_isfinite(alpha)) {
-                return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            if (!{{ c.prefix }}_qp_isfinite(alpha)) {
+                return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             for (k = 0; k < nw; k++) {
-                const {{ prefix }}_qp_real v = ws->lam[k] - alpha * ws->tv[k];
-                ws->lam[k] = v > {{ prefix_upper }}_QP_ZERO ? v : {{ prefix_upper }}_QP_ZERO;
+                const {{ c.prefix }}_qp_real v = ws->lam[k] - alpha * ws->tv[k];
+                ws->lam[k] = v > {{ c.prefix_upper }}_QP_ZERO ? v : {{ c.prefix_upper }}_QP_ZERO;
             }
-            ws->lam[r] = {{ prefix_upper }}_QP_ZERO;
+            ws->lam[r] = {{ c.prefix_upper }}_QP_ZERO;
             lam_pending += alpha;
-            if (!({{ prefix }}_qp_all_finite(ws->lam, nw) && {{ prefix }}_qp_isfinite(lam_pending))) {
-                return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            if (!({{ c.prefix }}_qp_all_finite(ws->lam, nw) && {{ c.prefix }}_qp_isfinite(lam_pending))) {
+                return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
-            {{ prefix }}_qp_remove(ws, nv, r);
+            {{ c.prefix }}_qp_remove(ws, nv, r);
             iters += 1;
             continue;
         }
 
-        {{ prefix }}_qp_solve_lam_star(ws);
+        {{ c.prefix }}_qp_solve_lam_star(ws);
         nw = ws->nw;
-        if (!{{ prefix }}_qp_all_finite(ws->lam_star, nw)) {
-            return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+        if (!{{ c.prefix }}_qp_all_finite(ws->lam_star, nw)) {
+            return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
         r = nw;
-        alpha = {{ prefix_upper }}_QP_ZERO;
+        alpha = {{ c.prefix_upper }}_QP_ZERO;
         for (k = 0; k < nw; k++) {
-            const {{ prefix }}_qp_real ls = ws->lam_star[k];
+            const {{ c.prefix }}_qp_real ls = ws->lam_star[k];
             if (ls < -set->dual_tol) {
-                const {{ prefix }}_qp_real l = ws->lam[k];
-                const {{ prefix }}_qp_real ratio = l / (l - ls);
+                const {{ c.prefix }}_qp_real l = ws->lam[k];
+                const {{ c.prefix }}_qp_real ratio = l / (l - ls);
                 if (r == nw || ratio < alpha) {
                     r = k;
                     alpha = ratio;
@@ -568,41 +568,41 @@ static {{ prefix }}_qp_status {{ prefix }}_qp_solve(const {{ prefix }}_qp_proble
         if (r == nw) {
             int j;
             for (k = 0; k < nw; k++) {
-                const {{ prefix }}_qp_real ls = ws->lam_star[k];
-                ws->lam[k] = ls > {{ prefix_upper }}_QP_ZERO ? ls : {{ prefix_upper }}_QP_ZERO;
+                const {{ c.prefix }}_qp_real ls = ws->lam_star[k];
+                ws->lam[k] = ls > {{ c.prefix_upper }}_QP_ZERO ? ls : {{ c.prefix_upper }}_QP_ZERO;
             }
-            if (!{{ prefix }}_qp_compute_primal(ws, nv)) {
-                return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            if (!{{ c.prefix }}_qp_compute_primal(ws, nv)) {
+                return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             for (i = 0; i < set->refine_steps; i++) {
-                if (!{{ prefix }}_qp_refine(ws, p)) {
-                    return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+                if (!{{ c.prefix }}_qp_refine(ws, p)) {
+                    return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
                 }
             }
             for (i = 0; i < nv; i++) {
                 ws->zr[i] = ws->z[i];
             }
-            j = {{ prefix }}_qp_most_violated(ws, p, set->primal_tol);
+            j = {{ c.prefix }}_qp_most_violated(ws, p, set->primal_tol);
             if (j >= nc) {
-                return {{ prefix }}_qp_finish({{ prefix_upper }}_QP_OPTIMAL, iters, ws, nv, as, z, iterations);
+                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_OPTIMAL, iters, ws, nv, as, z, iterations);
             }
             pending = j;
-            lam_pending = {{ prefix_upper }}_QP_ZERO;
+            lam_pending = {{ c.prefix_upper }}_QP_ZERO;
             continue;
         }
         if (iters >= set->max_iter) {
-            return {{ prefix }}_qp_finish({{ prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+            return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
         }
         for (k = 0; k < nw; k++) {
-            const {{ prefix }}_qp_real l = ws->lam[k];
-            const {{ prefix }}_qp_real v = l + alpha * (ws->lam_star[k] - l);
-            ws->lam[k] = v > {{ prefix_upper }}_QP_ZERO ? v : {{ prefix_upper }}_QP_ZERO;
+            const {{ c.prefix }}_qp_real l = ws->lam[k];
+            const {{ c.prefix }}_qp_real v = l + alpha * (ws->lam_star[k] - l);
+            ws->lam[k] = v > {{ c.prefix_upper }}_QP_ZERO ? v : {{ c.prefix_upper }}_QP_ZERO;
         }
-        ws->lam[r] = {{ prefix_upper }}_QP_ZERO;
-        if (!{{ prefix }}_qp_all_finite(ws->lam, nw)) {
-            return {{ prefix }}_qp_fail({{ prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+        ws->lam[r] = {{ c.prefix_upper }}_QP_ZERO;
+        if (!{{ c.prefix }}_qp_all_finite(ws->lam, nw)) {
+            return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
-        {{ prefix }}_qp_remove(ws, nv, r);
+        {{ c.prefix }}_qp_remove(ws, nv, r);
         iters += 1;
     }
 }

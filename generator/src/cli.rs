@@ -185,11 +185,7 @@ fn simulate(
         report::write_file(&out.join("predictions.csv"), &report::predictions_csv(&traj, timing.sample_time_s, every))
             .map_err(failed)?;
     }
-    report::write_file(
-        &out.join("summary.json"),
-        &(serde_json::to_string_pretty(&summary).expect("summary serialises") + "\n"),
-    )
-    .map_err(failed)?;
+    report::write_file(&out.join("summary.json"), &pretty_json(&summary)).map_err(failed)?;
     report::write_file(&out.join("trajectory.svg"), &svg).map_err(failed)?;
     let s = &summary.summary;
     println!(
@@ -210,9 +206,8 @@ fn models(config: &Path, out: &Path) -> Result<(), Failure> {
     let tables = serde_json::json!({ "rlpv": built.rlpv, "jacobian": built.jacobian });
     let est = crate::model_report::estimator_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
     let pred = crate::model_report::predictions_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
-    let json = |v: &dyn erased::Json| v.pretty();
-    report::write_file(&out.join("tables.json"), &json(&tables)).map_err(failed)?;
-    report::write_file(&out.join("model_report.json"), &json(&built.report)).map_err(failed)?;
+    report::write_file(&out.join("tables.json"), &pretty_json(&tables)).map_err(failed)?;
+    report::write_file(&out.join("model_report.json"), &pretty_json(&built.report)).map_err(failed)?;
     report::write_file(&out.join("estimators.svg"), &est).map_err(failed)?;
     report::write_file(&out.join("predictions.svg"), &pred).map_err(failed)?;
     let r = &built.report.ratios;
@@ -227,16 +222,9 @@ fn models(config: &Path, out: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Pretty JSON of anything serialisable, without a generic at the call site.
-mod erased {
-    pub trait Json {
-        fn pretty(&self) -> String;
-    }
-    impl<T: serde::Serialize> Json for T {
-        fn pretty(&self) -> String {
-            serde_json::to_string_pretty(self).expect("tables and reports serialise") + "\n"
-        }
-    }
+/// Pretty JSON with a final newline.
+fn pretty_json<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_string_pretty(value).expect("tables, reports and summaries serialise") + "\n"
 }
 
 fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>) -> Result<(), Failure> {
@@ -259,8 +247,7 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>) -> Result
     let st = result.map_err(|e| failed(format!("error: {e}")))?;
     let md = st.markdown(&cases);
     report::write_file(&out.join("report.md"), &md).map_err(failed)?;
-    report::write_file(&out.join("report.json"), &(serde_json::to_string_pretty(&st).expect("serialises") + "\n"))
-        .map_err(failed)?;
+    report::write_file(&out.join("report.json"), &pretty_json(&st)).map_err(failed)?;
     for (case, cfg) in &cases {
         let limit = cfg.constraints.clearance_limit_mil;
         let runs: Vec<&study::Outcome> = st.outcomes.iter().filter(|o| &o.case == case && o.fault.is_none()).collect();

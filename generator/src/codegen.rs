@@ -76,19 +76,12 @@ struct RustModule<'a> {
 #[template(path = "controller.h", escape = "none")]
 struct CHeader<'a> {
     c: &'a Context,
-    prefix: &'a str,
-    prefix_upper: &'a str,
-    c_real: &'a str,
-    nv: usize,
-    nc: usize,
 }
 
 #[derive(Template)]
 #[template(path = "controller.c", escape = "none")]
 struct CSource<'a> {
     c: &'a Context,
-    prefix: &'a str,
-    prefix_upper: &'a str,
 }
 
 /// Sizes reported in the manifest.
@@ -429,16 +422,8 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     let rust_ctx = context(config, t, false);
     let c_ctx = context(config, t, true);
     if config.codegen.languages.contains(&Language::C) {
-        let h = CHeader {
-            c: &c_ctx,
-            prefix,
-            prefix_upper: &c_ctx.prefix_upper,
-            c_real: &c_ctx.c_real,
-            nv: c_ctx.nv,
-            nc: c_ctx.nc,
-        }
-        .render()?;
-        let c = CSource { c: &c_ctx, prefix, prefix_upper: &c_ctx.prefix_upper }.render()?;
+        let h = CHeader { c: &c_ctx }.render()?;
+        let c = CSource { c: &c_ctx }.render()?;
         files.push((format!("{prefix}.h"), h));
         files.push((format!("{prefix}.c"), c));
     }
