@@ -163,13 +163,17 @@ pub struct WeightsConfig {
     pub moves: f64,
     /// Quadratic penalty on the constraint slack [1/mil²].
     pub slack_quadratic: f64,
-    /// Linear penalty on the constraint slack [1/mil] (makes the softening exact for small violations).
+    /// Linear penalty on the constraint slack [1/mil]. A large one makes the
+    /// softening exact (no violation while one can be avoided), but then the
+    /// controller chases tiny violations in the first samples of the horizon,
+    /// where the actuator has almost no authority, with large moves: the
+    /// command chatters while riding the limit. Default 0.
     pub slack_linear: f64,
 }
 
 impl Default for WeightsConfig {
     fn default() -> Self {
-        WeightsConfig { clearance: 1.0, moves: 0.1, slack_quadratic: 1.0e4, slack_linear: 1.0e3 }
+        WeightsConfig { clearance: 1.0, moves: 0.1, slack_quadratic: 1.0e4, slack_linear: 0.0 }
     }
 }
 

@@ -149,42 +149,56 @@ pub fn solve_clarabel(qp: &QpData) -> (DVector<f64>, SolverStatus, u32, DVector<
     }
 }
 
-/// Polish an interior-point solution: take the rows Clarabel leaves active
-/// (multiplier above slack), solve the equality-constrained QP on them
-/// exactly, and keep the result if it is primal and dual feasible and no
-/// worse. Interior-point solutions stop at a duality gap; where the QP is
-/// nearly flat that leaves the point measurably off the exact optimum.
+/// Polish an interior-point solution to the exact optimum. Interior-point
+/// solutions stop at a duality gap; where the QP is nearly flat (at rest the
+/// clearance rows sit exactly on the limit with zero multipliers) that leaves
+/// the point measurably off the optimum. The QP is strictly convex, so any
+/// working set whose equality-constrained solution is primal feasible with
+/// non-negative multipliers gives *the* optimum: try the rows Clarabel leaves
+/// nearly active, most binding first, as working sets of 0, 1, …, nv rows.
 fn polish(qp: &QpData, x: &DVector<f64>, z: &DVector<f64>, s: &DVector<f64>) -> Option<(DVector<f64>, DVector<f64>)> {
     let nv = qp.hessian.nrows();
-    // rows Clarabel leaves (nearly) active, the nv most binding of them
     let scale = 1.0 + qp.w.amax();
-    let mut active: Vec<usize> = (0..qp.g.nrows()).filter(|&i| z[i] > s[i] && s[i] < 1e-6 * scale).collect();
-    active.sort_by(|&a, &b| z[b].total_cmp(&z[a]));
-    active.truncate(nv);
-    active.sort_unstable();
-    let na = active.len();
+    let mut near: Vec<usize> = (0..qp.g.nrows()).filter(|&i| s[i] < 1e-6 * scale).collect();
+    near.sort_by(|&a, &b| z[b].total_cmp(&z[a]));
+    (0..=near.len().min(nv)).find_map(|k| solve_on_working_set(qp, x, &near[..k], scale))
+}
+
+/// The equality-constrained QP on `rows`, if its solution satisfies the KKT
+/// conditions of the whole QP (and is no worse than `x`).
+fn solve_on_working_set(
+    qp: &QpData,
+    x: &DVector<f64>,
+    rows: &[usize],
+    scale: f64,
+) -> Option<(DVector<f64>, DVector<f64>)> {
+    let nv = qp.hessian.nrows();
+    let na = rows.len();
     let mut kkt = DMatrix::zeros(nv + na, nv + na);
     kkt.view_mut((0, 0), (nv, nv)).copy_from(&qp.hessian);
     let mut rhs = DVector::zeros(nv + na);
     rhs.rows_mut(0, nv).copy_from(&(-&qp.gradient));
-    for (k, &i) in active.iter().enumerate() {
+    for (k, &i) in rows.iter().enumerate() {
         for j in 0..nv {
             kkt[(nv + k, j)] = qp.g[(i, j)];
             kkt[(j, nv + k)] = qp.g[(i, j)];
         }
         rhs[nv + k] = qp.w[i];
     }
-    let sol = kkt.lu().solve(&rhs)?;
+    let sol = kkt.clone().lu().solve(&rhs)?;
+    if !sol.iter().all(|v| v.is_finite()) || (&kkt * &sol - &rhs).amax() > 1e-9 * scale {
+        return None;
+    }
     let xp = sol.rows(0, nv).into_owned();
     let lambda = sol.rows(nv, na).into_owned();
     if lambda.iter().any(|l| *l < -1e-9 * scale)
         || qp.max_violation(&xp) > 1e-9 * scale
-        || !(qp.objective(&xp) <= qp.objective(x) + 1e-12 * qp.objective(x).abs().max(1.0))
+        || !(qp.objective(&xp) <= qp.objective(x) + 1e-9 * qp.objective(x).abs().max(1.0))
     {
         return None;
     }
     let mut zp = DVector::zeros(qp.g.nrows());
-    for (k, &i) in active.iter().enumerate() {
+    for (k, &i) in rows.iter().enumerate() {
         zp[i] = lambda[k].max(0.0);
     }
     Some((xp, zp))

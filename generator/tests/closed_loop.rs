@@ -67,10 +67,19 @@ fn table_3_shape_constrained_beats_unconstrained_and_the_slow_actuator_loses_aut
             }
         }
     }
-    // the fast thermal actuator, whose model is exact, gets closest to the paper
+    // The fast thermal actuator, whose model is exact, violates only by what
+    // the unmeasured flight load closes within the one sample before its onset
+    // can be seen: no causal controller does better without a margin.
+    let ts = cases[0].1.timing.sample_time_s;
     for event in study::EVENTS {
         let c = st.find("flight-thermal-fast", ModelKind::Rlpv, true, event, None).unwrap().min_clearance_rel_mil;
-        assert!(c > -0.25, "fast thermal {event}: {c}");
+        let s = scenarios::built_in(event).unwrap();
+        let n = (s.duration_s / ts).round() as usize;
+        let unseen = (0..n)
+            .map(|k| s.flight_load_mil.at((k + 1) as f64 * ts) - s.flight_load_mil.at(k as f64 * ts))
+            .fold(0.0, f64::max);
+        eprintln!("fast thermal {event}: constrained {c:+.3} mil, load closure in one sample {unseen:.3} mil");
+        assert!(c > -unseen - 0.01, "fast thermal {event}: {c} vs one sample of load {unseen}");
     }
 }
 
@@ -163,4 +172,36 @@ fn clarabel_wrapper_solves_a_qp_with_a_known_solution() {
     assert_eq!(status, clarabel::solver::SolverStatus::Solved);
     assert!((x[0] - 0.5).abs() < 1e-8 && (x[1] - 0.5).abs() < 1e-8);
     assert!((duals[0] - 0.5).abs() < 1e-7, "multiplier {}", duals[0]);
+}
+
+#[test]
+fn riding_the_limit_the_closed_loop_is_contractive() {
+    // a 1e-9 mil change of the set point must stay small: with an exact slack
+    // penalty the command chattered and such a change grew to 1e-2 mil of
+    // clearance, which made implementations impossible to compare in closed loop
+    for (name, event) in [
+        ("transient-hydraulic", "snap-accel"),
+        ("flight-thermal-fast", "thrust-reverse"),
+        ("flight-hydraulic", "takeoff"),
+    ] {
+        let cfg = config(name);
+        let t = ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+        let mut nudged = t.clone();
+        nudged.clearance_setpoint_mil += 1e-9;
+        let mut s = scenarios::built_in(event).unwrap();
+        s.duration_s = s.duration_s.min(20.0);
+        let a = closed_loop::run_with_tables(&cfg, Some(&t), true, &s, Faults::NONE).unwrap();
+        let b = closed_loop::run_with_tables(&cfg, Some(&nudged), true, &s, Faults::NONE).unwrap();
+        let grown = a
+            .samples
+            .iter()
+            .zip(&b.samples)
+            .map(|(x, y)| (x.outputs.clr_mil - y.outputs.clr_mil).abs())
+            .fold(0.0, f64::max);
+        let variation: f64 = a.samples.windows(2).map(|w| (w[1].outputs.uact_mil - w[0].outputs.uact_mil).abs()).sum();
+        eprintln!(
+            "{name} {event}: 1e-9 mil set-point change grows to {grown:.1e} mil; command total variation {variation:.0} mil"
+        );
+        assert!(grown < 1e-6, "{name} {event}: {grown}");
+    }
 }

@@ -6,8 +6,6 @@ use common::{Impl, run};
 #[test]
 fn generated_controllers_track_the_reference_in_closed_loop() {
     for &(name, prefix, has_rust, has_c) in runtime::generated::GENERATED {
-        let cfg = common::config(name);
-        let _ = &cfg;
         let scenario_names = mpcgen::scenarios::BUILT_IN;
         for sc in scenario_names {
             let mut s = mpcgen::scenarios::built_in(sc).unwrap();
@@ -33,11 +31,9 @@ fn generated_controllers_track_the_reference_in_closed_loop() {
                 eprintln!(
                     "{name} {sc} {which:?}: worst clearance difference {worst:.2e} mil, command {worst_u:.2e} mil"
                 );
-                // Riding the constraint the loop chatters (the command flips by
-                // ~1 mil from sample to sample for a few tenths of a second), which
-                // amplifies the 1e-3..1e-2 mil differences between Clarabel's and
-                // the exact active-set solution: 0.05 mil, not the 0.01 mil asked for.
-                assert!(worst <= 0.05, "{name} {sc} {which:?}: {worst}");
+                // the loops are contractive (no chatter riding the limit, see
+                // `weights.slack_linear`), so step-level differences of ~1e-9 mil stay small
+                assert!(worst <= 0.01, "{name} {sc} {which:?}: clearance differs by {worst} mil");
             }
         }
     }
