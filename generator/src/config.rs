@@ -351,11 +351,108 @@ impl fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+impl ConfigError {
+    /// An error about `field` (dotted) of the config file at `path`, found
+    /// after loading (e.g. its output directory is not writable): located
+    /// in the file's text where the text spells the field out.
+    pub fn at_field(path: &Path, field: &str, message: impl Into<String>) -> ConfigError {
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        ConfigError {
+            file: path.to_path_buf(),
+            location: locate(&text, field),
+            field: Some(field.to_string()),
+            message: message.into(),
+        }
+    }
+}
+
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let col = before.rfind('\n').map_or(before.chars().count(), |i| before[i + 1..].chars().count()) + 1;
     (line, col)
+}
+
+/// The dotted key path (`horizon.p`) of the deepest key or value in the
+/// document whose span contains `offset`, if the text parses as TOML.
+fn field_at(text: &str, offset: usize) -> Option<String> {
+    use toml::de::{DeTable, DeValue};
+    fn walk(table: &DeTable, offset: usize, path: &mut Vec<String>, best: &mut Option<String>) {
+        for (key, value) in table.iter() {
+            path.push(key.get_ref().to_string());
+            if key.span().contains(&offset) || value.span().contains(&offset) {
+                *best = Some(path.join("."));
+            }
+            if let DeValue::Table(t) = value.get_ref() {
+                walk(t, offset, path, best);
+            }
+            path.pop();
+        }
+    }
+    let doc = DeTable::parse(text).ok()?;
+    let mut best = None;
+    walk(doc.get_ref(), offset, &mut vec![], &mut best);
+    best
+}
+
+/// What a field accepts, for messages about values of the wrong type or
+/// kind (the semantic checks in [`Config::check`] state their own ranges).
+pub fn allowed(field: &str) -> Option<&'static str> {
+    let (table, key) = field.rsplit_once('.').unwrap_or(("", field));
+    Some(match (table, key) {
+        ("", "engine" | "actuator" | "model" | "timing" | "horizon" | "weights" | "constraints" | "estimator")
+        | ("", "codegen") => "a table",
+        ("engine", "condition") => "one of \"nominal\", \"degraded\"",
+        ("engine", "efficiency_loss_pct") => "a number in [0, 20) %",
+        ("engine", "fuel_flow_sensitivity") => "a number in [0.5, 1.5]",
+        ("actuator", "kind") => "one of \"hydraulic\", \"thermal\"",
+        ("actuator", "tau_s") => "a positive number of seconds (thermal only)",
+        ("model", "kind") => "one of \"rlpv\", \"jacobian\"",
+        ("model", "grid_points") => "an integer in 2..=64",
+        ("model", "pla_min_pct" | "pla_max_pct") => "a number in [0, 100] %, pla_min_pct < pla_max_pct",
+        ("model", "output_leak_per_s") => "a number ≥ 0 1/s",
+        ("model", "prediction") => "one of \"frozen\", \"scheduled\"",
+        ("model", "linearization_uact_mil") => "a number in [0, 100] mil",
+        ("timing", "sample_time_s") => "a number in (0, 1] s",
+        ("timing", "engine_substeps") => "an integer in 1..=10000 with sample_time_s / engine_substeps ≤ 0.002 s",
+        ("horizon", "p") => "an integer in 1..=200",
+        ("horizon", "m") => "an integer in 1..=10, at most horizon.p",
+        ("weights", "clearance" | "moves" | "slack_quadratic") => "a number in (0, 1e12]",
+        ("weights", "slack_linear") => "a number in [0, 1e12]",
+        ("constraints", "clearance_limit_mil") => "a number in [0, 100] mil",
+        ("constraints", "clearance_setpoint_mil") => "a number in [clearance_limit_mil, 100] mil",
+        ("constraints", "stroke_min_mil" | "stroke_max_mil") => {
+            "a number in [0, 100] mil, stroke_min_mil < stroke_max_mil"
+        }
+        ("constraints", "rate_limit_mil_s") => "a positive number of mil/s",
+        ("estimator", "measurement_std") => {
+            "a table of all six outputs (xn2_rpm, wf_kg_s, t5_k, clr_mil, xact_mil, uact_mil), each > 0"
+        }
+        ("estimator", "disturbance_std") => {
+            "a table of all six outputs (xn2_rpm, wf_kg_s, t5_k, clr_mil, xact_mil, uact_mil), each ≥ 0"
+        }
+        ("estimator.measurement_std", _) => "a number > 0 (a standard deviation in the output's unit)",
+        ("estimator.disturbance_std", _) => "a number ≥ 0 (a standard deviation in the output's unit)",
+        ("estimator", "state_std_frac") => "a number in [0, 1000]",
+        ("codegen", "languages") => "a non-empty array of \"rust\", \"c\"",
+        ("codegen", "precision") => "one of \"f32\", \"f64\"",
+        ("codegen", "prefix") => "a lower-case C identifier [a-z_][a-z0-9_]* of at most 40 characters",
+        ("codegen", "out_dir") => "a non-empty path string, relative to the config file",
+        ("codegen", "max_iterations") => "an integer in 1..=10000",
+        _ => return None,
+    })
+}
+
+/// A TOML parse or type error as a located [`ConfigError`] that names the
+/// field and, where the field is known, what it accepts.
+fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ConfigError {
+    let start = e.span().map(|s| s.start);
+    let field = start.and_then(|s| field_at(text, s));
+    let mut message = e.message().trim().to_string();
+    if let Some(hint) = field.as_deref().and_then(allowed) {
+        message = format!("{message}; allowed: {hint}");
+    }
+    ConfigError { file: path.to_path_buf(), location: start.map(|s| line_col(text, s)), field, message }
 }
 
 /// Format a TOML parse/deserialise error as `file:line:col: message`.
@@ -387,6 +484,14 @@ fn value_span(text: &str, path: &[&str]) -> Option<std::ops::Range<usize>> {
     span
 }
 
+/// Line and column of a dotted field: of its value if the text spells it
+/// out, else of its table, else none.
+fn locate(text: &str, field: &str) -> Option<(usize, usize)> {
+    let parts: Vec<&str> = field.split('.').collect();
+    let span = value_span(text, &parts).or_else(|| value_span(text, &parts[..1]));
+    span.map(|s| line_col(text, s.start))
+}
+
 /// Collects semantic errors with their locations.
 struct Checker<'a> {
     file: &'a Path,
@@ -399,16 +504,21 @@ impl Checker<'_> {
         if ok {
             return;
         }
-        let parts: Vec<&str> = field.split('.').collect();
-        // point at the field if the file spells it out, else at its table, else nowhere
-        let span = value_span(self.text, &parts).or_else(|| value_span(self.text, &parts[..1]));
         self.errors.push(ConfigError {
             file: self.file.to_path_buf(),
-            location: span.map(|s| line_col(self.text, s.start)),
+            location: locate(self.text, field),
             field: Some(field.to_string()),
             message: message(),
         });
     }
+}
+
+/// Largest accepted cost weight.
+const MAX_WEIGHT: f64 = 1e12;
+
+/// A number as written in a config: plain, or in exponent form when tiny or huge.
+fn readable(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e9).contains(&x.abs()) { format!("{x}") } else { format!("{x:e}") }
 }
 
 fn positive(x: f64) -> bool {
@@ -437,38 +547,30 @@ impl Config {
 
     /// Parse and validate config text; `path` names the file in messages.
     pub fn parse(text: &str, path: &Path) -> Result<Config, Vec<ConfigError>> {
-        let config: Config = toml::from_str(text).map_err(|e| {
-            vec![ConfigError {
-                file: path.to_path_buf(),
-                location: e.span().map(|s| line_col(text, s.start)),
-                field: None,
-                message: e.message().trim().to_string(),
-            }]
-        })?;
+        let config: Config = toml::from_str(text).map_err(|e| vec![toml_error(path, text, &e)])?;
         let mut c = Checker { file: path, text, errors: vec![] };
         config.check(&mut c);
         if c.errors.is_empty() { Ok(config) } else { Err(c.errors) }
     }
 
     fn check(&self, c: &mut Checker) {
+        // checked for a nominal engine too: a bad number is a mistake even where it is unused
         let e = &self.engine;
-        if e.condition == Condition::Degraded {
-            c.require(
-                e.efficiency_loss_pct.is_finite() && (0.0..20.0).contains(&e.efficiency_loss_pct),
-                "engine.efficiency_loss_pct",
-                || format!("efficiency_loss_pct = {} must be in [0, 20) % of fuel power", e.efficiency_loss_pct),
-            );
-            c.require(
-                e.fuel_flow_sensitivity.is_finite() && (0.5..=1.5).contains(&e.fuel_flow_sensitivity),
-                "engine.fuel_flow_sensitivity",
-                || {
-                    format!(
-                        "fuel_flow_sensitivity = {} must be in [0.5, 1.5] (actual/metered fuel)",
-                        e.fuel_flow_sensitivity
-                    )
-                },
-            );
-        }
+        c.require(
+            e.efficiency_loss_pct.is_finite() && (0.0..20.0).contains(&e.efficiency_loss_pct),
+            "engine.efficiency_loss_pct",
+            || format!("efficiency_loss_pct = {} must be in [0, 20) % of fuel power", e.efficiency_loss_pct),
+        );
+        c.require(
+            e.fuel_flow_sensitivity.is_finite() && (0.5..=1.5).contains(&e.fuel_flow_sensitivity),
+            "engine.fuel_flow_sensitivity",
+            || {
+                format!(
+                    "fuel_flow_sensitivity = {} must be in [0.5, 1.5] (actual/metered fuel)",
+                    e.fuel_flow_sensitivity
+                )
+            },
+        );
         match (self.actuator.kind, self.actuator.tau_s) {
             (ActuatorChoice::Thermal, None) => c.require(false, "actuator.tau_s", || {
                 "a thermal actuator needs its time constant: tau_s = <seconds> (paper: 1.6 or 5.3)".into()
@@ -483,10 +585,13 @@ impl Config {
         }
         let m = &self.model;
         c.require(m.grid_points >= 2, "model.grid_points", || {
-            format!("grid_points = {} must be at least 2 (the paper uses 9)", m.grid_points)
+            format!(
+                "grid_points = {} must be an integer in 2..=64 (a grid needs two points; the paper uses 9)",
+                m.grid_points
+            )
         });
         c.require(m.grid_points <= 64, "model.grid_points", || {
-            format!("grid_points = {} must be at most 64", m.grid_points)
+            format!("grid_points = {} must be an integer in 2..=64", m.grid_points)
         });
         c.require(m.pla_min_pct.is_finite() && (0.0..=100.0).contains(&m.pla_min_pct), "model.pla_min_pct", || {
             format!("pla_min_pct = {} must be in [0, 100] %", m.pla_min_pct)
@@ -500,11 +605,18 @@ impl Config {
         c.require(m.output_leak_per_s.is_finite() && m.output_leak_per_s >= 0.0, "model.output_leak_per_s", || {
             format!("output_leak_per_s = {} must be ≥ 0 1/s", m.output_leak_per_s)
         });
+        c.require(
+            m.linearization_uact_mil.is_finite() && (0.0..=100.0).contains(&m.linearization_uact_mil),
+            "model.linearization_uact_mil",
+            || format!("linearization_uact_mil = {} must be in [0, 100] mil (the stroke)", m.linearization_uact_mil),
+        );
         let t = &self.timing;
         c.require(positive(t.sample_time_s) && t.sample_time_s <= 1.0, "timing.sample_time_s", || {
             format!("sample_time_s = {} must be in (0, 1] s (paper: 0.02)", t.sample_time_s)
         });
-        c.require(t.engine_substeps >= 1, "timing.engine_substeps", || "engine_substeps must be at least 1".into());
+        c.require((1..=10_000).contains(&t.engine_substeps), "timing.engine_substeps", || {
+            format!("engine_substeps = {} must be an integer in 1..=10000", t.engine_substeps)
+        });
         if positive(t.sample_time_s) && t.engine_substeps >= 1 {
             let h = t.sample_time_s / t.engine_substeps as f64;
             c.require(h <= 2e-3, "timing.engine_substeps", || {
@@ -515,24 +627,29 @@ impl Config {
             });
         }
         let h = &self.horizon;
-        c.require(h.p >= 1, "horizon.p", || format!("horizon.p = {} must be at least 1", h.p));
-        c.require(h.p <= 200, "horizon.p", || format!("horizon.p = {} must be at most 200", h.p));
-        c.require(h.m >= 1, "horizon.m", || format!("horizon.m = {} must be at least 1", h.m));
+        c.require(h.p >= 1, "horizon.p", || format!("horizon.p = {} must be an integer in 1..=200", h.p));
+        c.require(h.p <= 200, "horizon.p", || format!("horizon.p = {} must be an integer in 1..=200", h.p));
+        c.require(h.m >= 1, "horizon.m", || format!("horizon.m = {} must be an integer in 1..=10", h.m));
         c.require(h.m <= h.p, "horizon.m", || format!("horizon.m = {} must not exceed horizon.p = {}", h.m, h.p));
-        c.require(h.m <= 10, "horizon.m", || format!("horizon.m = {} must be at most 10 (the QP is dense in m)", h.m));
+        c.require(h.m <= 10, "horizon.m", || {
+            format!("horizon.m = {} must be an integer in 1..=10 (the QP is dense in m)", h.m)
+        });
+        // weights beyond 1e12 would square past what the condensed Hessian can hold accurately
         let w = &self.weights;
-        c.require(positive(w.clearance), "weights.clearance", || {
-            format!("weights.clearance = {} must be > 0", w.clearance)
+        c.require(positive(w.clearance) && w.clearance <= MAX_WEIGHT, "weights.clearance", || {
+            format!("weights.clearance = {} must be in (0, 1e12] (Q must be positive definite)", w.clearance)
         });
-        c.require(positive(w.moves), "weights.moves", || {
-            format!("weights.moves = {} must be > 0 (it keeps the QP Hessian positive definite)", w.moves)
+        c.require(positive(w.moves) && w.moves <= MAX_WEIGHT, "weights.moves", || {
+            format!("weights.moves = {} must be in (0, 1e12] (it keeps the QP Hessian positive definite)", w.moves)
         });
-        c.require(positive(w.slack_quadratic), "weights.slack_quadratic", || {
-            format!("weights.slack_quadratic = {} must be > 0", w.slack_quadratic)
+        c.require(positive(w.slack_quadratic) && w.slack_quadratic <= MAX_WEIGHT, "weights.slack_quadratic", || {
+            format!("weights.slack_quadratic = {} must be in (0, 1e12]", w.slack_quadratic)
         });
-        c.require(w.slack_linear.is_finite() && w.slack_linear >= 0.0, "weights.slack_linear", || {
-            format!("weights.slack_linear = {} must be ≥ 0", w.slack_linear)
-        });
+        c.require(
+            w.slack_linear.is_finite() && (0.0..=MAX_WEIGHT).contains(&w.slack_linear),
+            "weights.slack_linear",
+            || format!("weights.slack_linear = {} must be in [0, 1e12]", w.slack_linear),
+        );
         let k = &self.constraints;
         c.require(k.stroke_min_mil.is_finite() && k.stroke_min_mil >= 0.0, "constraints.stroke_min_mil", || {
             format!("stroke_min_mil = {} must be ≥ 0 mil (the actuator's hard stop)", k.stroke_min_mil)
@@ -566,19 +683,37 @@ impl Config {
             });
         }
         let est = &self.estimator;
+        // the covariances are the squares: V = diag(std²) must be positive
+        // definite and W positive semidefinite in floating point too, so a
+        // square that underflows to 0 or overflows to inf is as bad as std ≤ 0
         for (name, v) in PerOutput::NAMES.iter().zip(est.measurement_std.to_array()) {
-            c.require(positive(v), &format!("estimator.measurement_std.{name}"), || {
-                format!("measurement_std.{name} = {v} must be > 0 (V must be positive definite)")
+            c.require(positive(v) && (v * v).is_normal(), &format!("estimator.measurement_std.{name}"), || {
+                format!(
+                    "measurement_std.{name} = {} must be > 0 with a finite, nonzero square \
+                     (V = diag(std²) must be positive definite)",
+                    readable(v)
+                )
             });
         }
         for (name, v) in PerOutput::NAMES.iter().zip(est.disturbance_std.to_array()) {
-            c.require(v.is_finite() && v >= 0.0, &format!("estimator.disturbance_std.{name}"), || {
-                format!("disturbance_std.{name} = {v} must be ≥ 0 (W must be positive semidefinite)")
+            c.require(v >= 0.0 && (v * v).is_finite(), &format!("estimator.disturbance_std.{name}"), || {
+                format!(
+                    "disturbance_std.{name} = {} must be ≥ 0 with a finite square \
+                     (W = diag(std²) must be positive semidefinite)",
+                    readable(v)
+                )
             });
         }
-        c.require(est.state_std_frac.is_finite() && est.state_std_frac >= 0.0, "estimator.state_std_frac", || {
-            format!("state_std_frac = {} must be ≥ 0", est.state_std_frac)
-        });
+        c.require(
+            est.state_std_frac.is_finite() && (0.0..=1000.0).contains(&est.state_std_frac),
+            "estimator.state_std_frac",
+            || {
+                format!(
+                    "state_std_frac = {} must be in [0, 1000] (a fraction of each state's scale)",
+                    est.state_std_frac
+                )
+            },
+        );
         let g = &self.codegen;
         c.require(!g.languages.is_empty(), "codegen.languages", || {
             "languages must name at least one of \"rust\", \"c\"".into()
@@ -690,6 +825,33 @@ mod tests {
         for f in ["model.grid_points", "model.pla_max_pct", "timing.sample_time_s"] {
             assert!(fields.iter().any(|x| x == f), "{f} missing from {fields:?}");
         }
+    }
+
+    #[test]
+    fn type_errors_name_the_field_and_what_it_accepts() {
+        let e = errors("[horizon]\nm = 2\np = \"twenty\"\n");
+        assert_eq!(e[0].field.as_deref(), Some("horizon.p"));
+        assert_eq!(e[0].location, Some((3, 5)));
+        assert!(e[0].message.ends_with("; allowed: an integer in 1..=200"), "{}", e[0]);
+        let e = errors("[estimator.measurement_std]\nxn2_rpm = 1.0\n");
+        assert_eq!(e[0].field.as_deref(), Some("estimator.measurement_std"));
+        assert!(e[0].message.contains("all six outputs"), "{}", e[0]);
+        // a syntax error has a location but no field
+        let e = errors("[horizon\n");
+        assert_eq!((e[0].field.as_deref(), e[0].location.is_some()), (None, true));
+    }
+
+    #[test]
+    fn covariances_whose_squares_underflow_or_overflow_are_rejected() {
+        let e = errors(
+            "[estimator.measurement_std]\nxn2_rpm = 1.0\nwf_kg_s = 1e-200\nt5_k = 0.5\nclr_mil = 0.05\nxact_mil = 0.05\nuact_mil = 0.01\n",
+        );
+        assert_eq!(e[0].field.as_deref(), Some("estimator.measurement_std.wf_kg_s"));
+        assert!(e[0].message.contains("1e-200"), "{}", e[0]);
+        let e = errors(
+            "[estimator.disturbance_std]\nxn2_rpm = 1e200\nwf_kg_s = 2e-2\nt5_k = 10.0\nclr_mil = 1.0\nxact_mil = 1.0\nuact_mil = 0.2\n",
+        );
+        assert_eq!(e[0].field.as_deref(), Some("estimator.disturbance_std.xn2_rpm"));
     }
 
     #[test]
