@@ -1,8 +1,10 @@
 //! The `mpcgen` command line, as a library function so that end-to-end tests
 //! can drive exactly what the binary runs. Exit codes: 0 success, 1 failure
-//! while running, 2 bad input (config, scenario, arguments).
+//! while running, 2 bad input (config, scenario, arguments, an output
+//! directory that cannot be written, or a design the generator cannot
+//! realise: a trim, model or Riccati equation that fails at a grid point).
 
-use crate::config::Config;
+use crate::config::{Config, ConfigError};
 use crate::{report, scenarios, sim};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::ffi::OsString;
@@ -113,6 +115,11 @@ fn failed(message: impl Into<String>) -> Failure {
     Failure { code: 1, message: message.into() }
 }
 
+/// Fail early (exit 2, before any work) if `--out` cannot be written.
+fn writable_out(out: &Path) -> Result<(), Failure> {
+    crate::output::check_writable(out).map_err(|e| bad_input(format!("error: --out: {e}")))
+}
+
 fn load_config(path: &Path) -> Result<Config, Failure> {
     Config::load(path)
         .map_err(|errs| bad_input(errs.iter().map(|e| format!("error: {e}")).collect::<Vec<_>>().join("\n")))
@@ -134,6 +141,7 @@ fn simulate(
     use crate::config::ModelKind;
     let cfg = load_config(config)?;
     let scenario = scenarios::load(scenario).map_err(|e| bad_input(format!("error: {e}")))?;
+    writable_out(out)?;
     if !uact.is_finite() {
         return Err(bad_input(format!("error: --uact {uact} must be a finite command in mil")));
     }
@@ -163,7 +171,7 @@ fn simulate(
             sim::run_with_faults(&engine, &scenario, timing, x0, &mut sim::OpenLoop { uact_mil: uact }, faults)
         }
         _ => closed_loop::run(&cfg, kind, &scenario, faults)
-            .map_err(|e| failed(format!("error: {}: {e}", config.display())))?,
+            .map_err(|e| bad_input(format!("error: {}: {e}", config.display())))?,
     };
     let limit = cfg.constraints.clearance_limit_mil;
     let summary = crate::sim::RunSummary::new(&traj, limit, timing.sample_time_s, &kind, pla_fault, seed);
@@ -202,7 +210,8 @@ fn simulate(
 
 fn models(config: &Path, out: &Path) -> Result<(), Failure> {
     let cfg = load_config(config)?;
-    let built = crate::model_report::build(&cfg).map_err(|e| failed(format!("error: {}: {e}", config.display())))?;
+    writable_out(out)?;
+    let built = crate::model_report::build(&cfg).map_err(|e| bad_input(format!("error: {}: {e}", config.display())))?;
     let tables = serde_json::json!({ "rlpv": built.rlpv, "jacobian": built.jacobian });
     let est = crate::model_report::estimator_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
     let pred = crate::model_report::predictions_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
@@ -234,6 +243,7 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>) -> Result
         let name = c.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| c.display().to_string());
         cases.push((name, load_config(c)?));
     }
+    writable_out(out)?;
     let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     let total = study::jobs(&cases).len() as u64;
     let bar = indicatif::ProgressBar::new(total);
@@ -244,7 +254,7 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>) -> Result
     );
     let result = study::run(&cases, threads, &|done, _| bar.set_position(done as u64));
     bar.finish_and_clear();
-    let st = result.map_err(|e| failed(format!("error: {e}")))?;
+    let st = result.map_err(|e| bad_input(format!("error: {e}")))?;
     let md = st.markdown(&cases);
     report::write_file(&out.join("report.md"), &md).map_err(failed)?;
     report::write_file(&out.join("report.json"), &pretty_json(&st)).map_err(failed)?;
@@ -294,7 +304,13 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>) -> Result
         report::write_file(&out.join(format!("{case}.svg")), &svg).map_err(failed)?;
     }
     println!("{}", md);
-    println!("wrote {}", out.display());
+    println!(
+        "{} runs on {} threads in {:.1} s; wrote {}",
+        st.outcomes.len(),
+        st.threads,
+        st.wall_time_s,
+        out.display()
+    );
     Ok(())
 }
 
@@ -307,9 +323,15 @@ fn build(config: Option<&Path>, out: Option<&Path>, check: bool) -> Result<(), F
         Some(o) => o.to_path_buf(),
         None => base.join(&cfg.codegen.out_dir),
     };
+    if !check {
+        crate::output::check_writable(&dir).map_err(|e| match (out, config) {
+            (None, Some(p)) => bad_input(format!("error: {}", ConfigError::at_field(p, "codegen.out_dir", e))),
+            _ => bad_input(format!("error: --out: {e}")),
+        })?;
+    }
     let name = config.map_or("the built-in default".to_string(), |p| p.display().to_string());
     let tables = crate::tables::ControllerTables::build(&cfg, cfg.model.kind)
-        .map_err(|e| failed(format!("error: {name}: {e}")))?;
+        .map_err(|e| bad_input(format!("error: {name}: {e}")))?;
     let emitted = crate::codegen::emit(&cfg, &tables).map_err(|e| failed(format!("error: {name}: rendering: {e}")))?;
     let files = crate::output::files_with_manifest(&cfg, &tables, &emitted);
     if check {

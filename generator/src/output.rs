@@ -6,7 +6,7 @@ use crate::codegen::Emitted;
 use crate::config::Config;
 use crate::tables::ControllerTables;
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One file in the manifest.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -67,20 +67,74 @@ pub fn files_with_manifest(config: &Config, tables: &ControllerTables, emitted: 
     files
 }
 
-/// Write the files into `dir` (created if needed), each via a temporary file and a rename.
+/// The directories `create_dir_all(dir)` would create, outermost first.
+fn missing_dirs(dir: &Path) -> Vec<PathBuf> {
+    let mut missing: Vec<PathBuf> = dir
+        .ancestors()
+        .filter(|a| !a.as_os_str().is_empty())
+        .take_while(|a| std::fs::symlink_metadata(a).is_err())
+        .map(Path::to_path_buf)
+        .collect();
+    missing.reverse();
+    missing
+}
+
+/// Check, before any work is done, that files can be written into `dir`:
+/// its nearest existing ancestor must be a directory in which an entry can
+/// be created (probed with a directory that is removed at once, so nothing
+/// is left behind). The message says what is wrong and what is needed.
+pub fn check_writable(dir: &Path) -> Result<(), String> {
+    let existing = dir.ancestors().find(|a| a.as_os_str().is_empty() || a.exists()).unwrap_or(Path::new(""));
+    let existing = if existing.as_os_str().is_empty() { Path::new(".") } else { existing };
+    if !existing.is_dir() {
+        return Err(format!(
+            "output directory {} cannot be created: {} is a file, not a directory (give a directory path)",
+            dir.display(),
+            existing.display()
+        ));
+    }
+    let probe = existing.join(format!(".mpcgen-probe-{}", std::process::id()));
+    match std::fs::create_dir(&probe) {
+        Ok(()) => {
+            let _ = std::fs::remove_dir(&probe);
+            Ok(())
+        }
+        Err(e) => Err(format!(
+            "output directory {} is not writable: cannot create entries in {}: {e} (give a writable directory)",
+            dir.display(),
+            existing.display()
+        )),
+    }
+}
+
+/// Remove what a failed [`write_all`] staged: its temporary files, then the
+/// directories it created (innermost first; only if empty).
+fn discard(staged: &[PathBuf], created: &[PathBuf]) {
+    for t in staged {
+        let _ = std::fs::remove_file(t);
+    }
+    for d in created.iter().rev() {
+        let _ = std::fs::remove_dir(d);
+    }
+}
+
+/// Write the files into `dir` (created if needed), each via a temporary file
+/// and a rename. If any write fails, the temporary files and the directories
+/// this call created are removed again.
 pub fn write_all(dir: &Path, files: &[(String, String)]) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let created = missing_dirs(dir);
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        discard(&[], &created);
+        return Err(format!("cannot create {}: {e}", dir.display()));
+    }
     let mut staged = vec![];
     for (name, text) in files {
         let tmp = dir.join(format!(".{name}.mpcgen-tmp"));
+        staged.push(tmp.clone());
         if let Err(e) = std::fs::write(&tmp, text) {
-            for t in &staged {
-                let _ = std::fs::remove_file(t);
-            }
-            let _ = std::fs::remove_file(&tmp);
+            discard(&staged, &created);
             return Err(format!("cannot write {}: {e}", tmp.display()));
         }
-        staged.push(tmp);
     }
     for ((name, _), tmp) in files.iter().zip(&staged) {
         std::fs::rename(tmp, dir.join(name)).map_err(|e| format!("cannot move {} into place: {e}", tmp.display()))?;
