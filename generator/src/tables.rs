@@ -138,18 +138,20 @@ pub struct ControllerTables {
 pub enum TablesError {
     #[error(transparent)]
     Trim(#[from] TrimError),
+    #[error("grid point {index} (PLA {pla_pct} %, requested fan speed {fan_rpm:.0} rpm): {source}")]
+    GridTrim { index: usize, pla_pct: f64, fan_rpm: f64, source: TrimError },
     #[error("the scheduling variable (equilibrium fan speed) must increase strictly along the PLA grid: {0}")]
     Grid(#[from] GridError),
-    #[error("grid point {index} (PLA {pla_pct} %): discretisation failed: {source}")]
-    Discretize { index: usize, pla_pct: f64, source: DiscretizeError },
-    #[error("grid point {index} (PLA {pla_pct} %): no stabilising Kalman gain: {source}")]
-    Riccati { index: usize, pla_pct: f64, source: RiccatiError },
+    #[error("grid point {index} (PLA {pla_pct} %, fan speed {fan_rpm:.0} rpm): discretisation failed: {source}")]
+    Discretize { index: usize, pla_pct: f64, fan_rpm: f64, source: DiscretizeError },
+    #[error("grid point {index} (PLA {pla_pct} %, fan speed {fan_rpm:.0} rpm): no stabilising Kalman gain: {source}")]
+    Riccati { index: usize, pla_pct: f64, fan_rpm: f64, source: RiccatiError },
     #[error("grid point {index} (PLA {pla_pct} %): condensed prediction failed: {source}")]
     Predict { index: usize, pla_pct: f64, source: PredictError },
     #[error(
-        "grid point {index} (PLA {pla_pct} %): the linear model is singular (A has an eigenvalue at 0), so it has no rest state"
+        "grid point {index} (PLA {pla_pct} %, fan speed {fan_rpm:.0} rpm): the linear model is singular (A has an eigenvalue at 0), so it has no rest state"
     )]
-    SingularModel { index: usize, pla_pct: f64 },
+    SingularModel { index: usize, pla_pct: f64, fan_rpm: f64 },
     #[error("the interpolated estimator between grid points {index} and {} is unstable (spectral radius {spectral_radius})", index + 1)]
     InterpolatedEstimator { index: usize, spectral_radius: f64 },
 }
@@ -263,11 +265,17 @@ impl ControllerTables {
             .collect();
         let linear: Vec<LinearPoint> = plas
             .iter()
-            .map(|&pla| {
-                let t = trim::trim_core(pla, &model.degradation)?;
+            .enumerate()
+            .map(|(index, &pla_pct)| {
+                let t = trim::trim_core(pla_pct, &model.degradation).map_err(|source| TablesError::GridTrim {
+                    index,
+                    pla_pct,
+                    fan_rpm: crate::engine::compensator::requested_fan_rpm(pla_pct),
+                    source,
+                })?;
                 Ok(linearize::linearize(&model, &t, mc.linearization_uact_mil))
             })
-            .collect::<Result<_, TrimError>>()?;
+            .collect::<Result<_, TablesError>>()?;
         let rho: Vec<f64> = linear.iter().map(|lp| lp.y0[crate::engine::modelled::XN2]).collect();
         let grid = Grid::new(rho.clone())?;
         let (w, v) = covariances(config, &model);
@@ -282,11 +290,11 @@ impl ControllerTables {
         let r_diag = move_weights(kind, m, config.weights.moves);
         let mut points = Vec::with_capacity(linear.len());
         for (index, lp) in linear.into_iter().enumerate() {
-            let pla_pct = lp.pla_pct;
+            let (pla_pct, fan_rpm) = (lp.pla_pct, rho[index]);
             let discrete = lpv::discretize_point(kind, &lp, ts, mc.output_leak_per_s)
-                .map_err(|source| TablesError::Discretize { index, pla_pct, source })?;
+                .map_err(|source| TablesError::Discretize { index, pla_pct, fan_rpm, source })?;
             let gain = scaled_kalman_gain(&discrete, &w, &v, &state_scale, &output_scale)
-                .map_err(|source| TablesError::Riccati { index, pla_pct, source })?;
+                .map_err(|source| TablesError::Riccati { index, pla_pct, fan_rpm, source })?;
             let stage = discrete.stage(&predicted_outputs);
             let cond = predict::condense(&vec![stage; p], m).map_err(|source| TablesError::Predict {
                 index,
@@ -303,7 +311,7 @@ impl ControllerTables {
             let rest = |b: &DMatrix<f64>| lu.solve(&(-b)).map(|m| m.column(0).into_owned());
             let (rest_per_uact, rest_per_pla) = match (rest(&lp.b1), rest(&lp.b2)) {
                 (Some(su), Some(sv)) => (su, sv),
-                _ => return Err(TablesError::SingularModel { index, pla_pct }),
+                _ => return Err(TablesError::SingularModel { index, pla_pct, fan_rpm }),
             };
             points.push(GridPoint {
                 pla_pct,
