@@ -93,7 +93,10 @@ pub fn check_writable(dir: &Path) -> Result<(), String> {
             existing.display()
         ));
     }
-    let probe = existing.join(format!(".mpcgen-probe-{}", std::process::id()));
+    // unique per process and call: builds may run concurrently (threads of one test binary)
+    static PROBES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let probe = existing.join(format!(".mpcgen-probe-{}-{n}", std::process::id()));
     match std::fs::create_dir(&probe) {
         Ok(()) => {
             let _ = std::fs::remove_dir(&probe);
@@ -149,4 +152,52 @@ pub fn stale(dir: &Path, files: &[(String, String)]) -> Vec<String> {
         .filter(|(name, text)| std::fs::read_to_string(dir.join(name)).map_or(true, |disk| &disk != text))
         .map(|(name, _)| dir.join(name).display().to_string())
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("mpcgen-output-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_failed_write_removes_its_temp_files_and_the_directories_it_created() {
+        let root = scratch("failed-write");
+        let dir = root.join("new").join("deeper");
+        // the second name points into a directory that does not exist, so its write fails
+        let files = vec![("a.txt".to_string(), "a\n".to_string()), ("missing/b.txt".to_string(), "b\n".to_string())];
+        let e = write_all(&dir, &files).unwrap_err();
+        assert!(e.contains("cannot write"), "{e}");
+        assert_eq!(
+            std::fs::read_dir(&root).unwrap().count(),
+            0,
+            "left behind: {:?}",
+            std::fs::read_dir(&root).unwrap().collect::<Vec<_>>()
+        );
+        // and a good write puts every file in place, with no temporary files
+        write_all(&dir, &files[..1]).unwrap();
+        let names: Vec<String> =
+            std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        assert_eq!(names, vec!["a.txt"]);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn writability_is_checked_without_leaving_anything_behind() {
+        let root = scratch("writable");
+        assert_eq!(check_writable(&root.join("a").join("b")), Ok(()));
+        assert_eq!(check_writable(&root), Ok(()));
+        assert_eq!(std::fs::read_dir(&root).unwrap().count(), 0, "the probe was not removed");
+        let file = root.join("f");
+        std::fs::write(&file, "").unwrap();
+        assert!(check_writable(&file.join("out")).unwrap_err().contains("is a file, not a directory"));
+        assert!(check_writable(&file).unwrap_err().contains("is a file, not a directory"));
+        assert!(check_writable(Path::new("/proc/mpcgen-no/out")).unwrap_err().contains("is not writable"));
+        let _ = std::fs::remove_dir_all(&root);
+    }
 }
