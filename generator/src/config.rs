@@ -486,7 +486,7 @@ fn value_span(text: &str, path: &[&str]) -> Option<std::ops::Range<usize>> {
 
 /// Line and column of a dotted field: of its value if the text spells it
 /// out, else of its table, else none.
-fn locate(text: &str, field: &str) -> Option<(usize, usize)> {
+pub(crate) fn locate(text: &str, field: &str) -> Option<(usize, usize)> {
     let parts: Vec<&str> = field.split('.').collect();
     let span = value_span(text, &parts).or_else(|| value_span(text, &parts[..1]));
     span.map(|s| line_col(text, s.start))
@@ -517,7 +517,7 @@ impl Checker<'_> {
 const MAX_WEIGHT: f64 = 1e12;
 
 /// A number as written in a config: plain, or in exponent form when tiny or huge.
-fn readable(x: f64) -> String {
+pub(crate) fn readable(x: f64) -> String {
     if x == 0.0 || !x.is_finite() || (1e-4..1e9).contains(&x.abs()) { format!("{x}") } else { format!("{x:e}") }
 }
 

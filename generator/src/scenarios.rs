@@ -134,6 +134,9 @@ struct ScenarioFile {
     flight_load: Vec<[f64; 2]>,
 }
 
+/// Longest scenario a file may ask for [s] (the longest built-in is 130 s).
+pub const MAX_DURATION_S: f64 = 3600.0;
+
 /// Load a scenario: a built-in name, or a path to a TOML scenario file.
 pub fn load(name_or_path: &str) -> Result<Scenario, String> {
     if let Some(s) = built_in(name_or_path) {
@@ -153,21 +156,32 @@ pub fn load(name_or_path: &str) -> Result<Scenario, String> {
 /// Parse scenario TOML text (`path` is used for names and messages).
 pub fn parse(text: &str, path: &Path) -> Result<Scenario, String> {
     let file: ScenarioFile = toml::from_str(text).map_err(|e| crate::config::describe_toml_error(path, text, &e))?;
-    let where_ = path.display();
-    if !(file.duration_s.is_finite() && file.duration_s > 0.0) {
-        return Err(format!("{where_}: duration_s = {} must be a positive number of seconds", file.duration_s));
+    // `file:line:col: [field]`, pointing at the field where the text spells it out
+    let at = |field: &str| match crate::config::locate(text, field) {
+        Some((l, c)) => format!("{}:{l}:{c}: [{field}]", path.display()),
+        None => format!("{}: [{field}]", path.display()),
+    };
+    if !(file.duration_s.is_finite() && file.duration_s > 0.0 && file.duration_s <= MAX_DURATION_S) {
+        return Err(format!(
+            "{} duration_s = {} must be a number of seconds in (0, {MAX_DURATION_S}]",
+            at("duration_s"),
+            crate::config::readable(file.duration_s)
+        ));
     }
     let pla =
-        Profile::new(file.pla.iter().map(|p| (p[0], p[1])).collect()).map_err(|e| format!("{where_}: pla {e}"))?;
+        Profile::new(file.pla.iter().map(|p| (p[0], p[1])).collect()).map_err(|e| format!("{} pla {e}", at("pla")))?;
     if let Some(&(t, v)) = pla.points().iter().find(|(_, v)| !(-10.0..=110.0).contains(v)) {
-        return Err(format!("{where_}: pla point [{t}, {v}] is outside the lever range -10..110 %"));
+        return Err(format!(
+            "{} pla point [{t}, {v}] is outside the lever range: values must be in -10..110 %",
+            at("pla")
+        ));
     }
     let load = if file.flight_load.is_empty() {
         vec![(0.0, 0.0)]
     } else {
         file.flight_load.iter().map(|p| (p[0], p[1])).collect()
     };
-    let flight_load_mil = Profile::new(load).map_err(|e| format!("{where_}: flight_load {e}"))?;
+    let flight_load_mil = Profile::new(load).map_err(|e| format!("{} flight_load {e}", at("flight_load")))?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into());
     Ok(Scenario { name, duration_s: file.duration_s, pla_pct: pla, flight_load_mil })
 }

@@ -5,8 +5,9 @@
 //! (`# wrong:`), which field the message must name (`# field:`, `none` for a
 //! TOML syntax error that has no field), the message fragments it must
 //! contain (`# expect: a | b`), and optionally which subcommand to run
-//! (`# command: models | simulate`, default `build`) and whether the output
-//! directory comes from the config (`# out: config`) instead of `--out`.
+//! (`# command: models | simulate`, default `build`; `scenario` runs
+//! `simulate` on a good config with the file as its `--scenario`) and whether
+//! the output directory comes from the config (`# out: config`) instead of `--out`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -93,6 +94,10 @@ fn check(case: &Case) -> Result<(), String> {
         ("build", false) => mpcgen(&["build", cfg, "--out", out_s]),
         ("models", _) => mpcgen(&["models", cfg, "--out", out_s]),
         ("simulate", _) => mpcgen(&["simulate", cfg, "--scenario", "snap-accel", "--out", out_s]),
+        ("scenario", _) => {
+            let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/transient-hydraulic.toml");
+            mpcgen(&["simulate", good.to_str().expect("utf-8 path"), "--scenario", cfg, "--out", out_s])
+        }
         (other, _) => return Err(format!("unknown command {other}")),
     };
     let stderr = String::from_utf8_lossy(&output.stderr);
