@@ -6,7 +6,7 @@ use crate::codegen::Emitted;
 use crate::config::Config;
 use crate::tables::ControllerTables;
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One file in the manifest.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -67,20 +67,77 @@ pub fn files_with_manifest(config: &Config, tables: &ControllerTables, emitted: 
     files
 }
 
-/// Write the files into `dir` (created if needed), each via a temporary file and a rename.
+/// The directories `create_dir_all(dir)` would create, outermost first.
+fn missing_dirs(dir: &Path) -> Vec<PathBuf> {
+    let mut missing: Vec<PathBuf> = dir
+        .ancestors()
+        .filter(|a| !a.as_os_str().is_empty())
+        .take_while(|a| std::fs::symlink_metadata(a).is_err())
+        .map(Path::to_path_buf)
+        .collect();
+    missing.reverse();
+    missing
+}
+
+/// Check, before any work is done, that files can be written into `dir`:
+/// its nearest existing ancestor must be a directory in which an entry can
+/// be created (probed with a directory that is removed at once, so nothing
+/// is left behind). The message says what is wrong and what is needed.
+pub fn check_writable(dir: &Path) -> Result<(), String> {
+    let existing = dir.ancestors().find(|a| a.as_os_str().is_empty() || a.exists()).unwrap_or(Path::new(""));
+    let existing = if existing.as_os_str().is_empty() { Path::new(".") } else { existing };
+    if !existing.is_dir() {
+        return Err(format!(
+            "output directory {} cannot be created: {} is a file, not a directory (give a directory path)",
+            dir.display(),
+            existing.display()
+        ));
+    }
+    // unique per process and call: builds may run concurrently (threads of one test binary)
+    static PROBES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let probe = existing.join(format!(".mpcgen-probe-{}-{n}", std::process::id()));
+    match std::fs::create_dir(&probe) {
+        Ok(()) => {
+            let _ = std::fs::remove_dir(&probe);
+            Ok(())
+        }
+        Err(e) => Err(format!(
+            "output directory {} is not writable: cannot create entries in {}: {e} (give a writable directory)",
+            dir.display(),
+            existing.display()
+        )),
+    }
+}
+
+/// Remove what a failed [`write_all`] staged: its temporary files, then the
+/// directories it created (innermost first; only if empty).
+fn discard(staged: &[PathBuf], created: &[PathBuf]) {
+    for t in staged {
+        let _ = std::fs::remove_file(t);
+    }
+    for d in created.iter().rev() {
+        let _ = std::fs::remove_dir(d);
+    }
+}
+
+/// Write the files into `dir` (created if needed), each via a temporary file
+/// and a rename. If any write fails, the temporary files and the directories
+/// this call created are removed again.
 pub fn write_all(dir: &Path, files: &[(String, String)]) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let created = missing_dirs(dir);
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        discard(&[], &created);
+        return Err(format!("cannot create {}: {e}", dir.display()));
+    }
     let mut staged = vec![];
     for (name, text) in files {
         let tmp = dir.join(format!(".{name}.mpcgen-tmp"));
+        staged.push(tmp.clone());
         if let Err(e) = std::fs::write(&tmp, text) {
-            for t in &staged {
-                let _ = std::fs::remove_file(t);
-            }
-            let _ = std::fs::remove_file(&tmp);
+            discard(&staged, &created);
             return Err(format!("cannot write {}: {e}", tmp.display()));
         }
-        staged.push(tmp);
     }
     for ((name, _), tmp) in files.iter().zip(&staged) {
         std::fs::rename(tmp, dir.join(name)).map_err(|e| format!("cannot move {} into place: {e}", tmp.display()))?;
@@ -95,4 +152,52 @@ pub fn stale(dir: &Path, files: &[(String, String)]) -> Vec<String> {
         .filter(|(name, text)| std::fs::read_to_string(dir.join(name)).map_or(true, |disk| &disk != text))
         .map(|(name, _)| dir.join(name).display().to_string())
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("mpcgen-output-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_failed_write_removes_its_temp_files_and_the_directories_it_created() {
+        let root = scratch("failed-write");
+        let dir = root.join("new").join("deeper");
+        // the second name points into a directory that does not exist, so its write fails
+        let files = vec![("a.txt".to_string(), "a\n".to_string()), ("missing/b.txt".to_string(), "b\n".to_string())];
+        let e = write_all(&dir, &files).unwrap_err();
+        assert!(e.contains("cannot write"), "{e}");
+        assert_eq!(
+            std::fs::read_dir(&root).unwrap().count(),
+            0,
+            "left behind: {:?}",
+            std::fs::read_dir(&root).unwrap().collect::<Vec<_>>()
+        );
+        // and a good write puts every file in place, with no temporary files
+        write_all(&dir, &files[..1]).unwrap();
+        let names: Vec<String> =
+            std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        assert_eq!(names, vec!["a.txt"]);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn writability_is_checked_without_leaving_anything_behind() {
+        let root = scratch("writable");
+        assert_eq!(check_writable(&root.join("a").join("b")), Ok(()));
+        assert_eq!(check_writable(&root), Ok(()));
+        assert_eq!(std::fs::read_dir(&root).unwrap().count(), 0, "the probe was not removed");
+        let file = root.join("f");
+        std::fs::write(&file, "").unwrap();
+        assert!(check_writable(&file.join("out")).unwrap_err().contains("is a file, not a directory"));
+        assert!(check_writable(&file).unwrap_err().contains("is a file, not a directory"));
+        assert!(check_writable(Path::new("/proc/mpcgen-no/out")).unwrap_err().contains("is not writable"));
+        let _ = std::fs::remove_dir_all(&root);
+    }
 }
