@@ -19,6 +19,7 @@ typedef {{ c.prefix }}_real real;
 #define NZV {{ c.prefix_upper }}_NZV
 #define NV {{ c.prefix_upper }}_NV
 #define NC {{ c.prefix_upper }}_NC
+#define N_STROKE {{ c.prefix_upper }}_N_STROKE
 #define N {{ c.n }}
 #define MAX_ITERATIONS {{ c.max_iterations }}
 #define RATE_BASED {% if c.rate_based %}1{% else %}0{% endif %}
@@ -125,17 +126,22 @@ static real row_dot(const real *t, int inner, int seg, real w, int cols, int row
 
 void {{ c.prefix }}_init({{ c.prefix }}_state *s)
 {
-    int i, j;
+    int i;
     s->initialised = 0;
     for (i = 0; i < NZ; i++) {
         s->prior[i] = (real)0;
         s->posterior[i] = (real)0;
-        s->stage[i] = (real)0;
-        s->stage_next[i] = (real)0;
-        for (j = 0; j < M; j++) {
-            s->moves[j][i] = (real)0;
-            s->moves_next[j][i] = (real)0;
+{%- if c.scheduled %}
+        {
+            int j;
+            s->stage[i] = (real)0;
+            s->stage_next[i] = (real)0;
+            for (j = 0; j < M; j++) {
+                s->moves[j][i] = (real)0;
+                s->moves_next[j][i] = (real)0;
+            }
         }
+{%- endif %}
     }
     s->last_input = (real)0;
     s->command_mil = (real)0;
@@ -151,9 +157,11 @@ void {{ c.prefix }}_init({{ c.prefix }}_state *s)
     for (i = 0; i < NQ; i++) {
         s->y_free[i] = (real)0;
     }
+{%- if c.scheduled %}
     for (i = 0; i < NQ * M; i++) {
         s->theta[i] = (real)0;
     }
+{%- endif %}
     for (i = 0; i < NV * NV; i++) {
         s->hessian[i] = (real)0;
     }
@@ -211,7 +219,7 @@ static void initialise({{ c.prefix }}_state *s, const real y[NY], real pla_pct, 
 {%- endif %}
 }
 
-/* Predicted free response, move response, and the QP cost over the moves. */
+/* Predicted free clearance, its response to the moves, and the QP cost over the moves. */
 static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ], const real zv[NZV], real dist, real sp, real rho)
 {
     int a, b, i, k;
@@ -253,14 +261,11 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ
             }
 #define OUT(row, z, u) (row_dot(TABLE(MODEL_C), sg, wg, NZ, (row), (z)) + entry(TABLE(MODEL_DU), sg, wg, (row)) * (u) + \
                         entry(TABLE(MODEL_DV), sg, wg, (row)) * dist + entry(TABLE(MODEL_F), sg, wg, (row)))
-            s->y_free[2 * i] = OUT(IDX_CLR, s->stage_next, u_prev);
-            s->y_free[2 * i + 1] = OUT(IDX_UACT, s->stage_next, u_prev);
+            s->y_free[i] = OUT(IDX_CLR, s->stage_next, u_prev);
             for (j = 0; j < M; j++) {
                 real held = i >= j ? (real)1 : (real)0;
-                s->theta[2 * i * M + j] = row_dot(TABLE(MODEL_C), sg, wg, NZ, IDX_CLR, s->moves_next[j]) +
-                                          entry(TABLE(MODEL_DU), sg, wg, IDX_CLR) * held;
-                s->theta[(2 * i + 1) * M + j] = row_dot(TABLE(MODEL_C), sg, wg, NZ, IDX_UACT, s->moves_next[j]) +
-                                                entry(TABLE(MODEL_DU), sg, wg, IDX_UACT) * held;
+                s->theta[i * M + j] = row_dot(TABLE(MODEL_C), sg, wg, NZ, IDX_CLR, s->moves_next[j]) +
+                                      entry(TABLE(MODEL_DU), sg, wg, IDX_CLR) * held;
             }
             rho_i = OUT(IDX_XN2, s->stage_next, u_prev);
 #undef OUT
@@ -277,13 +282,13 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ
             for (b = 0; b < M; b++) {
                 acc = (real)0;
                 for (i = 0; i < P; i++) {
-                    acc += Q_CLEARANCE * s->theta[2 * i * M + a] * s->theta[2 * i * M + b];
+                    acc += Q_CLEARANCE * s->theta[i * M + a] * s->theta[i * M + b];
                 }
                 s->hessian[a * NV + b] = (real)2 * acc + MOVE_COST_H[0][a * M + b];
             }
             acc = (real)0;
             for (i = 0; i < P; i++) {
-                acc += Q_CLEARANCE * s->theta[2 * i * M + a] * (s->y_free[2 * i] - sp);
+                acc += Q_CLEARANCE * s->theta[i * M + a] * (s->y_free[i] - sp);
             }
             s->gradient[a] = (real)2 * acc + MOVE_COST_F[0][a] * u_prev;
         }
@@ -298,9 +303,6 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ
         mat_vec(TABLE(PSI), seg, w, NQ, NZV, zv, s->y_free);
         for (k = 0; k < NQ; k++) {
             s->y_free[k] += entry(TABLE(PHI), seg, w, k) * dist + entry(TABLE(KVEC), seg, w, k);
-        }
-        for (k = 0; k < NQ * M; k++) {
-            s->theta[k] = entry(TABLE(THETA), seg, w, k);
         }
         for (a = 0; a < M; a++) {
             for (b = 0; b < M; b++) {
@@ -321,11 +323,26 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ
     (void)SLACK_QUADRATIC;
 }
 
-/* Inequality rows G x <= w over x = [moves; slack]: clearance lower bounds, stroke lower
- * bounds, stroke upper bounds, rate limits (if any), slack >= 0; every limit softened by the slack. */
-static void assemble_rows({{ c.prefix }}_state *s)
+/* Clearance response to the moves, entry k of Theta (NQ x M): built online
+ * (scheduled) or interpolated from the tables (frozen). */
+static real move_response(const {{ c.prefix }}_state *s, int seg, real w, int k)
 {
-    int i, j, r = 0;
+{%- if c.scheduled %}
+    (void)seg;
+    (void)w;
+    return s->theta[k];
+{%- else %}
+    (void)s;
+    return entry(TABLE(THETA), seg, w, k);
+{%- endif %}
+}
+
+/* Inequality rows G x <= w over x = [moves; slack]: clearance lower bounds, command stroke
+ * lower bounds, command stroke upper bounds, rate limits (if any), slack >= 0; every limit
+ * softened by the slack. */
+static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
+{
+    int i, j, sign_k, r = 0;
     for (i = 0; i < NC * NV; i++) {
         s->rows[i] = (real)0;
     }
@@ -334,31 +351,30 @@ static void assemble_rows({{ c.prefix }}_state *s)
     }
     for (i = 0; i < P; i++, r++) {
         for (j = 0; j < M; j++) {
-            s->rows[r * NV + j] = -s->theta[2 * i * M + j];
+            real t = move_response(s, seg, w, i * M + j);
+            s->rows[r * NV + j] = -t;
         }
         s->rows[r * NV + M] = -SLACK_SCALE;
-        s->bounds[r] = s->y_free[2 * i] - CLEARANCE_LIMIT_MIL;
+        s->bounds[r] = s->y_free[i] - CLEARANCE_LIMIT_MIL;
     }
-    for (i = 0; i < P; i++, r++) {
-        for (j = 0; j < M; j++) {
-            s->rows[r * NV + j] = -s->theta[(2 * i + 1) * M + j];
+    /* the command c_i = c_prev + STROKE_RATE_i u'_prev + STROKE_MOVES_i moves */
+    for (sign_k = 0; sign_k < 2; sign_k++) {
+        real sign = sign_k == 0 ? (real)-1 : (real)1;
+        for (i = 0; i < N_STROKE; i++, r++) {
+            real command = s->command_mil + STROKE_RATE[0][i] * s->last_input;
+            for (j = 0; j < M; j++) {
+                s->rows[r * NV + j] = sign * STROKE_MOVES[0][i * M + j];
+            }
+            s->rows[r * NV + M] = -SLACK_SCALE;
+            s->bounds[r] = sign_k == 0 ? command - STROKE_MIN_MIL : STROKE_MAX_MIL - command;
         }
-        s->rows[r * NV + M] = -SLACK_SCALE;
-        s->bounds[r] = s->y_free[2 * i + 1] - STROKE_MIN_MIL;
-    }
-    for (i = 0; i < P; i++, r++) {
-        for (j = 0; j < M; j++) {
-            s->rows[r * NV + j] = s->theta[(2 * i + 1) * M + j];
-        }
-        s->rows[r * NV + M] = -SLACK_SCALE;
-        s->bounds[r] = STROKE_MAX_MIL - s->y_free[2 * i + 1];
     }
 #if HAS_RATE_LIMIT
     {
         /* R-LPV: rate_j = u'_prev + sum_{l<=j} moves_l; Jacobian: move j is the command step */
         real offset = RATE_BASED ? s->last_input : (real)0;
         real bound = RATE_BASED ? RATE_LIMIT_MIL_S : RATE_LIMIT_MIL_S * SAMPLE_TIME_S;
-        int sign_k, l;
+        int l;
         for (j = 0; j < M; j++) {
             for (sign_k = 0; sign_k < 2; sign_k++, r++) {
                 real sign = sign_k == 0 ? (real)1 : (real)-1;
@@ -421,7 +437,7 @@ static void assemble_rows({{ c.prefix }}_state *s)
     }
     zv[NZ] = s->last_input;
     predict(s, seg, w, post, zv, dist, sp, y[IDX_XN2]);
-    assemble_rows(s);
+    assemble_rows(s, seg, w);
     problem.nv = NV;
     problem.nc = NC;
     problem.H = s->hessian;

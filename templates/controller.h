@@ -41,6 +41,7 @@ typedef {{ c.c_real }} {{ c.prefix }}_real;
 #define {{ c.prefix_upper }}_NZV {{ c.nzv }}
 #define {{ c.prefix_upper }}_NV {{ c.nv }}
 #define {{ c.prefix_upper }}_NC {{ c.nc }}
+#define {{ c.prefix_upper }}_N_STROKE {{ c.n_stroke }}
 
 /* How a step ended. */
 typedef enum {
@@ -68,17 +69,21 @@ typedef struct {
     {{ c.prefix }}_real setpoint_mil; /* default clearance set point [mil] */
     {{ c.prefix }}_qp_active_set active;
     {{ c.prefix }}_qp_workspace workspace;
-    {{ c.prefix }}_real y_free[{{ c.prefix_upper }}_NQ];
-    {{ c.prefix }}_real theta[{{ c.prefix_upper }}_NQ * {{ c.prefix_upper }}_M];
+    {{ c.prefix }}_real y_free[{{ c.prefix_upper }}_NQ];     /* predicted free clearance [mil] */
+{%- if c.scheduled %}
+    {{ c.prefix }}_real theta[{{ c.prefix_upper }}_NQ * {{ c.prefix_upper }}_M]; /* clearance response to the moves, built online */
+{%- endif %}
     {{ c.prefix }}_real hessian[{{ c.prefix_upper }}_NV * {{ c.prefix_upper }}_NV];
     {{ c.prefix }}_real gradient[{{ c.prefix_upper }}_NV];
     {{ c.prefix }}_real rows[{{ c.prefix_upper }}_NC * {{ c.prefix_upper }}_NV];
     {{ c.prefix }}_real bounds[{{ c.prefix_upper }}_NC];
     {{ c.prefix }}_real solution[{{ c.prefix_upper }}_NV];
+{%- if c.scheduled %}
     {{ c.prefix }}_real stage[{{ c.prefix_upper }}_NZ];
     {{ c.prefix }}_real stage_next[{{ c.prefix_upper }}_NZ];
     {{ c.prefix }}_real moves[{{ c.prefix_upper }}_M][{{ c.prefix_upper }}_NZ];
     {{ c.prefix }}_real moves_next[{{ c.prefix_upper }}_M][{{ c.prefix_upper }}_NZ];
+{%- endif %}
 } {{ c.prefix }}_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

@@ -42,7 +42,7 @@ pub const NG: usize = {{ c.ng }};
 pub const P: usize = {{ c.p }};
 /// Control horizon [samples].
 pub const M: usize = {{ c.m }};
-/// Predicted rows: CLR and UACT at each of the P steps.
+/// Predicted rows: CLR at each of the P steps (the only weighted or constrained output).
 pub const NQ: usize = {{ c.nq }};
 /// Velocity-form state: estimate plus the last applied input.
 pub const NZV: usize = {{ c.nzv }};
@@ -52,6 +52,10 @@ pub const NV: usize = {{ c.nv }};
 pub const NC: usize = {{ c.nc }};
 /// Clearance rows of the QP (first in the row order).
 pub const N_CLR_ROWS: usize = {{ c.n_clr_rows }};
+/// Horizon stages whose command the stroke rows bound (two rows each): the
+/// command is affine in the stage beyond the control horizon, so its
+/// extremes over the horizon are among these.
+pub const N_STROKE: usize = {{ c.n_stroke }};
 /// QP iteration cap.
 pub const MAX_ITERATIONS: u32 = {{ c.max_iterations }};
 /// Rate-based (R-LPV) model: the decisions change the command rate.
@@ -134,17 +138,23 @@ pub struct Controller {
     setpoint_mil: Real,
     active: qp::QpActiveSet,
     workspace: qp::QpWorkspace,
+    /// Predicted free clearance over the horizon [mil].
     y_free: [Real; NQ],
+{%- if c.scheduled %}
+    /// Clearance response to the moves (NQ x M), built online.
     theta: [Real; NQ * M],
+{%- endif %}
     hessian: [Real; NV * NV],
     gradient: [Real; NV],
     rows: [Real; NC * NV],
     bounds: [Real; NC],
     solution: [Real; NV],
+{%- if c.scheduled %}
     stage: [Real; NZ],
     stage_next: [Real; NZ],
     moves: [[Real; NZ]; M],
     moves_next: [[Real; NZ]; M],
+{%- endif %}
 }
 
 impl Default for Controller {
@@ -250,16 +260,20 @@ impl Controller {
             active: qp::QpActiveSet::new(),
             workspace: qp::QpWorkspace::new(),
             y_free: [0.0; NQ],
+{%- if c.scheduled %}
             theta: [0.0; NQ * M],
+{%- endif %}
             hessian: [0.0; NV * NV],
             gradient: [0.0; NV],
             rows: [0.0; NC * NV],
             bounds: [0.0; NC],
             solution: [0.0; NV],
+{%- if c.scheduled %}
             stage: [0.0; NZ],
             stage_next: [0.0; NZ],
             moves: [[0.0; NZ]; M],
             moves_next: [[0.0; NZ]; M],
+{%- endif %}
         }
     }
 
@@ -321,7 +335,7 @@ impl Controller {
         }
         zv[NZ] = self.last_input;
         self.predict(seg, w, &post, &zv, s, sp, rho);
-        self.assemble_rows();
+        self.assemble_rows(seg, w);
         let problem = qp::QpProblem { nv: NV, nc: NC, h: &self.hessian, f: &self.gradient, g: &self.rows, w: &self.bounds };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = MAX_ITERATIONS;
@@ -394,7 +408,7 @@ impl Controller {
 {%- endif %}
     }
 
-    /// Predicted free response, move response, and the QP cost over the moves.
+    /// Predicted free clearance, its response to the moves, and the QP cost over the moves.
     #[allow(clippy::too_many_arguments)]
     fn predict(&mut self, seg: usize, w: Real, post: &[Real; NZ], zv: &[Real; NZV], s: Real, sp: Real, rho: Real) {
         self.hessian = [0.0; NV * NV];
@@ -424,14 +438,11 @@ impl Controller {
             let out = |row: usize, z: &[Real], u: Real| {
                 row_dot(&MODEL_C, sg, wg, NZ, row, z) + entry(&MODEL_DU, sg, wg, row) * u + entry(&MODEL_DV, sg, wg, row) * s + entry(&MODEL_F, sg, wg, row)
             };
-            set(&mut self.y_free, 2 * i, out(IDX_CLR, &self.stage_next, u_prev));
-            set(&mut self.y_free, 2 * i + 1, out(IDX_UACT, &self.stage_next, u_prev));
+            set(&mut self.y_free, i, out(IDX_CLR, &self.stage_next, u_prev));
             for (j, dz) in self.moves_next.iter().enumerate() {
                 let held = if i >= j { 1.0 } else { 0.0 };
                 let clr = row_dot(&MODEL_C, sg, wg, NZ, IDX_CLR, dz) + entry(&MODEL_DU, sg, wg, IDX_CLR) * held;
-                let uact = row_dot(&MODEL_C, sg, wg, NZ, IDX_UACT, dz) + entry(&MODEL_DU, sg, wg, IDX_UACT) * held;
-                set(&mut self.theta, 2 * i * M + j, clr);
-                set(&mut self.theta, (2 * i + 1) * M + j, uact);
+                set(&mut self.theta, i * M + j, clr);
             }
             rho_i = out(IDX_XN2, &self.stage_next, u_prev);
             core::mem::swap(&mut self.stage, &mut self.stage_next);
@@ -442,13 +453,13 @@ impl Controller {
             for b in 0..M {
                 let mut acc = 0.0;
                 for i in 0..P {
-                    acc += Q_CLEARANCE * get(&self.theta, 2 * i * M + a) * get(&self.theta, 2 * i * M + b);
+                    acc += Q_CLEARANCE * get(&self.theta, i * M + a) * get(&self.theta, i * M + b);
                 }
                 set(&mut self.hessian, a * NV + b, 2.0 * acc + get(&MOVE_COST_H[0], a * M + b));
             }
             let mut acc = 0.0;
             for i in 0..P {
-                acc += Q_CLEARANCE * get(&self.theta, 2 * i * M + a) * (get(&self.y_free, 2 * i) - sp);
+                acc += Q_CLEARANCE * get(&self.theta, i * M + a) * (get(&self.y_free, i) - sp);
             }
             set(&mut self.gradient, a, 2.0 * acc + get(&MOVE_COST_F[0], a) * u_prev);
         }
@@ -458,9 +469,6 @@ impl Controller {
         mat_vec(&PSI, seg, w, NZV, zv, &mut self.y_free);
         for (k, v) in self.y_free.iter_mut().enumerate() {
             *v += entry(&PHI, seg, w, k) * s + entry(&KVEC, seg, w, k);
-        }
-        for (k, t) in self.theta.iter_mut().enumerate() {
-            *t = entry(&THETA, seg, w, k);
         }
         for a in 0..M {
             for b in 0..M {
@@ -479,36 +487,46 @@ impl Controller {
         self.gradient[M] = SLACK_SCALE * SLACK_LINEAR;
     }
 
+    /// Clearance response to the moves, entry k of Θ (NQ x M): built online
+    /// (scheduled) or interpolated from the tables (frozen).
+    fn move_response(&self, seg: usize, w: Real, k: usize) -> Real {
+{%- if c.scheduled %}
+        let _ = (seg, w);
+        get(&self.theta, k)
+{%- else %}
+        entry(&THETA, seg, w, k)
+{%- endif %}
+    }
+
     /// Inequality rows G x ≤ w over x = [moves; slack], in the order:
-    /// clearance lower bounds, stroke lower bounds, stroke upper bounds,
-    /// rate limits (if any), slack ≥ 0. Every limit is softened by the slack.
-    fn assemble_rows(&mut self) {
+    /// clearance lower bounds, command stroke lower bounds, command stroke
+    /// upper bounds, rate limits (if any), slack ≥ 0. Every limit is softened by the slack.
+    fn assemble_rows(&mut self, seg: usize, w: Real) {
         self.rows = [0.0; NC * NV];
         self.bounds = [0.0; NC];
         let mut r = 0;
         for i in 0..P {
             for j in 0..M {
-                set(&mut self.rows, r * NV + j, -get(&self.theta, 2 * i * M + j));
+                let t = self.move_response(seg, w, i * M + j);
+                set(&mut self.rows, r * NV + j, -t);
             }
             set(&mut self.rows, r * NV + M, -SLACK_SCALE);
-            set(&mut self.bounds, r, get(&self.y_free, 2 * i) - CLEARANCE_LIMIT_MIL);
+            set(&mut self.bounds, r, get(&self.y_free, i) - CLEARANCE_LIMIT_MIL);
             r += 1;
         }
-        for i in 0..P {
-            for j in 0..M {
-                set(&mut self.rows, r * NV + j, -get(&self.theta, (2 * i + 1) * M + j));
+        // the command c_i = c_prev + STROKE_RATE_i u'_prev + STROKE_MOVES_i moves
+        let (moves, rate) = (&STROKE_MOVES[0], &STROKE_RATE[0]);
+        for sign in [-1.0, 1.0] {
+            for i in 0..N_STROKE {
+                for j in 0..M {
+                    set(&mut self.rows, r * NV + j, sign * get(moves, i * M + j));
+                }
+                set(&mut self.rows, r * NV + M, -SLACK_SCALE);
+                let command = self.command_mil + get(rate, i) * self.last_input;
+                let bound = if sign < 0.0 { command - STROKE_MIN_MIL } else { STROKE_MAX_MIL - command };
+                set(&mut self.bounds, r, bound);
+                r += 1;
             }
-            set(&mut self.rows, r * NV + M, -SLACK_SCALE);
-            set(&mut self.bounds, r, get(&self.y_free, 2 * i + 1) - STROKE_MIN_MIL);
-            r += 1;
-        }
-        for i in 0..P {
-            for j in 0..M {
-                set(&mut self.rows, r * NV + j, get(&self.theta, (2 * i + 1) * M + j));
-            }
-            set(&mut self.rows, r * NV + M, -SLACK_SCALE);
-            set(&mut self.bounds, r, STROKE_MAX_MIL - get(&self.y_free, 2 * i + 1));
-            r += 1;
         }
         if HAS_RATE_LIMIT {
             // R-LPV: rate_j = u'_prev + Σ_{l≤j} Δ_l; Jacobian: Δ_j is the command step

@@ -30,7 +30,7 @@ extern "C" {
 typedef double tcc_flight_hydraulic_degraded_qp_real;
 
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX 6
-#define TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC_MAX 151
+#define TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC_MAX 61
 
 typedef enum {
     TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_OPTIMAL = 0,
@@ -103,10 +103,11 @@ typedef double tcc_flight_hydraulic_degraded_real;
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_NG 9
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_P 50
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_M 5
-#define TCC_FLIGHT_HYDRAULIC_DEGRADED_NQ 100
+#define TCC_FLIGHT_HYDRAULIC_DEGRADED_NQ 50
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_NZV 22
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_NV 6
-#define TCC_FLIGHT_HYDRAULIC_DEGRADED_NC 151
+#define TCC_FLIGHT_HYDRAULIC_DEGRADED_NC 61
+#define TCC_FLIGHT_HYDRAULIC_DEGRADED_N_STROKE 5
 
 /* How a step ended. */
 typedef enum {
@@ -134,17 +135,12 @@ typedef struct {
     tcc_flight_hydraulic_degraded_real setpoint_mil; /* default clearance set point [mil] */
     tcc_flight_hydraulic_degraded_qp_active_set active;
     tcc_flight_hydraulic_degraded_qp_workspace workspace;
-    tcc_flight_hydraulic_degraded_real y_free[TCC_FLIGHT_HYDRAULIC_DEGRADED_NQ];
-    tcc_flight_hydraulic_degraded_real theta[TCC_FLIGHT_HYDRAULIC_DEGRADED_NQ * TCC_FLIGHT_HYDRAULIC_DEGRADED_M];
+    tcc_flight_hydraulic_degraded_real y_free[TCC_FLIGHT_HYDRAULIC_DEGRADED_NQ];     /* predicted free clearance [mil] */
     tcc_flight_hydraulic_degraded_real hessian[TCC_FLIGHT_HYDRAULIC_DEGRADED_NV * TCC_FLIGHT_HYDRAULIC_DEGRADED_NV];
     tcc_flight_hydraulic_degraded_real gradient[TCC_FLIGHT_HYDRAULIC_DEGRADED_NV];
     tcc_flight_hydraulic_degraded_real rows[TCC_FLIGHT_HYDRAULIC_DEGRADED_NC * TCC_FLIGHT_HYDRAULIC_DEGRADED_NV];
     tcc_flight_hydraulic_degraded_real bounds[TCC_FLIGHT_HYDRAULIC_DEGRADED_NC];
     tcc_flight_hydraulic_degraded_real solution[TCC_FLIGHT_HYDRAULIC_DEGRADED_NV];
-    tcc_flight_hydraulic_degraded_real stage[TCC_FLIGHT_HYDRAULIC_DEGRADED_NZ];
-    tcc_flight_hydraulic_degraded_real stage_next[TCC_FLIGHT_HYDRAULIC_DEGRADED_NZ];
-    tcc_flight_hydraulic_degraded_real moves[TCC_FLIGHT_HYDRAULIC_DEGRADED_M][TCC_FLIGHT_HYDRAULIC_DEGRADED_NZ];
-    tcc_flight_hydraulic_degraded_real moves_next[TCC_FLIGHT_HYDRAULIC_DEGRADED_M][TCC_FLIGHT_HYDRAULIC_DEGRADED_NZ];
 } tcc_flight_hydraulic_degraded_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

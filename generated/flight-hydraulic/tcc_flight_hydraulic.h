@@ -30,7 +30,7 @@ extern "C" {
 typedef double tcc_flight_hydraulic_qp_real;
 
 #define TCC_FLIGHT_HYDRAULIC_QP_NV_MAX 6
-#define TCC_FLIGHT_HYDRAULIC_QP_NC_MAX 151
+#define TCC_FLIGHT_HYDRAULIC_QP_NC_MAX 61
 
 typedef enum {
     TCC_FLIGHT_HYDRAULIC_QP_OPTIMAL = 0,
@@ -103,10 +103,11 @@ typedef double tcc_flight_hydraulic_real;
 #define TCC_FLIGHT_HYDRAULIC_NG 9
 #define TCC_FLIGHT_HYDRAULIC_P 50
 #define TCC_FLIGHT_HYDRAULIC_M 5
-#define TCC_FLIGHT_HYDRAULIC_NQ 100
+#define TCC_FLIGHT_HYDRAULIC_NQ 50
 #define TCC_FLIGHT_HYDRAULIC_NZV 22
 #define TCC_FLIGHT_HYDRAULIC_NV 6
-#define TCC_FLIGHT_HYDRAULIC_NC 151
+#define TCC_FLIGHT_HYDRAULIC_NC 61
+#define TCC_FLIGHT_HYDRAULIC_N_STROKE 5
 
 /* How a step ended. */
 typedef enum {
@@ -134,17 +135,12 @@ typedef struct {
     tcc_flight_hydraulic_real setpoint_mil; /* default clearance set point [mil] */
     tcc_flight_hydraulic_qp_active_set active;
     tcc_flight_hydraulic_qp_workspace workspace;
-    tcc_flight_hydraulic_real y_free[TCC_FLIGHT_HYDRAULIC_NQ];
-    tcc_flight_hydraulic_real theta[TCC_FLIGHT_HYDRAULIC_NQ * TCC_FLIGHT_HYDRAULIC_M];
+    tcc_flight_hydraulic_real y_free[TCC_FLIGHT_HYDRAULIC_NQ];     /* predicted free clearance [mil] */
     tcc_flight_hydraulic_real hessian[TCC_FLIGHT_HYDRAULIC_NV * TCC_FLIGHT_HYDRAULIC_NV];
     tcc_flight_hydraulic_real gradient[TCC_FLIGHT_HYDRAULIC_NV];
     tcc_flight_hydraulic_real rows[TCC_FLIGHT_HYDRAULIC_NC * TCC_FLIGHT_HYDRAULIC_NV];
     tcc_flight_hydraulic_real bounds[TCC_FLIGHT_HYDRAULIC_NC];
     tcc_flight_hydraulic_real solution[TCC_FLIGHT_HYDRAULIC_NV];
-    tcc_flight_hydraulic_real stage[TCC_FLIGHT_HYDRAULIC_NZ];
-    tcc_flight_hydraulic_real stage_next[TCC_FLIGHT_HYDRAULIC_NZ];
-    tcc_flight_hydraulic_real moves[TCC_FLIGHT_HYDRAULIC_M][TCC_FLIGHT_HYDRAULIC_NZ];
-    tcc_flight_hydraulic_real moves_next[TCC_FLIGHT_HYDRAULIC_M][TCC_FLIGHT_HYDRAULIC_NZ];
 } tcc_flight_hydraulic_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

@@ -30,7 +30,7 @@ extern "C" {
 typedef double tcc_flight_thermal_slow_qp_real;
 
 #define TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX 6
-#define TCC_FLIGHT_THERMAL_SLOW_QP_NC_MAX 151
+#define TCC_FLIGHT_THERMAL_SLOW_QP_NC_MAX 61
 
 typedef enum {
     TCC_FLIGHT_THERMAL_SLOW_QP_OPTIMAL = 0,
@@ -103,10 +103,11 @@ typedef double tcc_flight_thermal_slow_real;
 #define TCC_FLIGHT_THERMAL_SLOW_NG 9
 #define TCC_FLIGHT_THERMAL_SLOW_P 50
 #define TCC_FLIGHT_THERMAL_SLOW_M 5
-#define TCC_FLIGHT_THERMAL_SLOW_NQ 100
+#define TCC_FLIGHT_THERMAL_SLOW_NQ 50
 #define TCC_FLIGHT_THERMAL_SLOW_NZV 20
 #define TCC_FLIGHT_THERMAL_SLOW_NV 6
-#define TCC_FLIGHT_THERMAL_SLOW_NC 151
+#define TCC_FLIGHT_THERMAL_SLOW_NC 61
+#define TCC_FLIGHT_THERMAL_SLOW_N_STROKE 5
 
 /* How a step ended. */
 typedef enum {
@@ -134,17 +135,12 @@ typedef struct {
     tcc_flight_thermal_slow_real setpoint_mil; /* default clearance set point [mil] */
     tcc_flight_thermal_slow_qp_active_set active;
     tcc_flight_thermal_slow_qp_workspace workspace;
-    tcc_flight_thermal_slow_real y_free[TCC_FLIGHT_THERMAL_SLOW_NQ];
-    tcc_flight_thermal_slow_real theta[TCC_FLIGHT_THERMAL_SLOW_NQ * TCC_FLIGHT_THERMAL_SLOW_M];
+    tcc_flight_thermal_slow_real y_free[TCC_FLIGHT_THERMAL_SLOW_NQ];     /* predicted free clearance [mil] */
     tcc_flight_thermal_slow_real hessian[TCC_FLIGHT_THERMAL_SLOW_NV * TCC_FLIGHT_THERMAL_SLOW_NV];
     tcc_flight_thermal_slow_real gradient[TCC_FLIGHT_THERMAL_SLOW_NV];
     tcc_flight_thermal_slow_real rows[TCC_FLIGHT_THERMAL_SLOW_NC * TCC_FLIGHT_THERMAL_SLOW_NV];
     tcc_flight_thermal_slow_real bounds[TCC_FLIGHT_THERMAL_SLOW_NC];
     tcc_flight_thermal_slow_real solution[TCC_FLIGHT_THERMAL_SLOW_NV];
-    tcc_flight_thermal_slow_real stage[TCC_FLIGHT_THERMAL_SLOW_NZ];
-    tcc_flight_thermal_slow_real stage_next[TCC_FLIGHT_THERMAL_SLOW_NZ];
-    tcc_flight_thermal_slow_real moves[TCC_FLIGHT_THERMAL_SLOW_M][TCC_FLIGHT_THERMAL_SLOW_NZ];
-    tcc_flight_thermal_slow_real moves_next[TCC_FLIGHT_THERMAL_SLOW_M][TCC_FLIGHT_THERMAL_SLOW_NZ];
 } tcc_flight_thermal_slow_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

@@ -30,7 +30,7 @@ extern "C" {
 typedef double tcc_transient_hydraulic_qp_real;
 
 #define TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX 3
-#define TCC_TRANSIENT_HYDRAULIC_QP_NC_MAX 61
+#define TCC_TRANSIENT_HYDRAULIC_QP_NC_MAX 25
 
 typedef enum {
     TCC_TRANSIENT_HYDRAULIC_QP_OPTIMAL = 0,
@@ -103,10 +103,11 @@ typedef double tcc_transient_hydraulic_real;
 #define TCC_TRANSIENT_HYDRAULIC_NG 9
 #define TCC_TRANSIENT_HYDRAULIC_P 20
 #define TCC_TRANSIENT_HYDRAULIC_M 2
-#define TCC_TRANSIENT_HYDRAULIC_NQ 40
+#define TCC_TRANSIENT_HYDRAULIC_NQ 20
 #define TCC_TRANSIENT_HYDRAULIC_NZV 22
 #define TCC_TRANSIENT_HYDRAULIC_NV 3
-#define TCC_TRANSIENT_HYDRAULIC_NC 61
+#define TCC_TRANSIENT_HYDRAULIC_NC 25
+#define TCC_TRANSIENT_HYDRAULIC_N_STROKE 2
 
 /* How a step ended. */
 typedef enum {
@@ -134,17 +135,12 @@ typedef struct {
     tcc_transient_hydraulic_real setpoint_mil; /* default clearance set point [mil] */
     tcc_transient_hydraulic_qp_active_set active;
     tcc_transient_hydraulic_qp_workspace workspace;
-    tcc_transient_hydraulic_real y_free[TCC_TRANSIENT_HYDRAULIC_NQ];
-    tcc_transient_hydraulic_real theta[TCC_TRANSIENT_HYDRAULIC_NQ * TCC_TRANSIENT_HYDRAULIC_M];
+    tcc_transient_hydraulic_real y_free[TCC_TRANSIENT_HYDRAULIC_NQ];     /* predicted free clearance [mil] */
     tcc_transient_hydraulic_real hessian[TCC_TRANSIENT_HYDRAULIC_NV * TCC_TRANSIENT_HYDRAULIC_NV];
     tcc_transient_hydraulic_real gradient[TCC_TRANSIENT_HYDRAULIC_NV];
     tcc_transient_hydraulic_real rows[TCC_TRANSIENT_HYDRAULIC_NC * TCC_TRANSIENT_HYDRAULIC_NV];
     tcc_transient_hydraulic_real bounds[TCC_TRANSIENT_HYDRAULIC_NC];
     tcc_transient_hydraulic_real solution[TCC_TRANSIENT_HYDRAULIC_NV];
-    tcc_transient_hydraulic_real stage[TCC_TRANSIENT_HYDRAULIC_NZ];
-    tcc_transient_hydraulic_real stage_next[TCC_TRANSIENT_HYDRAULIC_NZ];
-    tcc_transient_hydraulic_real moves[TCC_TRANSIENT_HYDRAULIC_M][TCC_TRANSIENT_HYDRAULIC_NZ];
-    tcc_transient_hydraulic_real moves_next[TCC_TRANSIENT_HYDRAULIC_M][TCC_TRANSIENT_HYDRAULIC_NZ];
 } tcc_transient_hydraulic_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

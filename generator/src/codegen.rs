@@ -57,6 +57,8 @@ pub struct Context {
     pub nv: usize,
     pub nc: usize,
     pub n_clr_rows: usize,
+    /// Stages whose command the stroke rows bound (`mpc_qp::command_stages`).
+    pub n_stroke: usize,
     pub idx_xn2: usize,
     pub idx_clr: usize,
     pub idx_uact: usize,
@@ -84,13 +86,25 @@ struct CSource<'a> {
     c: &'a Context,
 }
 
-/// Sizes reported in the manifest.
+/// Data sizes of one precision.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct DataBytes {
+    /// Bytes of static tables (flash).
+    pub table_bytes: usize,
+    /// Bytes of the caller-owned C state struct (RAM; `sizeof`, natural alignment).
+    pub state_bytes: usize,
+}
+
+/// Sizes reported in the manifest: the configured precision and both
+/// precisions, so RAM and flash data can be read without building.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Footprint {
-    /// Bytes of static tables.
+    /// Bytes of static tables in the configured precision.
     pub table_bytes: usize,
-    /// Bytes of the caller-owned C state struct (`sizeof`, natural alignment).
+    /// Bytes of the C state struct in the configured precision.
     pub state_bytes: usize,
+    pub f32: DataBytes,
+    pub f64: DataBytes,
 }
 
 /// The emitted files.
@@ -145,7 +159,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     let mut b = Builder { precision, c: c_language, tables: vec![] };
     let (nz, n, ny, ng, p, m) = (t.nz, t.n, t.ny, t.points.len(), t.p, t.m);
     let nzv = nz + 1;
-    let nq = 2 * p;
+    let nq = p;
     let pts = &t.points;
     b.table(
         "GRID_RHO_RPM",
@@ -242,7 +256,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             vec![qp.grad_z.column(nzv - 1).iter().copied().collect()],
         );
     } else {
-        b.table("PSI", "Frozen prediction: free response to z = [estimate; last input] (NQ x NZV, rows CLR_1, UACT_1, CLR_2, ...) per grid point.", pts.iter().map(|g| flat_rows(&g.frozen.psi)).collect());
+        b.table("PSI", "Frozen prediction: free response to z = [estimate; last input] (NQ x NZV, rows CLR_1 .. CLR_P) per grid point.", pts.iter().map(|g| flat_rows(&g.frozen.psi)).collect());
         b.table(
             "THETA",
             "Frozen prediction: response to the moves (NQ x M, row-major) per grid point.",
@@ -278,16 +292,35 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             "QP gradient constant (M) per grid point.",
             pts.iter().map(|g| g.frozen.grad_k.iter().copied().collect()).collect(),
         );
-        // the reference uses grad_ref · Yr with Yr = set point on the CLR rows, 0 on UACT
+        // the reference uses grad_ref · Yr with Yr = the set point on every CLR row
         b.table(
             "GRAD_SP",
             "QP gradient per mil of clearance set point (M) per grid point.",
-            pts.iter().map(|g| (0..m).map(|i| (0..p).map(|k| g.frozen.grad_ref[(i, 2 * k)]).sum()).collect()).collect(),
+            pts.iter().map(|g| (0..m).map(|i| g.frozen.grad_ref.row(i).sum()).collect()).collect(),
         );
     }
+    // the command over stage i, c_i = c_prev + a_i u'_prev + sum_j g_ij move_j, in
+    // closed form: R-LPV integrates the rate, g_ij = Ts (i + 1 - j), a_i = Ts (i + 1);
+    // Jacobian steps the command, g_ij = 1 for j <= i, a_i = 0
+    let stroke_stages = crate::mpc_qp::command_stages(t.model_kind, p, m);
+    let ts = t.sample_time_s;
+    let rate_based = t.model_kind == ModelKind::Rlpv;
+    b.table(
+        "STROKE_MOVES",
+        "Command of each stroke-bounded stage per move, c_i = c_prev + STROKE_RATE_i u'_prev + sum_j STROKE_MOVES_ij move_j (N_STROKE x M).",
+        vec![stroke_stages
+            .iter()
+            .flat_map(|&i| (0..m).map(move |j| if j > i { 0.0 } else if rate_based { ts * (i + 1 - j) as f64 } else { 1.0 }))
+            .collect()],
+    );
+    b.table(
+        "STROKE_RATE",
+        "Command of each stroke-bounded stage per unit last rate u'_prev (N_STROKE; zero for Jacobian).",
+        vec![stroke_stages.iter().map(|&i| if rate_based { ts * (i + 1) as f64 } else { 0.0 }).collect()],
+    );
     let rate_limit = t.rate_limit_mil_s;
     let n_clr_rows = p;
-    let nc = n_clr_rows + 2 * p + if rate_limit.is_some() { 2 * m } else { 0 } + 1;
+    let nc = crate::mpc_qp::row_count(t, true);
     let mut constants = vec![];
     let mut k =
         |name: &str, doc: &str, value: String| constants.push(Constant { name: name.into(), doc: doc.into(), value });
@@ -340,6 +373,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         nv: m + 1,
         nc,
         n_clr_rows,
+        n_stroke: stroke_stages.len(),
         idx_xn2: XN2,
         idx_clr: CLR,
         idx_uact: UACT,
@@ -396,19 +430,15 @@ pub fn c_state_bytes(c: &Context, real: usize) -> usize {
     let mut offset = layout(&fields).0;
     let place = |offset: usize, s: (usize, usize)| offset.div_ceil(s.1) * s.1 + s.0;
     offset = place(place(offset, active), workspace);
-    fields = vec![
-        (real, nq),
-        (real, nq * m),
-        (real, nv * nv),
-        (real, nv),
-        (real, nc * nv),
-        (real, nc),
-        (real, nv),
-        (real, nz),
-        (real, nz),
-        (real, m * nz),
-        (real, m * nz),
-    ];
+    // y_free, [theta,] hessian, gradient, rows, bounds, solution, [stage, moves]
+    fields = vec![(real, nq)];
+    if c.scheduled {
+        fields.push((real, nq * m));
+    }
+    fields.extend([(real, nv * nv), (real, nv), (real, nc * nv), (real, nc), (real, nv)]);
+    if c.scheduled {
+        fields.extend([(real, nz), (real, nz), (real, m * nz), (real, m * nz)]);
+    }
     for (size, count) in fields {
         offset = offset.div_ceil(size) * size + size * count;
     }
@@ -430,12 +460,16 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     if config.codegen.languages.contains(&Language::Rust) {
         files.push((format!("{prefix}.rs"), RustModule { c: &rust_ctx }.render()?));
     }
-    let real_bytes = if config.codegen.precision == Precision::F64 { 8 } else { 4 };
-    let table_bytes = rust_ctx.tables.iter().map(|x| x.outer * x.inner).sum::<usize>() * real_bytes;
-    let state_bytes = c_state_bytes(&rust_ctx, real_bytes);
+    let table_values = rust_ctx.tables.iter().map(|x| x.outer * x.inner).sum::<usize>();
+    let bytes =
+        |real: usize| DataBytes { table_bytes: table_values * real, state_bytes: c_state_bytes(&rust_ctx, real) };
+    let (f32, f64) = (bytes(4), bytes(8));
+    let configured = if config.codegen.precision == Precision::F64 { f64 } else { f32 };
     let context_summary = serde_json::json!({
         "nz": rust_ctx.nz, "ny": rust_ctx.ny, "grid_points": rust_ctx.ng, "p": rust_ctx.p, "m": rust_ctx.m,
         "qp_variables": rust_ctx.nv, "qp_rows": rust_ctx.nc, "predicted_rows": rust_ctx.nq,
+        "stroke_stages": rust_ctx.n_stroke,
     });
-    Ok(Emitted { files, footprint: Footprint { table_bytes, state_bytes }, context_summary })
+    let footprint = Footprint { table_bytes: configured.table_bytes, state_bytes: configured.state_bytes, f32, f64 };
+    Ok(Emitted { files, footprint, context_summary })
 }

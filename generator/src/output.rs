@@ -2,7 +2,7 @@
 //! memory first, then each is written to a temporary file and renamed into
 //! place, so a failure never leaves a half-written controller behind.
 
-use crate::codegen::Emitted;
+use crate::codegen::{DataBytes, Emitted};
 use crate::config::Config;
 use crate::tables::ControllerTables;
 use serde::Serialize;
@@ -29,10 +29,20 @@ pub struct Manifest {
     pub prediction: String,
     pub precision: String,
     pub dimensions: serde_json::Value,
+    /// Table and state bytes in the configured precision.
     pub table_bytes: usize,
     pub state_bytes: usize,
+    /// Table (flash data) and state (RAM) bytes in each precision.
+    pub footprint: Footprint,
     pub max_iterations: usize,
     pub files: Vec<FileEntry>,
+}
+
+/// Data sizes per precision (code size depends on the compiler and is not here).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Footprint {
+    pub f32: DataBytes,
+    pub f64: DataBytes,
 }
 
 /// FNV-1a 64-bit hash of a text, in hex (stable across platforms and versions).
@@ -60,6 +70,7 @@ pub fn files_with_manifest(config: &Config, tables: &ControllerTables, emitted: 
         dimensions: emitted.context_summary.clone(),
         table_bytes: emitted.footprint.table_bytes,
         state_bytes: emitted.footprint.state_bytes,
+        footprint: Footprint { f32: emitted.footprint.f32, f64: emitted.footprint.f64 },
         max_iterations: config.codegen.max_iterations,
         files: files.iter().map(|(n, c)| FileEntry { name: n.clone(), bytes: c.len(), fnv1a64: fnv1a64(c) }).collect(),
     };

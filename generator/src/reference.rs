@@ -92,7 +92,7 @@ pub fn interpolate_frozen(t: &ControllerTables, rho_rpm: f64) -> FrozenTable {
 pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>, s: f64) -> FrozenTable {
     let stages = lpv::scheduled_stages(&|r| t.model_at(r), rho_rpm, z, s, t.p, &t.predicted_outputs);
     let c = predict::condense(&stages, t.m).expect("stage dimensions come from validated tables");
-    let q = DVector::from_iterator(2 * t.p, (0..t.p).flat_map(|_| t.q_predicted.iter().copied()));
+    let q = DVector::from_iterator(t.p * t.q_predicted.len(), (0..t.p).flat_map(|_| t.q_predicted.iter().copied()));
     let r = crate::tables::move_weights(t.model_kind, t.m, t.r_move);
     let mut qp = predict::qp_maps(&c, &q, &r).expect("weights come from a validated config");
     crate::tables::add_command_move_cost(t.model_kind, &mut qp, t.p, t.m, t.sample_time_s, t.r_move);
@@ -270,6 +270,7 @@ impl ReferenceController {
                 prediction: &prediction,
                 z: &z,
                 s,
+                command_mil: self.command_mil,
                 setpoint_mil: self.setpoint_mil,
                 clearance_constraint: self.clearance_constraint,
             },
@@ -304,7 +305,7 @@ impl ReferenceController {
         let scale = duals.amax().max(1.0);
         self.last = Some(StepData {
             active_set: duals.iter().enumerate().filter(|(_, d)| **d > 1e-7 * scale).map(|(i, _)| i).collect(),
-            predicted_clr_mil: (0..t.p).map(|i| y_pred[2 * i]).collect(),
+            predicted_clr_mil: y_pred.iter().copied().collect(),
             estimate: update.outputs.clone(),
             qp,
             solution: x,

@@ -4,7 +4,7 @@
 
 use crate::config::{Config, ModelKind, PredictionMode};
 use crate::discretize::DiscretizeError;
-use crate::engine::modelled::{CLR, ModelledEngine, N_OUTPUTS, OUTPUT_NAMES, UACT};
+use crate::engine::modelled::{CLR, ModelledEngine, N_OUTPUTS, OUTPUT_NAMES};
 use crate::interp::{Grid, GridError};
 use crate::kalman::{self, RiccatiError};
 use crate::linearize::{self, LinearPoint};
@@ -107,7 +107,7 @@ pub struct ControllerTables {
     /// The extra velocity-form state of the prediction.
     pub last_input_name: String,
     pub output_names: Vec<String>,
-    /// Output indices the prediction keeps (CLR, UACT), in order.
+    /// Output indices the prediction keeps (CLR: the only weighted or constrained output).
     pub predicted_outputs: Vec<usize>,
     /// Output weights of the predicted rows per step, and the move weight.
     pub q_predicted: Vec<f64>,
@@ -276,9 +276,11 @@ impl ControllerTables {
             model.n_states() + N_OUTPUTS,
             linearize::state_scales(&model).into_iter().chain(OUTPUT_SCALES),
         );
-        let predicted_outputs = vec![CLR, UACT];
-        let q_step = [config.weights.clearance, 0.0];
-        let q_diag = DVector::from_iterator(p * 2, (0..p).flat_map(|_| q_step));
+        // only the clearance is weighted or constrained; the stroke rows bound
+        // the command itself (see `mpc_qp`), so the actuator output is not predicted
+        let predicted_outputs = vec![CLR];
+        let q_step = [config.weights.clearance];
+        let q_diag = DVector::from_iterator(p, (0..p).flat_map(|_| q_step));
         let r_diag = move_weights(kind, m, config.weights.moves);
         let mut points = Vec::with_capacity(linear.len());
         for (index, lp) in linear.into_iter().enumerate() {
@@ -432,8 +434,8 @@ mod tests {
             assert!(t.riccati_residual_max <= 1e-9, "{kind:?}: {}", t.riccati_residual_max);
             assert!(t.kalman_spectral_radius_max < 1.0);
             for p in &t.points {
-                assert_eq!(p.frozen.theta.shape(), (2 * c.horizon.p, c.horizon.m));
-                assert_eq!(p.frozen.psi.shape(), (2 * c.horizon.p, t.nz + 1));
+                assert_eq!(p.frozen.theta.shape(), (c.horizon.p, c.horizon.m));
+                assert_eq!(p.frozen.psi.shape(), (c.horizon.p, t.nz + 1));
                 // H symmetric positive definite
                 let h = &p.frozen.hessian;
                 assert!((h - h.transpose()).amax() <= 1e-12 * h.amax());

@@ -74,8 +74,9 @@ fn frozen_tables_equal_forward_simulation_of_the_discrete_model() {
                 }
                 z = d.advance(&z, u, s);
                 let out = d.output(&z, u, s);
-                for (r, &o) in [CLR, UACT].iter().enumerate() {
-                    let got = y[2 * i + r];
+                let rows = t.predicted_outputs.len();
+                for (r, &o) in t.predicted_outputs.iter().enumerate() {
+                    let got = y[rows * i + r];
                     assert!(
                         (got - out[o]).abs() <= 1e-10 * out[o].abs().max(1.0),
                         "{kind:?} step {i} output {o}: {got} vs {}",
@@ -95,9 +96,11 @@ fn jacobian_model_at_equilibrium_predicts_the_equilibrium() {
     z.rows_mut(0, t.n).copy_from(&p.linear.x0);
     z[t.nz] = p.linear.u0;
     let y = &p.frozen.psi * &z + &p.frozen.phi * DVector::from_element(1, p.pla_pct) + &p.frozen.k;
+    let rows = t.predicted_outputs.len();
     for i in 0..t.p {
-        assert!((y[2 * i] - p.linear.y0[CLR]).abs() < 1e-9);
-        assert!((y[2 * i + 1] - p.linear.y0[UACT]).abs() < 1e-9);
+        for (r, &o) in t.predicted_outputs.iter().enumerate() {
+            assert!((y[rows * i + r] - p.linear.y0[o]).abs() < 1e-9);
+        }
     }
 }
 
@@ -118,7 +121,7 @@ fn scheduled_stages_at_a_steady_grid_point_reduce_to_the_frozen_tables() {
                 point.pla_pct
             }
         };
-        let stages = lpv::scheduled_stages(&|r| t.model_at(r), point.rho_rpm, &z, s, t.p, &[CLR, UACT]);
+        let stages = lpv::scheduled_stages(&|r| t.model_at(r), point.rho_rpm, &z, s, t.p, &t.predicted_outputs);
         let c = predict::condense(&stages, t.m).unwrap();
         let scale = point.frozen.theta.amax();
         assert!((&c.theta - &point.frozen.theta).amax() <= 1e-9 * scale, "{kind:?}");

@@ -16,3 +16,62 @@ fn manifest_state_size_is_the_compiled_sizeof() {
         assert_eq!(estimate, actual, "{name}: manifest {estimate} vs sizeof {actual}");
     }
 }
+
+/// The manifest's per-precision footprint (state and table bytes, f32 and
+/// f64) is what a C compiler lays out: each precision is emitted, compiled
+/// with a probe that includes the controller source, and its `sizeof`s are
+/// compared, for a frozen and a scheduled controller (different state fields).
+#[test]
+fn manifest_footprint_per_precision_is_the_compiled_sizeof() {
+    use mpcgen::config::{Precision, PredictionMode};
+    for prediction in [PredictionMode::Frozen, PredictionMode::Scheduled] {
+        let mut cfg = mpcgen::config::Config::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/transient-hydraulic.toml"),
+        )
+        .unwrap();
+        cfg.model.prediction = prediction;
+        let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+        let declared = mpcgen::codegen::emit(&cfg, &tables).unwrap().footprint;
+        for (precision, expected) in [(Precision::F32, declared.f32), (Precision::F64, declared.f64)] {
+            cfg.codegen.precision = precision;
+            let emitted = mpcgen::codegen::emit(&cfg, &tables).unwrap();
+            assert_eq!(
+                (emitted.footprint.table_bytes, emitted.footprint.state_bytes),
+                (expected.table_bytes, expected.state_bytes),
+                "{prediction:?} {precision:?}: the configured precision's figures are its row of the footprint"
+            );
+            let dir = std::env::temp_dir()
+                .join(format!("mpcgen-footprint-{}-{prediction:?}-{precision:?}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            for (name, text) in &emitted.files {
+                std::fs::write(dir.join(name), text).unwrap();
+            }
+            let prefix = &cfg.codegen.prefix;
+            let names: Vec<String> =
+                mpcgen::codegen::context(&cfg, &tables, true).tables.iter().map(|t| t.name.clone()).collect();
+            let probe = format!(
+                "#include <stdio.h>\n#include \"{prefix}.c\"\nint main(void) {{ unsigned long t = 0; {} printf(\"%lu %lu\\n\", t, (unsigned long)sizeof({prefix}_state)); return 0; }}\n",
+                names.iter().map(|n| format!("t += sizeof {n};")).collect::<String>()
+            );
+            std::fs::write(dir.join("probe.c"), probe).unwrap();
+            let exe = dir.join("probe");
+            let built = std::process::Command::new("gcc")
+                .args(["-std=c99", "-w", "-I"])
+                .arg(&dir)
+                .arg(dir.join("probe.c"))
+                .arg("-o")
+                .arg(&exe)
+                .output()
+                .unwrap();
+            assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+            let out = String::from_utf8(std::process::Command::new(&exe).output().unwrap().stdout).unwrap();
+            let sizes: Vec<usize> = out.split_whitespace().map(|v| v.parse().unwrap()).collect();
+            eprintln!(
+                "{prediction:?} {precision:?}: tables {} B, state {} B (manifest {expected:?})",
+                sizes[0], sizes[1]
+            );
+            assert_eq!(sizes, vec![expected.table_bytes, expected.state_bytes], "{prediction:?} {precision:?}");
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+}
