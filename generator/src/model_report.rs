@@ -2,7 +2,6 @@
 //! snap acceleration (paper Fig. 5–6) and the figures of merit in one report.
 
 use crate::config::{Config, ModelKind};
-use crate::engine::modelled::{CLR, UACT};
 use crate::predict;
 use crate::report::{Panel, Series, panels_svg};
 use crate::scenarios;
@@ -79,7 +78,7 @@ fn interpolation_gap(t: &ControllerTables) -> f64 {
             m
         };
         let interp = (free(&a.psi, &a.phi) + free(&b.psi, &b.phi)) * 0.5;
-        let stage = t.model_at(rho).stage(&[CLR, UACT]);
+        let stage = t.model_at(rho).stage(&t.predicted_outputs);
         if let Ok(c) = predict::condense(&vec![stage; t.p], t.m) {
             let exact = free(&c.psi, &c.phi);
             worst = worst.max((&interp - &exact).norm() / exact.norm());
