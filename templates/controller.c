@@ -38,6 +38,14 @@ static const real {{ t.name }}[{{ t.outer }}][{{ t.inner }}] = {
     { {{ r }} },
 {%- endfor %}
 };
+{%- if let Some(pt) = t.pattern %}
+/* {{ t.name }} by pattern: row r holds stored entries row_start[r] .. row_start[r + 1], entry k in column col[k]. */
+static const unsigned short {{ t.name }}_ROW_START[{{ pt.row_starts }}] = { {{ pt.row_start }} };
+static const unsigned short {{ t.name }}_COL[{{ t.inner }}] = { {{ pt.col }} };
+#define {{ t.name }}_ARGS (&{{ t.name }}[0][0]), {{ t.inner }}, {{ t.name }}_ROW_START, {{ t.name }}_COL
+{%- else %}
+#define {{ t.name }}_ARGS (&{{ t.name }}[0][0]), {{ t.inner }}
+{%- endif %}
 {%- endfor %}
 
 /* ---- the explicit QP routine ---- */
@@ -92,37 +100,34 @@ static real entry(const real *t, int inner, int seg, real w, int k)
     return lerp(t[seg * inner + k], t[(seg + 1) * inner + k], w);
 }
 
-/* out[rows] = T(rho) x for a row-major table of `cols` columns. */
-static void mat_vec(const real *t, int inner, int seg, real w, int rows, int cols, const real *x, real *out)
+/* Row `row` of T(rho) times x for a matrix table of `cols` columns stored by its pattern
+ * (the skipped entries are zero everywhere). */
+static real row_dot(const real *t, int inner, const unsigned short *row_start, const unsigned short *col, int seg, real w,
+                    int cols, int row, const real *x)
 {
     const real *a = t + seg * inner;
     const real *b = t + (seg + 1) * inner;
-    int i, j;
-    for (i = 0; i < rows; i++) {
-        real acc = (real)0;
-        for (j = 0; j < cols; j++) {
-            acc += lerp(a[i * cols + j], b[i * cols + j], w) * x[j];
-        }
-        out[i] = acc;
-    }
-}
-
-{%- if c.scheduled %}
-/* Row `row` of T(rho) times x. */
-static real row_dot(const real *t, int inner, int seg, real w, int cols, int row, const real *x)
-{
-    const real *a = t + seg * inner + row * cols;
-    const real *b = t + (seg + 1) * inner + row * cols;
     real acc = (real)0;
-    int j;
-    for (j = 0; j < cols; j++) {
-        acc += lerp(a[j], b[j], w) * x[j];
+    int k;
+    (void)cols;
+    for (k = row_start[row]; k < row_start[row + 1]; k++) {
+        acc += lerp(a[k], b[k], w) * x[col[k]];
     }
     return acc;
 }
-{%- endif %}
 
-#define TABLE(name) (&name[0][0]), ((int)(sizeof name[0] / sizeof name[0][0]))
+/* out[rows] = T(rho) x for a matrix table of `cols` columns stored by its pattern. */
+static void mat_vec(const real *t, int inner, const unsigned short *row_start, const unsigned short *col, int seg, real w,
+                    int rows, int cols, const real *x, real *out)
+{
+    int i;
+    for (i = 0; i < rows; i++) {
+        out[i] = row_dot(t, inner, row_start, col, seg, w, cols, i, x);
+    }
+}
+
+/* A table's arguments: its values and their stride, plus the pattern of a matrix table. */
+#define TABLE(name) name##_ARGS
 
 void {{ c.prefix }}_init({{ c.prefix }}_state *s)
 {

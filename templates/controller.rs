@@ -69,13 +69,34 @@ const IDX_UACT: usize = {{ c.idx_uact }};
 /// {{ k.doc }}
 pub const {{ k.name }}: Real = {{ k.value }};
 {%- endfor %}
+
+/// A matrix table stored by its pattern: per grid point the entries that are
+/// nonzero at some grid point, row by row; row r holds stored entries
+/// `row_start[r] .. row_start[r + 1]`, entry k sits in column `col[k]`.
+pub struct Sparse<const K: usize, const R: usize> {
+    pub values: [[Real; K]; NG],
+    pub row_start: [u16; R],
+    pub col: [u16; K],
+}
 {% for t in c.tables %}
 /// {{ t.doc }}
+{%- if let Some(pt) = t.pattern %}
+pub static {{ t.name }}: Sparse<{{ t.inner }}, {{ pt.row_starts }}> = Sparse {
+    values: [
+{%- for r in t.rows %}
+        [{{ r }}],
+{%- endfor %}
+    ],
+    row_start: [{{ pt.row_start }}],
+    col: [{{ pt.col }}],
+};
+{%- else %}
 pub static {{ t.name }}: [[Real; {{ t.inner }}]; {{ t.outer }}] = [
 {%- for r in t.rows %}
     [{{ r }}],
 {%- endfor %}
 ];
+{%- endif %}
 {%- endfor %}
 
 /// How a step ended.
@@ -223,27 +244,27 @@ fn entry<const K: usize>(t: &[[Real; K]; NG], seg: usize, w: Real, k: usize) -> 
     lerp(get(a, k), get(b, k), w)
 }
 
-/// out = T(rho) x for a row-major table of `cols` columns.
-fn mat_vec<const K: usize>(t: &[[Real; K]; NG], seg: usize, w: Real, cols: usize, x: &[Real], out: &mut [Real]) {
-    let (a, b) = pair(t, seg);
-    let cols = cols.max(1);
-    for ((o, ra), rb) in out.iter_mut().zip(a.chunks_exact(cols)).zip(b.chunks_exact(cols)) {
-        let mut acc = 0.0;
-        for ((ea, eb), xv) in ra.iter().zip(rb.iter()).zip(x.iter()) {
-            acc += lerp(*ea, *eb, w) * *xv;
-        }
-        *o = acc;
+/// out = T(rho) x for a matrix table of `_cols` columns (its pattern knows
+/// where the stored entries sit; the skipped entries are zero everywhere).
+fn mat_vec<const K: usize, const R: usize>(t: &Sparse<K, R>, seg: usize, w: Real, _cols: usize, x: &[Real], out: &mut [Real]) {
+    for (row, o) in out.iter_mut().enumerate() {
+        *o = row_dot(t, seg, w, _cols, row, x);
     }
 }
 
 /// Row `row` of T(rho) times x.
-fn row_dot<const K: usize>(t: &[[Real; K]; NG], seg: usize, w: Real, cols: usize, row: usize, x: &[Real]) -> Real {
-    let (a, b) = pair(t, seg);
-    let cols = cols.max(1);
-    match (a.chunks_exact(cols).nth(row), b.chunks_exact(cols).nth(row)) {
-        (Some(ra), Some(rb)) => ra.iter().zip(rb.iter()).zip(x.iter()).map(|((ea, eb), xv)| lerp(*ea, *eb, w) * *xv).sum(),
-        _ => 0.0,
+fn row_dot<const K: usize, const R: usize>(t: &Sparse<K, R>, seg: usize, w: Real, _cols: usize, row: usize, x: &[Real]) -> Real {
+    let (a, b) = pair(&t.values, seg);
+    let start = usize::from(t.row_start.get(row).copied().unwrap_or(0));
+    let end = usize::from(t.row_start.get(row + 1).copied().unwrap_or(0));
+    let (Some(ra), Some(rb), Some(cols)) = (a.get(start..end), b.get(start..end), t.col.get(start..end)) else {
+        return 0.0;
+    };
+    let mut acc = 0.0;
+    for ((ea, eb), c) in ra.iter().zip(rb.iter()).zip(cols.iter()) {
+        acc += lerp(*ea, *eb, w) * get(x, usize::from(*c));
     }
+    acc
 }
 
 impl Controller {

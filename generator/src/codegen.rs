@@ -21,6 +21,26 @@ pub struct Table {
     pub inner: usize,
     /// Printed literals, one string of comma-separated values per grid point.
     pub rows: Vec<String>,
+    /// A matrix stored by its pattern (the entries that are nonzero at some
+    /// grid point, row by row); `inner` is then the number of stored entries.
+    pub pattern: Option<Pattern>,
+}
+
+/// Where the stored entries of a matrix table sit.
+pub struct Pattern {
+    /// Matrix rows + 1: row r holds stored entries `row_start[r] .. row_start[r + 1]`.
+    pub row_starts: usize,
+    /// Printed `row_start` list.
+    pub row_start: String,
+    /// Printed column of each stored entry.
+    pub col: String,
+}
+
+impl Table {
+    /// Bytes of the table in a precision: its values plus, for a pattern, the u16 indices.
+    pub fn bytes(&self, real: usize) -> usize {
+        self.outer * self.inner * real + self.pattern.as_ref().map_or(0, |p| 2 * (p.row_starts + self.inner))
+    }
 }
 
 /// One scalar constant.
@@ -142,7 +162,44 @@ impl Builder {
             .iter()
             .map(|v| v.iter().map(|x| literal(*x, self.precision, self.c)).collect::<Vec<_>>().join(", "))
             .collect();
-        self.tables.push(Table { name: name.into(), doc: doc.into(), outer: per_point.len(), inner, rows });
+        self.tables.push(Table {
+            name: name.into(),
+            doc: doc.into(),
+            outer: per_point.len(),
+            inner,
+            rows,
+            pattern: None,
+        });
+    }
+
+    /// A matrix per grid point stored by its pattern: entries that are zero at
+    /// every grid point are not stored (the R-LPV output matrix is a selector,
+    /// A and Ψ have zero blocks), so they cost neither flash nor a multiply.
+    /// Skipping an exact zero leaves every sum bit for bit as the dense one.
+    fn matrix_table(&mut self, name: &str, doc: &str, per_point: Vec<&DMatrix<f64>>) {
+        let Some(first) = per_point.first() else { return };
+        let (rows, cols) = first.shape();
+        let mut entries: Vec<(usize, usize)> = (0..rows)
+            .flat_map(|i| (0..cols).map(move |j| (i, j)))
+            .filter(|&(i, j)| per_point.iter().any(|m| m[(i, j)] != 0.0))
+            .collect();
+        if entries.is_empty() {
+            // C has no empty arrays: keep one (zero) entry
+            entries.push((0, 0));
+        }
+        let index =
+            |k: usize| u16::try_from(k).expect("p <= 200 and the model size bound every table below 65 536 entries");
+        let row_start: Vec<u16> =
+            (0..=rows).map(|r| index(entries.iter().take_while(|&&(i, _)| i < r).count())).collect();
+        let values = per_point.iter().map(|m| entries.iter().map(|&(i, j)| m[(i, j)]).collect()).collect();
+        self.table(name, doc, values);
+        if let Some(t) = self.tables.last_mut() {
+            t.pattern = Some(Pattern {
+                row_starts: rows + 1,
+                row_start: row_start.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(", "),
+                col: entries.iter().map(|&(_, j)| index(j).to_string()).collect::<Vec<_>>().join(", "),
+            });
+        }
     }
 }
 
@@ -166,10 +223,10 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         "Scheduling grid: equilibrium fan speed XN2 [rpm] of each linearisation point, increasing.",
         vec![t.grid_rho_rpm.clone()],
     );
-    b.table(
+    b.matrix_table(
         "MODEL_A",
-        "Discrete state matrix A (NZ x NZ, row-major) per grid point: z+ = A z + B_u u + B_v v + e.",
-        pts.iter().map(|g| flat_rows(&g.discrete.a)).collect(),
+        "Discrete state matrix A (NZ x NZ, by pattern) per grid point: z+ = A z + B_u u + B_v v + e.",
+        pts.iter().map(|g| &g.discrete.a).collect(),
     );
     b.table(
         "MODEL_BU",
@@ -186,10 +243,10 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         "Affine state term e (NZ) per grid point (zero for R-LPV).",
         pts.iter().map(|g| g.discrete.e.iter().copied().collect()).collect(),
     );
-    b.table(
+    b.matrix_table(
         "MODEL_C",
-        "Output matrix C (NY x NZ, row-major) per grid point: y = C z + D_u u + D_v v + f.",
-        pts.iter().map(|g| flat_rows(&g.discrete.c)).collect(),
+        "Output matrix C (NY x NZ, by pattern) per grid point: y = C z + D_u u + D_v v + f.",
+        pts.iter().map(|g| &g.discrete.c).collect(),
     );
     b.table(
         "MODEL_DU",
@@ -206,10 +263,10 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         "Affine output term f (NY) per grid point (zero for R-LPV).",
         pts.iter().map(|g| g.discrete.f.iter().copied().collect()).collect(),
     );
-    b.table(
+    b.matrix_table(
         "KALMAN_M",
-        "Steady-state Kalman measurement-update gain M (NZ x NY, row-major) per grid point.",
-        pts.iter().map(|g| flat_rows(&g.kalman.gain)).collect(),
+        "Steady-state Kalman measurement-update gain M (NZ x NY, by pattern) per grid point.",
+        pts.iter().map(|g| &g.kalman.gain).collect(),
     );
     if t.model_kind == ModelKind::Jacobian {
         b.table(
@@ -256,7 +313,11 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             vec![qp.grad_z.column(nzv - 1).iter().copied().collect()],
         );
     } else {
-        b.table("PSI", "Frozen prediction: free response to z = [estimate; last input] (NQ x NZV, rows CLR_1 .. CLR_P) per grid point.", pts.iter().map(|g| flat_rows(&g.frozen.psi)).collect());
+        b.matrix_table(
+            "PSI",
+            "Frozen prediction: free response to z = [estimate; last input] (NQ x NZV, rows CLR_1 .. CLR_P, by pattern) per grid point.",
+            pts.iter().map(|g| &g.frozen.psi).collect(),
+        );
         b.table(
             "THETA",
             "Frozen prediction: response to the moves (NQ x M, row-major) per grid point.",
@@ -277,10 +338,10 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             "QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.",
             pts.iter().map(|g| flat_rows(&g.frozen.hessian)).collect(),
         );
-        b.table(
+        b.matrix_table(
             "GRAD_Z",
-            "QP gradient map of z (M x NZV, row-major) per grid point.",
-            pts.iter().map(|g| flat_rows(&g.frozen.grad_z)).collect(),
+            "QP gradient map of z (M x NZV, by pattern) per grid point.",
+            pts.iter().map(|g| &g.frozen.grad_z).collect(),
         );
         b.table(
             "GRAD_S",
@@ -460,9 +521,10 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     if config.codegen.languages.contains(&Language::Rust) {
         files.push((format!("{prefix}.rs"), RustModule { c: &rust_ctx }.render()?));
     }
-    let table_values = rust_ctx.tables.iter().map(|x| x.outer * x.inner).sum::<usize>();
-    let bytes =
-        |real: usize| DataBytes { table_bytes: table_values * real, state_bytes: c_state_bytes(&rust_ctx, real) };
+    let bytes = |real: usize| DataBytes {
+        table_bytes: rust_ctx.tables.iter().map(|t| t.bytes(real)).sum(),
+        state_bytes: c_state_bytes(&rust_ctx, real),
+    };
     let (f32, f64) = (bytes(4), bytes(8));
     let configured = if config.codegen.precision == Precision::F64 { f64 } else { f32 };
     let context_summary = serde_json::json!({

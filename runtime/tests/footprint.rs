@@ -47,8 +47,15 @@ fn manifest_footprint_per_precision_is_the_compiled_sizeof() {
                 std::fs::write(dir.join(name), text).unwrap();
             }
             let prefix = &cfg.codegen.prefix;
-            let names: Vec<String> =
-                mpcgen::codegen::context(&cfg, &tables, true).tables.iter().map(|t| t.name.clone()).collect();
+            // every table's values, and the index arrays of the ones stored by pattern
+            let names: Vec<String> = mpcgen::codegen::context(&cfg, &tables, true)
+                .tables
+                .iter()
+                .flat_map(|t| match t.pattern {
+                    Some(_) => vec![t.name.clone(), format!("{}_ROW_START", t.name), format!("{}_COL", t.name)],
+                    None => vec![t.name.clone()],
+                })
+                .collect();
             let probe = format!(
                 "#include <stdio.h>\n#include \"{prefix}.c\"\nint main(void) {{ unsigned long t = 0; {} printf(\"%lu %lu\\n\", t, (unsigned long)sizeof({prefix}_state)); return 0; }}\n",
                 names.iter().map(|n| format!("t += sizeof {n};")).collect::<String>()
