@@ -21,6 +21,26 @@ pub struct Table {
     pub inner: usize,
     /// Printed literals, one string of comma-separated values per grid point.
     pub rows: Vec<String>,
+    /// A matrix stored by its pattern (the entries that are nonzero at some
+    /// grid point, row by row); `inner` is then the number of stored entries.
+    pub pattern: Option<Pattern>,
+}
+
+/// Where the stored entries of a matrix table sit.
+pub struct Pattern {
+    /// Matrix rows + 1: row r holds stored entries `row_start[r] .. row_start[r + 1]`.
+    pub row_starts: usize,
+    /// Printed `row_start` list.
+    pub row_start: String,
+    /// Printed column of each stored entry.
+    pub col: String,
+}
+
+impl Table {
+    /// Bytes of the table in a precision: its values plus, for a pattern, the u16 indices.
+    pub fn bytes(&self, real: usize) -> usize {
+        self.outer * self.inner * real + self.pattern.as_ref().map_or(0, |p| 2 * (p.row_starts + self.inner))
+    }
 }
 
 /// One scalar constant.
@@ -57,6 +77,8 @@ pub struct Context {
     pub nv: usize,
     pub nc: usize,
     pub n_clr_rows: usize,
+    /// Stages whose command the stroke rows bound (`mpc_qp::command_stages`).
+    pub n_stroke: usize,
     pub idx_xn2: usize,
     pub idx_clr: usize,
     pub idx_uact: usize,
@@ -84,13 +106,25 @@ struct CSource<'a> {
     c: &'a Context,
 }
 
-/// Sizes reported in the manifest.
+/// Data sizes of one precision.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct DataBytes {
+    /// Bytes of static tables (flash).
+    pub table_bytes: usize,
+    /// Bytes of the caller-owned C state struct (RAM; `sizeof`, natural alignment).
+    pub state_bytes: usize,
+}
+
+/// Sizes reported in the manifest: the configured precision and both
+/// precisions, so RAM and flash data can be read without building.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Footprint {
-    /// Bytes of static tables.
+    /// Bytes of static tables in the configured precision.
     pub table_bytes: usize,
-    /// Bytes of the caller-owned C state struct (`sizeof`, natural alignment).
+    /// Bytes of the C state struct in the configured precision.
     pub state_bytes: usize,
+    pub f32: DataBytes,
+    pub f64: DataBytes,
 }
 
 /// The emitted files.
@@ -128,7 +162,44 @@ impl Builder {
             .iter()
             .map(|v| v.iter().map(|x| literal(*x, self.precision, self.c)).collect::<Vec<_>>().join(", "))
             .collect();
-        self.tables.push(Table { name: name.into(), doc: doc.into(), outer: per_point.len(), inner, rows });
+        self.tables.push(Table {
+            name: name.into(),
+            doc: doc.into(),
+            outer: per_point.len(),
+            inner,
+            rows,
+            pattern: None,
+        });
+    }
+
+    /// A matrix per grid point stored by its pattern: entries that are zero at
+    /// every grid point are not stored (the R-LPV output matrix is a selector,
+    /// A and Ψ have zero blocks), so they cost neither flash nor a multiply.
+    /// Skipping an exact zero leaves every sum bit for bit as the dense one.
+    fn matrix_table(&mut self, name: &str, doc: &str, per_point: Vec<&DMatrix<f64>>) {
+        let Some(first) = per_point.first() else { return };
+        let (rows, cols) = first.shape();
+        let mut entries: Vec<(usize, usize)> = (0..rows)
+            .flat_map(|i| (0..cols).map(move |j| (i, j)))
+            .filter(|&(i, j)| per_point.iter().any(|m| m[(i, j)] != 0.0))
+            .collect();
+        if entries.is_empty() {
+            // C has no empty arrays: keep one (zero) entry
+            entries.push((0, 0));
+        }
+        let index =
+            |k: usize| u16::try_from(k).expect("p <= 200 and the model size bound every table below 65 536 entries");
+        let row_start: Vec<u16> =
+            (0..=rows).map(|r| index(entries.iter().take_while(|&&(i, _)| i < r).count())).collect();
+        let values = per_point.iter().map(|m| entries.iter().map(|&(i, j)| m[(i, j)]).collect()).collect();
+        self.table(name, doc, values);
+        if let Some(t) = self.tables.last_mut() {
+            t.pattern = Some(Pattern {
+                row_starts: rows + 1,
+                row_start: row_start.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(", "),
+                col: entries.iter().map(|&(_, j)| index(j).to_string()).collect::<Vec<_>>().join(", "),
+            });
+        }
     }
 }
 
@@ -145,17 +216,17 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     let mut b = Builder { precision, c: c_language, tables: vec![] };
     let (nz, n, ny, ng, p, m) = (t.nz, t.n, t.ny, t.points.len(), t.p, t.m);
     let nzv = nz + 1;
-    let nq = 2 * p;
+    let nq = p;
     let pts = &t.points;
     b.table(
         "GRID_RHO_RPM",
         "Scheduling grid: equilibrium fan speed XN2 [rpm] of each linearisation point, increasing.",
         vec![t.grid_rho_rpm.clone()],
     );
-    b.table(
+    b.matrix_table(
         "MODEL_A",
-        "Discrete state matrix A (NZ x NZ, row-major) per grid point: z+ = A z + B_u u + B_v v + e.",
-        pts.iter().map(|g| flat_rows(&g.discrete.a)).collect(),
+        "Discrete state matrix A (NZ x NZ, by pattern) per grid point: z+ = A z + B_u u + B_v v + e.",
+        pts.iter().map(|g| &g.discrete.a).collect(),
     );
     b.table(
         "MODEL_BU",
@@ -172,10 +243,10 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         "Affine state term e (NZ) per grid point (zero for R-LPV).",
         pts.iter().map(|g| g.discrete.e.iter().copied().collect()).collect(),
     );
-    b.table(
+    b.matrix_table(
         "MODEL_C",
-        "Output matrix C (NY x NZ, row-major) per grid point: y = C z + D_u u + D_v v + f.",
-        pts.iter().map(|g| flat_rows(&g.discrete.c)).collect(),
+        "Output matrix C (NY x NZ, by pattern) per grid point: y = C z + D_u u + D_v v + f.",
+        pts.iter().map(|g| &g.discrete.c).collect(),
     );
     b.table(
         "MODEL_DU",
@@ -192,10 +263,10 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         "Affine output term f (NY) per grid point (zero for R-LPV).",
         pts.iter().map(|g| g.discrete.f.iter().copied().collect()).collect(),
     );
-    b.table(
+    b.matrix_table(
         "KALMAN_M",
-        "Steady-state Kalman measurement-update gain M (NZ x NY, row-major) per grid point.",
-        pts.iter().map(|g| flat_rows(&g.kalman.gain)).collect(),
+        "Steady-state Kalman measurement-update gain M (NZ x NY, by pattern) per grid point.",
+        pts.iter().map(|g| &g.kalman.gain).collect(),
     );
     if t.model_kind == ModelKind::Jacobian {
         b.table(
@@ -242,7 +313,11 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             vec![qp.grad_z.column(nzv - 1).iter().copied().collect()],
         );
     } else {
-        b.table("PSI", "Frozen prediction: free response to z = [estimate; last input] (NQ x NZV, rows CLR_1, UACT_1, CLR_2, ...) per grid point.", pts.iter().map(|g| flat_rows(&g.frozen.psi)).collect());
+        b.matrix_table(
+            "PSI",
+            "Frozen prediction: free response to z = [estimate; last input] (NQ x NZV, rows CLR_1 .. CLR_P, by pattern) per grid point.",
+            pts.iter().map(|g| &g.frozen.psi).collect(),
+        );
         b.table(
             "THETA",
             "Frozen prediction: response to the moves (NQ x M, row-major) per grid point.",
@@ -263,10 +338,10 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             "QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.",
             pts.iter().map(|g| flat_rows(&g.frozen.hessian)).collect(),
         );
-        b.table(
+        b.matrix_table(
             "GRAD_Z",
-            "QP gradient map of z (M x NZV, row-major) per grid point.",
-            pts.iter().map(|g| flat_rows(&g.frozen.grad_z)).collect(),
+            "QP gradient map of z (M x NZV, by pattern) per grid point.",
+            pts.iter().map(|g| &g.frozen.grad_z).collect(),
         );
         b.table(
             "GRAD_S",
@@ -278,16 +353,35 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             "QP gradient constant (M) per grid point.",
             pts.iter().map(|g| g.frozen.grad_k.iter().copied().collect()).collect(),
         );
-        // the reference uses grad_ref · Yr with Yr = set point on the CLR rows, 0 on UACT
+        // the reference uses grad_ref · Yr with Yr = the set point on every CLR row
         b.table(
             "GRAD_SP",
             "QP gradient per mil of clearance set point (M) per grid point.",
-            pts.iter().map(|g| (0..m).map(|i| (0..p).map(|k| g.frozen.grad_ref[(i, 2 * k)]).sum()).collect()).collect(),
+            pts.iter().map(|g| (0..m).map(|i| g.frozen.grad_ref.row(i).sum()).collect()).collect(),
         );
     }
+    // the command over stage i, c_i = c_prev + a_i u'_prev + sum_j g_ij move_j, in
+    // closed form: R-LPV integrates the rate, g_ij = Ts (i + 1 - j), a_i = Ts (i + 1);
+    // Jacobian steps the command, g_ij = 1 for j <= i, a_i = 0
+    let stroke_stages = crate::mpc_qp::command_stages(t.model_kind, p, m);
+    let ts = t.sample_time_s;
+    let rate_based = t.model_kind == ModelKind::Rlpv;
+    b.table(
+        "STROKE_MOVES",
+        "Command of each stroke-bounded stage per move, c_i = c_prev + STROKE_RATE_i u'_prev + sum_j STROKE_MOVES_ij move_j (N_STROKE x M).",
+        vec![stroke_stages
+            .iter()
+            .flat_map(|&i| (0..m).map(move |j| if j > i { 0.0 } else if rate_based { ts * (i + 1 - j) as f64 } else { 1.0 }))
+            .collect()],
+    );
+    b.table(
+        "STROKE_RATE",
+        "Command of each stroke-bounded stage per unit last rate u'_prev (N_STROKE; zero for Jacobian).",
+        vec![stroke_stages.iter().map(|&i| if rate_based { ts * (i + 1) as f64 } else { 0.0 }).collect()],
+    );
     let rate_limit = t.rate_limit_mil_s;
     let n_clr_rows = p;
-    let nc = n_clr_rows + 2 * p + if rate_limit.is_some() { 2 * m } else { 0 } + 1;
+    let nc = crate::mpc_qp::row_count(t, true);
     let mut constants = vec![];
     let mut k =
         |name: &str, doc: &str, value: String| constants.push(Constant { name: name.into(), doc: doc.into(), value });
@@ -340,6 +434,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         nv: m + 1,
         nc,
         n_clr_rows,
+        n_stroke: stroke_stages.len(),
         idx_xn2: XN2,
         idx_clr: CLR,
         idx_uact: UACT,
@@ -396,19 +491,15 @@ pub fn c_state_bytes(c: &Context, real: usize) -> usize {
     let mut offset = layout(&fields).0;
     let place = |offset: usize, s: (usize, usize)| offset.div_ceil(s.1) * s.1 + s.0;
     offset = place(place(offset, active), workspace);
-    fields = vec![
-        (real, nq),
-        (real, nq * m),
-        (real, nv * nv),
-        (real, nv),
-        (real, nc * nv),
-        (real, nc),
-        (real, nv),
-        (real, nz),
-        (real, nz),
-        (real, m * nz),
-        (real, m * nz),
-    ];
+    // y_free, [theta,] hessian, gradient, rows, bounds, solution, [stage, moves]
+    fields = vec![(real, nq)];
+    if c.scheduled {
+        fields.push((real, nq * m));
+    }
+    fields.extend([(real, nv * nv), (real, nv), (real, nc * nv), (real, nc), (real, nv)]);
+    if c.scheduled {
+        fields.extend([(real, nz), (real, nz), (real, m * nz), (real, m * nz)]);
+    }
     for (size, count) in fields {
         offset = offset.div_ceil(size) * size + size * count;
     }
@@ -430,12 +521,17 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     if config.codegen.languages.contains(&Language::Rust) {
         files.push((format!("{prefix}.rs"), RustModule { c: &rust_ctx }.render()?));
     }
-    let real_bytes = if config.codegen.precision == Precision::F64 { 8 } else { 4 };
-    let table_bytes = rust_ctx.tables.iter().map(|x| x.outer * x.inner).sum::<usize>() * real_bytes;
-    let state_bytes = c_state_bytes(&rust_ctx, real_bytes);
+    let bytes = |real: usize| DataBytes {
+        table_bytes: rust_ctx.tables.iter().map(|t| t.bytes(real)).sum(),
+        state_bytes: c_state_bytes(&rust_ctx, real),
+    };
+    let (f32, f64) = (bytes(4), bytes(8));
+    let configured = if config.codegen.precision == Precision::F64 { f64 } else { f32 };
     let context_summary = serde_json::json!({
         "nz": rust_ctx.nz, "ny": rust_ctx.ny, "grid_points": rust_ctx.ng, "p": rust_ctx.p, "m": rust_ctx.m,
         "qp_variables": rust_ctx.nv, "qp_rows": rust_ctx.nc, "predicted_rows": rust_ctx.nq,
+        "stroke_stages": rust_ctx.n_stroke,
     });
-    Ok(Emitted { files, footprint: Footprint { table_bytes, state_bytes }, context_summary })
+    let footprint = Footprint { table_bytes: configured.table_bytes, state_bytes: configured.state_bytes, f32, f64 };
+    Ok(Emitted { files, footprint, context_summary })
 }
