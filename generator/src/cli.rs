@@ -60,6 +60,10 @@ enum Command {
         /// Output directory for trajectory.csv, predictions.csv, summary.json and plots.
         #[arg(long)]
         out: PathBuf,
+        /// Also write every step's QP as the reference controller saw it, one JSON object a line
+        /// (header line first; see README "Performance").
+        #[arg(long, value_name = "FILE.jsonl")]
+        dump_qp: Option<PathBuf>,
     },
     /// Trim, linearise and build both model kinds' tables; validate them on snap-accel.
     Models {
@@ -129,6 +133,7 @@ fn simulate(
     sensor_noise: bool,
     seed: u64,
     out: &Path,
+    dump_qp: Option<&Path>,
 ) -> Result<(), Failure> {
     use crate::closed_loop::{self, ControllerKind};
     use crate::config::ModelKind;
@@ -150,13 +155,29 @@ fn simulate(
         }),
         seed,
     };
+    if dump_qp.is_some() && controller == ControllerChoice::None {
+        return Err(bad_input("error: --dump-qp needs a controller that solves QPs (--controller rlpv or jacobian)"));
+    }
     let kind = match controller {
         ControllerChoice::None => ControllerKind::None,
         ControllerChoice::Rlpv => ControllerKind::Mpc { model: ModelKind::Rlpv, constrained: !unconstrained },
         ControllerChoice::Jacobian => ControllerKind::Mpc { model: ModelKind::Jacobian, constrained: !unconstrained },
     };
     let timing = sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
+    let mut dump = None;
     let traj = match kind {
+        ControllerKind::Mpc { model, constrained } if dump_qp.is_some() => {
+            let tables = crate::tables::ControllerTables::build(&cfg, model)
+                .map_err(|e| failed(format!("error: {}: {e}", config.display())))?;
+            let mut recorder = crate::qp_dump::QpRecorder::new(
+                crate::reference::ReferenceController::new(tables, constrained),
+                constrained,
+            );
+            let traj = closed_loop::run_with_controller(&cfg, &scenario, faults, &mut recorder)
+                .map_err(|e| failed(format!("error: {}: {e}", config.display())))?;
+            dump = Some(recorder.to_jsonl(&config.display().to_string(), &scenario.name));
+            traj
+        }
         ControllerKind::None => {
             let engine = cfg.truth_engine();
             let x0 = sim::initial_state(&engine, &scenario, uact).map_err(|e| failed(format!("error: {e}")))?;
@@ -187,6 +208,9 @@ fn simulate(
     }
     report::write_file(&out.join("summary.json"), &pretty_json(&summary)).map_err(failed)?;
     report::write_file(&out.join("trajectory.svg"), &svg).map_err(failed)?;
+    if let (Some(path), Some(text)) = (dump_qp, &dump) {
+        report::write_file(path, text).map_err(failed)?;
+    }
     let s = &summary.summary;
     println!(
         "{}: min clearance {:.3} mil at {:.2} s (limit {:.1} mil, max violation {:.3} mil); wrote {}",
@@ -372,19 +396,29 @@ where
         }
     };
     let result = match &cli.command {
-        Command::Simulate { config, scenario, controller, uact, unconstrained, pla_fault, sensor_noise, seed, out } => {
-            simulate(
-                config,
-                scenario,
-                *controller,
-                *uact,
-                *unconstrained,
-                pla_fault.as_deref(),
-                *sensor_noise,
-                *seed,
-                out,
-            )
-        }
+        Command::Simulate {
+            config,
+            scenario,
+            controller,
+            uact,
+            unconstrained,
+            pla_fault,
+            sensor_noise,
+            seed,
+            out,
+            dump_qp,
+        } => simulate(
+            config,
+            scenario,
+            *controller,
+            *uact,
+            *unconstrained,
+            pla_fault.as_deref(),
+            *sensor_noise,
+            *seed,
+            out,
+            dump_qp.as_deref(),
+        ),
         Command::Models { config, out } => models(config, out),
         Command::Report { configs, out, threads } => report_cmd(configs, out, *threads),
         Command::Build { config, out, check } => build(config.as_deref(), out.as_deref(), *check),

@@ -35,6 +35,19 @@ pub fn initial_state_at_setpoint(config: &Config, scenario: &Scenario) -> Result
     sim::initial_state(&engine, scenario, uact)
 }
 
+/// Run a scenario from equilibrium at the set point with any controller.
+pub fn run_with_controller(
+    config: &Config,
+    scenario: &Scenario,
+    faults: Faults,
+    controller: &mut dyn sim::Controller,
+) -> Result<Trajectory, crate::trim::TrimError> {
+    let engine = config.truth_engine();
+    let timing = Timing { sample_time_s: config.timing.sample_time_s, substeps: config.timing.engine_substeps };
+    let x0 = initial_state_at_setpoint(config, scenario)?;
+    Ok(sim::run_with_faults(&engine, scenario, timing, x0, controller, faults))
+}
+
 /// Run a scenario with tables already built for the model kind (saves
 /// rebuilding them across a sweep).
 pub fn run_with_tables(
@@ -44,21 +57,13 @@ pub fn run_with_tables(
     scenario: &Scenario,
     faults: Faults,
 ) -> Result<Trajectory, TablesError> {
-    let engine = config.truth_engine();
-    let timing = Timing { sample_time_s: config.timing.sample_time_s, substeps: config.timing.engine_substeps };
-    let x0 = initial_state_at_setpoint(config, scenario)?;
     Ok(match tables {
-        None => sim::run_with_faults(
-            &engine,
-            scenario,
-            timing,
-            x0,
-            &mut sim::OpenLoop { uact_mil: x0[crate::engine::ACTUATOR] },
-            faults,
-        ),
+        None => {
+            let x0 = initial_state_at_setpoint(config, scenario)?;
+            run_with_controller(config, scenario, faults, &mut sim::OpenLoop { uact_mil: x0[crate::engine::ACTUATOR] })?
+        }
         Some(t) => {
-            let mut c = ReferenceController::new(t.clone(), constrained);
-            sim::run_with_faults(&engine, scenario, timing, x0, &mut c, faults)
+            run_with_controller(config, scenario, faults, &mut ReferenceController::new(t.clone(), constrained))?
         }
     })
 }

@@ -20,6 +20,7 @@ pub mod model_report;
 pub mod mpc_qp;
 pub mod output;
 pub mod predict;
+pub mod qp_dump;
 pub mod reference;
 pub mod report;
 pub mod rng;

@@ -42,6 +42,9 @@ pub struct StepData {
     pub iterations: u32,
     /// Active constraint rows (multiplier > 1e-7 · scale).
     pub active_set: Vec<usize>,
+    /// KKT multipliers of the rows of G (H x + f + Gᵀλ = 0, λ ≥ 0).
+    #[serde(serialize_with = "crate::tables::ser_vector")]
+    pub multipliers: DVector<f64>,
     /// Predicted clearance over the horizon with the optimal moves [mil].
     pub predicted_clr_mil: Vec<f64>,
     /// Estimated outputs ŷ_k|k.
@@ -304,6 +307,7 @@ impl ReferenceController {
         let scale = duals.amax().max(1.0);
         self.last = Some(StepData {
             active_set: duals.iter().enumerate().filter(|(_, d)| **d > 1e-7 * scale).map(|(i, _)| i).collect(),
+            multipliers: duals,
             predicted_clr_mil: (0..t.p).map(|i| y_pred[2 * i]).collect(),
             estimate: update.outputs.clone(),
             qp,
