@@ -1,0 +1,78 @@
+# Shared helpers of the bench/ scripts (sourced, not run).
+# Everything is written under target/bench/ of the workspace.
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BENCH="$ROOT/bench"
+OUT="$ROOT/target/bench"
+MPCGEN="$ROOT/target/release/mpcgen"
+
+die() {
+    echo "error: $*" >&2
+    exit 1
+}
+
+# need <tool> <how to get it>: stop with a clear message if a tool is missing
+need() {
+    command -v "$1" >/dev/null 2>&1 || die "'$1' is not installed ($2)"
+}
+
+# build the release mpcgen binary once per script run
+build_mpcgen() {
+    echo "building mpcgen (release) ..." >&2
+    (cd "$ROOT" && cargo build --release -q -p mpcgen) || die "cargo build --release -p mpcgen failed"
+}
+
+# configs from the arguments, or every shipped config
+configs_or_shipped() {
+    if [ "$#" -gt 0 ]; then
+        for c in "$@"; do
+            [ -f "$c" ] || die "config '$c' does not exist"
+            echo "$c"
+        done
+    else
+        ls "$ROOT"/configs/*.toml
+    fi
+}
+
+# config_name <config.toml>: the file stem
+config_name() {
+    basename "$1" .toml
+}
+
+# manifest_field <manifest.json> <python expression on m>: read a value from a manifest
+manifest_field() {
+    python3 -c "import json,sys; m=json.load(open(sys.argv[1])); print($2)" "$1"
+}
+
+# generate <config> <out dir> [precision [prefix suffix]]: run mpcgen build into a
+# scratch folder, optionally forcing codegen.precision (f32 or f64) and suffixing the prefix
+generate() {
+    local config="$1" dir="$2" precision="${3:-}" suffix="${4:-}"
+    mkdir -p "$dir"
+    local cfg="$config"
+    if [ -n "$precision" ]; then
+        cfg="$dir/config-$precision.toml"
+        python3 "$BENCH/with_precision.py" "$config" "$precision" $suffix >"$cfg" || die "cannot rewrite $config"
+    fi
+    "$MPCGEN" build "$cfg" --out "$dir" >/dev/null || die "mpcgen build $cfg failed"
+}
+
+# prefix_of <generated dir>: the symbol prefix its manifest names
+prefix_of() {
+    manifest_field "$1/manifest.json" 'm["prefix"]'
+}
+
+# callgrind_per_call <fn> <dir> <stdin file> <command...>: run the command under
+# callgrind with collection on only inside <fn> and one dump after each call;
+# its stdout goes to <dir>/stdout.txt, the instructions of each call, one a
+# line in call order, to <dir>/counts.txt
+callgrind_per_call() {
+    local fn="$1" dir="$2" input="$3"
+    shift 3
+    rm -rf "$dir" && mkdir -p "$dir/cg"
+    valgrind --tool=callgrind --collect-atstart=no "--toggle-collect=$fn" "--dump-after=$fn" \
+        --callgrind-out-file="$dir/cg/cg.%p" "$@" <"$input" >"$dir/stdout.txt" 2>"$dir/valgrind.txt" ||
+        die "callgrind run failed: $* (see $dir/valgrind.txt)"
+    python3 "$BENCH/callgrind_calls.py" "$dir/cg" >"$dir/counts.txt" || die "cannot read the dumps in $dir/cg"
+    rm -rf "$dir/cg"
+}
