@@ -21,6 +21,12 @@ fn main() {
         .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_dir()).collect())
         .unwrap_or_default();
     dirs.sort();
+    // benchmarks only: more folders of generated controllers (e.g. an f32
+    // variant written by bench/criterion.sh), ':'-separated
+    println!("cargo:rerun-if-env-changed=MPCGEN_EXTRA_GENERATED");
+    for extra in std::env::var("MPCGEN_EXTRA_GENERATED").unwrap_or_default().split(':').filter(|s| !s.is_empty()) {
+        dirs.push(PathBuf::from(extra));
+    }
     for dir in dirs {
         println!("cargo:rerun-if-changed={}", dir.display());
         let Ok(manifest) = std::fs::read_to_string(dir.join("manifest.json")) else { continue };
