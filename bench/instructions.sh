@@ -101,6 +101,7 @@ done
 {
     echo
     echo "# instruction ratio (reference controller / generated C, f64)"
-    printf '%s' "$ratios"
+    printf '%s' "${ratios:-(the reference was not counted: BENCH_REFERENCE_SCENARIOS names none of the scenarios run)
+}"
 } >>"$report"
 cat "$report"

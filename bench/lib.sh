@@ -1,9 +1,9 @@
 # Shared helpers of the bench/ scripts (sourced, not run).
-# Everything is written under target/bench/ of the workspace.
+# Everything is written under target/bench/ of the workspace (BENCH_OUT to change it).
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BENCH="$ROOT/bench"
-OUT="$ROOT/target/bench"
+OUT="${BENCH_OUT:-$ROOT/target/bench}"
 MPCGEN="$ROOT/target/release/mpcgen"
 
 die() {

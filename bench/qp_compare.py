@@ -51,6 +51,9 @@ def main() -> int:
         name, _, optimal = label.partition(":")
         sol, _, counts = rest.partition(":")
         status, x = read_solutions(sol)
+        if len(x) == 0:
+            print(f"({name}: not run)")
+            continue
         solvers.append((name, status, x, read_counts(counts) if counts else None, optimal))
 
     def objective(k, x):

@@ -3,10 +3,11 @@
 #
 #   bench/qp_compare.sh [config.toml ...]        (default: every configs/*.toml)
 #
-# Environment: BENCH_SCENARIOS (default: snap-accel takeoff thrust-reverse
-# aircraft-stall) whose QPs are pooled per config; BENCH_CLARABEL_SCENARIOS
+# Environment: BENCH_SCENARIOS (default: aircraft-stall, 1 001 QPs; DAQP's
+# Python loop under callgrind takes ~1 min per 1 000 QPs) whose QPs are pooled per config; BENCH_CLARABEL_SCENARIOS
 # (default: aircraft-stall), the subset also solved by Clarabel under
-# callgrind (slow: ~3 M instructions per QP).
+# callgrind (slow: ~3 M instructions per QP); BENCH_VENV (default
+# target/bench/venv) where daqp and numpy are installed.
 #
 # Method: the reference closed loop dumps every step's QP (mpcgen simulate
 # --dump-qp). The same QPs are solved by
@@ -31,11 +32,11 @@ need gcc "apt-get install -y gcc"
 need cargo "https://rustup.rs"
 need python3 "apt-get install -y python3 python3-venv"
 
-SCENARIOS="${BENCH_SCENARIOS:-snap-accel takeoff thrust-reverse aircraft-stall}"
+SCENARIOS="${BENCH_SCENARIOS:-aircraft-stall}"
 CLARABEL_SCENARIOS="${BENCH_CLARABEL_SCENARIOS:-aircraft-stall}"
 
 # DAQP and numpy into a venv under target/ (never into the repository)
-VENV="$OUT/venv"
+VENV="${BENCH_VENV:-$ROOT/target/bench/venv}"
 if ! "$VENV/bin/python" -c "import daqp, numpy" 2>/dev/null; then
     echo "installing daqp and numpy into $VENV ..." >&2
     python3 -m venv "$VENV" || die "python3 -m venv failed (apt-get install -y python3-venv)"
