@@ -121,8 +121,16 @@ impl QpRecorder {
         if constrained {
             blocks.push(("clearance_lower: -(CLR_i) - eps <= -CLR_min, i = 1..p".to_string(), t.p));
         }
-        blocks.push(("stroke_lower: -(UACT_i) - eps <= -stroke_min, i = 1..p".to_string(), t.p));
-        blocks.push(("stroke_upper: UACT_i - eps <= stroke_max, i = 1..p".to_string(), t.p));
+        let stages = crate::mpc_qp::command_stages(t.model_kind, t.p, t.m);
+        let listed = stages.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(", ");
+        blocks.push((
+            format!("stroke_lower: -(c_i) - eps <= -stroke_min, command c_i over stage i = {listed}"),
+            stages.len(),
+        ));
+        blocks.push((
+            format!("stroke_upper: c_i - eps <= stroke_max, command c_i over stage i = {listed}"),
+            stages.len(),
+        ));
         if t.rate_limit_mil_s.is_some() {
             blocks.push(("rate: +rate_j <= r, -rate_j <= r, j = 0..m-1 (pairs)".to_string(), 2 * t.m));
         }
