@@ -26,6 +26,15 @@ typedef {{ c.prefix }}_real real;
 #define IDX_XN2 {{ c.idx_xn2 }}
 #define IDX_CLR {{ c.idx_clr }}
 #define IDX_UACT {{ c.idx_uact }}
+#define SAFE_AFTER_SAMPLES {{ c.fault_safe_after_samples }}u
+#define FAULT_CHANNELS {{ c.prefix_upper }}_FAULT_CHANNELS
+#define FAULT_PLA {{ c.prefix_upper }}_FAULT_PLA
+#define FAULT_SETPOINT {{ c.prefix_upper }}_FAULT_SETPOINT
+#define FAULT_RHO_OUTSIDE_GRID {{ c.prefix_upper }}_FAULT_RHO_OUTSIDE_GRID
+#define FAULT_REINITIALISED {{ c.prefix_upper }}_FAULT_REINITIALISED
+
+/* Stale-detection run length per measured channel [samples] (0 = off). */
+static const unsigned int STALE_SAMPLES[NY] = { {{ c.fault_stale_samples }} };
 {% for k in c.constants %}
 /* {{ k.doc }} */
 static const real {{ k.name }} = {{ k.value }};
@@ -52,6 +61,30 @@ static int is_finite(real x)
 static real clamp(real x, real lo, real hi)
 {
     return x < lo ? lo : (x > hi ? hi : x);
+}
+
+/* |a - b| without libm. */
+static real distance(real a, real b)
+{
+    return a > b ? a - b : b - a;
+}
+
+/* One safe-mode sample of the ramp from `command` to SAFE_POSITION_MIL. */
+static real safe_ramp(real command)
+{
+    real step = SAFE_RATE_MIL_S * SAMPLE_TIME_S;
+    if (command > SAFE_POSITION_MIL + step) {
+        return command - step;
+    }
+    if (command < SAFE_POSITION_MIL - step) {
+        return command + step;
+    }
+    return SAFE_POSITION_MIL;
+}
+
+static unsigned int saturating_inc(unsigned int x)
+{
+    return x < 0xffffffffu ? x + 1u : x;
 }
 
 static real lerp(real a, real b, real w)
@@ -138,9 +171,18 @@ void {{ c.prefix }}_init({{ c.prefix }}_state *s)
         }
     }
     s->last_input = (real)0;
-    s->command_mil = (real)0;
+    s->command_mil = SAFE_POSITION_MIL;
     s->last_pla_pct = (real)0;
     s->setpoint_mil = CLEARANCE_SETPOINT_MIL;
+    for (i = 0; i < NY; i++) {
+        s->last_good[i] = (real)0;
+        s->last_raw[i] = (real)0;
+        s->good_age[i] = 0u;
+        s->raw_run[i] = 0u;
+    }
+    s->pla_age = 0u;
+    s->bad_samples = 0u;
+    s->max_iterations = (unsigned int)MAX_ITERATIONS;
     s->active.n = 0;
     for (i = 0; i < NV; i++) {
         s->active.idx[i] = 0;
@@ -172,12 +214,86 @@ void {{ c.prefix }}_set_setpoint({{ c.prefix }}_state *s, real setpoint_mil)
     }
 }
 
+void {{ c.prefix }}_set_max_iterations({{ c.prefix }}_state *s, unsigned int cap)
+{
+    s->max_iterations = cap < 1u ? 1u : (cap > (unsigned int)MAX_ITERATIONS ? (unsigned int)MAX_ITERATIONS : cap);
+}
+
+/* What the input screening of one sample found. */
+typedef struct {
+    unsigned int faults;
+    int measured_ok;
+    int pla_ok;
+    unsigned int bad_samples;     /* consecutive bad samples so far, this one included */
+    unsigned int coasted_samples; /* bad samples that this good sample ends (0 if it is bad) */
+} screening;
+
+/* Screen the inputs of one sample (policy in {{ c.prefix }}.h and the Rust module doc). */
+static screening screen({{ c.prefix }}_state *s, const real y[NY], real pla_pct)
+{
+    screening r;
+    unsigned int coasted;
+    int i;
+    r.faults = 0u;
+    for (i = 0; i < NY; i++) {
+        real v = y[i];
+        int ok;
+        s->raw_run[i] = v == s->last_raw[i] ? saturating_inc(s->raw_run[i]) : 1u;
+        s->last_raw[i] = v;
+        ok = is_finite(v) && v >= PLAUSIBLE_MIN[0][i] && v <= PLAUSIBLE_MAX[0][i];
+        if (ok && s->initialised) {
+            ok = distance(v, s->last_good[i]) <= MAX_STEP[0][i] * ((real)s->good_age[i] + (real)1);
+        }
+        if (ok && STALE_SAMPLES[i] > 0u && s->raw_run[i] >= STALE_SAMPLES[i]) {
+            ok = 0;
+        }
+        if (ok) {
+            s->last_good[i] = v;
+            s->good_age[i] = 0u;
+        } else {
+            s->good_age[i] = saturating_inc(s->good_age[i]);
+            r.faults |= 1u << i;
+        }
+    }
+    r.pla_ok = is_finite(pla_pct) && pla_pct >= PLA_MIN_PCT && pla_pct <= PLA_MAX_PCT;
+    if (r.pla_ok && s->initialised) {
+        r.pla_ok = distance(pla_pct, s->last_pla_pct) <= PLA_MAX_STEP_PCT * ((real)s->pla_age + (real)1);
+    }
+    if (r.pla_ok) {
+        s->pla_age = 0u;
+    } else {
+        s->pla_age = saturating_inc(s->pla_age);
+        r.faults |= FAULT_PLA;
+    }
+    r.measured_ok = (r.faults & FAULT_CHANNELS) == 0u;
+    coasted = s->bad_samples;
+    s->bad_samples = r.measured_ok && r.pla_ok ? 0u : saturating_inc(s->bad_samples);
+    r.bad_samples = s->bad_samples;
+    r.coasted_samples = s->bad_samples == 0u ? coasted : 0u;
+    return r;
+}
+
+/* Time update z_k+1|k = A z_k|k + B_u input + B_v dist + e, and what was applied. */
+static void advance({{ c.prefix }}_state *s, int seg, real w, const real post[NZ], real input, real dist, real command, real pla_pct)
+{
+    int k;
+    mat_vec(TABLE(MODEL_A), seg, w, NZ, NZ, post, s->prior);
+    for (k = 0; k < NZ; k++) {
+        s->prior[k] += entry(TABLE(MODEL_BU), seg, w, k) * input + entry(TABLE(MODEL_BV), seg, w, k) * dist +
+                       entry(TABLE(MODEL_E), seg, w, k);
+        s->posterior[k] = post[k];
+    }
+    s->last_input = input;
+    s->command_mil = command;
+    s->last_pla_pct = pla_pct;
+}
+
 /* Start at rest at the first sample (see the Rust module for the definition). */
 static void initialise({{ c.prefix }}_state *s, const real y[NY], real pla_pct, int seg, real w)
 {
     int k;
     real uact = y[IDX_UACT];
-    s->command_mil = uact;
+    s->command_mil = clamp(uact, STROKE_MIN_MIL, STROKE_MAX_MIL);
     s->last_pla_pct = pla_pct;
     for (k = 0; k < NZ; k++) {
         s->prior[k] = (real)0;
@@ -384,30 +500,45 @@ static void assemble_rows({{ c.prefix }}_state *s)
     {{ c.prefix }}_qp_problem problem;
     {{ c.prefix }}_qp_settings settings;
     {{ c.prefix }}_qp_status qs;
-    real sp = setpoint_mil != 0 ? *setpoint_mil : s->setpoint_mil;
+    screening sc = screen(s, y, pla_pct);
+    real sp = s->setpoint_mil;
     real innovation[NY], correction[NZ], post[NZ], zv[NZV];
-    real dist, w, first, first_move, command, input;
-    int k, seg, iterations = 0, ok = is_finite(pla_pct) && is_finite(sp);
-    for (k = 0; k < NY; k++) {
-        ok = ok && is_finite(y[k]);
+    real rho, dist, w, first, first_move, command, input;
+    int k, seg, iterations = 0, all_ok = sc.measured_ok && sc.pla_ok, safe_mode = sc.bad_samples >= SAFE_AFTER_SAMPLES;
+    out.faults = sc.faults;
+    if (setpoint_mil != 0) {
+        if (is_finite(*setpoint_mil)) {
+            sp = clamp(*setpoint_mil, CLEARANCE_LIMIT_MIL, (real)100);
+        } else {
+            out.faults |= FAULT_SETPOINT;
+        }
     }
-    if (!ok) {
+    out.qp_iterations = 0;
+    out.slack_mil = (real)0;
+    if (!s->initialised && !all_ok) {
         out.command_mil = s->command_mil;
-        out.status = {{ c.prefix_upper }}_BAD_INPUT;
-        out.qp_iterations = 0;
-        out.slack_mil = (real)0;
+        out.status = safe_mode ? {{ c.prefix_upper }}_SAFE_MODE : {{ c.prefix_upper }}_BAD_INPUT;
         return out;
     }
-    if (setpoint_mil != 0) {
-        sp = clamp(sp, CLEARANCE_LIMIT_MIL, (real)100);
-    }
-    seg = locate(y[IDX_XN2], &w);
-    if (!s->initialised) {
+    if (!s->initialised || (all_ok && sc.coasted_samples >= SAFE_AFTER_SAMPLES)) {
+        if (s->initialised) {
+            out.faults |= FAULT_REINITIALISED;
+        }
+        seg = locate(y[IDX_XN2], &w);
         initialise(s, y, pla_pct, seg, w);
+    }
+    /* schedule on the last accepted fan speed, hold a rejected PLA */
+    rho = s->last_good[IDX_XN2];
+    seg = locate(rho, &w);
+    if (!(rho >= GRID_RHO_RPM[0][0] && rho <= GRID_RHO_RPM[0][NG - 1])) {
+        out.faults |= FAULT_RHO_OUTSIDE_GRID;
+    }
+    if (!sc.pla_ok) {
+        pla_pct = s->last_pla_pct;
     }
     /* differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian) */
     dist = RATE_BASED ? (pla_pct - s->last_pla_pct) / SAMPLE_TIME_S : pla_pct;
-    /* measurement update */
+    /* measurement update (skipped, the estimator coasts, if a measurement was rejected) */
     mat_vec(TABLE(MODEL_C), seg, w, NY, NZ, s->prior, innovation);
     for (k = 0; k < NY; k++) {
         real predicted = innovation[k] + entry(TABLE(MODEL_DU), seg, w, k) * s->last_input +
@@ -416,11 +547,20 @@ static void assemble_rows({{ c.prefix }}_state *s)
     }
     mat_vec(TABLE(KALMAN_M), seg, w, NZ, NY, innovation, correction);
     for (k = 0; k < NZ; k++) {
-        post[k] = s->prior[k] + correction[k];
+        post[k] = sc.measured_ok ? s->prior[k] + correction[k] : s->prior[k];
         zv[k] = post[k];
     }
     zv[NZ] = s->last_input;
-    predict(s, seg, w, post, zv, dist, sp, y[IDX_XN2]);
+    if (safe_mode) {
+        /* no QP: ramp to the safe position, the estimator coasts with what is applied */
+        command = clamp(safe_ramp(s->command_mil), STROKE_MIN_MIL, STROKE_MAX_MIL);
+        input = RATE_BASED ? (command - s->command_mil) / SAMPLE_TIME_S : command;
+        advance(s, seg, w, post, input, dist, command, pla_pct);
+        out.command_mil = command;
+        out.status = {{ c.prefix_upper }}_SAFE_MODE;
+        return out;
+    }
+    predict(s, seg, w, post, zv, dist, sp, rho);
     assemble_rows(s);
     problem.nv = NV;
     problem.nc = NC;
@@ -429,13 +569,16 @@ static void assemble_rows({{ c.prefix }}_state *s)
     problem.G = s->rows;
     problem.w = s->bounds;
     {{ c.prefix }}_qp_default_settings(&settings);
-    settings.max_iter = MAX_ITERATIONS;
+    settings.max_iter = (int)s->max_iterations;
     qs = {{ c.prefix }}_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);
     out.status = qs == {{ c.prefix_upper }}_QP_OPTIMAL ? {{ c.prefix_upper }}_OPTIMAL
                : (qs == {{ c.prefix_upper }}_QP_ITERATION_LIMIT ? {{ c.prefix_upper }}_ITERATION_LIMIT : {{ c.prefix_upper }}_QP_FAILED);
     first = s->solution[0];
     if (!is_finite(first)) {
         out.status = {{ c.prefix_upper }}_QP_FAILED;
+    }
+    if ((out.faults & (FAULT_CHANNELS | FAULT_PLA | FAULT_SETPOINT)) != 0u && out.status != {{ c.prefix_upper }}_QP_FAILED) {
+        out.status = {{ c.prefix_upper }}_BAD_INPUT;
     }
     first_move = out.status == {{ c.prefix_upper }}_QP_FAILED ? (real)0 : first;
     out.slack_mil = out.status == {{ c.prefix_upper }}_QP_FAILED ? (real)0 : SLACK_SCALE * s->solution[M];
@@ -448,16 +591,7 @@ static void assemble_rows({{ c.prefix }}_state *s)
         command = clamp(s->command_mil + first_move, STROKE_MIN_MIL, STROKE_MAX_MIL);
         input = command;
     }
-    /* time update */
-    mat_vec(TABLE(MODEL_A), seg, w, NZ, NZ, post, s->prior);
-    for (k = 0; k < NZ; k++) {
-        s->prior[k] += entry(TABLE(MODEL_BU), seg, w, k) * input + entry(TABLE(MODEL_BV), seg, w, k) * dist +
-                       entry(TABLE(MODEL_E), seg, w, k);
-        s->posterior[k] = post[k];
-    }
-    s->last_input = input;
-    s->command_mil = command;
-    s->last_pla_pct = pla_pct;
+    advance(s, seg, w, post, input, dist, command, pla_pct);
     out.command_mil = command;
     out.qp_iterations = iterations;
     return out;

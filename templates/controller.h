@@ -42,12 +42,26 @@ typedef {{ c.c_real }} {{ c.prefix }}_real;
 #define {{ c.prefix_upper }}_NV {{ c.nv }}
 #define {{ c.prefix_upper }}_NC {{ c.nc }}
 
-/* How a step ended. */
+/* Input faults: each measured channel is rejected if not finite, outside its plausible
+ * range, moved by more than its step allowance since it was last accepted, or stale
+ * (bit-identical for its run length); a rejected PLA is held. A rejected measurement:
+ * the estimator coasts and the QP runs on the prediction (BAD_INPUT); after
+ * SAFE_AFTER_SAMPLES consecutive bad samples the command ramps to the safe position
+ * (SAFE_MODE); the first good sample after that re-initialises the estimator. The full
+ * policy is in the Rust module's doc and the README. output.faults bits: */
+#define {{ c.prefix_upper }}_FAULT_CHANNELS ((1u << {{ c.prefix_upper }}_NY) - 1u) /* bit i: measured channel i rejected */
+#define {{ c.prefix_upper }}_FAULT_PLA (1u << 6)              /* PLA rejected and held */
+#define {{ c.prefix_upper }}_FAULT_SETPOINT (1u << 7)         /* set point not finite: default used */
+#define {{ c.prefix_upper }}_FAULT_RHO_OUTSIDE_GRID (1u << 8) /* fan speed outside the grid (informational) */
+#define {{ c.prefix_upper }}_FAULT_REINITIALISED (1u << 9)    /* estimator re-initialised (informational) */
+
+/* How a step ended: the most severe of SAFE_MODE > QP_FAILED > BAD_INPUT > ITERATION_LIMIT > OPTIMAL. */
 typedef enum {
     {{ c.prefix_upper }}_OPTIMAL = 0,          /* the QP was solved to optimality */
     {{ c.prefix_upper }}_ITERATION_LIMIT = 1,  /* QP iteration cap: relaxed optimum of the working set used; stroke still enforced */
     {{ c.prefix_upper }}_QP_FAILED = 2,        /* QP failed: last rate (R-LPV) or command (Jacobian) held */
-    {{ c.prefix_upper }}_BAD_INPUT = 3         /* non-finite measurement, PLA or set point: command held, estimator not updated */
+    {{ c.prefix_upper }}_BAD_INPUT = 3,        /* an input rejected (see faults): estimator coasted / PLA held / default set point */
+    {{ c.prefix_upper }}_SAFE_MODE = 4         /* too many consecutive bad samples: command ramps to the safe position */
 } {{ c.prefix }}_status;
 
 typedef struct {
@@ -55,6 +69,7 @@ typedef struct {
     {{ c.prefix }}_status status;
     int qp_iterations;              /* QP active-set changes */
     {{ c.prefix }}_real slack_mil;    /* constraint slack of the QP solution [mil] */
+    unsigned int faults;            /* what the input screening found (FAULT_* bits, 0 = all accepted) */
 } {{ c.prefix }}_output;
 
 /* All mutable state, owned by the caller. Treat as opaque. */
@@ -79,6 +94,13 @@ typedef struct {
     {{ c.prefix }}_real stage_next[{{ c.prefix_upper }}_NZ];
     {{ c.prefix }}_real moves[{{ c.prefix_upper }}_M][{{ c.prefix_upper }}_NZ];
     {{ c.prefix }}_real moves_next[{{ c.prefix_upper }}_M][{{ c.prefix_upper }}_NZ];
+    {{ c.prefix }}_real last_good[{{ c.prefix_upper }}_NY]; /* input screening: last accepted value per channel */
+    {{ c.prefix }}_real last_raw[{{ c.prefix_upper }}_NY];  /* last raw value per channel */
+    unsigned int good_age[{{ c.prefix_upper }}_NY];       /* samples since the channel was last accepted */
+    unsigned int raw_run[{{ c.prefix_upper }}_NY];        /* consecutive bit-identical raw values */
+    unsigned int pla_age;                               /* samples since PLA was last accepted */
+    unsigned int bad_samples;                           /* consecutive samples with a rejected measurement or PLA */
+    unsigned int max_iterations;                        /* QP iteration cap in use */
 } {{ c.prefix }}_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */
@@ -86,6 +108,9 @@ void {{ c.prefix }}_init({{ c.prefix }}_state *s);
 
 /* Change the default clearance set point [mil] (clamped to [limit, 100]; non-finite ignored). */
 void {{ c.prefix }}_set_setpoint({{ c.prefix }}_state *s, {{ c.prefix }}_real setpoint_mil);
+
+/* Lower the QP iteration cap at run time (clamped to [1, the generated cap]). */
+void {{ c.prefix }}_set_max_iterations({{ c.prefix }}_state *s, unsigned int cap);
 
 /* One sample. setpoint_mil may be NULL (use the default) or point to this step's set point [mil]. */
 {{ c.prefix }}_output {{ c.prefix }}_step({{ c.prefix }}_state *s, const {{ c.prefix }}_real y[{{ c.prefix_upper }}_NY],

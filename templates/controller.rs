@@ -20,6 +20,29 @@
 //! stroke. No heap, no recursion, no `unsafe`, no dependencies, no panicking
 //! path: `#![no_std]`-compatible.
 //!
+//! # Input faults
+//!
+//! Every input is screened first. A measured channel is rejected if it is not
+//! finite, outside `[PLAUSIBLE_MIN, PLAUSIBLE_MAX]`, moved from its last
+//! accepted value by more than `MAX_STEP · (1 + samples since then)`, or has
+//! been bit-identical for `STALE_SAMPLES` samples (0 = off). PLA is screened
+//! against `[PLA_MIN_PCT, PLA_MAX_PCT]` and `PLA_MAX_STEP_PCT` and, if
+//! rejected, held at its last accepted value (derivative 0). A non-finite set
+//! point is replaced by the default. Then:
+//! - a rejected measurement: no measurement update, the estimator coasts on
+//!   its prediction with the applied input, the tables are scheduled on the
+//!   last accepted fan speed, the QP runs on the predicted state
+//!   (`Status::BadInput`);
+//! - `SAFE_AFTER_SAMPLES` consecutive samples with a rejected measurement or
+//!   PLA: the QP is not run and the command ramps at `SAFE_RATE_MIL_S` to
+//!   `SAFE_POSITION_MIL` (`Status::SafeMode`);
+//! - the first fully accepted sample after that re-initialises the estimator
+//!   from the measurements; before the first accepted sample the command is
+//!   `SAFE_POSITION_MIL`.
+//!
+//! The command is always finite and inside the stroke; `Output::faults`
+//! says which inputs were rejected (`FAULT_*` bits).
+//!
 //! Estimator states, in order: {% for s in c.state_names %}{{ s }}{% if !loop.last %}, {% endif %}{% endfor %}.
 #![allow(dead_code)]
 #![allow(clippy::excessive_precision, clippy::unreadable_literal, clippy::approx_constant)]
@@ -61,6 +84,20 @@ pub const HAS_RATE_LIMIT: bool = {{ c.has_rate_limit }};
 const IDX_XN2: usize = {{ c.idx_xn2 }};
 const IDX_CLR: usize = {{ c.idx_clr }};
 const IDX_UACT: usize = {{ c.idx_uact }};
+/// Stale-detection run length per measured channel [samples] (0 = off).
+pub const STALE_SAMPLES: [u32; NY] = [{{ c.fault_stale_samples }}];
+/// Consecutive samples with a rejected measurement or PLA before safe mode.
+pub const SAFE_AFTER_SAMPLES: u32 = {{ c.fault_safe_after_samples }};
+/// `Output::faults` bit of measured channel i is `1 << i`; these are the others.
+pub const FAULT_CHANNELS: u32 = (1 << NY) - 1;
+/// PLA rejected and held.
+pub const FAULT_PLA: u32 = 1 << 6;
+/// Set point not finite: the default was used.
+pub const FAULT_SETPOINT: u32 = 1 << 7;
+/// Fan speed outside the grid: the tables are clamped at its end (informational).
+pub const FAULT_RHO_OUTSIDE_GRID: u32 = 1 << 8;
+/// The estimator was re-initialised from the measurements (informational).
+pub const FAULT_REINITIALISED: u32 = 1 << 9;
 {% for k in c.constants %}
 /// {{ k.doc }}
 pub const {{ k.name }}: Real = {{ k.value }};
@@ -74,7 +111,8 @@ pub static {{ t.name }}: [[Real; {{ t.inner }}]; {{ t.outer }}] = [
 ];
 {%- endfor %}
 
-/// How a step ended.
+/// How a step ended: the most severe of SafeMode > QpFailed > BadInput >
+/// IterationLimit > Optimal (numeric values as in C).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Status {
     /// The QP was solved to optimality.
@@ -85,9 +123,12 @@ pub enum Status {
     IterationLimit,
     /// The QP failed: the last rate (R-LPV) or command (Jacobian) is held.
     QpFailed,
-    /// A measurement, the PLA or the set point was not finite: the command
-    /// is held and the estimator is not updated.
+    /// An input was rejected (see `Output::faults`): the estimator coasted
+    /// (measurement) or PLA was held or the default set point used; the QP
+    /// ran on what was left.
     BadInput,
+    /// Too many consecutive bad samples: the command ramps to the safe position.
+    SafeMode,
 }
 
 /// What a step returns.
@@ -100,6 +141,8 @@ pub struct Output {
     pub qp_iterations: u32,
     /// Constraint slack of the QP solution [mil].
     pub slack_mil: Real,
+    /// What the input screening found (`FAULT_*` bits, 0 = all accepted).
+    pub faults: u32,
 }
 
 /// The QP of a step: minimise ½ xᵀHx + fᵀx subject to G x ≤ w, x = [moves; slack].
@@ -145,6 +188,28 @@ pub struct Controller {
     stage_next: [Real; NZ],
     moves: [[Real; NZ]; M],
     moves_next: [[Real; NZ]; M],
+    /// Input screening: last accepted value and samples since, per channel.
+    last_good: [Real; NY],
+    good_age: [u32; NY],
+    /// Last raw value and how many consecutive samples it was bit-identical.
+    last_raw: [Real; NY],
+    raw_run: [u32; NY],
+    pla_age: u32,
+    /// Consecutive samples with a rejected measurement or PLA.
+    bad_samples: u32,
+    max_iterations: u32,
+}
+
+/// What the input screening of one sample found.
+#[derive(Clone, Copy, Debug)]
+struct Screening {
+    faults: u32,
+    measured_ok: bool,
+    pla_ok: bool,
+    /// Consecutive bad samples so far, this one included.
+    bad_samples: u32,
+    /// Bad samples that this good sample ends (0 if it is bad).
+    coasted_samples: u32,
 }
 
 impl Default for Controller {
@@ -183,6 +248,23 @@ fn get(a: &[Real], k: usize) -> Real {
 fn set(a: &mut [Real], k: usize, v: Real) {
     if let Some(x) = a.get_mut(k) {
         *x = v;
+    }
+}
+
+/// |a − b| without libm.
+fn distance(a: Real, b: Real) -> Real {
+    if a > b { a - b } else { b - a }
+}
+
+/// One safe-mode sample of the ramp from `command` to `SAFE_POSITION_MIL`.
+fn safe_ramp(command: Real) -> Real {
+    let step = SAFE_RATE_MIL_S * SAMPLE_TIME_S;
+    if command > SAFE_POSITION_MIL + step {
+        command - step
+    } else if command < SAFE_POSITION_MIL - step {
+        command + step
+    } else {
+        SAFE_POSITION_MIL
     }
 }
 
@@ -244,7 +326,7 @@ impl Controller {
             prior: [0.0; NZ],
             posterior: [0.0; NZ],
             last_input: 0.0,
-            command_mil: 0.0,
+            command_mil: SAFE_POSITION_MIL,
             last_pla_pct: 0.0,
             setpoint_mil: CLEARANCE_SETPOINT_MIL,
             active: qp::QpActiveSet::new(),
@@ -260,7 +342,19 @@ impl Controller {
             stage_next: [0.0; NZ],
             moves: [[0.0; NZ]; M],
             moves_next: [[0.0; NZ]; M],
+            last_good: [0.0; NY],
+            good_age: [0; NY],
+            last_raw: [0.0; NY],
+            raw_run: [0; NY],
+            pla_age: 0,
+            bad_samples: 0,
+            max_iterations: MAX_ITERATIONS,
         }
+    }
+
+    /// Lower the QP iteration cap at run time (clamped to [1, MAX_ITERATIONS]).
+    pub fn set_max_iterations(&mut self, cap: u32) {
+        self.max_iterations = if cap < 1 { 1 } else if cap > MAX_ITERATIONS { MAX_ITERATIONS } else { cap };
     }
 
     /// Change the default clearance set point [mil] (clamped to [limit, 100]).
@@ -288,15 +382,36 @@ impl Controller {
     /// One sample: measured outputs `y` (order and units in the module doc),
     /// PLA [%] and optionally a clearance set point [mil] for this step.
     pub fn step(&mut self, y: &[Real; NY], pla_pct: Real, setpoint_mil: Option<Real>) -> Output {
-        let sp = setpoint_mil.map_or(self.setpoint_mil, |s| clamp(s, CLEARANCE_LIMIT_MIL, 100.0));
-        if !(y.iter().all(|v| v.is_finite()) && pla_pct.is_finite() && sp.is_finite()) {
-            return Output { command_mil: self.command_mil, status: Status::BadInput, qp_iterations: 0, slack_mil: 0.0 };
+        let screen = self.screen(y, pla_pct);
+        let mut faults = screen.faults;
+        let sp = match setpoint_mil {
+            None => self.setpoint_mil,
+            Some(v) if v.is_finite() => clamp(v, CLEARANCE_LIMIT_MIL, 100.0),
+            Some(_) => {
+                faults |= FAULT_SETPOINT;
+                self.setpoint_mil
+            }
+        };
+        let all_ok = screen.measured_ok && screen.pla_ok;
+        let safe_mode = screen.bad_samples >= SAFE_AFTER_SAMPLES;
+        if !self.initialised && !all_ok {
+            let status = if safe_mode { Status::SafeMode } else { Status::BadInput };
+            return Output { command_mil: self.command_mil, status, qp_iterations: 0, slack_mil: 0.0, faults };
         }
-        let rho = y[IDX_XN2];
-        let (seg, w) = locate(rho);
-        if !self.initialised {
+        if !self.initialised || (all_ok && screen.coasted_samples >= SAFE_AFTER_SAMPLES) {
+            if self.initialised {
+                faults |= FAULT_REINITIALISED;
+            }
+            let (seg, w) = locate(y[IDX_XN2]);
             self.initialise(y, pla_pct, seg, w);
         }
+        // schedule on the last accepted fan speed, hold a rejected PLA
+        let rho = self.last_good[IDX_XN2];
+        let (seg, w) = locate(rho);
+        if !(rho >= GRID_RHO_RPM[0][0] && rho <= GRID_RHO_RPM[0][NG - 1]) {
+            faults |= FAULT_RHO_OUTSIDE_GRID;
+        }
+        let pla_pct = if screen.pla_ok { pla_pct } else { self.last_pla_pct };
         // differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian)
         let s = if RATE_BASED { (pla_pct - self.last_pla_pct) / SAMPLE_TIME_S } else { pla_pct };
         // measurement update z_k|k = z_k|k-1 + M (y − C z − D_u u_prev − D_v s − f)
@@ -312,8 +427,17 @@ impl Controller {
         let mut correction = [0.0; NZ];
         mat_vec(&KALMAN_M, seg, w, NY, &innovation, &mut correction);
         let mut post = self.prior;
-        for (z, c) in post.iter_mut().zip(correction.iter()) {
-            *z += *c;
+        if screen.measured_ok {
+            for (z, c) in post.iter_mut().zip(correction.iter()) {
+                *z += *c;
+            }
+        }
+        if safe_mode {
+            // no QP: ramp to the safe position, the estimator coasts with what is applied
+            let command = clamp(safe_ramp(self.command_mil), STROKE_MIN_MIL, STROKE_MAX_MIL);
+            let input = if RATE_BASED { (command - self.command_mil) / SAMPLE_TIME_S } else { command };
+            self.advance(seg, w, &post, input, s, command, pla_pct);
+            return Output { command_mil: command, status: Status::SafeMode, qp_iterations: 0, slack_mil: 0.0, faults };
         }
         let mut zv = [0.0; NZV];
         for (a, b) in zv.iter_mut().zip(post.iter()) {
@@ -324,7 +448,7 @@ impl Controller {
         self.assemble_rows();
         let problem = qp::QpProblem { nv: NV, nc: NC, h: &self.hessian, f: &self.gradient, g: &self.rows, w: &self.bounds };
         let mut settings = qp::QpSettings::new();
-        settings.max_iter = MAX_ITERATIONS;
+        settings.max_iter = self.max_iterations;
         let outcome = qp::qp_solve(&problem, &settings, &mut self.workspace, &mut self.active, &mut self.solution);
         let mut status = match outcome.status {
             qp::QpStatus::Optimal => Status::Optimal,
@@ -334,6 +458,9 @@ impl Controller {
         let first = self.solution[0];
         if !first.is_finite() {
             status = Status::QpFailed;
+        }
+        if faults & (FAULT_CHANNELS | FAULT_PLA | FAULT_SETPOINT) != 0 && status != Status::QpFailed {
+            status = Status::BadInput;
         }
         let first_move = if status == Status::QpFailed { 0.0 } else { first };
         let slack_mil = if status == Status::QpFailed { 0.0 } else { SLACK_SCALE * self.solution[M] };
@@ -347,16 +474,65 @@ impl Controller {
             let command = clamp(self.command_mil + first_move, STROKE_MIN_MIL, STROKE_MAX_MIL);
             (command, command)
         };
-        // time update z_k+1|k = A z_k|k + B_u input + B_v s + e
-        mat_vec(&MODEL_A, seg, w, NZ, &post, &mut self.prior);
+        self.advance(seg, w, &post, input, s, command, pla_pct);
+        Output { command_mil: command, status, qp_iterations: outcome.iterations, slack_mil, faults }
+    }
+
+    /// Time update z_k+1|k = A z_k|k + B_u input + B_v s + e, and what was applied.
+    #[allow(clippy::too_many_arguments)]
+    fn advance(&mut self, seg: usize, w: Real, post: &[Real; NZ], input: Real, s: Real, command: Real, pla_pct: Real) {
+        mat_vec(&MODEL_A, seg, w, NZ, post, &mut self.prior);
         for (k, z) in self.prior.iter_mut().enumerate() {
             *z += entry(&MODEL_BU, seg, w, k) * input + entry(&MODEL_BV, seg, w, k) * s + entry(&MODEL_E, seg, w, k);
         }
-        self.posterior = post;
+        self.posterior = *post;
         self.last_input = input;
         self.command_mil = command;
         self.last_pla_pct = pla_pct;
-        Output { command_mil: command, status, qp_iterations: outcome.iterations, slack_mil }
+    }
+
+    /// Screen the inputs of one sample (policy in the module doc).
+    fn screen(&mut self, y: &[Real; NY], pla_pct: Real) -> Screening {
+        let mut faults = 0;
+        for (i, &v) in y.iter().enumerate() {
+            let (Some(raw), Some(run), Some(good), Some(age)) =
+                (self.last_raw.get_mut(i), self.raw_run.get_mut(i), self.last_good.get_mut(i), self.good_age.get_mut(i))
+            else {
+                continue;
+            };
+            *run = if v == *raw { run.saturating_add(1) } else { 1 };
+            *raw = v;
+            let mut ok = v.is_finite() && v >= get(&PLAUSIBLE_MIN[0], i) && v <= get(&PLAUSIBLE_MAX[0], i);
+            if ok && self.initialised {
+                ok = distance(v, *good) <= get(&MAX_STEP[0], i) * (*age as Real + 1.0);
+            }
+            let stale = STALE_SAMPLES.get(i).copied().unwrap_or(0);
+            if ok && stale > 0 && *run >= stale {
+                ok = false;
+            }
+            if ok {
+                *good = v;
+                *age = 0;
+            } else {
+                *age = age.saturating_add(1);
+                faults |= 1 << i;
+            }
+        }
+        let mut pla_ok = pla_pct.is_finite() && pla_pct >= PLA_MIN_PCT && pla_pct <= PLA_MAX_PCT;
+        if pla_ok && self.initialised {
+            pla_ok = distance(pla_pct, self.last_pla_pct) <= PLA_MAX_STEP_PCT * (self.pla_age as Real + 1.0);
+        }
+        if pla_ok {
+            self.pla_age = 0;
+        } else {
+            self.pla_age = self.pla_age.saturating_add(1);
+            faults |= FAULT_PLA;
+        }
+        let measured_ok = faults & FAULT_CHANNELS == 0;
+        let coasted = self.bad_samples;
+        self.bad_samples = if measured_ok && pla_ok { 0 } else { self.bad_samples.saturating_add(1) };
+        let coasted_samples = if self.bad_samples == 0 { coasted } else { 0 };
+        Screening { faults, measured_ok, pla_ok, bad_samples: self.bad_samples, coasted_samples }
     }
 
     /// Start at rest at the first sample: R-LPV ξ = [0; y]; Jacobian
@@ -364,7 +540,7 @@ impl Controller {
     /// taking up the rest of y.
     fn initialise(&mut self, y: &[Real; NY], pla_pct: Real, seg: usize, w: Real) {
         let uact = y[IDX_UACT];
-        self.command_mil = uact;
+        self.command_mil = clamp(uact, STROKE_MIN_MIL, STROKE_MAX_MIL);
         self.last_pla_pct = pla_pct;
         self.prior = [0.0; NZ];
         self.active = qp::QpActiveSet::new();

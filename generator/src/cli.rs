@@ -54,6 +54,10 @@ enum Command {
         /// Add sensor noise with the config's `estimator.measurement_std`.
         #[arg(long)]
         sensor_noise: bool,
+        /// A sensor fault `<channel>:<nan|inf|-inf|stale|value>@<start_s>+<duration_s>`
+        /// (channels xn2, wf, t5, clr, xact, uact, pla), e.g. `clr:nan@2.0+0.5`; up to 4.
+        #[arg(long)]
+        sensor_fault: Vec<String>,
         /// Seed of every noise source.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -127,6 +131,7 @@ fn simulate(
     unconstrained: bool,
     pla_fault: Option<&str>,
     sensor_noise: bool,
+    sensor_fault: &[String],
     seed: u64,
     out: &Path,
 ) -> Result<(), Failure> {
@@ -141,7 +146,15 @@ fn simulate(
         Some(f) => sim::parse_pla_fault(f).map_err(|e| bad_input(format!("error: {e}")))?,
         None => (1.0, 0.0),
     };
+    if sensor_fault.len() > sim::MAX_SENSOR_FAULTS {
+        return Err(bad_input(format!("error: at most {} --sensor-fault options", sim::MAX_SENSOR_FAULTS)));
+    }
+    let mut sensor_faults = [None; sim::MAX_SENSOR_FAULTS];
+    for (slot, text) in sensor_faults.iter_mut().zip(sensor_fault) {
+        *slot = Some(sim::parse_sensor_fault(text).map_err(|e| bad_input(format!("error: {e}")))?);
+    }
     let faults = sim::Faults {
+        sensor_faults,
         pla_gain,
         pla_noise_std_pct,
         sensor_noise_std: sensor_noise.then(|| {
@@ -372,19 +385,29 @@ where
         }
     };
     let result = match &cli.command {
-        Command::Simulate { config, scenario, controller, uact, unconstrained, pla_fault, sensor_noise, seed, out } => {
-            simulate(
-                config,
-                scenario,
-                *controller,
-                *uact,
-                *unconstrained,
-                pla_fault.as_deref(),
-                *sensor_noise,
-                *seed,
-                out,
-            )
-        }
+        Command::Simulate {
+            config,
+            scenario,
+            controller,
+            uact,
+            unconstrained,
+            pla_fault,
+            sensor_noise,
+            sensor_fault,
+            seed,
+            out,
+        } => simulate(
+            config,
+            scenario,
+            *controller,
+            *uact,
+            *unconstrained,
+            pla_fault.as_deref(),
+            *sensor_noise,
+            sensor_fault,
+            *seed,
+            out,
+        ),
         Command::Models { config, out } => models(config, out),
         Command::Report { configs, out, threads } => report_cmd(configs, out, *threads),
         Command::Build { config, out, check } => build(config.as_deref(), out.as_deref(), *check),

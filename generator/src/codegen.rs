@@ -61,6 +61,10 @@ pub struct Context {
     pub idx_clr: usize,
     pub idx_uact: usize,
     pub max_iterations: usize,
+    /// Input-fault policy counts: stale run lengths (NY, comma-separated) and
+    /// the bad samples before safe mode.
+    pub fault_stale_samples: String,
+    pub fault_safe_after_samples: u32,
     pub constants: Vec<Constant>,
     pub tables: Vec<Table>,
     pub state_names: Vec<String>,
@@ -309,6 +313,21 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         "Scale of the slack variable: slack [mil] = SLACK_SCALE * x_slack, 1/sqrt(2 SLACK_QUADRATIC).",
         lit(1.0 / (2.0 * t.slack_quadratic).sqrt()),
     );
+    // the input-fault policy (fault_policy.rs)
+    let fp = &t.faults;
+    k("PLA_MIN_PCT", "Plausible PLA, lower end [%].", lit(fp.pla_min_pct));
+    k("PLA_MAX_PCT", "Plausible PLA, upper end [%].", lit(fp.pla_max_pct));
+    k("PLA_MAX_STEP_PCT", "Largest accepted PLA change per elapsed sample [%].", lit(fp.pla_max_step_pct));
+    k("SAFE_POSITION_MIL", "Safe-mode command [mil].", lit(fp.safe_position_mil));
+    k("SAFE_RATE_MIL_S", "Rate of the ramp to the safe position [mil/s].", lit(fp.safe_rate_mil_s));
+    let per_channel = "per measured channel (NY, output order)";
+    b.table("PLAUSIBLE_MIN", &format!("Plausible lower bound {per_channel}."), vec![fp.plausible_min.to_vec()]);
+    b.table("PLAUSIBLE_MAX", &format!("Plausible upper bound {per_channel}."), vec![fp.plausible_max.to_vec()]);
+    b.table(
+        "MAX_STEP",
+        &format!("Largest accepted change per elapsed sample {per_channel}."),
+        vec![fp.max_step.to_vec()],
+    );
     Context {
         version: env!("CARGO_PKG_VERSION").into(),
         config_hash: config_hash(config),
@@ -344,6 +363,8 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         idx_clr: CLR,
         idx_uact: UACT,
         max_iterations: config.codegen.max_iterations,
+        fault_stale_samples: fp.stale_samples.map(|x| x.to_string()).join(", "),
+        fault_safe_after_samples: fp.safe_after_samples,
         constants,
         tables: b.tables,
         state_names: t.estimator_state_names.clone(),
@@ -408,6 +429,11 @@ pub fn c_state_bytes(c: &Context, real: usize) -> usize {
         (real, nz),
         (real, m * nz),
         (real, m * nz),
+        (real, c.ny),
+        (real, c.ny),
+        (4, c.ny),
+        (4, c.ny),
+        (4, 3),
     ];
     for (size, count) in fields {
         offset = offset.div_ceil(size) * size + size * count;

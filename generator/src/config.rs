@@ -262,6 +262,86 @@ impl Default for EstimatorConfig {
     }
 }
 
+/// `[faults]`: how the emitted controller screens its inputs and what it
+/// does when they are bad (the policy is documented in the generated module
+/// and the README; `fault_policy.rs` is its specification).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultsConfig {
+    /// Plausible lower bound per measured channel, in its unit. Absent: the
+    /// trim envelope over the grid, widened by the actuator's authority
+    /// (CLR, XACT, UACT) and by `envelope_margin_frac` of its span.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plausible_min: Option<PerOutput>,
+    /// Plausible upper bound per measured channel (absent: derived as above).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plausible_max: Option<PerOutput>,
+    /// Widening of the derived plausible ranges, as a fraction of their span on each side.
+    pub envelope_margin_frac: f64,
+    /// Largest accepted change of a channel from its last accepted value per
+    /// elapsed sample, as a fraction of its plausible range (0 < x ≤ 1).
+    pub max_step_frac: f64,
+    /// Stale detection: a channel whose value is bit-identical for this many
+    /// consecutive samples is rejected (0 = off). Only for channels whose
+    /// noise guarantees change; XACT and UACT sit exactly at a hard stop or
+    /// an unchanged command, so leave them 0.
+    pub stale_samples: StaleSamples,
+    /// Plausible PLA range [%].
+    pub pla_min_pct: f64,
+    pub pla_max_pct: f64,
+    /// Largest accepted PLA change per elapsed sample [%].
+    pub pla_max_step_pct: f64,
+    /// Consecutive samples with a rejected input after which the command
+    /// ramps to `safe_position_mil` (status `SafeMode`); the estimator is
+    /// re-initialised from the measurements when they return.
+    pub safe_after_samples: u32,
+    /// The safe command [mil] (absent: the stroke end that opens the
+    /// clearance, `stroke_min_mil`, since CLR = unactuated clearance − XACT).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub safe_position_mil: Option<f64>,
+    /// Rate at which the command approaches the safe position [mil/s].
+    pub safe_rate_mil_s: f64,
+}
+
+/// Stale-detection run lengths per measured channel [samples] (0 = off).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct StaleSamples {
+    pub xn2_rpm: u32,
+    pub wf_kg_s: u32,
+    pub t5_k: u32,
+    pub clr_mil: u32,
+    pub xact_mil: u32,
+    pub uact_mil: u32,
+}
+
+impl StaleSamples {
+    /// Values in output order.
+    pub fn to_array(&self) -> [u32; 6] {
+        [self.xn2_rpm, self.wf_kg_s, self.t5_k, self.clr_mil, self.xact_mil, self.uact_mil]
+    }
+}
+
+impl Default for FaultsConfig {
+    fn default() -> Self {
+        FaultsConfig {
+            plausible_min: None,
+            plausible_max: None,
+            envelope_margin_frac: 0.5,
+            max_step_frac: 0.25,
+            stale_samples: StaleSamples::default(),
+            // wide enough for the paper's PLA-noise study (σ ≈ 24.5 %, Table 3): only
+            // readings no lever can give are rejected
+            pla_min_pct: -100.0,
+            pla_max_pct: 200.0,
+            pla_max_step_pct: 150.0,
+            safe_after_samples: 50,
+            safe_position_mil: None,
+            safe_rate_mil_s: 50.0,
+        }
+    }
+}
+
 /// Emitted languages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -320,6 +400,7 @@ pub struct Config {
     pub constraints: ConstraintsConfig,
     pub estimator: EstimatorConfig,
     pub codegen: CodegenConfig,
+    pub faults: FaultsConfig,
 }
 
 /// A config problem, located in its file.
@@ -579,6 +660,7 @@ impl Config {
         c.require(est.state_std_frac.is_finite() && est.state_std_frac >= 0.0, "estimator.state_std_frac", || {
             format!("state_std_frac = {} must be ≥ 0", est.state_std_frac)
         });
+        self.check_faults(c);
         let g = &self.codegen;
         c.require(!g.languages.is_empty(), "codegen.languages", || {
             "languages must name at least one of \"rust\", \"c\"".into()
@@ -593,6 +675,62 @@ impl Config {
             format!("max_iterations = {} must be in [1, 10000]", g.max_iterations)
         });
         c.require(!g.out_dir.as_os_str().is_empty(), "codegen.out_dir", || "out_dir must not be empty".into());
+    }
+
+    fn check_faults(&self, c: &mut Checker) {
+        let f = &self.faults;
+        if let (Some(lo), Some(hi)) = (&f.plausible_min, &f.plausible_max) {
+            for ((name, a), b) in PerOutput::NAMES.iter().zip(lo.to_array()).zip(hi.to_array()) {
+                c.require(a.is_finite() && b.is_finite() && a < b, &format!("faults.plausible_max.{name}"), || {
+                    format!("plausible_max.{name} = {b} must be finite and exceed plausible_min.{name} = {a}")
+                });
+            }
+        } else {
+            c.require(f.plausible_min.is_none() && f.plausible_max.is_none(), "faults.plausible_min", || {
+                "give both plausible_min and plausible_max, or neither (derived from the trim envelope)".into()
+            });
+        }
+        c.require(
+            f.envelope_margin_frac.is_finite() && (0.0..=10.0).contains(&f.envelope_margin_frac),
+            "faults.envelope_margin_frac",
+            || format!("envelope_margin_frac = {} must be in [0, 10]", f.envelope_margin_frac),
+        );
+        c.require(positive(f.max_step_frac) && f.max_step_frac <= 1.0, "faults.max_step_frac", || {
+            format!("max_step_frac = {} must be in (0, 1] of the plausible range per sample", f.max_step_frac)
+        });
+        for (name, k) in PerOutput::NAMES.iter().zip(f.stale_samples.to_array()) {
+            c.require(k == 0 || (2..=1_000_000).contains(&k), &format!("faults.stale_samples.{name}"), || {
+                format!("stale_samples.{name} = {k} must be 0 (off) or in [2, 1000000] samples")
+            });
+        }
+        c.require(f.pla_min_pct.is_finite() && f.pla_min_pct <= 0.0, "faults.pla_min_pct", || {
+            format!("pla_min_pct = {} must be finite and ≤ 0 % (ground idle must be plausible)", f.pla_min_pct)
+        });
+        c.require(f.pla_max_pct.is_finite() && f.pla_max_pct >= 100.0, "faults.pla_max_pct", || {
+            format!("pla_max_pct = {} must be finite and ≥ 100 % (max power must be plausible)", f.pla_max_pct)
+        });
+        c.require(positive(f.pla_max_step_pct), "faults.pla_max_step_pct", || {
+            format!("pla_max_step_pct = {} must be > 0 % per sample", f.pla_max_step_pct)
+        });
+        c.require((1..=1_000_000).contains(&f.safe_after_samples), "faults.safe_after_samples", || {
+            format!("safe_after_samples = {} must be in [1, 1000000] samples", f.safe_after_samples)
+        });
+        if let Some(x) = f.safe_position_mil {
+            let k = &self.constraints;
+            c.require(
+                x.is_finite() && x >= k.stroke_min_mil && x <= k.stroke_max_mil,
+                "faults.safe_position_mil",
+                || {
+                    format!(
+                        "safe_position_mil = {x} must be inside the stroke [{}, {}] mil",
+                        k.stroke_min_mil, k.stroke_max_mil
+                    )
+                },
+            );
+        }
+        c.require(positive(f.safe_rate_mil_s), "faults.safe_rate_mil_s", || {
+            format!("safe_rate_mil_s = {} must be > 0 mil/s", f.safe_rate_mil_s)
+        });
     }
 
     /// The truth engine this design is for.
@@ -690,6 +828,29 @@ mod tests {
         for f in ["model.grid_points", "model.pla_max_pct", "timing.sample_time_s"] {
             assert!(fields.iter().any(|x| x == f), "{f} missing from {fields:?}");
         }
+    }
+
+    #[test]
+    fn fault_policy_errors_name_their_field_and_location() {
+        let e = errors("[faults]\nsafe_after_samples = 0\nsafe_position_mil = 150.0\n");
+        assert_eq!(e.len(), 2, "{e:?}");
+        assert_eq!(
+            e[0].to_string(),
+            "c.toml:2:22: [faults.safe_after_samples] safe_after_samples = 0 must be in [1, 1000000] samples"
+        );
+        assert_eq!(e[1].location, Some((3, 21)));
+        let e = errors("[faults.stale_samples]\nclr_mil = 1\n");
+        assert_eq!(e[0].field.as_deref(), Some("faults.stale_samples.clr_mil"));
+        assert_eq!(e[0].location, Some((2, 11)));
+        let text = "[faults.plausible_min]\nxn2_rpm = 0.0\nwf_kg_s = 0.0\nt5_k = 0.0\nclr_mil = 0.0\nxact_mil = 0.0\nuact_mil = 0.0\n";
+        assert_eq!(errors(text)[0].field.as_deref(), Some("faults.plausible_min"));
+        let both = format!(
+            "{text}[faults.plausible_max]\nxn2_rpm = 5000.0\nwf_kg_s = 5.0\nt5_k = 2000.0\nclr_mil = 0.0\nxact_mil = 120.0\nuact_mil = 120.0\n"
+        );
+        let e = errors(&both);
+        assert_eq!(e.len(), 1);
+        assert_eq!(e[0].field.as_deref(), Some("faults.plausible_max.clr_mil"));
+        assert!(Config::parse("[faults]\nsafe_position_mil = 0.0\n", Path::new("c.toml")).is_ok());
     }
 
     #[test]

@@ -93,6 +93,19 @@ impl Estimator {
         Update { posterior, model, disturbance_input, outputs }
     }
 
+    /// No measurement update (a measurement was rejected): the estimate is
+    /// the prediction, the model is taken at the fan speed `rho_rpm`.
+    pub fn coast(&self, tables: &ControllerTables, rho_rpm: f64, pla_pct: f64) -> Update {
+        let model = tables.model_at(rho_rpm);
+        let disturbance_input = match self.kind {
+            ModelKind::Rlpv => (pla_pct - self.last_pla_pct) / self.sample_time_s,
+            ModelKind::Jacobian => pla_pct,
+        };
+        let posterior = self.prior.clone();
+        let outputs = model.output(&posterior, self.last_input, disturbance_input);
+        Update { posterior, model, disturbance_input, outputs }
+    }
+
     /// Time update with the model input applied over the next sample.
     pub fn advance(&mut self, update: &Update, input: f64, pla_pct: f64) {
         self.prior = update.model.advance(&update.posterior, input, update.disturbance_input);

@@ -12,6 +12,7 @@ pub mod config;
 pub mod discretize;
 pub mod engine;
 pub mod estimator;
+pub mod fault_policy;
 pub mod interp;
 pub mod kalman;
 pub mod linearize;

@@ -8,6 +8,7 @@
 use crate::config::{ModelKind, PredictionMode};
 use crate::engine::EngineOutputs;
 use crate::estimator::Estimator;
+use crate::fault_policy::{FAULT_CHANNEL_BITS, FAULT_PLA, FAULT_REINITIALISED, FAULT_RHO_OUTSIDE_GRID, InputMonitor};
 use crate::lpv;
 use crate::mpc_qp::{self, QpData, QpInputs};
 use crate::predict;
@@ -27,8 +28,10 @@ pub enum StepStatus {
     ReducedAccuracy,
     /// Clarabel failed; the previous rate (R-LPV) or command (Jacobian) is held.
     SolverFailed,
-    /// A measurement was not finite; the command is held and the estimator coasts.
+    /// An input was rejected (`fault_policy`): the estimator coasted or PLA was held.
     BadMeasurement,
+    /// Too many consecutive bad samples: the command ramps to the safe position.
+    SafeMode,
 }
 
 /// Everything about one step, for validation and dumps.
@@ -64,8 +67,12 @@ pub struct ReferenceController {
     /// Rate applied over the last sample u'_{k−1} [mil/s] (R-LPV).
     rate_mil_s: f64,
     setpoint_mil: f64,
-    /// The last step's data.
+    monitor: InputMonitor,
+    /// The last step's data (`None` when no QP ran).
     pub last: Option<StepData>,
+    /// The last step's status and fault bits (`fault_policy`).
+    pub last_status: StepStatus,
+    pub last_faults: u32,
 }
 
 /// Interpolate the frozen tables at a fan speed.
@@ -199,22 +206,27 @@ impl ReferenceController {
     /// unconstrained (LQG-like) variant. It initialises at the first sample.
     pub fn new(tables: ControllerTables, clearance_constraint: bool) -> ReferenceController {
         let setpoint_mil = tables.clearance_setpoint_mil;
+        let command_mil = tables.faults.safe_position_mil;
         ReferenceController {
             tables,
             clearance_constraint,
             estimator: None,
-            command_mil: 0.0,
+            command_mil,
             rate_mil_s: 0.0,
             setpoint_mil,
+            monitor: InputMonitor::default(),
             last: None,
+            last_status: StepStatus::BadMeasurement,
+            last_faults: 0,
         }
     }
 
     /// Forget everything: the next step initialises at rest again.
     pub fn reset(&mut self) {
         self.estimator = None;
-        self.command_mil = 0.0;
+        self.command_mil = self.tables.faults.safe_position_mil;
         self.rate_mil_s = 0.0;
+        self.monitor = InputMonitor::default();
         self.last = None;
     }
 
@@ -239,18 +251,53 @@ impl ReferenceController {
     /// with another implementation while comparing their QPs.
     pub fn step_applying(&mut self, measured: &EngineOutputs, pla_pct: f64, applied_mil: Option<f64>) -> f64 {
         let y = measured_vector(measured);
-        if y.iter().any(|v| !v.is_finite()) || !pla_pct.is_finite() {
+        let ya: [f64; 6] = std::array::from_fn(|i| y[i]);
+        let policy = &self.tables.faults;
+        let sc = self.monitor.screen(policy, &ya, pla_pct, self.estimator.as_ref().map(|e| e.last_pla_pct));
+        let mut faults = sc.faults;
+        let all_ok = sc.measured_ok && sc.pla_ok;
+        let safe_mode = sc.bad_samples >= policy.safe_after_samples;
+        let t = &self.tables;
+        let (lo, hi) = (t.stroke_min_mil, t.stroke_max_mil);
+        if self.estimator.is_none() && !all_ok {
             self.last = None;
+            self.last_status = if safe_mode { StepStatus::SafeMode } else { StepStatus::BadMeasurement };
+            self.last_faults = faults;
             return self.command_mil;
         }
-        let t = &self.tables;
-        if self.estimator.is_none() {
-            // start at rest on the first sample, holding the command found there
-            self.command_mil = measured.uact_mil;
+        if self.estimator.is_none() || (all_ok && sc.coasted_samples >= policy.safe_after_samples) {
+            if self.estimator.is_some() {
+                faults |= FAULT_REINITIALISED;
+            }
+            // start at rest, holding the command found there
+            self.command_mil = measured.uact_mil.clamp(lo, hi);
+            self.rate_mil_s = 0.0;
             self.estimator = Some(Estimator::new(t, &y, measured.uact_mil, pla_pct));
         }
         let Some(est) = self.estimator.as_mut() else { return self.command_mil };
-        let update = est.update(t, &y, pla_pct);
+        // schedule on the last accepted fan speed, hold a rejected PLA
+        let rho = self.monitor.last_good[crate::engine::modelled::XN2];
+        if !(rho >= t.grid_rho_rpm[0] && rho <= t.grid_rho_rpm[t.grid_rho_rpm.len() - 1]) {
+            faults |= FAULT_RHO_OUTSIDE_GRID;
+        }
+        self.last_faults = faults;
+        let pla_pct = if sc.pla_ok { pla_pct } else { est.last_pla_pct };
+        let update = if sc.measured_ok { est.update(t, &y, pla_pct) } else { est.coast(t, rho, pla_pct) };
+        if safe_mode {
+            // no QP: ramp to the safe position, the estimator coasts with what is applied
+            let own = t.faults.safe_ramp(self.command_mil, t.sample_time_s).clamp(lo, hi);
+            let command = applied_mil.unwrap_or(own).clamp(lo, hi);
+            let input = match t.model_kind {
+                ModelKind::Rlpv => (command - self.command_mil) / t.sample_time_s,
+                ModelKind::Jacobian => command,
+            };
+            est.advance(&update, input, pla_pct);
+            self.rate_mil_s = if t.model_kind == ModelKind::Rlpv { input } else { 0.0 };
+            self.command_mil = command;
+            self.last = None;
+            self.last_status = StepStatus::SafeMode;
+            return command;
+        }
         let last_input = match t.model_kind {
             ModelKind::Rlpv => self.rate_mil_s,
             ModelKind::Jacobian => self.command_mil,
@@ -259,7 +306,6 @@ impl ReferenceController {
         z.rows_mut(0, t.nz).copy_from(&update.posterior);
         z[t.nz] = last_input;
         let s = update.disturbance_input;
-        let rho = y[crate::engine::modelled::XN2];
         let prediction = match t.prediction {
             PredictionMode::Frozen => interpolate_frozen(t, rho),
             PredictionMode::Scheduled => scheduled_prediction(t, rho, &z, s),
@@ -280,10 +326,15 @@ impl ReferenceController {
             SolverStatus::AlmostSolved => StepStatus::ReducedAccuracy,
             _ => StepStatus::SolverFailed,
         };
+        let status = if faults & (FAULT_CHANNEL_BITS | FAULT_PLA) != 0 && status != StepStatus::SolverFailed {
+            StepStatus::BadMeasurement
+        } else {
+            status
+        };
+        self.last_status = status;
         let first_move = if status == StepStatus::SolverFailed { 0.0 } else { x[0] };
         // integrate the rate (R-LPV, Fig. 4) or step the command (Jacobian); the
         // actuator saturates at the stroke, and the estimator is told what was applied
-        let (lo, hi) = (t.stroke_min_mil, t.stroke_max_mil);
         let own_command;
         let (command, input) = match t.model_kind {
             ModelKind::Rlpv => {

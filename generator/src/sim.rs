@@ -103,11 +103,124 @@ pub struct Faults {
     pub sensor_noise_std: Option<[f64; 5]>,
     /// Seed of the noise.
     pub seed: u64,
+    /// Sensor faults (dropouts, stuck or absurd readings), applied after the noise.
+    pub sensor_faults: [Option<SensorFault>; MAX_SENSOR_FAULTS],
 }
 
 impl Faults {
     /// No faults.
-    pub const NONE: Faults = Faults { pla_gain: 1.0, pla_noise_std_pct: 0.0, sensor_noise_std: None, seed: 0 };
+    pub const NONE: Faults = Faults {
+        pla_gain: 1.0,
+        pla_noise_std_pct: 0.0,
+        sensor_noise_std: None,
+        seed: 0,
+        sensor_faults: [None; MAX_SENSOR_FAULTS],
+    };
+}
+
+/// Sensor faults one run can carry.
+pub const MAX_SENSOR_FAULTS: usize = 4;
+
+/// The signal a sensor fault corrupts: a measured output (Table 1 order) or PLA.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultChannel {
+    Output(usize),
+    Pla,
+}
+
+/// What a faulty sensor reads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FaultReading {
+    /// A fixed value: NaN (dropout), ±inf, an absurd magnitude, a fan speed off the grid.
+    Value(f64),
+    /// Frozen at the value it had when the fault started.
+    Stale,
+}
+
+/// One sensor fault over a time window.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorFault {
+    pub channel: FaultChannel,
+    pub reading: FaultReading,
+    pub start_s: f64,
+    pub duration_s: f64,
+}
+
+impl SensorFault {
+    /// Whether the fault corrupts the sample at `t_s` (half a sample of tolerance at the start).
+    pub fn active(&self, t_s: f64, sample_time_s: f64) -> bool {
+        t_s >= self.start_s - 0.5 * sample_time_s && t_s < self.start_s + self.duration_s - 0.5 * sample_time_s
+    }
+}
+
+/// Parse a sensor fault `<channel>:<reading>@<start_s>+<duration_s>`: channel
+/// `xn2|wf|t5|clr|xact|uact|pla`, reading `nan|inf|-inf|stale|<number>`,
+/// e.g. `clr:nan@2.0+0.5` (probe dropout for 0.5 s from t = 2 s).
+pub fn parse_sensor_fault(text: &str) -> Result<SensorFault, String> {
+    let form = "expected <channel>:<nan|inf|-inf|stale|value>@<start_s>+<duration_s>, e.g. clr:nan@2.0+0.5";
+    let bad = |why: String| format!("--sensor-fault '{text}': {why}");
+    let (channel, rest) = text.split_once(':').ok_or_else(|| bad(form.into()))?;
+    let (reading, window) = rest.split_once('@').ok_or_else(|| bad(form.into()))?;
+    let (start, duration) = window.split_once('+').ok_or_else(|| bad(form.into()))?;
+    let channel = match channel {
+        "pla" => FaultChannel::Pla,
+        c => FaultChannel::Output(
+            ["xn2", "wf", "t5", "clr", "xact", "uact"]
+                .iter()
+                .position(|n| *n == c)
+                .ok_or_else(|| bad(format!("unknown channel '{c}', expected xn2, wf, t5, clr, xact, uact or pla")))?,
+        ),
+    };
+    let reading = match reading {
+        "nan" => FaultReading::Value(f64::NAN),
+        "inf" => FaultReading::Value(f64::INFINITY),
+        "-inf" => FaultReading::Value(f64::NEG_INFINITY),
+        "stale" => FaultReading::Stale,
+        v => FaultReading::Value(
+            v.parse().map_err(|_| bad(format!("reading '{v}' is not nan, inf, -inf, stale or a number")))?,
+        ),
+    };
+    let time = |v: &str, what: &str| -> Result<f64, String> {
+        match v.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+            _ => Err(bad(format!("{what} '{v}' must be a finite number of seconds ≥ 0"))),
+        }
+    };
+    Ok(SensorFault { channel, reading, start_s: time(start, "start")?, duration_s: time(duration, "duration")? })
+}
+
+/// Apply the active sensor faults to what the controller sees; `frozen`
+/// keeps each stale reading's value from the fault's first sample.
+fn corrupt(
+    faults: &[Option<SensorFault>; MAX_SENSOR_FAULTS],
+    frozen: &mut [Option<f64>; MAX_SENSOR_FAULTS],
+    t_s: f64,
+    sample_time_s: f64,
+    measured: &mut EngineOutputs,
+    pla_seen: &mut f64,
+) {
+    for (f, hold) in faults.iter().zip(frozen.iter_mut()) {
+        let Some(f) = f else { continue };
+        if !f.active(t_s, sample_time_s) {
+            *hold = None;
+            continue;
+        }
+        let target = match f.channel {
+            FaultChannel::Pla => &mut *pla_seen,
+            FaultChannel::Output(i) => match i {
+                0 => &mut measured.xn2_rpm,
+                1 => &mut measured.wf_kg_s,
+                2 => &mut measured.t5_k,
+                3 => &mut measured.clr_mil,
+                4 => &mut measured.xact_mil,
+                _ => &mut measured.uact_mil,
+            },
+        };
+        *target = match f.reading {
+            FaultReading::Value(v) => v,
+            FaultReading::Stale => *hold.get_or_insert(*target),
+        };
+    }
 }
 
 /// Parse a PLA fault `gain:X` (sensitivity factor) or `noise:X` (white noise of
@@ -153,6 +266,7 @@ pub fn run_with_faults(
     // at equilibrium the first actuator state is the held command (the
     // hydraulic command filter, or the thermal position)
     let mut applied_mil = x[crate::engine::ACTUATOR];
+    let mut frozen = [None; MAX_SENSOR_FAULTS];
     for k in 0..=n {
         let t = k as f64 * ts;
         let inputs_at = |t: f64, uact_mil: f64| EngineInputs {
@@ -174,7 +288,8 @@ pub fn run_with_faults(
             }
         }
         let pla = scenario.pla_pct.at(t);
-        let pla_seen = faults.pla_gain * pla + faults.pla_noise_std_pct * rng.normal();
+        let mut pla_seen = faults.pla_gain * pla + faults.pla_noise_std_pct * rng.normal();
+        corrupt(&faults.sensor_faults, &mut frozen, t, ts, &mut measured, &mut pla_seen);
         applied_mil = controller.command_mil(t, &measured, pla_seen);
         let now = inputs_at(t, applied_mil);
         samples.push(Sample {
@@ -300,5 +415,35 @@ mod tests {
         for bad in ["gain", "gain:abc", "gain:-1", "noise:2", "drift:0.1"] {
             assert!(parse_pla_fault(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn sensor_faults_parse_and_bad_ones_explain_themselves() {
+        let f = parse_sensor_fault("clr:nan@2.0+0.5").unwrap();
+        assert_eq!((f.channel, f.start_s, f.duration_s), (FaultChannel::Output(3), 2.0, 0.5));
+        assert!(matches!(f.reading, FaultReading::Value(v) if v.is_nan()));
+        assert_eq!(parse_sensor_fault("pla:stale@1+3").unwrap().reading, FaultReading::Stale);
+        assert_eq!(parse_sensor_fault("xn2:-1e30@0+1").unwrap().reading, FaultReading::Value(-1e30));
+        assert_eq!(parse_sensor_fault("t5:-inf@0+1").unwrap().reading, FaultReading::Value(f64::NEG_INFINITY));
+        for bad in ["clr:nan", "clr:nan@2", "fan:nan@1+1", "clr:zero@1+1", "clr:nan@-1+1", "clr:nan@1+inf"] {
+            let e = parse_sensor_fault(bad).unwrap_err();
+            assert!(e.contains(bad), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_stale_fault_freezes_the_value_it_starts_at_and_releases_it() {
+        let ts = 0.02;
+        let faults = [Some(parse_sensor_fault("clr:stale@0.1+0.1").unwrap()), None, None, None];
+        let mut frozen = [None; MAX_SENSOR_FAULTS];
+        let seen: Vec<f64> = (0..12)
+            .map(|k| {
+                let mut m = EngineOutputs { clr_mil: k as f64, ..Default::default() };
+                let mut pla = 0.0;
+                corrupt(&faults, &mut frozen, k as f64 * ts, ts, &mut m, &mut pla);
+                m.clr_mil
+            })
+            .collect();
+        assert_eq!(seen, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 5.0, 5.0, 5.0, 5.0, 10.0, 11.0]);
     }
 }

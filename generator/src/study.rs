@@ -116,7 +116,7 @@ fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, TablesError>
         Some(f) => crate::sim::parse_pla_fault(f).expect("study faults are well formed"),
         None => (1.0, 0.0),
     };
-    let faults = Faults { pla_gain, pla_noise_std_pct, sensor_noise_std: None, seed: 1 };
+    let faults = Faults { pla_gain, pla_noise_std_pct, sensor_noise_std: None, seed: 1, ..Faults::NONE };
     let traj = closed_loop::run_with_tables(&job.config, Some(tables), job.constrained, &scenario, faults)?;
     let limit = job.config.constraints.clearance_limit_mil;
     let s = traj.summary(limit, job.config.timing.sample_time_s);

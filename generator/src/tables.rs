@@ -131,6 +131,8 @@ pub struct ControllerTables {
     /// points and the midpoints between them (interpolated tables).
     pub kalman_spectral_radius_max: f64,
     pub riccati_residual_max: f64,
+    /// The input-fault policy (see `fault_policy`).
+    pub faults: crate::fault_policy::FaultPolicy,
 }
 
 /// Why tables could not be built.
@@ -270,6 +272,7 @@ impl ControllerTables {
             .collect::<Result<_, TrimError>>()?;
         let rho: Vec<f64> = linear.iter().map(|lp| lp.y0[crate::engine::modelled::XN2]).collect();
         let grid = Grid::new(rho.clone())?;
+        let y0: Vec<[f64; 6]> = linear.iter().map(|lp| std::array::from_fn(|i| lp.y0[i])).collect();
         let (w, v) = covariances(config, &model);
         let output_scale = DVector::from_row_slice(&OUTPUT_SCALES);
         let state_scale = DVector::from_iterator(
@@ -374,6 +377,7 @@ impl ControllerTables {
             riccati_residual_max: points.iter().map(|p| p.kalman.riccati_residual).fold(0.0, f64::max),
             kalman_spectral_radius_max: rho_max,
             points,
+            faults: crate::fault_policy::FaultPolicy::resolve(config, &y0),
         })
     }
 

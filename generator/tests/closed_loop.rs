@@ -81,7 +81,7 @@ fn a_corrupted_pla_does_not_degrade_the_constrained_controller() {
     let kind = ControllerKind::Mpc { model: ModelKind::Rlpv, constrained: true };
     let nominal = min_rel(&cfg, kind, "thrust-reverse", Faults::NONE);
     for (gain, noise) in [(1.05, 0.0), (0.95, 0.0), (1.0, (0.06f64 * 1e4).sqrt())] {
-        let f = Faults { pla_gain: gain, pla_noise_std_pct: noise, sensor_noise_std: None, seed: 3 };
+        let f = Faults { pla_gain: gain, pla_noise_std_pct: noise, sensor_noise_std: None, seed: 3, ..Faults::NONE };
         let got = min_rel(&cfg, kind, "thrust-reverse", f);
         assert!(got > nominal - 0.1, "gain {gain} noise {noise}: {got} vs nominal {nominal}");
     }
@@ -96,6 +96,7 @@ fn the_same_seed_gives_the_same_run_and_threads_do_not_change_the_study() {
         pla_noise_std_pct: 2.0,
         sensor_noise_std: Some([1.0, 1e-3, 0.5, 0.05, 0.05]),
         seed: 11,
+        ..Faults::NONE
     };
     let s = scenarios::built_in("aircraft-stall").unwrap();
     let a = closed_loop::run(&cfg, kind, &s, f).unwrap();

@@ -14,12 +14,14 @@ use mpcgen::sim::{ControlRecord, Controller};
 pub struct StepReport {
     /// Actuator command UACT [mil].
     pub command_mil: f64,
-    /// 0 optimal, 1 QP iteration limit, 2 QP failed, 3 bad input (the emitted code's statuses).
+    /// 0 optimal, 1 QP iteration limit, 2 QP failed, 3 bad input, 4 safe mode (the emitted code's statuses).
     pub status: u8,
     /// QP iterations.
     pub iterations: u32,
     /// Constraint slack [mil].
     pub slack_mil: f64,
+    /// Input-fault bits (`mpcgen::fault_policy`).
+    pub faults: u32,
 }
 
 /// A controller that runs once per sample on an engine control unit.
@@ -69,12 +71,18 @@ impl Drop for CController {
 
 impl OnlineController for CController {
     fn step(&mut self, y: &[f64; 6], pla_pct: f64, setpoint_mil: Option<f64>) -> StepReport {
-        let mut out = [0.0f64; 4];
+        let mut out = [0.0f64; 5];
         let sp = setpoint_mil.unwrap_or(0.0);
         let sp_ptr = if setpoint_mil.is_some() { &sp as *const f64 } else { core::ptr::null() };
-        // SAFETY: `state` is live and exclusively borrowed; `y` holds 6 values and `out` 4, as the shim expects.
+        // SAFETY: `state` is live and exclusively borrowed; `y` holds 6 values and `out` 5, as the shim expects.
         unsafe { (self.entry.step)(self.state, y.as_ptr(), pla_pct, sp_ptr, out.as_mut_ptr()) };
-        StepReport { command_mil: out[0], status: out[1] as u8, iterations: out[2] as u32, slack_mil: out[3] }
+        StepReport {
+            command_mil: out[0],
+            status: out[1] as u8,
+            iterations: out[2] as u32,
+            slack_mil: out[3],
+            faults: out[4] as u32,
+        }
     }
 }
 
@@ -93,12 +101,14 @@ macro_rules! rust_wrapper {
                     g::Status::IterationLimit => 1,
                     g::Status::QpFailed => 2,
                     g::Status::BadInput => 3,
+                    g::Status::SafeMode => 4,
                 };
                 $crate::StepReport {
                     command_mil: o.command_mil as f64,
                     status,
                     iterations: o.qp_iterations,
                     slack_mil: o.slack_mil as f64,
+                    faults: o.faults,
                 }
             }
         }
@@ -133,18 +143,18 @@ impl OnlineController for Reference {
             self.0.set_setpoint(sp);
         }
         let command_mil = self.0.step(&outputs_of(y), pla_pct);
-        let (status, iterations, slack_mil) = match &self.0.last {
-            None => (3, 0, 0.0),
-            Some(d) => {
-                let s = match d.status {
-                    mpcgen::reference::StepStatus::Optimal | mpcgen::reference::StepStatus::ReducedAccuracy => 0,
-                    mpcgen::reference::StepStatus::SolverFailed => 2,
-                    mpcgen::reference::StepStatus::BadMeasurement => 3,
-                };
-                (s, d.iterations, mpcgen::mpc_qp::slack_scale(self.0.tables()) * d.solution[self.0.tables().m])
-            }
+        use mpcgen::reference::StepStatus;
+        let status = match self.0.last_status {
+            StepStatus::Optimal | StepStatus::ReducedAccuracy => 0,
+            StepStatus::SolverFailed => 2,
+            StepStatus::BadMeasurement => 3,
+            StepStatus::SafeMode => 4,
         };
-        StepReport { command_mil, status, iterations, slack_mil }
+        let (iterations, slack_mil) = match &self.0.last {
+            None => (0, 0.0),
+            Some(d) => (d.iterations, mpcgen::mpc_qp::slack_scale(self.0.tables()) * d.solution[self.0.tables().m]),
+        };
+        StepReport { command_mil, status, iterations, slack_mil, faults: self.0.last_faults }
     }
 }
 
@@ -165,7 +175,7 @@ impl Controller for InLoop<'_> {
     fn record(&self) -> Option<ControlRecord> {
         self.last.map(|r| ControlRecord {
             clr_estimate_mil: f64::NAN,
-            qp_status: ["Optimal", "IterationLimit", "QpFailed", "BadInput"]
+            qp_status: ["Optimal", "IterationLimit", "QpFailed", "BadInput", "SafeMode"]
                 .get(r.status as usize)
                 .unwrap_or(&"Unknown")
                 .to_string(),

@@ -1,0 +1,327 @@
+//! The input-fault policy of the controller: the specification that the
+//! reference controller runs and the emitted Rust and C mirror line by line.
+//!
+//! Every sample, before anything else, each input is screened:
+//!
+//! * a measured channel `y[i]` is **rejected** if it is not finite, lies
+//!   outside its plausible range `[min_i, max_i]`, moved from its last
+//!   accepted value by more than `max_step_i · (1 + a_i)` (a_i = samples
+//!   since it was last accepted, so a genuine jump is accepted after a few
+//!   samples instead of locking the channel out), or has been bit-identical
+//!   for `stale_i` consecutive samples (stale detection, 0 = off);
+//! * PLA is rejected by the same tests (range `[pla_min, pla_max]`, step
+//!   `pla_max_step · (1 + a)`, no stale test) and then **held** at its last
+//!   accepted value, so its derivative is 0;
+//! * a set point that is not finite is replaced by the stored default.
+//!
+//! Then:
+//!
+//! * any measured channel rejected → no measurement update: the estimator
+//!   **coasts** (the prediction z_k|k−1 is used as the estimate, and the time
+//!   update runs with the input actually applied); the tables are scheduled on
+//!   the last accepted fan speed; the QP still runs on the predicted state and
+//!   the status is `BadInput` (unless the QP failed);
+//! * `safe_after` consecutive samples with a rejected measurement or PLA →
+//!   **safe mode**: the QP is not run, the command ramps at `safe_rate` to
+//!   `safe_position` (by default the stroke end that opens the clearance),
+//!   the estimator keeps coasting, status `SafeMode`;
+//! * the first fully accepted sample after `safe_after` or more bad samples
+//!   **re-initialises** the estimator from the measurements (at rest, as on
+//!   the first sample) and normal control resumes; after fewer bad samples
+//!   the coasted estimate is simply corrected by the measurement;
+//! * until the first fully accepted sample the controller is not initialised
+//!   and holds `safe_position`.
+//!
+//! The output command is always finite and inside the stroke. `faults` is a
+//! bitmask of what happened (bits below); the status is the most severe of
+//! SafeMode > QpFailed > BadInput > IterationLimit > Optimal.
+
+use crate::config::{Config, PerOutput};
+
+/// Bit of measured channel i (0..6, output order) in the fault mask.
+pub const FAULT_CHANNEL_BITS: u32 = 0x3f;
+/// PLA rejected and held.
+pub const FAULT_PLA: u32 = 1 << 6;
+/// Set point not finite, the default used.
+pub const FAULT_SETPOINT: u32 = 1 << 7;
+/// Fan speed outside the grid: the tables are clamped at the grid end (informational).
+pub const FAULT_RHO_OUTSIDE_GRID: u32 = 1 << 8;
+/// The estimator was re-initialised from the measurements this sample.
+pub const FAULT_REINITIALISED: u32 = 1 << 9;
+
+/// The resolved policy parameters (config fields with the derived defaults filled in).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FaultPolicy {
+    /// Plausible range per measured channel, output order.
+    pub plausible_min: [f64; 6],
+    pub plausible_max: [f64; 6],
+    /// Largest accepted change per elapsed sample, per channel.
+    pub max_step: [f64; 6],
+    /// Stale run length per channel [samples] (0 = off).
+    pub stale_samples: [u32; 6],
+    pub pla_min_pct: f64,
+    pub pla_max_pct: f64,
+    pub pla_max_step_pct: f64,
+    pub safe_after_samples: u32,
+    pub safe_position_mil: f64,
+    pub safe_rate_mil_s: f64,
+}
+
+impl FaultPolicy {
+    /// Resolve the `[faults]` section; `y0` are the trim outputs at the grid
+    /// points (linearised at `linearization_uact_mil`).
+    pub fn resolve(config: &Config, y0: &[[f64; 6]]) -> FaultPolicy {
+        let f = &config.faults;
+        let k = &config.constraints;
+        let (smin, smax) = (k.stroke_min_mil, k.stroke_max_mil);
+        let (plausible_min, plausible_max) = match (&f.plausible_min, &f.plausible_max) {
+            (Some(lo), Some(hi)) => (lo.to_array(), hi.to_array()),
+            _ => derived_ranges(y0, smin, smax, config.model.linearization_uact_mil, f.envelope_margin_frac),
+        };
+        let max_step = std::array::from_fn(|i| f.max_step_frac * (plausible_max[i] - plausible_min[i]));
+        FaultPolicy {
+            plausible_min,
+            plausible_max,
+            max_step,
+            stale_samples: f.stale_samples.to_array(),
+            pla_min_pct: f.pla_min_pct,
+            pla_max_pct: f.pla_max_pct,
+            pla_max_step_pct: f.pla_max_step_pct,
+            safe_after_samples: f.safe_after_samples,
+            safe_position_mil: f.safe_position_mil.unwrap_or(smin),
+            safe_rate_mil_s: f.safe_rate_mil_s,
+        }
+    }
+
+    /// The command one safe-mode sample moves to from `command_mil` [mil].
+    pub fn safe_ramp(&self, command_mil: f64, sample_time_s: f64) -> f64 {
+        let step = self.safe_rate_mil_s * sample_time_s;
+        let target = self.safe_position_mil;
+        if command_mil > target + step {
+            command_mil - step
+        } else if command_mil < target - step {
+            command_mil + step
+        } else {
+            target
+        }
+    }
+}
+
+/// Trim envelope over the grid; CLR shifted by the actuator's authority
+/// (CLR = unactuated − XACT, XACT anywhere in the stroke), XACT and UACT the
+/// stroke; each widened by `margin` of its span on both sides.
+fn derived_ranges(y0: &[[f64; 6]], smin: f64, smax: f64, uact_lin: f64, margin: f64) -> ([f64; 6], [f64; 6]) {
+    use crate::engine::modelled::{CLR, UACT, XACT};
+    let mut lo = [f64::INFINITY; 6];
+    let mut hi = [f64::NEG_INFINITY; 6];
+    for y in y0 {
+        for ((l, h), v) in lo.iter_mut().zip(hi.iter_mut()).zip(y) {
+            *l = l.min(*v);
+            *h = h.max(*v);
+        }
+    }
+    lo[CLR] -= smax - uact_lin;
+    hi[CLR] += uact_lin - smin;
+    for i in [XACT, UACT] {
+        lo[i] = smin;
+        hi[i] = smax;
+    }
+    for i in 0..6 {
+        let span = if hi[i] > lo[i] { hi[i] - lo[i] } else { hi[i].abs().max(1.0) };
+        lo[i] -= margin * span;
+        hi[i] += margin * span;
+    }
+    (lo, hi)
+}
+
+/// What the screening of one sample found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Screening {
+    /// Fault bits (see the constants).
+    pub faults: u32,
+    /// Every measured channel was accepted: the measurement update runs.
+    pub measured_ok: bool,
+    /// PLA was accepted.
+    pub pla_ok: bool,
+    /// Consecutive samples with a rejected measurement or PLA, this one included.
+    pub bad_samples: u32,
+    /// Consecutive bad samples that ended with this (good) sample (0 if this one is bad).
+    pub coasted_samples: u32,
+}
+
+/// The screening state between samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputMonitor {
+    /// Last accepted value per channel.
+    pub last_good: [f64; 6],
+    /// Samples since the channel was last accepted (0: at the previous sample).
+    age: [u32; 6],
+    last_raw: [f64; 6],
+    /// Consecutive bit-identical raw values, this sample included.
+    run: [u32; 6],
+    pla_age: u32,
+    bad_samples: u32,
+}
+
+impl Default for InputMonitor {
+    fn default() -> Self {
+        InputMonitor { last_good: [0.0; 6], age: [0; 6], last_raw: [0.0; 6], run: [0; 6], pla_age: 0, bad_samples: 0 }
+    }
+}
+
+impl InputMonitor {
+    /// Screen one sample. `last_pla_pct` is the last accepted PLA, `None`
+    /// before the controller is initialised (no step test then). Indexed
+    /// loops on purpose: this is the specification the emitted C mirrors.
+    #[allow(clippy::needless_range_loop)]
+    pub fn screen(&mut self, p: &FaultPolicy, y: &[f64; 6], pla_pct: f64, last_pla_pct: Option<f64>) -> Screening {
+        let initialised = last_pla_pct.is_some();
+        let mut faults = 0;
+        for i in 0..6 {
+            let v = y[i];
+            self.run[i] = if v == self.last_raw[i] { self.run[i].saturating_add(1) } else { 1 };
+            self.last_raw[i] = v;
+            let mut ok = v.is_finite() && v >= p.plausible_min[i] && v <= p.plausible_max[i];
+            if ok && initialised {
+                ok = (v - self.last_good[i]).abs() <= p.max_step[i] * (f64::from(self.age[i]) + 1.0);
+            }
+            if ok && p.stale_samples[i] > 0 && self.run[i] >= p.stale_samples[i] {
+                ok = false;
+            }
+            if ok {
+                self.last_good[i] = v;
+                self.age[i] = 0;
+            } else {
+                self.age[i] = self.age[i].saturating_add(1);
+                faults |= 1 << i;
+            }
+        }
+        let mut pla_ok = pla_pct.is_finite() && pla_pct >= p.pla_min_pct && pla_pct <= p.pla_max_pct;
+        if let (true, Some(last)) = (pla_ok, last_pla_pct) {
+            pla_ok = (pla_pct - last).abs() <= p.pla_max_step_pct * (f64::from(self.pla_age) + 1.0);
+        }
+        if pla_ok {
+            self.pla_age = 0;
+        } else {
+            self.pla_age = self.pla_age.saturating_add(1);
+            faults |= FAULT_PLA;
+        }
+        let measured_ok = faults & FAULT_CHANNEL_BITS == 0;
+        let coasted = self.bad_samples;
+        self.bad_samples = if measured_ok && pla_ok { 0 } else { self.bad_samples.saturating_add(1) };
+        Screening {
+            faults,
+            measured_ok,
+            pla_ok,
+            bad_samples: self.bad_samples,
+            coasted_samples: if self.bad_samples == 0 { coasted } else { 0 },
+        }
+    }
+}
+
+/// Names of the fault bits, for reports.
+pub fn describe(faults: u32) -> String {
+    let mut parts: Vec<String> =
+        (0..6).filter(|i| faults & (1 << i) != 0).map(|i| PerOutput::NAMES[i].to_string()).collect();
+    for (bit, name) in [
+        (FAULT_PLA, "pla"),
+        (FAULT_SETPOINT, "setpoint"),
+        (FAULT_RHO_OUTSIDE_GRID, "rho_outside_grid"),
+        (FAULT_REINITIALISED, "reinitialised"),
+    ] {
+        if faults & bit != 0 {
+            parts.push(name.into());
+        }
+    }
+    parts.join("+")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn policy(stale: u32) -> FaultPolicy {
+        let y0 = [[1000.0, 0.1, 700.0, 40.0, 50.0, 50.0], [4000.0, 1.0, 1200.0, 20.0, 50.0, 50.0]];
+        let mut cfg = Config::default();
+        cfg.faults.stale_samples.clr_mil = stale;
+        FaultPolicy::resolve(&cfg, &y0)
+    }
+
+    #[test]
+    fn derived_ranges_cover_the_envelope_and_the_actuator_authority() {
+        let p = policy(0);
+        // XN2 span 3000, widened by 0.5 span each side
+        assert_eq!((p.plausible_min[0], p.plausible_max[0]), (-500.0, 5500.0));
+        // CLR 20..40 at UACT 50, ±50 mil of authority → −30..90, span 120 → −90..150
+        assert_eq!((p.plausible_min[3], p.plausible_max[3]), (-90.0, 150.0));
+        assert_eq!((p.plausible_min[5], p.plausible_max[5]), (-50.0, 150.0));
+        assert_eq!(p.max_step[3], 0.25 * 240.0);
+        assert_eq!(p.safe_position_mil, 0.0, "CLR = unactuated − XACT: the bottom of the stroke opens it");
+    }
+
+    #[test]
+    fn a_jump_is_rejected_then_accepted_as_the_allowance_grows() {
+        let p = policy(0);
+        let mut m = InputMonitor::default();
+        let good = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
+        assert!(m.screen(&p, &good, 50.0, None).measured_ok);
+        let mut jumped = good;
+        jumped[3] = 30.0 + 1.5 * p.max_step[3];
+        let s = m.screen(&p, &jumped, 50.0, Some(50.0));
+        assert_eq!(s.faults, 1 << 3, "one sample allows one step");
+        let s = m.screen(&p, &jumped, 50.0, Some(50.0));
+        assert!(s.measured_ok, "two samples allow two steps");
+        assert_eq!(s.coasted_samples, 1);
+    }
+
+    #[test]
+    fn nan_infinities_and_absurd_values_are_rejected_and_pla_is_held() {
+        let p = policy(0);
+        let good = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e30, -1e30] {
+            for i in 0..6 {
+                let mut m = InputMonitor::default();
+                m.screen(&p, &good, 50.0, None);
+                let mut y = good;
+                y[i] = bad;
+                let s = m.screen(&p, &y, bad, Some(50.0));
+                assert_eq!(s.faults, (1 << i) | FAULT_PLA, "{bad} in channel {i}");
+                assert_eq!(s.bad_samples, 1);
+                assert_eq!(m.last_good[i], good[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn a_stale_channel_is_rejected_after_its_run_length() {
+        let p = policy(4);
+        let mut m = InputMonitor::default();
+        let mut y = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
+        let mut last = None;
+        let flags: Vec<u32> = (0..6)
+            .map(|k| {
+                y[0] += 1.0; // XN2 moves, CLR is frozen
+                let s = m.screen(&p, &y, 50.0, last);
+                last = Some(50.0);
+                let _ = k;
+                s.faults
+            })
+            .collect();
+        assert_eq!(flags, [0, 0, 0, 1 << 3, 1 << 3, 1 << 3]);
+        y[3] += 0.01;
+        assert_eq!(m.screen(&p, &y, 50.0, last).faults, 0, "a change clears it");
+    }
+
+    #[test]
+    fn the_safe_ramp_reaches_the_position_without_overshoot() {
+        let p = policy(0);
+        let mut u = 37.0;
+        for _ in 0..100 {
+            let next = p.safe_ramp(u, 0.02);
+            assert!((u - next).abs() <= 1.0 + 1e-12 && next >= 0.0);
+            u = next;
+        }
+        assert_eq!(u, 0.0);
+        assert_eq!(describe(FAULT_PLA | 1 << 3 | FAULT_REINITIALISED), "clr_mil+pla+reinitialised");
+    }
+}
