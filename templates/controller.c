@@ -550,6 +550,11 @@ static void assemble_rows({{ c.prefix }}_state *s)
         post[k] = sc.measured_ok ? s->prior[k] + correction[k] : s->prior[k];
         zv[k] = post[k];
     }
+    if ((out.faults & (1u << IDX_CLR)) != 0u) {
+        /* pessimistic coast: the unmeasured clearance is assumed to close */
+        post[N + IDX_CLR] = post[N + IDX_CLR] - COAST_CLR_CLOSURE_MIL_S * SAMPLE_TIME_S;
+        zv[N + IDX_CLR] = post[N + IDX_CLR];
+    }
     zv[NZ] = s->last_input;
     if (safe_mode) {
         /* no QP: ramp to the safe position, the estimator coasts with what is applied */

@@ -45,7 +45,8 @@ typedef {{ c.c_real }} {{ c.prefix }}_real;
 /* Input faults: each measured channel is rejected if not finite, outside its plausible
  * range, moved by more than its step allowance since it was last accepted, or stale
  * (bit-identical for its run length); a rejected PLA is held. A rejected measurement:
- * the estimator coasts and the QP runs on the prediction (BAD_INPUT); after
+ * the estimator coasts (pessimistically: a rejected clearance is assumed to close at
+ * COAST_CLR_CLOSURE_MIL_S) and the QP runs on the prediction (BAD_INPUT); after
  * SAFE_AFTER_SAMPLES consecutive bad samples the command ramps to the safe position
  * (SAFE_MODE); the first good sample after that re-initialises the estimator. The full
  * policy is in the Rust module's doc and the README. output.faults bits: */

@@ -32,7 +32,9 @@
 //! - a rejected measurement: no measurement update, the estimator coasts on
 //!   its prediction with the applied input, the tables are scheduled on the
 //!   last accepted fan speed, the QP runs on the predicted state
-//!   (`Status::BadInput`);
+//!   (`Status::BadInput`); while the clearance probe is rejected the
+//!   estimated clearance is lowered by `COAST_CLR_CLOSURE_MIL_S` per second
+//!   (pessimistic coast);
 //! - `SAFE_AFTER_SAMPLES` consecutive samples with a rejected measurement or
 //!   PLA: the QP is not run and the command ramps at `SAFE_RATE_MIL_S` to
 //!   `SAFE_POSITION_MIL` (`Status::SafeMode`);
@@ -431,6 +433,11 @@ impl Controller {
             for (z, c) in post.iter_mut().zip(correction.iter()) {
                 *z += *c;
             }
+        }
+        if faults & (1 << IDX_CLR) != 0 {
+            // pessimistic coast: the unmeasured clearance is assumed to close
+            let clr = get(&post, N + IDX_CLR) - COAST_CLR_CLOSURE_MIL_S * SAMPLE_TIME_S;
+            set(&mut post, N + IDX_CLR, clr);
         }
         if safe_mode {
             // no QP: ramp to the safe position, the estimator coasts with what is applied

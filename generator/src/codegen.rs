@@ -320,6 +320,8 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     k("PLA_MAX_STEP_PCT", "Largest accepted PLA change per elapsed sample [%].", lit(fp.pla_max_step_pct));
     k("SAFE_POSITION_MIL", "Safe-mode command [mil].", lit(fp.safe_position_mil));
     k("SAFE_RATE_MIL_S", "Rate of the ramp to the safe position [mil/s].", lit(fp.safe_rate_mil_s));
+    let closure = "Assumed closure of the clearance while its probe is rejected [mil/s].";
+    k("COAST_CLR_CLOSURE_MIL_S", closure, lit(fp.coast_clearance_closure_mil_s));
     let per_channel = "per measured channel (NY, output order)";
     b.table("PLAUSIBLE_MIN", &format!("Plausible lower bound {per_channel}."), vec![fp.plausible_min.to_vec()]);
     b.table("PLAUSIBLE_MAX", &format!("Plausible upper bound {per_channel}."), vec![fp.plausible_max.to_vec()]);

@@ -301,6 +301,10 @@ pub struct FaultsConfig {
     pub safe_position_mil: Option<f64>,
     /// Rate at which the command approaches the safe position [mil/s].
     pub safe_rate_mil_s: f64,
+    /// While the clearance probe is rejected the estimate is made pessimistic:
+    /// the estimated clearance is lowered at this rate [mil/s] (an unmeasured
+    /// flight load closing the gap; takeoff rotation: 3–5 mil in about 1 s).
+    pub coast_clearance_closure_mil_s: f64,
 }
 
 /// Stale-detection run lengths per measured channel [samples] (0 = off).
@@ -338,6 +342,7 @@ impl Default for FaultsConfig {
             safe_after_samples: 50,
             safe_position_mil: None,
             safe_rate_mil_s: 50.0,
+            coast_clearance_closure_mil_s: 5.0,
         }
     }
 }
@@ -731,6 +736,12 @@ impl Config {
         c.require(positive(f.safe_rate_mil_s), "faults.safe_rate_mil_s", || {
             format!("safe_rate_mil_s = {} must be > 0 mil/s", f.safe_rate_mil_s)
         });
+        let closure = f.coast_clearance_closure_mil_s;
+        c.require(
+            closure.is_finite() && (0.0..=1000.0).contains(&closure),
+            "faults.coast_clearance_closure_mil_s",
+            || format!("coast_clearance_closure_mil_s = {closure} must be in [0, 1000] mil/s"),
+        );
     }
 
     /// The truth engine this design is for.

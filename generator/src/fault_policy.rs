@@ -20,7 +20,11 @@
 //!   **coasts** (the prediction z_k|k−1 is used as the estimate, and the time
 //!   update runs with the input actually applied); the tables are scheduled on
 //!   the last accepted fan speed; the QP still runs on the predicted state and
-//!   the status is `BadInput` (unless the QP failed);
+//!   the status is `BadInput` (unless the QP failed); while the clearance
+//!   probe itself is rejected the coasted estimate is made **pessimistic**:
+//!   its clearance (the CLR output-disturbance state) is lowered by
+//!   `coast_clearance_closure · Ts` per sample, so an unmeasured closing
+//!   flight load cannot take the blades into the rub limit unseen;
 //! * `safe_after` consecutive samples with a rejected measurement or PLA →
 //!   **safe mode**: the QP is not run, the command ramps at `safe_rate` to
 //!   `safe_position` (by default the stroke end that opens the clearance),
@@ -65,6 +69,7 @@ pub struct FaultPolicy {
     pub safe_after_samples: u32,
     pub safe_position_mil: f64,
     pub safe_rate_mil_s: f64,
+    pub coast_clearance_closure_mil_s: f64,
 }
 
 impl FaultPolicy {
@@ -90,6 +95,7 @@ impl FaultPolicy {
             safe_after_samples: f.safe_after_samples,
             safe_position_mil: f.safe_position_mil.unwrap_or(smin),
             safe_rate_mil_s: f.safe_rate_mil_s,
+            coast_clearance_closure_mil_s: f.coast_clearance_closure_mil_s,
         }
     }
 

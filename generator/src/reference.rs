@@ -282,7 +282,12 @@ impl ReferenceController {
         }
         self.last_faults = faults;
         let pla_pct = if sc.pla_ok { pla_pct } else { est.last_pla_pct };
-        let update = if sc.measured_ok { est.update(t, &y, pla_pct) } else { est.coast(t, rho, pla_pct) };
+        let mut update = if sc.measured_ok { est.update(t, &y, pla_pct) } else { est.coast(t, rho, pla_pct) };
+        if faults & (1 << crate::engine::modelled::CLR) != 0 {
+            // pessimistic coast: the unmeasured clearance is assumed to close
+            let i = t.n + crate::engine::modelled::CLR;
+            update.posterior[i] -= t.faults.coast_clearance_closure_mil_s * t.sample_time_s;
+        }
         if safe_mode {
             // no QP: ramp to the safe position, the estimator coasts with what is applied
             let own = t.faults.safe_ramp(self.command_mil, t.sample_time_s).clamp(lo, hi);

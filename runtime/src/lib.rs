@@ -29,6 +29,9 @@ pub trait OnlineController {
     /// One sample: measured outputs `[XN2 rpm, WF kg/s, T5 K, CLR mil, XACT mil, UACT mil]`,
     /// PLA [%], optional set point [mil].
     fn step(&mut self, y: &[f64; 6], pla_pct: f64, setpoint_mil: Option<f64>) -> StepReport;
+
+    /// Lower the QP iteration cap at run time (the generated Rust controller; others ignore it).
+    fn set_max_iterations(&mut self, _cap: u32) {}
 }
 
 /// C entry points of one generated controller (through the build script's shim).
@@ -111,6 +114,10 @@ macro_rules! rust_wrapper {
                     faults: o.faults,
                 }
             }
+
+            fn set_max_iterations(&mut self, cap: u32) {
+                self.0.set_max_iterations(cap);
+            }
         }
         Box::new(Wrapped(Box::new($crate::generated::$m::Controller::new()))) as Box<dyn $crate::OnlineController>
     }};
@@ -122,7 +129,8 @@ pub mod generated {
     include!(concat!(env!("OUT_DIR"), "/generated_modules.rs"));
 }
 
-fn outputs_of(y: &[f64; 6]) -> EngineOutputs {
+/// Engine outputs holding a measured vector (the other fields default).
+pub fn outputs_of(y: &[f64; 6]) -> EngineOutputs {
     EngineOutputs {
         xn2_rpm: y[0],
         wf_kg_s: y[1],
@@ -143,18 +151,23 @@ impl OnlineController for Reference {
             self.0.set_setpoint(sp);
         }
         let command_mil = self.0.step(&outputs_of(y), pla_pct);
-        use mpcgen::reference::StepStatus;
-        let status = match self.0.last_status {
-            StepStatus::Optimal | StepStatus::ReducedAccuracy => 0,
-            StepStatus::SolverFailed => 2,
-            StepStatus::BadMeasurement => 3,
-            StepStatus::SafeMode => 4,
-        };
+        let status = status_code(self.0.last_status);
         let (iterations, slack_mil) = match &self.0.last {
             None => (0, 0.0),
             Some(d) => (d.iterations, mpcgen::mpc_qp::slack_scale(self.0.tables()) * d.solution[self.0.tables().m]),
         };
         StepReport { command_mil, status, iterations, slack_mil, faults: self.0.last_faults }
+    }
+}
+
+/// A reference status as the emitted code's status number.
+pub fn status_code(s: mpcgen::reference::StepStatus) -> u8 {
+    use mpcgen::reference::StepStatus;
+    match s {
+        StepStatus::Optimal | StepStatus::ReducedAccuracy => 0,
+        StepStatus::SolverFailed => 2,
+        StepStatus::BadMeasurement => 3,
+        StepStatus::SafeMode => 4,
     }
 }
 

@@ -3,10 +3,11 @@
 
 use mpcgen::closed_loop;
 use mpcgen::config::Config;
+use mpcgen::engine::EngineOutputs;
 use mpcgen::scenarios::Scenario;
 use mpcgen::sim::{self, Trajectory};
 use mpcgen::tables::ControllerTables;
-use runtime::{CController, InLoop, OnlineController, Reference};
+use runtime::{CController, InLoop, OnlineController, Reference, StepReport};
 use std::path::{Path, PathBuf};
 
 /// Path of a shipped config by its generated folder name.
@@ -48,4 +49,40 @@ pub fn run(name: &str, prefix: &str, which: Impl, scenario: &Scenario) -> Trajec
     let mut c = controller(name, prefix, which);
     let mut l = InLoop { controller: c.as_mut(), last: None };
     sim::run(&engine, scenario, timing, x0, &mut l)
+}
+
+/// Closes the loop and keeps every step's report.
+pub struct Recorder<'a> {
+    pub controller: &'a mut dyn OnlineController,
+    pub reports: Vec<StepReport>,
+}
+
+impl sim::Controller for Recorder<'_> {
+    fn command_mil(&mut self, _t_s: f64, m: &EngineOutputs, pla_pct: f64) -> f64 {
+        let y = [m.xn2_rpm, m.wf_kg_s, m.t5_k, m.clr_mil, m.xact_mil, m.uact_mil];
+        let r = self.controller.step(&y, pla_pct, None);
+        self.reports.push(r);
+        r.command_mil
+    }
+}
+
+/// Closed loop of a scenario from equilibrium at the set point, with sensor
+/// faults, the controller prepared by `setup`; the trajectory and every report.
+pub fn run_faulted(
+    name: &str,
+    prefix: &str,
+    which: Impl,
+    scenario: &Scenario,
+    faults: sim::Faults,
+    setup: impl FnOnce(&mut dyn OnlineController),
+) -> (Trajectory, Vec<StepReport>) {
+    let cfg = config(name);
+    let engine = cfg.truth_engine();
+    let x0 = closed_loop::initial_state_at_setpoint(&cfg, scenario).unwrap();
+    let timing = sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
+    let mut c = controller(name, prefix, which);
+    setup(c.as_mut());
+    let mut l = Recorder { controller: c.as_mut(), reports: vec![] };
+    let t = sim::run_with_faults(&engine, scenario, timing, x0, &mut l, faults);
+    (t, l.reports)
 }
