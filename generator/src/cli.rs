@@ -324,7 +324,15 @@ fn build(config: Option<&Path>, out: Option<&Path>, check: bool) -> Result<(), F
     let tables = crate::tables::ControllerTables::build(&cfg, cfg.model.kind)
         .map_err(|e| failed(format!("error: {name}: {e}")))?;
     let emitted = crate::codegen::emit(&cfg, &tables).map_err(|e| failed(format!("error: {name}: rendering: {e}")))?;
-    let files = crate::output::files_with_manifest(&cfg, &tables, &emitted);
+    let worst_case = crate::worst_case::estimate(&cfg, &tables);
+    if (cfg.codegen.max_iterations as u64) < u64::from(worst_case.iterations) {
+        eprintln!(
+            "warning: {name}: codegen.max_iterations = {} is below the estimated worst case of {} QP iterations \
+             (manifest.json worst_case); capped steps return IterationLimit",
+            cfg.codegen.max_iterations, worst_case.iterations
+        );
+    }
+    let files = crate::output::files_with_manifest(&cfg, &tables, &emitted, &worst_case);
     if check {
         let stale = crate::output::stale(&dir, &files);
         if stale.is_empty() {

@@ -30,3 +30,4 @@ pub mod study;
 pub mod tables;
 pub mod trim;
 pub mod validation;
+pub mod worst_case;
