@@ -27,3 +27,44 @@ fn help_and_version_succeed() {
     let v = mpcgen(&["--version"]);
     assert!(v.status.success() && String::from_utf8_lossy(&v.stdout).contains(env!("CARGO_PKG_VERSION")));
 }
+
+#[test]
+fn build_warns_when_the_iteration_cap_is_below_the_worst_case_estimate() {
+    let dir = std::env::temp_dir().join(format!("mpcgen-cap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("cap.toml");
+    std::fs::write(&cfg, "[codegen]\nmax_iterations = 1\nlanguages = [\"c\"]\n").unwrap();
+    let out = mpcgen(&["build", cfg.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/manifest.json")).unwrap()).unwrap();
+    let worst = manifest["worst_case_iterations"].as_u64().unwrap();
+    assert!(worst > 1, "the default design needs more than one iteration somewhere: {worst}");
+    assert!(err.contains("warning") && err.contains(&format!("worst case of {worst} QP iterations")), "{err}");
+    // at the default cap there is nothing to warn about
+    std::fs::write(&cfg, "[codegen]\nlanguages = [\"c\"]\n").unwrap();
+    let out = mpcgen(&["build", cfg.to_str().unwrap(), "--out", dir.join("p").to_str().unwrap()]);
+    assert!(out.status.success() && !String::from_utf8_lossy(&out.stderr).contains("warning"));
+}
+
+#[test]
+fn simulate_takes_sensor_faults_and_rejects_bad_ones_with_exit_2() {
+    let dir = std::env::temp_dir().join(format!("mpcgen-sf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, "").unwrap();
+    let out = mpcgen(&[
+        "simulate",
+        cfg.to_str().unwrap(),
+        "--scenario",
+        "takeoff",
+        "--sensor-fault",
+        "clr:nan@2.0+oops",
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("clr:nan@2.0+oops"));
+    assert!(!dir.join("o").exists());
+}
