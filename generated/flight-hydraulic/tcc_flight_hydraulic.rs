@@ -609,6 +609,7 @@ impl Controller {
     }
 
     /// Lower the QP iteration cap at run time (clamped to [1, MAX_ITERATIONS]).
+    #[allow(clippy::manual_clamp)] // `clamp` has a panicking path (min > max)
     pub fn set_max_iterations(&mut self, cap: u32) {
         self.max_iterations = if cap < 1 { 1 } else if cap > MAX_ITERATIONS { MAX_ITERATIONS } else { cap };
     }
@@ -779,7 +780,7 @@ impl Controller {
                 faults |= 1 << i;
             }
         }
-        let mut pla_ok = pla_pct.is_finite() && pla_pct >= PLA_MIN_PCT && pla_pct <= PLA_MAX_PCT;
+        let mut pla_ok = pla_pct.is_finite() && (PLA_MIN_PCT..=PLA_MAX_PCT).contains(&pla_pct);
         if pla_ok && self.initialised {
             pla_ok = distance(pla_pct, self.last_pla_pct) <= PLA_MAX_STEP_PCT * (self.pla_age as Real + 1.0);
         }
