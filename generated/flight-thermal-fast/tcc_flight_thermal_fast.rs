@@ -24,7 +24,8 @@
 //!
 //! Every input is screened first. A measured channel is rejected if it is not
 //! finite, outside `[PLAUSIBLE_MIN, PLAUSIBLE_MAX]`, moved from its last
-//! accepted value by more than `MAX_STEP · (1 + samples since then)`, or has
+//! accepted value (UACT: from the command applied) by more than
+//! `MAX_STEP · (1 + samples since then)`, or has
 //! been bit-identical for `STALE_SAMPLES` samples (0 = off). PLA is screened
 //! against `[PLA_MIN_PCT, PLA_MAX_PCT]` and `PLA_MAX_STEP_PCT` and, if
 //! rejected, held at its last accepted value (derivative 0). A non-finite set
@@ -766,7 +767,9 @@ impl Controller {
             *raw = v;
             let mut ok = v.is_finite() && v >= get(&PLAUSIBLE_MIN[0], i) && v <= get(&PLAUSIBLE_MAX[0], i);
             if ok && self.initialised {
-                ok = distance(v, *good) <= get(&MAX_STEP[0], i) * (*age as Real + 1.0);
+                // UACT echoes the command applied over the last sample: compare it with that
+                let last = if i == IDX_UACT { self.command_mil } else { *good };
+                ok = distance(v, last) <= get(&MAX_STEP[0], i) * (*age as Real + 1.0);
             }
             let stale = STALE_SAMPLES.get(i).copied().unwrap_or(0);
             if ok && stale > 0 && *run >= stale {

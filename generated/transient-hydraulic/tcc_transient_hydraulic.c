@@ -1088,7 +1088,9 @@ static screening screen(tcc_transient_hydraulic_state *s, const real y[NY], real
         s->last_raw[i] = v;
         ok = is_finite(v) && v >= PLAUSIBLE_MIN[0][i] && v <= PLAUSIBLE_MAX[0][i];
         if (ok && s->initialised) {
-            ok = distance(v, s->last_good[i]) <= MAX_STEP[0][i] * ((real)s->good_age[i] + (real)1);
+            /* UACT echoes the command applied over the last sample: compare it with that */
+            real last = i == IDX_UACT ? s->command_mil : s->last_good[i];
+            ok = distance(v, last) <= MAX_STEP[0][i] * ((real)s->good_age[i] + (real)1);
         }
         if (ok && STALE_SAMPLES[i] > 0u && s->raw_run[i] >= STALE_SAMPLES[i]) {
             ok = 0;

@@ -5,7 +5,8 @@
 //!
 //! * a measured channel `y[i]` is **rejected** if it is not finite, lies
 //!   outside its plausible range `[min_i, max_i]`, moved from its last
-//!   accepted value by more than `max_step_i · (1 + a_i)` (a_i = samples
+//!   accepted value (UACT, the command echo: from the command applied) by
+//!   more than `max_step_i · (1 + a_i)` (a_i = samples
 //!   since it was last accepted, so a genuine jump is accepted after a few
 //!   samples instead of locking the channel out), or has been bit-identical
 //!   for `stale_i` consecutive samples (stale detection, 0 = off);
@@ -177,10 +178,18 @@ impl Default for InputMonitor {
 
 impl InputMonitor {
     /// Screen one sample. `last_pla_pct` is the last accepted PLA, `None`
-    /// before the controller is initialised (no step test then). Indexed
+    /// before the controller is initialised (no step test then);
+    /// `command_mil` the command applied over the last sample (UACT's step reference). Indexed
     /// loops on purpose: this is the specification the emitted C mirrors.
     #[allow(clippy::needless_range_loop)]
-    pub fn screen(&mut self, p: &FaultPolicy, y: &[f64; 6], pla_pct: f64, last_pla_pct: Option<f64>) -> Screening {
+    pub fn screen(
+        &mut self,
+        p: &FaultPolicy,
+        y: &[f64; 6],
+        pla_pct: f64,
+        last_pla_pct: Option<f64>,
+        command_mil: f64,
+    ) -> Screening {
         let initialised = last_pla_pct.is_some();
         let mut faults = 0;
         for i in 0..6 {
@@ -189,7 +198,8 @@ impl InputMonitor {
             self.last_raw[i] = v;
             let mut ok = v.is_finite() && v >= p.plausible_min[i] && v <= p.plausible_max[i];
             if ok && initialised {
-                ok = (v - self.last_good[i]).abs() <= p.max_step[i] * (f64::from(self.age[i]) + 1.0);
+                let last = if i == crate::engine::modelled::UACT { command_mil } else { self.last_good[i] };
+                ok = (v - last).abs() <= p.max_step[i] * (f64::from(self.age[i]) + 1.0);
             }
             if ok && p.stale_samples[i] > 0 && self.run[i] >= p.stale_samples[i] {
                 ok = false;
@@ -270,12 +280,12 @@ mod tests {
         let p = policy(0);
         let mut m = InputMonitor::default();
         let good = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
-        assert!(m.screen(&p, &good, 50.0, None).measured_ok);
+        assert!(m.screen(&p, &good, 50.0, None, 50.0).measured_ok);
         let mut jumped = good;
         jumped[3] = 30.0 + 1.5 * p.max_step[3];
-        let s = m.screen(&p, &jumped, 50.0, Some(50.0));
+        let s = m.screen(&p, &jumped, 50.0, Some(50.0), 50.0);
         assert_eq!(s.faults, 1 << 3, "one sample allows one step");
-        let s = m.screen(&p, &jumped, 50.0, Some(50.0));
+        let s = m.screen(&p, &jumped, 50.0, Some(50.0), 50.0);
         assert!(s.measured_ok, "two samples allow two steps");
         assert_eq!(s.coasted_samples, 1);
     }
@@ -287,10 +297,10 @@ mod tests {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e30, -1e30] {
             for i in 0..6 {
                 let mut m = InputMonitor::default();
-                m.screen(&p, &good, 50.0, None);
+                m.screen(&p, &good, 50.0, None, 50.0);
                 let mut y = good;
                 y[i] = bad;
-                let s = m.screen(&p, &y, bad, Some(50.0));
+                let s = m.screen(&p, &y, bad, Some(50.0), 50.0);
                 assert_eq!(s.faults, (1 << i) | FAULT_PLA, "{bad} in channel {i}");
                 assert_eq!(s.bad_samples, 1);
                 assert_eq!(m.last_good[i], good[i]);
@@ -307,7 +317,7 @@ mod tests {
         let flags: Vec<u32> = (0..6)
             .map(|k| {
                 y[0] += 1.0; // XN2 moves, CLR is frozen
-                let s = m.screen(&p, &y, 50.0, last);
+                let s = m.screen(&p, &y, 50.0, last, 50.0);
                 last = Some(50.0);
                 let _ = k;
                 s.faults
@@ -315,7 +325,7 @@ mod tests {
             .collect();
         assert_eq!(flags, [0, 0, 0, 1 << 3, 1 << 3, 1 << 3]);
         y[3] += 0.01;
-        assert_eq!(m.screen(&p, &y, 50.0, last).faults, 0, "a change clears it");
+        assert_eq!(m.screen(&p, &y, 50.0, last, 50.0).faults, 0, "a change clears it");
     }
 
     #[test]

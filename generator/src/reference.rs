@@ -253,7 +253,8 @@ impl ReferenceController {
         let y = measured_vector(measured);
         let ya: [f64; 6] = std::array::from_fn(|i| y[i]);
         let policy = &self.tables.faults;
-        let sc = self.monitor.screen(policy, &ya, pla_pct, self.estimator.as_ref().map(|e| e.last_pla_pct));
+        let last_pla = self.estimator.as_ref().map(|e| e.last_pla_pct);
+        let sc = self.monitor.screen(policy, &ya, pla_pct, last_pla, self.command_mil);
         let mut faults = sc.faults;
         let all_ok = sc.measured_ok && sc.pla_ok;
         let safe_mode = sc.bad_samples >= policy.safe_after_samples;
