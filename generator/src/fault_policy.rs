@@ -309,6 +309,20 @@ mod tests {
     }
 
     #[test]
+    fn uact_is_step_tested_against_the_command_applied() {
+        let p = policy(0);
+        let mut m = InputMonitor::default();
+        let good = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
+        m.screen(&p, &good, 50.0, None, 50.0);
+        // the controller moved the command by more than a step: its echo is accepted
+        let mut y = good;
+        y[5] = 50.0 + 1.5 * p.max_step[5];
+        assert_eq!(m.screen(&p, &y, 50.0, Some(50.0), y[5]).faults, 0);
+        // an echo a step and a half away from the command applied is not
+        assert_eq!(m.screen(&p, &y, 50.0, Some(50.0), 50.0).faults, 1 << 5);
+    }
+
+    #[test]
     fn a_stale_channel_is_rejected_after_its_run_length() {
         let p = policy(4);
         let mut m = InputMonitor::default();
