@@ -56,6 +56,10 @@ enum Command {
         /// Add sensor noise with the config's `estimator.measurement_std`.
         #[arg(long)]
         sensor_noise: bool,
+        /// A sensor fault `<channel>:<nan|inf|-inf|stale|value>@<start_s>+<duration_s>`
+        /// (channels xn2, wf, t5, clr, xact, uact, pla), e.g. `clr:nan@2.0+0.5`; up to 4.
+        #[arg(long)]
+        sensor_fault: Vec<String>,
         /// Seed of every noise source.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -138,6 +142,7 @@ fn simulate(
     unconstrained: bool,
     pla_fault: Option<&str>,
     sensor_noise: bool,
+    sensor_fault: &[String],
     seed: u64,
     out: &Path,
     dump_qp: Option<&Path>,
@@ -154,7 +159,15 @@ fn simulate(
         Some(f) => sim::parse_pla_fault(f).map_err(|e| bad_input(format!("error: {e}")))?,
         None => (1.0, 0.0),
     };
+    if sensor_fault.len() > sim::MAX_SENSOR_FAULTS {
+        return Err(bad_input(format!("error: at most {} --sensor-fault options", sim::MAX_SENSOR_FAULTS)));
+    }
+    let mut sensor_faults = [None; sim::MAX_SENSOR_FAULTS];
+    for (slot, text) in sensor_faults.iter_mut().zip(sensor_fault) {
+        *slot = Some(sim::parse_sensor_fault(text).map_err(|e| bad_input(format!("error: {e}")))?);
+    }
     let faults = sim::Faults {
+        sensor_faults,
         pla_gain,
         pla_noise_std_pct,
         sensor_noise_std: sensor_noise.then(|| {
@@ -357,7 +370,15 @@ fn build(config: Option<&Path>, out: Option<&Path>, check: bool) -> Result<(), F
     let tables = crate::tables::ControllerTables::build(&cfg, cfg.model.kind)
         .map_err(|e| bad_input(format!("error: {name}: {e}")))?;
     let emitted = crate::codegen::emit(&cfg, &tables).map_err(|e| failed(format!("error: {name}: rendering: {e}")))?;
-    let files = crate::output::files_with_manifest(&cfg, &tables, &emitted);
+    let worst_case = crate::worst_case::estimate(&cfg, &tables);
+    if (cfg.codegen.max_iterations as u64) < u64::from(worst_case.iterations) {
+        eprintln!(
+            "warning: {name}: codegen.max_iterations = {} is below the estimated worst case of {} QP iterations \
+             (manifest.json worst_case); capped steps return IterationLimit",
+            cfg.codegen.max_iterations, worst_case.iterations
+        );
+    }
+    let files = crate::output::files_with_manifest(&cfg, &tables, &emitted, &worst_case);
     if check {
         let stale = crate::output::stale(&dir, &files);
         if stale.is_empty() {
@@ -426,6 +447,7 @@ where
             unconstrained,
             pla_fault,
             sensor_noise,
+            sensor_fault,
             seed,
             out,
             dump_qp,
@@ -437,6 +459,7 @@ where
             *unconstrained,
             pla_fault.as_deref(),
             *sensor_noise,
+            sensor_fault,
             *seed,
             out,
             dump_qp.as_deref(),
