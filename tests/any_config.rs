@@ -118,3 +118,115 @@ fn freshly_written_configs_generate_code_that_matches_the_reference() {
         assert!(worst <= tolerance_mil, "{name}: {worst} mil");
     }
 }
+
+/// Like `DRIVER`, printing the fault bits too.
+const FAULT_DRIVER: &str = r#"
+#include <stdio.h>
+#include "PREFIX.h"
+int main(void)
+{
+    static PREFIX_state s;
+    double v[7];
+    PREFIX_init(&s);
+    while (scanf("%lf %lf %lf %lf %lf %lf %lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6]) == 7) {
+        PREFIX_real y[6];
+        PREFIX_output o;
+        int k;
+        for (k = 0; k < 6; k++) y[k] = (PREFIX_real)v[k];
+        o = PREFIX_step(&s, y, (PREFIX_real)v[6], NULL);
+        printf("%.17g %d %u\n", (double)o.command_mil, (int)o.status, o.faults);
+    }
+    return 0;
+}
+"#;
+
+#[test]
+fn stale_detection_in_the_generated_c_matches_the_reference() {
+    // No shipped config turns stale detection on (the noise-free truth sits
+    // bit-identical at equilibrium), so the emitted path is exercised here: a
+    // noisy clearance probe that freezes for 1 s during a takeoff.
+    let text = "[faults.stale_samples]\nxn2_rpm = 0\nwf_kg_s = 0\nt5_k = 0\nclr_mil = 10\nxact_mil = 0\nuact_mil = 0\n[codegen]\nprefix = \"ecu_stale\"\nout_dir = \"out\"\n";
+    let dir = scratch_dir("any-stale");
+    let cfg_path = dir.join("config.toml");
+    std::fs::write(&cfg_path, text).unwrap();
+    assert_eq!(mpcgen(&["build", cfg_path.to_str().unwrap()]), 0);
+    let cfg = Config::load(&cfg_path).unwrap();
+    let out = dir.join("out");
+    let driver = out.join("driver.c");
+    std::fs::write(&driver, FAULT_DRIVER.replace("PREFIX", "ecu_stale")).unwrap();
+    let exe = out.join("driver");
+    let built = Command::new("gcc")
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-ffp-contract=off", "-I"])
+        .arg(&out)
+        .arg(&driver)
+        .arg(out.join("ecu_stale.c"))
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .unwrap();
+    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    let mut sc = mpcgen::scenarios::built_in("takeoff").unwrap();
+    sc.duration_s = 12.0;
+    let rec = mpcgen::closed_loop::run(
+        &cfg,
+        mpcgen::closed_loop::ControllerKind::Mpc { model: cfg.model.kind, constrained: true },
+        &sc,
+        mpcgen::sim::Faults::NONE,
+    )
+    .unwrap();
+    let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+    let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
+    let (frozen_from, frozen_to) = (400, 450);
+    let clr_bit = 1u32 << mpcgen::engine::modelled::CLR;
+    let mut input = String::new();
+    let mut expected = vec![];
+    let mut applied = rec.samples[0].outputs.uact_mil;
+    let mut frozen_clr = 0.0;
+    for (k, s) in rec.samples.iter().enumerate() {
+        let mut o = s.outputs;
+        o.uact_mil = applied;
+        // a probe with a few µin of deterministic noise, frozen for 50 samples
+        o.clr_mil += 0.002 * ((k as f64) * 1.7).sin();
+        if k == frozen_from {
+            frozen_clr = o.clr_mil;
+        }
+        if (frozen_from..frozen_to).contains(&k) {
+            o.clr_mil = frozen_clr;
+        }
+        input.push_str(&format!(
+            "{:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}\n",
+            o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, s.pla_pct
+        ));
+        applied = reference.step(&o, s.pla_pct);
+        let bad = reference.last_status == mpcgen::reference::StepStatus::BadMeasurement;
+        expected.push((applied, bad, reference.last_faults));
+    }
+    let mut child = Command::new(&exe).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    let result = child.wait_with_output().unwrap();
+    let lines: Vec<Vec<f64>> = String::from_utf8_lossy(&result.stdout)
+        .lines()
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(lines.len(), expected.len());
+    let mut flagged = vec![];
+    let mut worst = 0.0f64;
+    for (k, (l, (command, bad, faults))) in lines.iter().zip(&expected).enumerate() {
+        assert_eq!(l[2] as u32, *faults, "fault bits at sample {k}");
+        assert_eq!(l[1] == 3.0, *bad, "BadInput status at sample {k}");
+        worst = worst.max((l[0] - command).abs());
+        if faults & clr_bit != 0 {
+            flagged.push(k);
+        }
+    }
+    eprintln!(
+        "stale clearance probe: flagged samples {:?}..{:?}, worst command difference {worst:.2e} mil",
+        flagged.first(),
+        flagged.last()
+    );
+    // flagged once the value has repeated stale_samples times, until it moves again
+    assert_eq!(flagged.first(), Some(&(frozen_from + 9)), "{flagged:?}");
+    assert_eq!(flagged.last(), Some(&(frozen_to - 1)), "{flagged:?}");
+    assert_eq!(flagged.len(), frozen_to - frozen_from - 9);
+    assert!(worst <= 1e-3, "{worst} mil");
+}
