@@ -42,7 +42,7 @@ int main(void)
         int k;
         for (k = 0; k < 6; k++) y[k] = (PREFIX_real)v[k];
         o = PREFIX_step(&s, y, (PREFIX_real)v[6], NULL);
-        printf("%.17g %d %d\n", (double)o.command_mil, (int)o.status, o.qp_iterations);
+        printf("%.17g %d %u\n", (double)o.command_mil, (int)o.status, o.faults);
     }
     return 0;
 }
@@ -119,27 +119,6 @@ fn freshly_written_configs_generate_code_that_matches_the_reference() {
     }
 }
 
-/// Like `DRIVER`, printing the fault bits too.
-const FAULT_DRIVER: &str = r#"
-#include <stdio.h>
-#include "PREFIX.h"
-int main(void)
-{
-    static PREFIX_state s;
-    double v[7];
-    PREFIX_init(&s);
-    while (scanf("%lf %lf %lf %lf %lf %lf %lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6]) == 7) {
-        PREFIX_real y[6];
-        PREFIX_output o;
-        int k;
-        for (k = 0; k < 6; k++) y[k] = (PREFIX_real)v[k];
-        o = PREFIX_step(&s, y, (PREFIX_real)v[6], NULL);
-        printf("%.17g %d %u\n", (double)o.command_mil, (int)o.status, o.faults);
-    }
-    return 0;
-}
-"#;
-
 #[test]
 fn stale_detection_in_the_generated_c_matches_the_reference() {
     // No shipped config turns stale detection on (the noise-free truth sits
@@ -151,20 +130,7 @@ fn stale_detection_in_the_generated_c_matches_the_reference() {
     std::fs::write(&cfg_path, text).unwrap();
     assert_eq!(mpcgen(&["build", cfg_path.to_str().unwrap()]), 0);
     let cfg = Config::load(&cfg_path).unwrap();
-    let out = dir.join("out");
-    let driver = out.join("driver.c");
-    std::fs::write(&driver, FAULT_DRIVER.replace("PREFIX", "ecu_stale")).unwrap();
-    let exe = out.join("driver");
-    let built = Command::new("gcc")
-        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-ffp-contract=off", "-I"])
-        .arg(&out)
-        .arg(&driver)
-        .arg(out.join("ecu_stale.c"))
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .unwrap();
-    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    let exe = compile_driver(&dir.join("out"), "ecu_stale");
     let mut sc = mpcgen::scenarios::built_in("takeoff").unwrap();
     sc.duration_s = 12.0;
     let rec = mpcgen::closed_loop::run(
