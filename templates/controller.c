@@ -559,6 +559,10 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
     if (!sc.pla_ok) {
         pla_pct = s->last_pla_pct;
     }
+    /* first-order PLA filter (off when the weight is 1: the raw PLA, as in the paper) */
+    if (PLA_FILTER_ALPHA < (real)1) {
+        pla_pct = s->last_pla_pct + PLA_FILTER_ALPHA * (pla_pct - s->last_pla_pct);
+    }
     /* differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian) */
     dist = RATE_BASED ? (pla_pct - s->last_pla_pct) / SAMPLE_TIME_S : pla_pct;
     /* measurement update (skipped, the estimator coasts, if a measurement was rejected) */

@@ -451,6 +451,9 @@ impl Controller {
             faults |= FAULT_RHO_OUTSIDE_GRID;
         }
         let pla_pct = if screen.pla_ok { pla_pct } else { self.last_pla_pct };
+        // first-order PLA filter (off when the weight is 1: the raw PLA, as in the paper)
+        let pla_pct =
+            if PLA_FILTER_ALPHA < 1.0 { self.last_pla_pct + PLA_FILTER_ALPHA * (pla_pct - self.last_pla_pct) } else { pla_pct };
         // differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian)
         let s = if RATE_BASED { (pla_pct - self.last_pla_pct) / SAMPLE_TIME_S } else { pla_pct };
         // measurement update z_k|k = z_k|k-1 + M (y − C z − D_u u_prev − D_v s − f)

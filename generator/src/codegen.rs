@@ -403,6 +403,11 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     k("SLACK_QUADRATIC", "Quadratic slack penalty [1/mil^2].", lit(t.slack_quadratic));
     k("SLACK_LINEAR", "Linear slack penalty [1/mil].", lit(t.slack_linear));
     k(
+        "PLA_FILTER_ALPHA",
+        "Weight of a new PLA sample in the first-order PLA filter, Ts / (tau + Ts) (1 = raw PLA).",
+        lit(t.pla_filter_alpha),
+    );
+    k(
         "SLACK_SCALE",
         "Scale of the slack variable: slack [mil] = SLACK_SCALE * x_slack, 1/sqrt(2 SLACK_QUADRATIC).",
         lit(1.0 / (2.0 * t.slack_quadratic).sqrt()),

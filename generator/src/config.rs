@@ -240,6 +240,12 @@ pub struct EstimatorConfig {
     /// Process noise on the engine-model states, as a fraction of their
     /// natural scale per sample (≥ 0).
     pub state_std_frac: f64,
+    /// Time constant of the first-order filter on PLA before the controller
+    /// uses it [s] (0 = raw PLA, as in the paper). R-LPV differentiates PLA:
+    /// raw, PLA-sensor noise of the paper's Fig. 10 size makes the command
+    /// erratic; 0.5 s removes that and costs the feedforward almost nothing,
+    /// because the engine takes ~5 s to follow the lever.
+    pub pla_filter_tau_s: f64,
 }
 
 impl Default for EstimatorConfig {
@@ -262,6 +268,7 @@ impl Default for EstimatorConfig {
                 uact_mil: 0.2,
             },
             state_std_frac: 0.03,
+            pla_filter_tau_s: 0.5,
         }
     }
 }
@@ -524,6 +531,7 @@ pub fn allowed(field: &str) -> Option<&'static str> {
         ("estimator.measurement_std", _) => "a number > 0 (a standard deviation in the output's unit)",
         ("estimator.disturbance_std", _) => "a number ≥ 0 (a standard deviation in the output's unit)",
         ("estimator", "state_std_frac") => "a number in [0, 1000]",
+        ("estimator", "pla_filter_tau_s") => "a number of seconds in [0, 10]",
         ("codegen", "languages") => "a non-empty array of \"rust\", \"c\"",
         ("codegen", "precision") => "one of \"f32\", \"f64\"",
         ("codegen", "prefix") => "a lower-case C identifier [a-z_][a-z0-9_]* of at most 40 characters",
@@ -803,6 +811,11 @@ impl Config {
                     est.state_std_frac
                 )
             },
+        );
+        c.require(
+            est.pla_filter_tau_s.is_finite() && (0.0..=10.0).contains(&est.pla_filter_tau_s),
+            "estimator.pla_filter_tau_s",
+            || format!("pla_filter_tau_s = {} must be in [0, 10] s (0 = raw PLA)", est.pla_filter_tau_s),
         );
         self.check_faults(c);
         let g = &self.codegen;

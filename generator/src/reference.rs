@@ -300,6 +300,7 @@ impl ReferenceController {
         }
         self.last_faults = faults;
         let pla_pct = if sc.pla_ok { pla_pct } else { est.last_pla_pct };
+        let pla_pct = t.filter_pla(est.last_pla_pct, pla_pct);
         let mut update = if sc.measured_ok { est.update(t, &y, pla_pct) } else { est.coast(t, rho, pla_pct) };
         if faults & (1 << crate::engine::modelled::CLR) != 0 {
             // pessimistic coast: the unmeasured clearance is assumed to close

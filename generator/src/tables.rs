@@ -115,6 +115,9 @@ pub struct ControllerTables {
     pub slack_quadratic: f64,
     pub slack_linear: f64,
     pub clearance_limit_mil: f64,
+    /// Weight of a new PLA sample in the first-order PLA filter,
+    /// Ts / (tau + Ts) (1 = raw PLA); see `filter_pla`.
+    pub pla_filter_alpha: f64,
     pub clearance_setpoint_mil: f64,
     pub stroke_min_mil: f64,
     pub stroke_max_mil: f64,
@@ -376,6 +379,7 @@ impl ControllerTables {
             slack_quadratic: config.weights.slack_quadratic,
             slack_linear: config.weights.slack_linear,
             clearance_limit_mil: k.clearance_limit_mil,
+            pla_filter_alpha: ts / (config.estimator.pla_filter_tau_s + ts),
             clearance_setpoint_mil: k.clearance_setpoint_mil,
             stroke_min_mil: k.stroke_min_mil,
             stroke_max_mil: k.stroke_max_mil,
@@ -389,6 +393,16 @@ impl ControllerTables {
             points,
             faults: crate::fault_policy::FaultPolicy::resolve(config, &y0),
         })
+    }
+
+    /// The PLA the controller uses [%]: first-order filtered from the last
+    /// one it used (exactly the raw PLA when the filter is off).
+    pub fn filter_pla(&self, last_pla_pct: f64, pla_pct: f64) -> f64 {
+        if self.pla_filter_alpha < 1.0 {
+            last_pla_pct + self.pla_filter_alpha * (pla_pct - last_pla_pct)
+        } else {
+            pla_pct
+        }
     }
 
     /// The interpolation grid.
@@ -433,6 +447,28 @@ pub fn interpolated_estimator_radius(grid: &Grid, points: &[GridPoint], rho_rpm:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_pla_filter_is_the_first_order_lag_and_off_at_tau_zero() {
+        let mut c = Config::default();
+        c.estimator.pla_filter_tau_s = 0.0;
+        let mut t = ControllerTables::build(&c, ModelKind::Rlpv).unwrap();
+        assert_eq!(t.pla_filter_alpha, 1.0);
+        for (last, raw) in [(0.0, 100.0), (37.25, 0.1), (99.0, 98.999_999)] {
+            assert_eq!(t.filter_pla(last, raw).to_bits(), raw.to_bits(), "raw PLA, bit for bit");
+        }
+        // tau = 0.5 s at 50 Hz: a unit step reaches 1 − (1 − α)^k, α = Ts / (tau + Ts)
+        t.pla_filter_alpha = 0.02 / (0.5 + 0.02);
+        let mut y = 0.0;
+        for k in 1..=100 {
+            y = t.filter_pla(y, 1.0);
+            let exact = 1.0 - (1.0 - t.pla_filter_alpha).powi(k);
+            assert!((y - exact).abs() < 1e-12, "step {k}: {y} vs {exact}");
+        }
+        // time constant: 63 % after tau / Ts = 25 samples (discrete lag, within 1 %)
+        let after_tau = 1.0 - (1.0 - t.pla_filter_alpha).powi(25);
+        assert!((after_tau - (1.0 - (-1.0f64).exp())).abs() < 0.01, "{after_tau}");
+    }
 
     #[test]
     fn tables_of_the_default_config_are_consistent_for_both_kinds() {

@@ -127,6 +127,7 @@ impl sim::Controller for Sampler<'_> {
         if self.step == 0 {
             self.command_mil = m.uact_mil;
         }
+        let pla_pct = t.filter_pla(est.last_pla_pct, pla_pct);
         let update = est.update(t, &y, pla_pct);
         let last_input = if t.model_kind == ModelKind::Rlpv { self.rate_mil_s } else { self.command_mil };
         let mut z = DVector::zeros(t.nz + 1);
