@@ -690,39 +690,40 @@ impl Controller {
             let status = if safe_mode { Status::SafeMode } else { Status::BadInput };
             return Output { command_mil: self.command_mil, status, qp_iterations: 0, slack_mil: 0.0, faults };
         }
-        if !self.initialised || (all_ok && screen.coasted_samples >= SAFE_AFTER_SAMPLES) {
-            if self.initialised {
-                faults |= FAULT_REINITIALISED;
-            }
-            let (seg, w) = locate(y[IDX_XN2]);
-            self.initialise(y, pla_pct, seg, w);
-        }
-        // schedule on the last accepted fan speed, hold a rejected PLA
+        // schedule on the last accepted fan speed (the measured one when all is accepted)
         let rho = self.last_good[IDX_XN2];
         let (seg, w) = locate(rho);
         if !(rho >= GRID_RHO_RPM[0][0] && rho <= GRID_RHO_RPM[0][NG - 1]) {
             faults |= FAULT_RHO_OUTSIDE_GRID;
         }
+        if !self.initialised || (all_ok && screen.coasted_samples >= SAFE_AFTER_SAMPLES) {
+            if self.initialised {
+                faults |= FAULT_REINITIALISED;
+            }
+            self.initialise(y, pla_pct, seg, w);
+        }
+        // hold a rejected PLA
         let pla_pct = if screen.pla_ok { pla_pct } else { self.last_pla_pct };
         // first-order PLA filter (off when the weight is 1: the raw PLA, as in the paper)
         let pla_pct =
             if PLA_FILTER_ALPHA < 1.0 { self.last_pla_pct + PLA_FILTER_ALPHA * (pla_pct - self.last_pla_pct) } else { pla_pct };
         // differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian)
         let s = if RATE_BASED { (pla_pct - self.last_pla_pct) / SAMPLE_TIME_S } else { pla_pct };
-        // measurement update z_k|k = z_k|k-1 + M (y − C z − D_u u_prev − D_v s − f)
-        let mut innovation = [0.0; NY];
-        mat_vec(&MODEL_C, seg, w, NZ, &self.prior, &mut innovation);
-        for (k, e) in innovation.iter_mut().enumerate() {
-            let predicted = *e
-                + entry(&MODEL_DU, seg, w, k) * self.last_input
-                + entry(&MODEL_DV, seg, w, k) * s
-                + entry(&MODEL_F, seg, w, k);
-            *e = get(y, k) - predicted;
-        }
-        let mut correction = [0.0; NZ];
-        mat_vec(&KALMAN_M, seg, w, NY, &innovation, &mut correction);
+        // measurement update z_k|k = z_k|k-1 + M (y − C z − D_u u_prev − D_v s − f),
+        // skipped (the estimator coasts) when a measurement was rejected
         let mut post = self.prior;
         if screen.measured_ok {
+            let mut innovation = [0.0; NY];
+            mat_vec(&MODEL_C, seg, w, NZ, &self.prior, &mut innovation);
+            for (k, e) in innovation.iter_mut().enumerate() {
+                let predicted = *e
+                    + entry(&MODEL_DU, seg, w, k) * self.last_input
+                    + entry(&MODEL_DV, seg, w, k) * s
+                    + entry(&MODEL_F, seg, w, k);
+                *e = get(y, k) - predicted;
+            }
+            let mut correction = [0.0; NZ];
+            mat_vec(&KALMAN_M, seg, w, NY, &innovation, &mut correction);
             for (z, c) in post.iter_mut().zip(correction.iter()) {
                 *z += *c;
             }

@@ -1338,19 +1338,19 @@ tcc_transient_hydraulic_output tcc_transient_hydraulic_step(tcc_transient_hydrau
         out.status = safe_mode ? TCC_TRANSIENT_HYDRAULIC_SAFE_MODE : TCC_TRANSIENT_HYDRAULIC_BAD_INPUT;
         return out;
     }
-    if (!s->initialised || (all_ok && sc.coasted_samples >= SAFE_AFTER_SAMPLES)) {
-        if (s->initialised) {
-            out.faults |= FAULT_REINITIALISED;
-        }
-        seg = locate(y[IDX_XN2], &w);
-        initialise(s, y, pla_pct, seg, w);
-    }
-    /* schedule on the last accepted fan speed, hold a rejected PLA */
+    /* schedule on the last accepted fan speed (the measured one when all is accepted) */
     rho = s->last_good[IDX_XN2];
     seg = locate(rho, &w);
     if (!(rho >= GRID_RHO_RPM[0][0] && rho <= GRID_RHO_RPM[0][NG - 1])) {
         out.faults |= FAULT_RHO_OUTSIDE_GRID;
     }
+    if (!s->initialised || (all_ok && sc.coasted_samples >= SAFE_AFTER_SAMPLES)) {
+        if (s->initialised) {
+            out.faults |= FAULT_REINITIALISED;
+        }
+        initialise(s, y, pla_pct, seg, w);
+    }
+    /* hold a rejected PLA */
     if (!sc.pla_ok) {
         pla_pct = s->last_pla_pct;
     }
@@ -1361,15 +1361,22 @@ tcc_transient_hydraulic_output tcc_transient_hydraulic_step(tcc_transient_hydrau
     /* differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian) */
     dist = RATE_BASED ? (pla_pct - s->last_pla_pct) / SAMPLE_TIME_S : pla_pct;
     /* measurement update (skipped, the estimator coasts, if a measurement was rejected) */
-    mat_vec(TABLE(MODEL_C), seg, w, NY, NZ, s->prior, innovation);
-    for (k = 0; k < NY; k++) {
-        real predicted = innovation[k] + entry(TABLE(MODEL_DU), seg, w, k) * s->last_input +
-                         entry(TABLE(MODEL_DV), seg, w, k) * dist + entry(TABLE(MODEL_F), seg, w, k);
-        innovation[k] = y[k] - predicted;
-    }
-    mat_vec(TABLE(KALMAN_M), seg, w, NZ, NY, innovation, correction);
     for (k = 0; k < NZ; k++) {
-        post[k] = sc.measured_ok ? s->prior[k] + correction[k] : s->prior[k];
+        post[k] = s->prior[k];
+    }
+    if (sc.measured_ok) {
+        mat_vec(TABLE(MODEL_C), seg, w, NY, NZ, s->prior, innovation);
+        for (k = 0; k < NY; k++) {
+            real predicted = innovation[k] + entry(TABLE(MODEL_DU), seg, w, k) * s->last_input +
+                             entry(TABLE(MODEL_DV), seg, w, k) * dist + entry(TABLE(MODEL_F), seg, w, k);
+            innovation[k] = y[k] - predicted;
+        }
+        mat_vec(TABLE(KALMAN_M), seg, w, NZ, NY, innovation, correction);
+        for (k = 0; k < NZ; k++) {
+            post[k] = s->prior[k] + correction[k];
+        }
+    }
+    for (k = 0; k < NZ; k++) {
         zv[k] = post[k];
     }
     if ((out.faults & (1u << IDX_CLR)) != 0u) {
