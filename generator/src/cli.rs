@@ -184,7 +184,7 @@ fn simulate(
         ControllerChoice::Rlpv => ControllerKind::Mpc { model: ModelKind::Rlpv, constrained: !unconstrained },
         ControllerChoice::Jacobian => ControllerKind::Mpc { model: ModelKind::Jacobian, constrained: !unconstrained },
     };
-    let timing = sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
+    let timing = crate::closed_loop::timing(&cfg);
     let mut dump = None;
     let traj = match kind {
         ControllerKind::Mpc { model, constrained } if dump_qp.is_some() => {

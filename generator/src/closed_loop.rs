@@ -43,9 +43,14 @@ pub fn run_with_controller(
     controller: &mut dyn sim::Controller,
 ) -> Result<Trajectory, crate::trim::TrimError> {
     let engine = config.truth_engine();
-    let timing = Timing { sample_time_s: config.timing.sample_time_s, substeps: config.timing.engine_substeps };
+    let timing = timing(config);
     let x0 = initial_state_at_setpoint(config, scenario)?;
     Ok(sim::run_with_faults(&engine, scenario, timing, x0, controller, faults))
+}
+
+/// The simulator's timing of a config.
+pub fn timing(config: &Config) -> Timing {
+    Timing { sample_time_s: config.timing.sample_time_s, substeps: config.timing.engine_substeps }
 }
 
 /// Run a scenario with tables already built for the model kind (saves
@@ -59,8 +64,11 @@ pub fn run_with_tables(
 ) -> Result<Trajectory, TablesError> {
     Ok(match tables {
         None => {
+            // the actuator holds the command of the starting equilibrium (one trim)
             let x0 = initial_state_at_setpoint(config, scenario)?;
-            run_with_controller(config, scenario, faults, &mut sim::OpenLoop { uact_mil: x0[crate::engine::ACTUATOR] })?
+            let timing = timing(config);
+            let mut open_loop = sim::OpenLoop { uact_mil: x0[crate::engine::ACTUATOR] };
+            sim::run_with_faults(&config.truth_engine(), scenario, timing, x0, &mut open_loop, faults)
         }
         Some(t) => {
             run_with_controller(config, scenario, faults, &mut ReferenceController::new(t.clone(), constrained))?

@@ -5,7 +5,6 @@ use crate::config::{Config, ModelKind};
 use crate::predict;
 use crate::report::{Panel, Series, panels_svg};
 use crate::scenarios;
-use crate::sim::Timing;
 use crate::tables::{ControllerTables, TablesError};
 use crate::validation::{self, ModelValidation, TruthTrace};
 use serde::Serialize;
@@ -95,7 +94,7 @@ pub fn build(config: &Config) -> Result<ModelsOutput, TablesError> {
     scenario.duration_s = 8.0;
     let window = (1.0, 6.0);
     let uact = config.model.linearization_uact_mil;
-    let timing = Timing { sample_time_s: config.timing.sample_time_s, substeps: config.timing.engine_substeps };
+    let timing = crate::closed_loop::timing(config);
     let run = validation::truth_run(&config.truth_engine(), &scenario, timing, uact)?;
     let snap = (0.1 / config.timing.sample_time_s).round().max(1.0) as usize;
     let vr = validation::validate(&rlpv, &run, uact, window, snap);

@@ -59,7 +59,7 @@ pub struct DumpStep {
     pub measured: [f64; 6],
     /// PLA the controller saw [%].
     pub pla_pct: f64,
-    /// Reference status (`Optimal`, `ReducedAccuracy`, `SolverFailed`, `BadMeasurement`).
+    /// Reference status (`Optimal`, `ReducedAccuracy`, `SolverFailed`, `BadMeasurement`, `SafeMode`).
     pub status: String,
     /// Solver iterations (Clarabel's interior-point iterations).
     pub iterations: u32,
@@ -172,9 +172,9 @@ impl Controller for QpRecorder {
         self.steps.push(DumpStep {
             step: self.steps.len(),
             t_s,
-            measured: [m.xn2_rpm, m.wf_kg_s, m.t5_k, m.clr_mil, m.xact_mil, m.uact_mil],
+            measured: m.measured(),
             pla_pct,
-            status: last.map_or("BadMeasurement".to_string(), |d| format!("{:?}", d.status)),
+            status: format!("{:?}", self.controller.last_status),
             iterations: last.map_or(0, |d| d.iterations),
             command_mil,
             qp: last.map(DumpQp::of),

@@ -78,6 +78,15 @@ pub struct ReferenceController {
     pub last_faults: u32,
 }
 
+/// The condensed prediction of the configured mode at a fan speed, from
+/// the velocity-form state `z` and the measured disturbance `s`.
+pub fn prediction_at(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>, s: f64) -> FrozenTable {
+    match t.prediction {
+        PredictionMode::Frozen => interpolate_frozen(t, rho_rpm),
+        PredictionMode::Scheduled => scheduled_prediction(t, rho_rpm, z, s),
+    }
+}
+
 /// Interpolate the frozen tables at a fan speed.
 pub fn interpolate_frozen(t: &ControllerTables, rho_rpm: f64) -> FrozenTable {
     let s = t.grid().locate(rho_rpm);
@@ -214,10 +223,6 @@ fn solve_on_working_set(
     Some((xp, zp))
 }
 
-fn measured_vector(y: &EngineOutputs) -> DVector<f64> {
-    DVector::from_row_slice(&[y.xn2_rpm, y.wf_kg_s, y.t5_k, y.clr_mil, y.xact_mil, y.uact_mil])
-}
-
 impl ReferenceController {
     /// A controller on `tables`; `clearance_constraint = false` is the
     /// unconstrained (LQG-like) variant. It initialises at the first sample.
@@ -267,8 +272,8 @@ impl ReferenceController {
     /// the estimator is told so. Used to keep the reference's state in step
     /// with another implementation while comparing their QPs.
     pub fn step_applying(&mut self, measured: &EngineOutputs, pla_pct: f64, applied_mil: Option<f64>) -> f64 {
-        let y = measured_vector(measured);
-        let ya: [f64; 6] = std::array::from_fn(|i| y[i]);
+        let ya = measured.measured();
+        let y = DVector::from_row_slice(&ya);
         let policy = &self.tables.faults;
         let last_pla = self.estimator.as_ref().map(|e| e.last_pla_pct);
         let sc = self.monitor.screen(policy, &ya, pla_pct, last_pla, self.command_mil);
@@ -330,10 +335,7 @@ impl ReferenceController {
         z.rows_mut(0, t.nz).copy_from(&update.posterior);
         z[t.nz] = last_input;
         let s = update.disturbance_input;
-        let prediction = match t.prediction {
-            PredictionMode::Frozen => interpolate_frozen(t, rho),
-            PredictionMode::Scheduled => scheduled_prediction(t, rho, &z, s),
-        };
+        let prediction = prediction_at(t, rho, &z, s);
         let qp = mpc_qp::assemble(
             t,
             &QpInputs {

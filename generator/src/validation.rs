@@ -101,7 +101,7 @@ pub fn truth_run(
     let mut plas = Vec::with_capacity(traj.samples.len());
     for s in &traj.samples {
         let o = &s.outputs;
-        ys.push(DVector::from_row_slice(&[o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil]));
+        ys.push(DVector::from_row_slice(&o.measured()));
         plas.push(s.pla_pct);
         truth.push([s.t_s, o.xn2_rpm, o.xn2_rate_rpm_s, o.clr_mil, o.clr_unactuated_mil]);
     }

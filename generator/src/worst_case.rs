@@ -22,11 +22,11 @@
 //! controllers run the same algorithm in f32: their counts can differ by a
 //! few near ties.
 
-use crate::config::{Config, ModelKind, PredictionMode};
+use crate::config::{Config, ModelKind};
 use crate::engine::EngineOutputs;
 use crate::estimator::Estimator;
 use crate::mpc_qp::{self, QpData, QpInputs};
-use crate::reference::{interpolate_frozen, scheduled_prediction};
+use crate::reference::prediction_at;
 use crate::rng::Rng;
 use crate::sim;
 use crate::tables::ControllerTables;
@@ -95,10 +95,7 @@ impl Tally {
 
 /// The QP at a state; `command_mil` is the command applied over the last sample.
 fn qp_at(t: &ControllerTables, z: &DVector<f64>, s: f64, rho: f64, command_mil: f64, setpoint_mil: f64) -> QpData {
-    let prediction = match t.prediction {
-        PredictionMode::Frozen => interpolate_frozen(t, rho),
-        PredictionMode::Scheduled => scheduled_prediction(t, rho, z, s),
-    };
+    let prediction = prediction_at(t, rho, z, s);
     mpc_qp::assemble(
         t,
         &QpInputs { prediction: &prediction, z, s, command_mil, setpoint_mil, clearance_constraint: true },
@@ -122,11 +119,12 @@ struct Sampler<'a> {
 impl sim::Controller for Sampler<'_> {
     fn command_mil(&mut self, _t_s: f64, m: &EngineOutputs, pla_pct: f64) -> f64 {
         let t = self.t;
-        let y = DVector::from_row_slice(&[m.xn2_rpm, m.wf_kg_s, m.t5_k, m.clr_mil, m.xact_mil, m.uact_mil]);
-        let est = self.est.get_or_insert_with(|| Estimator::new(t, &y, m.uact_mil, pla_pct));
-        if self.step == 0 {
+        let y = DVector::from_row_slice(&m.measured());
+        if self.est.is_none() {
+            // start at rest, holding the command found there
             self.command_mil = m.uact_mil;
         }
+        let est = self.est.get_or_insert_with(|| Estimator::new(t, &y, m.uact_mil, pla_pct));
         let pla_pct = t.filter_pla(est.last_pla_pct, pla_pct);
         let update = est.update(t, &y, pla_pct);
         let last_input = if t.model_kind == ModelKind::Rlpv { self.rate_mil_s } else { self.command_mil };
@@ -175,12 +173,9 @@ pub fn estimate(config: &Config, t: &ControllerTables) -> WorstCase {
     let mut tally = Tally { worst: 0, samples: 0 };
     let mut ws = Box::new(qp::QpWorkspace::new());
     let mut closed_loop_worst = 0;
-    let engine = config.truth_engine();
-    let timing = sim::Timing { sample_time_s: config.timing.sample_time_s, substeps: config.timing.engine_substeps };
     for (k, name) in crate::scenarios::BUILT_IN.iter().enumerate() {
         let Some(mut scenario) = crate::scenarios::built_in(name) else { continue };
         scenario.duration_s = scenario.duration_s.min(40.0);
-        let Ok(x0) = crate::closed_loop::initial_state_at_setpoint(config, &scenario) else { continue };
         let mut sampler = Sampler {
             t,
             est: None,
@@ -193,7 +188,8 @@ pub fn estimate(config: &Config, t: &ControllerTables) -> WorstCase {
             rng: Rng::new(0x7763_0000 + k as u64),
             step: 0,
         };
-        sim::run(&engine, &scenario, timing, x0, &mut sampler);
+        // a scenario whose start cannot be trimmed is skipped
+        let _ = crate::closed_loop::run_with_controller(config, &scenario, sim::Faults::NONE, &mut sampler);
         closed_loop_worst = closed_loop_worst.max(sampler.closed_loop_worst);
         (ws, tally) = (sampler.ws, sampler.tally);
     }

@@ -5,7 +5,6 @@ use mpcgen::config::{Config, ModelKind};
 use mpcgen::engine::modelled::{CLR, UACT};
 use mpcgen::lpv::{self, DiscreteModel};
 use mpcgen::predict;
-use mpcgen::sim::Timing;
 use mpcgen::tables::ControllerTables;
 use mpcgen::validation;
 use nalgebra::{DMatrix, DVector};
@@ -160,7 +159,7 @@ fn rlpv_estimator_and_predictor_beat_the_jacobian_ones_on_a_snap_acceleration() 
     let c = Config::default();
     let mut s = mpcgen::scenarios::built_in("snap-accel").unwrap();
     s.duration_s = 8.0;
-    let timing = Timing { sample_time_s: c.timing.sample_time_s, substeps: c.timing.engine_substeps };
+    let timing = mpcgen::closed_loop::timing(&c);
     let truth = validation::truth_run(&c.truth_engine(), &s, timing, 50.0).unwrap();
     let run = |kind| validation::validate(&tables(kind), &truth, 50.0, (1.0, 6.0), 0);
     let (r, j) = (run(ModelKind::Rlpv), run(ModelKind::Jacobian));

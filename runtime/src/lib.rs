@@ -179,7 +179,7 @@ pub struct InLoop<'a> {
 
 impl Controller for InLoop<'_> {
     fn command_mil(&mut self, _t_s: f64, m: &EngineOutputs, pla_pct: f64) -> f64 {
-        let y = [m.xn2_rpm, m.wf_kg_s, m.t5_k, m.clr_mil, m.xact_mil, m.uact_mil];
+        let y = m.measured();
         let r = self.controller.step(&y, pla_pct, None);
         self.last = Some(r);
         r.command_mil

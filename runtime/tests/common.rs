@@ -45,7 +45,7 @@ pub fn run(name: &str, prefix: &str, which: Impl, scenario: &Scenario) -> Trajec
     let cfg = config(name);
     let engine = cfg.truth_engine();
     let x0 = closed_loop::initial_state_at_setpoint(&cfg, scenario).unwrap();
-    let timing = sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
+    let timing = closed_loop::timing(&cfg);
     let mut c = controller(name, prefix, which);
     let mut l = InLoop { controller: c.as_mut(), last: None };
     sim::run(&engine, scenario, timing, x0, &mut l)
@@ -59,7 +59,7 @@ pub struct Recorder<'a> {
 
 impl sim::Controller for Recorder<'_> {
     fn command_mil(&mut self, _t_s: f64, m: &EngineOutputs, pla_pct: f64) -> f64 {
-        let y = [m.xn2_rpm, m.wf_kg_s, m.t5_k, m.clr_mil, m.xact_mil, m.uact_mil];
+        let y = m.measured();
         let r = self.controller.step(&y, pla_pct, None);
         self.reports.push(r);
         r.command_mil
@@ -79,7 +79,7 @@ pub fn run_faulted(
     let cfg = config(name);
     let engine = cfg.truth_engine();
     let x0 = closed_loop::initial_state_at_setpoint(&cfg, scenario).unwrap();
-    let timing = sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
+    let timing = closed_loop::timing(&cfg);
     let mut c = controller(name, prefix, which);
     setup(c.as_mut());
     let mut l = Recorder { controller: c.as_mut(), reports: vec![] };

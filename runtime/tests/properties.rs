@@ -104,7 +104,7 @@ macro_rules! property_for {
                     uact_mil: applied,
                     ..base
                 };
-                let y = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil];
+                let y = o.measured();
                 let yr: [g::Real; 6] = y.map(|v| v as g::Real);
                 let gr = rust.step(&yr, pla as g::Real, case.setpoint_mil.map(|s| s as g::Real));
                 let gc = c.step(&y, pla, case.setpoint_mil);

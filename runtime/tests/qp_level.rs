@@ -24,7 +24,7 @@ macro_rules! check_module {
         for smp in &rec.samples {
             let mut o = smp.outputs;
             o.uact_mil = applied;
-            let y = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil];
+            let y = o.measured();
             // the generated controller decides; the reference applies the same
             // command so that both estimators see the same inputs
             let out = g.step(&y, smp.pla_pct, None);

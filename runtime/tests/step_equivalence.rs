@@ -23,7 +23,7 @@ fn same_measurements_give_the_same_commands() {
         for smp in &rec.samples {
             let mut o = smp.outputs;
             o.uact_mil = applied;
-            let y = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil];
+            let y = o.measured();
             let g = rust.as_mut().map(|x| x.step(&y, smp.pla_pct, None));
             let h = c.as_mut().map(|x| x.step(&y, smp.pla_pct, None));
             let decided = g.or(h).expect("a generated implementation").command_mil;

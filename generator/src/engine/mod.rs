@@ -91,6 +91,14 @@ pub struct EngineOutputs {
     pub heat_soak_w: f64,
 }
 
+impl EngineOutputs {
+    /// The measured vector the controllers see, in output order:
+    /// [XN2 rpm, WF kg/s, T5 K, CLR mil, XACT mil, UACT mil].
+    pub fn measured(&self) -> [f64; 6] {
+        [self.xn2_rpm, self.wf_kg_s, self.t5_k, self.clr_mil, self.xact_mil, self.uact_mil]
+    }
+}
+
 /// The truth engine: parameters only; the state is a plain array owned by the caller.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TruthEngine {
