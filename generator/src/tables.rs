@@ -452,22 +452,26 @@ mod tests {
     fn the_pla_filter_is_the_first_order_lag_and_off_at_tau_zero() {
         let mut c = Config::default();
         c.estimator.pla_filter_tau_s = 0.0;
-        let mut t = ControllerTables::build(&c, ModelKind::Rlpv).unwrap();
+        let t = ControllerTables::build(&c, ModelKind::Rlpv).unwrap();
         assert_eq!(t.pla_filter_alpha, 1.0);
         for (last, raw) in [(0.0, 100.0), (37.25, 0.1), (99.0, 98.999_999)] {
             assert_eq!(t.filter_pla(last, raw).to_bits(), raw.to_bits(), "raw PLA, bit for bit");
         }
-        // tau = 0.5 s at 50 Hz: a unit step reaches 1 − (1 − α)^k, α = Ts / (tau + Ts)
-        t.pla_filter_alpha = 0.02 / (0.5 + 0.02);
+        // tau = 0.5 s: the weight follows from the config, and a unit step
+        // reaches 1 − (1 − α)^k, about 1 − 1/e after tau
+        c.estimator.pla_filter_tau_s = 0.5;
+        let t = ControllerTables::build(&c, ModelKind::Rlpv).unwrap();
+        let ts = c.timing.sample_time_s;
+        assert_eq!(t.pla_filter_alpha, ts / (0.5 + ts));
         let mut y = 0.0;
         for k in 1..=100 {
             y = t.filter_pla(y, 1.0);
-            let exact = 1.0 - (1.0 - t.pla_filter_alpha).powi(k);
+            let exact = 1.0 - (1.0 - ts / (0.5 + ts)).powi(k);
             assert!((y - exact).abs() < 1e-12, "step {k}: {y} vs {exact}");
+            if k == (0.5 / ts).round() as i32 {
+                assert!((y - (1.0 - (-1.0f64).exp())).abs() < 0.01, "after tau: {y}");
+            }
         }
-        // time constant: 63 % after tau / Ts = 25 samples (discrete lag, within 1 %)
-        let after_tau = 1.0 - (1.0 - t.pla_filter_alpha).powi(25);
-        assert!((after_tau - (1.0 - (-1.0f64).exp())).abs() < 0.01, "{after_tau}");
     }
 
     #[test]

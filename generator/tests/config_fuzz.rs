@@ -272,7 +272,8 @@ fn mutated_config() -> impl Strategy<Value = String> {
 }
 
 /// Run `cases` inputs from `strategy` with a fixed seed; return how many ran.
-fn fuzz<S: Strategy<Value = String>>(name: &str, seed: u8, cases: u32, strategy: S) -> usize {
+/// Run `cases` inputs; returns (inputs run, inputs accepted).
+fn fuzz<S: Strategy<Value = String>>(name: &str, seed: u8, cases: u32, strategy: S) -> (usize, usize) {
     let (runs, accepted) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let config = RunnerConfig { cases, failure_persistence: None, ..RunnerConfig::default() };
     let mut runner = TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]));
@@ -289,7 +290,7 @@ fn fuzz<S: Strategy<Value = String>>(name: &str, seed: u8, cases: u32, strategy:
     let n = runs.load(Ordering::Relaxed);
     let ok = accepted.load(Ordering::Relaxed);
     println!("config fuzz, {name}: {n} inputs ({ok} accepted, {} rejected), 0 panics, every error located", n - ok);
-    n
+    (n, ok)
 }
 
 fn total_cases() -> u32 {
@@ -299,11 +300,14 @@ fn total_cases() -> u32 {
 #[test]
 fn the_config_loader_never_panics_and_every_error_is_located() {
     let per_kind = total_cases().div_ceil(3);
-    let n = fuzz("arbitrary text", 1, per_kind, prop_oneof![any::<String>(), "[\\[\\]{}=\"'a-z0-9._,# \n-]{0,120}"])
-        + fuzz("schema documents", 2, per_kind, schema_document())
-        + fuzz("mutated shipped configs", 3, per_kind, mutated_config());
+    let (text, _) =
+        fuzz("arbitrary text", 1, per_kind, prop_oneof![any::<String>(), "[\\[\\]{}=\"'a-z0-9._,# \n-]{0,120}"]);
+    let (schema, schema_ok) = fuzz("schema documents", 2, per_kind, schema_document());
+    let (mutated, mutated_ok) = fuzz("mutated shipped configs", 3, per_kind, mutated_config());
+    let n = text + schema + mutated;
     println!("config fuzz: {n} inputs in total, 0 panics");
-    assert!(n >= per_kind as usize * 3);
+    // the round-trip property must have run on accepted configs, not only on rejections
+    assert!(schema_ok > 0 && mutated_ok > 0, "accepted: schema {schema_ok}, mutated {mutated_ok}");
 }
 
 #[test]

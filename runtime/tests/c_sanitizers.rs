@@ -1,7 +1,7 @@
 //! Every generated C controller under AddressSanitizer and
 //! UndefinedBehaviorSanitizer: a small driver, compiled with gcc and the
 //! product's strict flags plus `-fsanitize=address,undefined
-//! -fno-sanitize-recover=all`, runs a fault feed (a closed-loop record with
+//! -fno-sanitize-recover=all`, runs a fault feed (a 24 s closed-loop record with
 //! NaN, ±inf, ±1e30, stale values, off-grid fan speeds, long dropouts into
 //! safe mode and pseudo-random bit patterns in every channel and PLA). The
 //! run must be clean, every command finite and inside the stroke, and each
@@ -91,24 +91,29 @@ int main(void)
 /// A deterministic fault feed over a closed-loop record: (y, PLA) per sample.
 fn fault_feed(name: &str, prefix: &str) -> Vec<[f64; 7]> {
     let mut s = mpcgen::scenarios::built_in("snap-accel").unwrap();
-    s.duration_s = 12.0;
+    s.duration_s = 24.0;
     let (t, _) = run_faulted(name, prefix, Impl::Rust, &s, mpcgen::sim::Faults::NONE, |_| {});
     let kinds = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e30, -1e30, 1e5];
     let mut lcg: u64 = 0x9e37_79b9_7f4a_7c15;
     let mut rows = vec![];
+    let mut injected = std::collections::BTreeSet::new();
     for (k, smp) in t.samples.iter().enumerate() {
         let o = smp.outputs;
         let mut v = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, smp.pla_pct];
         let block = k / 20;
         match k {
             // every channel and PLA in turn, each fault kind, 10 samples each
-            0..=419 if k % 20 < 10 => v[block % 7] = kinds[(block / 7) % kinds.len()],
+            0..=839 if k % 20 < 10 => {
+                let (channel, kind) = (block % 7, (block / 7) % kinds.len());
+                v[channel] = kinds[kind];
+                injected.insert((channel, kind));
+            }
             // stale: the whole vector frozen for 1 s
-            420..=469 => v = rows[419],
+            840..=889 => v = rows[839],
             // a long dropout of every channel: safe mode, then recovery
-            500..=579 => v = [f64::NAN; 7],
+            920..=999 => v = [f64::NAN; 7],
             // pseudo-random bit patterns in one channel at a time
-            580..=659 => {
+            1000..=1079 => {
                 lcg = lcg.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
                 v[k % 7] = f64::from_bits(lcg);
             }
@@ -116,6 +121,8 @@ fn fault_feed(name: &str, prefix: &str) -> Vec<[f64; 7]> {
         }
         rows.push(v);
     }
+    assert!(rows.len() > 1100, "the feed covers every window: {} samples", rows.len());
+    assert_eq!(injected.len(), 7 * kinds.len(), "every channel and PLA got every fault kind");
     rows
 }
 

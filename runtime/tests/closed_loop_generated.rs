@@ -16,6 +16,7 @@ fn generated_controllers_track_the_reference_in_closed_loop() {
                     continue;
                 }
                 let g = run(name, prefix, which, &s);
+                assert_eq!(r.samples.len(), g.samples.len(), "{name} {sc} {which:?}: runs of different length");
                 let worst = r
                     .samples
                     .iter()
@@ -34,6 +35,8 @@ fn generated_controllers_track_the_reference_in_closed_loop() {
                 // the loops are contractive (no chatter riding the limit, see
                 // `weights.slack_linear`), so step-level differences of ~1e-9 mil stay small
                 assert!(worst <= 0.01, "{name} {sc} {which:?}: clearance differs by {worst} mil");
+                // commands too (measured ≤ 2e-2 mil: a step-level 1e-5 mil riding the limit)
+                assert!(worst_u <= 0.05, "{name} {sc} {which:?}: command differs by {worst_u} mil");
             }
         }
     }

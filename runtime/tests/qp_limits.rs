@@ -10,8 +10,6 @@
 mod common;
 use common::{Impl, run_faulted};
 use mpcgen::sim;
-use proptest::prelude::*;
-use proptest::test_runner::{Config as PtConfig, RngSeed, TestRunner};
 
 fn manifest_worst_case(name: &str) -> u32 {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated").join(name).join("manifest.json");
@@ -52,26 +50,19 @@ fn a_run_time_cap_bounds_every_step() {
     s.duration_s = 12.0;
     let (feed, _) = run_faulted(name, &prefix, Impl::Rust, &s, sim::Faults::NONE, |_| {});
     let (lo, hi) = (cfg.constraints.stroke_min_mil, cfg.constraints.stroke_max_mil);
-    let mut runner = TestRunner::new(PtConfig {
-        cases: 6,
-        failure_persistence: None,
-        rng_seed: RngSeed::Fixed(0x6361_7073),
-        ..PtConfig::default()
-    });
-    let result = runner.run(&(1u32..7), |cap| {
+    // every cap from 1 to 6 (a random draw of six could miss some)
+    for cap in 1u32..=6 {
         let mut c = common::controller(name, &prefix, Impl::Rust);
         c.set_max_iterations(cap);
         let mut applied = feed.samples[0].outputs.uact_mil;
         for smp in &feed.samples {
             let o = smp.outputs;
             let r = c.step(&[o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, applied], smp.pla_pct, None);
-            prop_assert!(r.iterations <= cap, "{} iterations above the run-time cap {}", r.iterations, cap);
-            prop_assert!(r.command_mil.is_finite() && r.command_mil >= lo && r.command_mil <= hi);
+            assert!(r.iterations <= cap, "{} iterations above the run-time cap {}", r.iterations, cap);
+            assert!(r.command_mil.is_finite() && r.command_mil >= lo && r.command_mil <= hi, "cap {cap}: stroke");
             applied = r.command_mil;
         }
-        Ok(())
-    });
-    result.unwrap();
+    }
 }
 
 #[test]
