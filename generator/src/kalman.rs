@@ -245,7 +245,19 @@ pub fn steady_state_gain(
 
     // SDA started from W converges to the stabilising solution whenever every
     // unstable mode is excited by W (the usual case, and always if W > 0).
-    let first_attempt = structured_doubling(&a_hat, &g, &w).and_then(|p| verified_gain(a, c, &w, &v, p));
+    let sda = structured_doubling(&a_hat, &g, &w);
+    let first_attempt = sda.clone().and_then(|p| verified_gain(a, c, &w, &v, p));
+    if let (Ok(p), Err(RiccatiError::InaccurateSolution { .. })) = (&sda, &first_attempt) {
+        // SDA stopped short of round-off (doubling slows down when the error
+        // dynamics have eigenvalues close to 1, e.g. a disturbance integrator
+        // feeding another): Newton steps from its gain, if that is stabilising
+        if let Some(m) = measurement_gain(c, &v, p) {
+            let refined = newton_hewer(a, c, &w, &v, a * m).and_then(|p| verified_gain(a, c, &w, &v, p));
+            if refined.is_ok() {
+                return refined;
+            }
+        }
+    }
     if let Ok(gain) = &first_attempt {
         // Slow, lightly observed modes (eigenvalues within 1e-5 of the unit
         // circle) leave SDA a residual of ~1e-9; Newton steps from its
