@@ -246,6 +246,12 @@ pub struct EstimatorConfig {
     /// erratic; 0.5 s removes that and costs the feedforward almost nothing,
     /// because the engine takes ~5 s to follow the lever.
     pub pla_filter_tau_s: f64,
+    /// Per-sample random walk of the clearance disturbance's rate [mil/s]
+    /// (≥ 0). 0 = no such state (a step disturbance model, the paper's);
+    /// > 0 adds one estimator state, a ramp disturbance model, so that an
+    /// unmeasured flight load still closing the gap is predicted to go on
+    /// closing it over the horizon.
+    pub clearance_rate_std_mil_s: f64,
 }
 
 impl Default for EstimatorConfig {
@@ -269,6 +275,7 @@ impl Default for EstimatorConfig {
             },
             state_std_frac: 0.03,
             pla_filter_tau_s: 0.5,
+            clearance_rate_std_mil_s: 0.0,
         }
     }
 }
@@ -532,6 +539,7 @@ pub fn allowed(field: &str) -> Option<&'static str> {
         ("estimator.disturbance_std", _) => "a number ≥ 0 (a standard deviation in the output's unit)",
         ("estimator", "state_std_frac") => "a number in [0, 1000]",
         ("estimator", "pla_filter_tau_s") => "a number of seconds in [0, 10]",
+        ("estimator", "clearance_rate_std_mil_s") => "a number of mil/s in [0, 1000]",
         ("codegen", "languages") => "a non-empty array of \"rust\", \"c\"",
         ("codegen", "precision") => "one of \"f32\", \"f64\"",
         ("codegen", "prefix") => "a lower-case C identifier [a-z_][a-z0-9_]* of at most 40 characters",
@@ -816,6 +824,16 @@ impl Config {
             est.pla_filter_tau_s.is_finite() && (0.0..=10.0).contains(&est.pla_filter_tau_s),
             "estimator.pla_filter_tau_s",
             || format!("pla_filter_tau_s = {} must be in [0, 10] s (0 = raw PLA)", est.pla_filter_tau_s),
+        );
+        c.require(
+            est.clearance_rate_std_mil_s.is_finite() && (0.0..=1000.0).contains(&est.clearance_rate_std_mil_s),
+            "estimator.clearance_rate_std_mil_s",
+            || {
+                format!(
+                    "clearance_rate_std_mil_s = {} must be in [0, 1000] mil/s (0 = no disturbance-rate state)",
+                    est.clearance_rate_std_mil_s
+                )
+            },
         );
         self.check_faults(c);
         let g = &self.codegen;

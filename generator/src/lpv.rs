@@ -85,22 +85,38 @@ pub fn rlpv_continuous(lp: &LinearPoint, leak_per_s: f64) -> (DMatrix<f64>, DMat
     (a, b)
 }
 
-/// Discretise one linearisation point into the uniform form.
+/// Discretise one linearisation point into the uniform form. With
+/// `clearance_rate_state` the estimator gets one more state r, the rate of
+/// the clearance disturbance [mil/s], held constant by the model (ṙ = 0) and
+/// driving the clearance disturbance (ḋ_CLR = r): a ramp disturbance model,
+/// so that an unmeasured load that keeps closing the gap is predicted to
+/// keep closing it over the horizon instead of stopping where it is now.
 pub fn discretize_point(
     kind: ModelKind,
     lp: &LinearPoint,
     ts_s: f64,
     leak_per_s: f64,
+    clearance_rate_state: bool,
 ) -> Result<DiscreteModel, DiscretizeError> {
     let n = lp.a.nrows();
     let ny = N_OUTPUTS;
-    let nz = n + ny;
+    let nr = usize::from(clearance_rate_state);
+    let nz = n + ny + nr;
     let rho_rpm = lp.y0[crate::engine::modelled::XN2];
+    // the disturbance-rate column: r drives the clearance (disturbance) state
+    let rate_column = |a: &mut DMatrix<f64>, gain: f64| {
+        if nr == 1 {
+            a[(n + crate::engine::modelled::CLR, n + ny)] = gain;
+        }
+    };
     match kind {
         ModelKind::Rlpv => {
             let (ac, bc) = rlpv_continuous(lp, leak_per_s);
+            let mut ac = ac.resize(nz, nz, 0.0);
+            rate_column(&mut ac, 1.0);
+            let bc = bc.resize(nz, 2, 0.0);
             let (ad, bd) = discretize::zoh(&ac, &bc, ts_s)?;
-            let c = block(&[&[&DMatrix::zeros(ny, n), &DMatrix::identity(ny, ny)]]);
+            let c = block(&[&[&DMatrix::zeros(ny, n), &DMatrix::identity(ny, ny), &DMatrix::zeros(ny, nr)]]);
             Ok(DiscreteModel {
                 kind,
                 rho_rpm,
@@ -120,19 +136,25 @@ pub fn discretize_point(
             let (ad, bd) = discretize::zoh(&lp.a, &b, ts_s)?;
             let (bd1, bd2) = (bd.columns(0, 1).into_owned(), bd.columns(1, 1).into_owned());
             let a = block(&[&[&ad, &DMatrix::zeros(n, ny)], &[&DMatrix::zeros(ny, n), &DMatrix::identity(ny, ny)]]);
+            // the rate state holds itself and integrates into d_CLR over the sample
+            let mut a = a.resize(nz, nz, 0.0);
+            if nr == 1 {
+                a[(nz - 1, nz - 1)] = 1.0;
+            }
+            rate_column(&mut a, ts_s);
             let v0 = lp.pla_pct;
             let ex = (DMatrix::identity(n, n) - &ad) * &lp.x0 - &bd1 * lp.u0 - &bd2 * v0;
             let mut e = DVector::zeros(nz);
             e.rows_mut(0, n).copy_from(&ex);
-            let c = block(&[&[&lp.c, &DMatrix::identity(ny, ny)]]);
+            let c = block(&[&[&lp.c, &DMatrix::identity(ny, ny), &DMatrix::zeros(ny, nr)]]);
             let f = &lp.y0 - &lp.c * &lp.x0 - &lp.d1 * lp.u0 - &lp.d2 * v0;
             Ok(DiscreteModel {
                 kind,
                 rho_rpm,
                 n,
                 a,
-                b_u: block(&[&[&bd1], &[&DMatrix::zeros(ny, 1)]]),
-                b_v: block(&[&[&bd2], &[&DMatrix::zeros(ny, 1)]]),
+                b_u: block(&[&[&bd1], &[&DMatrix::zeros(ny + nr, 1)]]),
+                b_v: block(&[&[&bd2], &[&DMatrix::zeros(ny + nr, 1)]]),
                 e,
                 c,
                 d_u: lp.d1.clone(),
@@ -144,7 +166,7 @@ pub fn discretize_point(
 }
 
 impl DiscreteModel {
-    /// Estimator state dimension n + ny.
+    /// Estimator state dimension n + ny (+ 1 with the clearance-rate state).
     pub fn nz(&self) -> usize {
         self.a.nrows()
     }

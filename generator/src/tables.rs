@@ -228,13 +228,17 @@ pub fn covariances(config: &Config, model: &ModelledEngine) -> (DMatrix<f64>, DM
     let est = &config.estimator;
     let scales = linearize::state_scales(model);
     let n = scales.len();
-    let mut w = DMatrix::zeros(n + N_OUTPUTS, n + N_OUTPUTS);
+    let nr = usize::from(est.clearance_rate_std_mil_s > 0.0);
+    let mut w = DMatrix::zeros(n + N_OUTPUTS + nr, n + N_OUTPUTS + nr);
     for (i, s) in scales.iter().enumerate() {
         // engine-model states (or their rates, per second) scaled to their size
         w[(i, i)] = (est.state_std_frac * s).powi(2);
     }
     for (i, d) in est.disturbance_std.to_array().iter().enumerate() {
         w[(n + i, n + i)] = d * d;
+    }
+    if nr == 1 {
+        w[(n + N_OUTPUTS, n + N_OUTPUTS)] = est.clearance_rate_std_mil_s.powi(2);
     }
     let v = DMatrix::from_diagonal(&DVector::from_iterator(
         N_OUTPUTS,
@@ -243,9 +247,11 @@ pub fn covariances(config: &Config, model: &ModelledEngine) -> (DMatrix<f64>, DM
     (w, v)
 }
 
-/// Names of the estimator states of a model kind.
-pub fn estimator_state_names(kind: ModelKind, state_names: &[String]) -> Vec<String> {
-    match kind {
+/// Names of the estimator states of a model kind (and the clearance
+/// disturbance's rate, when the config asks for that state).
+pub fn estimator_state_names(kind: ModelKind, state_names: &[String], clearance_rate_state: bool) -> Vec<String> {
+    let rate = clearance_rate_state.then(|| CLEARANCE_RATE_STATE_NAME.to_string());
+    let names: Vec<String> = match kind {
         ModelKind::Rlpv => state_names
             .iter()
             .map(|s| format!("rate_{s}_per_s"))
@@ -254,8 +260,15 @@ pub fn estimator_state_names(kind: ModelKind, state_names: &[String]) -> Vec<Str
         ModelKind::Jacobian => {
             state_names.iter().cloned().chain(OUTPUT_NAMES.iter().map(|y| format!("disturbance_{y}"))).collect()
         }
-    }
+    };
+    names.into_iter().chain(rate).collect()
 }
+
+/// Name of the optional estimator state: the clearance disturbance's rate.
+pub const CLEARANCE_RATE_STATE_NAME: &str = "clr_disturbance_rate_mil_per_s";
+
+/// Scale of the clearance-rate state for the Riccati solve [mil/s].
+const CLEARANCE_RATE_SCALE_MIL_S: f64 = 10.0;
 
 impl ControllerTables {
     /// Build the tables of `kind` for a config (the config's own model kind
@@ -286,9 +299,13 @@ impl ControllerTables {
         let y0: Vec<[f64; 6]> = linear.iter().map(|lp| std::array::from_fn(|i| lp.y0[i])).collect();
         let (w, v) = covariances(config, &model);
         let output_scale = DVector::from_row_slice(&OUTPUT_SCALES);
+        let rate_state = config.estimator.clearance_rate_std_mil_s > 0.0;
         let state_scale = DVector::from_iterator(
-            model.n_states() + N_OUTPUTS,
-            linearize::state_scales(&model).into_iter().chain(OUTPUT_SCALES),
+            model.n_states() + N_OUTPUTS + usize::from(rate_state),
+            linearize::state_scales(&model)
+                .into_iter()
+                .chain(OUTPUT_SCALES)
+                .chain(rate_state.then_some(CLEARANCE_RATE_SCALE_MIL_S)),
         );
         // only the clearance is weighted or constrained; the stroke rows bound
         // the command itself (see `mpc_qp`), so the actuator output is not predicted
@@ -299,7 +316,7 @@ impl ControllerTables {
         let mut points = Vec::with_capacity(linear.len());
         for (index, lp) in linear.into_iter().enumerate() {
             let (pla_pct, fan_rpm) = (lp.pla_pct, rho[index]);
-            let discrete = lpv::discretize_point(kind, &lp, ts, mc.output_leak_per_s)
+            let discrete = lpv::discretize_point(kind, &lp, ts, mc.output_leak_per_s, rate_state)
                 .map_err(|source| TablesError::Discretize { index, pla_pct, fan_rpm, source })?;
             let gain = scaled_kalman_gain(&discrete, &w, &v, &state_scale, &output_scale)
                 .map_err(|source| TablesError::Riccati { index, pla_pct, fan_rpm, source })?;
@@ -364,9 +381,9 @@ impl ControllerTables {
             p,
             m,
             n: model.n_states(),
-            nz: model.n_states() + N_OUTPUTS,
+            nz: model.n_states() + N_OUTPUTS + usize::from(rate_state),
             ny: N_OUTPUTS,
-            estimator_state_names: estimator_state_names(kind, &state_names),
+            estimator_state_names: estimator_state_names(kind, &state_names, rate_state),
             state_names,
             last_input_name: match kind {
                 ModelKind::Rlpv => "uact_rate_prev_mil_s".into(),

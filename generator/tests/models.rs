@@ -176,3 +176,87 @@ fn rlpv_estimator_and_predictor_beat_the_jacobian_ones_on_a_snap_acceleration() 
     assert!(rate < 0.75, "fan acceleration estimate ratio {rate}");
     assert!(pred_clr < 0.75, "clearance prediction ratio {pred_clr}");
 }
+
+/// flight-hydraulic with the clearance-rate state at `std_mil_s` (0 = off).
+fn with_rate_state(std_mil_s: f64) -> Config {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/flight-hydraulic.toml");
+    let mut cfg = Config::load(&path).unwrap();
+    cfg.estimator.clearance_rate_std_mil_s = std_mil_s;
+    cfg
+}
+
+#[test]
+fn clearance_rate_state_integrates_into_the_clearance_disturbance() {
+    // analytic: a held rate r adds exactly Ts·r per sample to d_CLR (Jacobian,
+    // discrete by construction) and, through the ZOH of ḋ = r, to y_CLR (R-LPV)
+    for kind in [ModelKind::Rlpv, ModelKind::Jacobian] {
+        let t = ControllerTables::build(&with_rate_state(30.0), kind).unwrap();
+        assert_eq!(t.nz, t.n + t.ny + 1, "{kind:?}");
+        assert_eq!(t.estimator_state_names.last().unwrap(), mpcgen::tables::CLEARANCE_RATE_STATE_NAME);
+        let ts = t.sample_time_s;
+        for p in &t.points {
+            let a = &p.discrete.a;
+            let r = t.nz - 1;
+            assert!((a[(t.n + CLR, r)] - ts).abs() < 1e-15, "{kind:?}: {}", a[(t.n + CLR, r)]);
+            assert_eq!(a[(r, r)], 1.0);
+            for i in (0..t.nz).filter(|&i| i != t.n + CLR && i != r) {
+                assert_eq!(a[(i, r)], 0.0, "{kind:?}: only the clearance sees the rate");
+                assert_eq!(a[(r, i)], 0.0, "{kind:?}: the rate is driven by nothing");
+            }
+            assert_eq!(p.discrete.c.column(r).amax(), 0.0, "the rate is not measured directly");
+        }
+    }
+}
+
+#[test]
+fn with_the_rate_state_the_estimator_learns_a_ramp_and_predicts_it_over_the_horizon() {
+    // the engine sits at a grid point's equilibrium when the measured
+    // clearance starts to close at 5 mil/s (an unmeasured load). A fast ramp
+    // model learns the slope within a few samples and extrapolates it over
+    // the horizon; the step model (the paper's) first predicts the clearance
+    // to stay where it is, wrong by up to slope·p·Ts, until the engine-model
+    // states slowly take up the ramp.
+    let slope_mil_s = -5.0;
+    for kind in [ModelKind::Rlpv, ModelKind::Jacobian] {
+        let mut rows = vec![];
+        for std in [0.0, 30.0, 1000.0] {
+            let t = ControllerTables::build(&with_rate_state(std), kind).unwrap();
+            let point = &t.points[4];
+            let (y0, u0, pla) = (point.linear.y0.clone(), point.linear.u0, point.pla_pct);
+            let (input, ts, p) = (if kind == ModelKind::Rlpv { 0.0 } else { u0 }, t.sample_time_s, t.p);
+            let y_at = |k: usize| {
+                let mut y = y0.clone();
+                y[CLR] += slope_mil_s * k as f64 * ts;
+                y
+            };
+            let mut est = mpcgen::estimator::Estimator::new(&t, &y_at(0), u0, pla);
+            // (samples since the onset, learnt rate, p-step clearance prediction error)
+            let mut row = vec![];
+            for k in 0..=1500 {
+                let update = est.update(&t, &y_at(k), pla);
+                if [10, 25, 1500].contains(&k) {
+                    let mut z = update.posterior.clone();
+                    for _ in 0..p {
+                        z = update.model.advance(&z, input, update.disturbance_input);
+                    }
+                    let predicted = update.model.output(&z, input, update.disturbance_input)[CLR];
+                    let rate = if std > 0.0 { update.posterior[t.nz - 1] } else { 0.0 };
+                    row.push((k, rate, predicted - y_at(k + p)[CLR]));
+                }
+                est.advance(&update, input, pla);
+            }
+            eprintln!("{kind:?} rate std {std}: (samples, learnt rate mil/s, p-step error mil) {row:?}");
+            rows.push((std, row));
+        }
+        let lag = -slope_mil_s * 50.0 * 0.02;
+        let (_, step) = &rows[0];
+        assert!(step[0].2 > 0.2 * lag, "{kind:?}: the step model lags 10 samples in: {:?}", step[0]);
+        let early: Vec<f64> = rows.iter().map(|(_, row)| row[0].2.abs()).collect();
+        assert!(early[0] > early[1] && early[1] > early[2], "{kind:?}: more rate noise, faster learning: {early:?}");
+        assert!(early[2] < 1e-3, "{kind:?}: near-deadbeat rate state 10 samples in: {early:?}");
+        for (std, row) in &rows[1..] {
+            assert!(row[2].2.abs() < 0.001 * lag, "{kind:?} std {std}: ramp model at steady state: {:?}", row[2]);
+            assert!((row[2].1 - slope_mil_s).abs() < 0.02 * slope_mil_s.abs(), "{kind:?} std {std}: {:?}", row[2]);
+        }
+    }
+}
