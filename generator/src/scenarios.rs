@@ -10,15 +10,34 @@
 //! duration_s = 30.0
 //! pla = [[0.0, 0.0], [1.0, 0.0], [1.5, 100.0]]     # [t_s, pla_pct], piecewise linear
 //! flight_load = [[0.0, 0.0], [8.0, 0.0], [10.5, 4.0]]  # [t_s, mil], optional
+//! flight_load_shape = "smooth"   # optional: "linear" (default) or "smooth"
+//! pla_shape = "linear"           # optional, the same for PLA
 //! ```
+//!
+//! "smooth" joins consecutive points by half a cosine period (zero slope at
+//! every point): a load that rises in 1 s that way has its content below
+//! ~1 Hz, the flight-load bandwidth of the paper's Table 2, where a linear
+//! ramp has a corner at each end.
 
 use serde::Deserialize;
 use std::path::Path;
 
-/// A piecewise-linear signal, held constant before the first and after the last point.
+/// How a profile goes from one point to the next.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    /// Straight line.
+    #[default]
+    Linear,
+    /// Half a cosine period: the same values at the points, zero slope there.
+    Smooth,
+}
+
+/// A signal through points, held constant before the first and after the last point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Profile {
     points: Vec<(f64, f64)>,
+    shape: Shape,
 }
 
 impl Profile {
@@ -38,12 +57,17 @@ impl Profile {
                 ));
             }
         }
-        Ok(Profile { points })
+        Ok(Profile { points, shape: Shape::Linear })
+    }
+
+    /// The same points joined by another shape.
+    pub fn with_shape(self, shape: Shape) -> Profile {
+        Profile { shape, ..self }
     }
 
     /// A constant signal.
     pub fn constant(value: f64) -> Profile {
-        Profile { points: vec![(0.0, value)] }
+        Profile { points: vec![(0.0, value)], shape: Shape::Linear }
     }
 
     /// Value at time `t_s`.
@@ -55,7 +79,15 @@ impl Profile {
         for w in p.windows(2) {
             let ((t0, v0), (t1, v1)) = (w[0], w[1]);
             if t_s <= t1 {
-                return if t1 > t0 { v0 + (v1 - v0) * (t_s - t0) / (t1 - t0) } else { v1 };
+                if !(t1 > t0) {
+                    return v1;
+                }
+                let w = (t_s - t0) / (t1 - t0);
+                let w = match self.shape {
+                    Shape::Linear => w,
+                    Shape::Smooth => 0.5 * (1.0 - (std::f64::consts::PI * w).cos()),
+                };
+                return v0 + (v1 - v0) * w;
             }
         }
         p[p.len() - 1].1
@@ -81,49 +113,87 @@ pub struct Scenario {
 }
 
 /// Names of the built-in scenarios.
-pub const BUILT_IN: [&str; 5] = ["snap-accel", "takeoff", "thrust-reverse", "aircraft-stall", "reburst"];
+pub const BUILT_IN: [&str; 7] = [
+    "snap-accel",
+    "takeoff",
+    "thrust-reverse",
+    "aircraft-stall",
+    "reburst",
+    "thrust-reverse-ramp",
+    "aircraft-stall-ramp",
+];
 
-fn built(name: &str, duration_s: f64, pla: &[(f64, f64)], load: &[(f64, f64)]) -> Scenario {
+fn built(name: &str, duration_s: f64, pla: &[(f64, f64)], load: &[(f64, f64)], load_shape: Shape) -> Scenario {
     Scenario {
         name: name.to_string(),
         duration_s,
         pla_pct: Profile::new(pla.to_vec()).expect("built-in PLA profile is valid"),
-        flight_load_mil: Profile::new(load.to_vec()).expect("built-in load profile is valid"),
+        flight_load_mil: Profile::new(load.to_vec()).expect("built-in load profile is valid").with_shape(load_shape),
     }
 }
 
-/// A built-in scenario by name.
+/// A built-in scenario by name. Flight loads rise smoothly in 1 s (content
+/// below ~1 Hz, Table 2); the `-ramp` variants rise linearly in 0.5 s,
+/// which has a corner at the onset: no causal controller sees such a load
+/// coming, and an actuator with a lag of its own cannot follow it at once.
 pub fn built_in(name: &str) -> Option<Scenario> {
+    let none = &[(0.0, 0.0)];
     Some(match name {
         // the paper's large PLA transient (Fig. 5–7): ground idle to max in 0.5 s
-        "snap-accel" => built(name, 60.0, &[(0.0, 0.0), (1.0, 0.0), (1.5, 100.0)], &[(0.0, 0.0)]),
-        // idle-soaked engine to takeoff power; rotation load rises in 1 s,
-        // held through the climb-out, then eases
+        "snap-accel" => built(name, 60.0, &[(0.0, 0.0), (1.0, 0.0), (1.5, 100.0)], none, Shape::Linear),
+        // idle-soaked engine to takeoff power; the rotation load rises in 1 s,
+        // is held through the climb-out, then eases
         "takeoff" => built(
             name,
             40.0,
             &[(0.0, 0.0), (1.0, 0.0), (2.5, 100.0)],
             &[(0.0, 0.0), (8.0, 0.0), (9.0, 5.0), (22.0, 5.0), (27.0, 1.0)],
+            Shape::Smooth,
         ),
         // landing roll: approach power, reverse thrust near max with reverser
         // loads, then back to idle
         "thrust-reverse" => built(
             name,
             35.0,
-            &[(0.0, 15.0), (1.0, 15.0), (2.5, 85.0), (18.0, 85.0), (20.0, 0.0)],
+            THRUST_REVERSE_PLA,
+            &[(0.0, 0.0), (2.0, 0.0), (3.0, 4.0), (18.0, 4.0), (21.0, 0.0)],
+            Shape::Smooth,
+        ),
+        "thrust-reverse-ramp" => built(
+            name,
+            35.0,
+            THRUST_REVERSE_PLA,
             &[(0.0, 0.0), (2.0, 0.0), (2.5, 4.0), (18.0, 4.0), (21.0, 0.0)],
+            Shape::Linear,
         ),
         // purely exogenous: constant power, stall buffet/manoeuvre load
-        "aircraft-stall" => {
-            built(name, 20.0, &[(0.0, 70.0)], &[(0.0, 0.0), (2.0, 0.0), (2.5, 5.0), (8.0, 5.0), (10.0, 0.0)])
-        }
+        "aircraft-stall" => built(
+            name,
+            20.0,
+            &[(0.0, 70.0)],
+            &[(0.0, 0.0), (2.0, 0.0), (3.0, 5.0), (8.0, 5.0), (10.0, 0.0)],
+            Shape::Smooth,
+        ),
+        "aircraft-stall-ramp" => built(
+            name,
+            20.0,
+            &[(0.0, 70.0)],
+            &[(0.0, 0.0), (2.0, 0.0), (2.5, 5.0), (8.0, 5.0), (10.0, 0.0)],
+            Shape::Linear,
+        ),
         // max-power soaked engine: chop to idle, dwell 90 s, re-accelerate
-        "reburst" => {
-            built(name, 130.0, &[(0.0, 100.0), (1.0, 100.0), (2.0, 0.0), (92.0, 0.0), (93.0, 100.0)], &[(0.0, 0.0)])
-        }
+        "reburst" => built(
+            name,
+            130.0,
+            &[(0.0, 100.0), (1.0, 100.0), (2.0, 0.0), (92.0, 0.0), (93.0, 100.0)],
+            none,
+            Shape::Linear,
+        ),
         _ => return None,
     })
 }
+
+const THRUST_REVERSE_PLA: &[(f64, f64)] = &[(0.0, 15.0), (1.0, 15.0), (2.5, 85.0), (18.0, 85.0), (20.0, 0.0)];
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -132,6 +202,10 @@ struct ScenarioFile {
     pla: Vec<[f64; 2]>,
     #[serde(default)]
     flight_load: Vec<[f64; 2]>,
+    #[serde(default)]
+    pla_shape: Shape,
+    #[serde(default)]
+    flight_load_shape: Shape,
 }
 
 /// Longest scenario a file may ask for [s] (the longest built-in is 130 s).
@@ -168,8 +242,9 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario, String> {
             crate::config::readable(file.duration_s)
         ));
     }
-    let pla =
-        Profile::new(file.pla.iter().map(|p| (p[0], p[1])).collect()).map_err(|e| format!("{} pla {e}", at("pla")))?;
+    let pla = Profile::new(file.pla.iter().map(|p| (p[0], p[1])).collect())
+        .map_err(|e| format!("{} pla {e}", at("pla")))?
+        .with_shape(file.pla_shape);
     if let Some(&(t, v)) = pla.points().iter().find(|(_, v)| !(-10.0..=110.0).contains(v)) {
         return Err(format!(
             "{} pla point [{t}, {v}] is outside the lever range: values must be in -10..110 %",
@@ -181,7 +256,9 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario, String> {
     } else {
         file.flight_load.iter().map(|p| (p[0], p[1])).collect()
     };
-    let flight_load_mil = Profile::new(load).map_err(|e| format!("{} flight_load {e}", at("flight_load")))?;
+    let flight_load_mil = Profile::new(load)
+        .map_err(|e| format!("{} flight_load {e}", at("flight_load")))?
+        .with_shape(file.flight_load_shape);
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into());
     Ok(Scenario { name, duration_s: file.duration_s, pla_pct: pla, flight_load_mil })
 }
@@ -196,6 +273,36 @@ mod tests {
         assert_eq!(p.at(0.0), 0.0);
         assert_eq!(p.at(2.0), 5.0);
         assert_eq!(p.at(3.5), 20.0);
+    }
+
+    #[test]
+    fn smooth_profile_is_a_half_cosine_with_zero_slope_at_the_points() {
+        let p = Profile::new(vec![(2.0, 0.0), (3.0, 5.0), (8.0, 5.0), (10.0, 1.0)]).unwrap().with_shape(Shape::Smooth);
+        for &(t, v) in p.points() {
+            assert_eq!(p.at(t), v);
+            let h = 1e-6;
+            let slope = (p.at(t + h) - p.at(t - h)) / (2.0 * h);
+            assert!(slope.abs() < 1e-4, "slope {slope} at t = {t}");
+        }
+        // analytic half cosine: 5 (1 − cos(π (t − 2))) / 2 on [2, 3], steepest mid-way at 5π/2 mil/s
+        for k in 0..=20 {
+            let t = 2.0 + k as f64 / 20.0;
+            let exact = 2.5 * (1.0 - (std::f64::consts::PI * (t - 2.0)).cos());
+            assert!((p.at(t) - exact).abs() < 1e-12, "t = {t}");
+        }
+        let peak = (p.at(2.5 + 1e-6) - p.at(2.5 - 1e-6)) / 2e-6;
+        assert!((peak - 2.5 * std::f64::consts::PI).abs() < 1e-5, "{peak}");
+        assert!((p.at(9.0) - 3.0).abs() < 1e-12, "half-way between points is the mean of the two");
+    }
+
+    #[test]
+    fn built_in_loads_are_smooth_and_the_ramp_variants_linear() {
+        let smooth = load("aircraft-stall").unwrap();
+        let ramp = load("aircraft-stall-ramp").unwrap();
+        assert!((smooth.flight_load_mil.at(2.5) - 2.5).abs() < 1e-12);
+        assert!(smooth.flight_load_mil.at(2.1) < 0.2, "slow start");
+        assert!((ramp.flight_load_mil.at(2.1) - 1.0).abs() < 1e-12, "linear 0.5 s ramp");
+        assert_eq!(smooth.pla_pct, ramp.pla_pct);
     }
 
     #[test]
@@ -217,6 +324,15 @@ mod tests {
         let ok = parse("duration_s = 5.0\npla = [[0.0, 10.0], [1.0, 50.0]]\n", Path::new("x.toml")).unwrap();
         assert_eq!(ok.pla_pct.at(0.5), 30.0);
         assert_eq!(ok.flight_load_mil.at(3.0), 0.0);
+        let smooth = parse(
+            "duration_s = 5.0\npla = [[0.0, 10.0]]\nflight_load = [[1.0, 0.0], [2.0, 4.0]]\nflight_load_shape = \"smooth\"\n",
+            Path::new("x.toml"),
+        )
+        .unwrap();
+        assert!((smooth.flight_load_mil.at(1.25) - 2.0 * (1.0 - std::f64::consts::FRAC_1_SQRT_2)).abs() < 1e-12);
+        let e = parse("duration_s = 5.0\npla = [[0.0, 10.0]]\nflight_load_shape = \"cubic\"\n", Path::new("x.toml"))
+            .unwrap_err();
+        assert!(e.contains("flight_load_shape") || e.contains("cubic"), "{e}");
         let e = parse("duration_s = 5.0\npla = [[0.0, 10.0]]\nplaa = 1\n", Path::new("x.toml")).unwrap_err();
         assert!(e.contains("plaa"), "{e}");
     }
