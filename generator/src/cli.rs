@@ -297,7 +297,11 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>) -> Result
     report::write_file(&out.join("report.json"), &pretty_json(&st)).map_err(failed)?;
     for (case, cfg) in &cases {
         let limit = cfg.constraints.clearance_limit_mil;
-        let runs: Vec<&study::Outcome> = st.outcomes.iter().filter(|o| &o.case == case && o.fault.is_none()).collect();
+        let runs: Vec<&study::Outcome> = st
+            .outcomes
+            .iter()
+            .filter(|o| &o.case == case && o.fault.is_none() && study::Study::is_paper_run(o))
+            .collect();
         let mut panels = vec![];
         for o in runs {
             let label = format!(

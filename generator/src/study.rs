@@ -9,6 +9,10 @@
 //! - Set-point benefit: how much tighter the constrained MPC's set point can
 //!   be than the unconstrained one's, in mil, % TSFC and K EGT by the
 //!   paper's rule of thumb (2 mil ≈ 0.2 % TSFC ≈ 2 K EGT).
+//! - Sensitivity of the constrained MPC to what the paper leaves open: the
+//!   load's shape (smooth 1 s rise vs a linear 0.5 s ramp, the `-ramp`
+//!   scenarios) and the disturbance model (the config's ramp model vs the
+//!   paper's step model), for configs with the clearance-rate state.
 //!
 //! Every run is independent and seeded, so the sweep runs in parallel and
 //! gives the same numbers whatever the thread count.
@@ -25,6 +29,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The paper's flight events (Table 3).
 pub const EVENTS: [&str; 3] = ["takeoff", "thrust-reverse", "aircraft-stall"];
+
+/// The events that also come as a linear 0.5 s load ramp (`<event>-ramp`).
+pub const RAMP_EVENTS: [&str; 2] = ["thrust-reverse", "aircraft-stall"];
 
 /// Paper Table 3 (min clearance relative to the limit, mil): unconstrained,
 /// constrained, for the four actuator/engine cases in the paper's order.
@@ -44,6 +51,9 @@ pub struct Job {
     pub constrained: bool,
     pub scenario: String,
     pub fault: Option<String>,
+    /// Run with the paper's step disturbance model instead of the config's
+    /// clearance-rate state (sensitivity runs only).
+    pub step_disturbance_model: bool,
 }
 
 /// Its result.
@@ -54,6 +64,7 @@ pub struct Outcome {
     pub constrained: bool,
     pub scenario: String,
     pub fault: Option<String>,
+    pub step_disturbance_model: bool,
     /// Minimum clearance minus the limit [mil] (negative = below the limit).
     pub min_clearance_rel_mil: f64,
     pub t_min_s: f64,
@@ -85,6 +96,7 @@ pub fn jobs(cases: &[(String, Config)]) -> Vec<Job> {
             constrained,
             scenario: scenario.into(),
             fault: fault.map(str::to_string),
+            step_disturbance_model: false,
         };
         if cfg.horizon.p == 20 && cfg.horizon.m == 2 {
             for model in [ModelKind::Jacobian, ModelKind::Rlpv] {
@@ -105,9 +117,31 @@ pub fn jobs(cases: &[(String, Config)]) -> Vec<Job> {
                     v.push(job(cfg.model.kind, true, "thrust-reverse", Some(fault)));
                 }
             }
+            // sensitivity: load shape, and the disturbance model where the config has a choice
+            let ramps: Vec<String> = RAMP_EVENTS.iter().map(|e| format!("{e}-ramp")).collect();
+            for scenario in &ramps {
+                v.push(job(cfg.model.kind, true, scenario, None));
+            }
+            if has_rate_state(cfg) {
+                for scenario in EVENTS.iter().copied().chain(ramps.iter().map(String::as_str)) {
+                    v.push(Job { step_disturbance_model: true, ..job(cfg.model.kind, true, scenario, None) });
+                }
+            }
         }
     }
     v
+}
+
+/// Whether a config's estimator has the clearance-rate (ramp disturbance) state.
+fn has_rate_state(cfg: &Config) -> bool {
+    cfg.estimator.clearance_rate_std_mil_s > 0.0
+}
+
+/// The config with the paper's step disturbance model.
+fn with_step_disturbance_model(cfg: &Config) -> Config {
+    let mut c = cfg.clone();
+    c.estimator.clearance_rate_std_mil_s = 0.0;
+    c
 }
 
 fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, TablesError> {
@@ -120,7 +154,8 @@ fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, TablesError>
         None => (1.0, 0.0),
     };
     let faults = Faults { pla_gain, pla_noise_std_pct, sensor_noise_std: None, seed: 1, ..Faults::NONE };
-    let traj = closed_loop::run_with_tables(&job.config, Some(tables), job.constrained, &scenario, faults)?;
+    let config = if job.step_disturbance_model { with_step_disturbance_model(&job.config) } else { job.config.clone() };
+    let traj = closed_loop::run_with_tables(&config, Some(tables), job.constrained, &scenario, faults)?;
     let limit = job.config.constraints.clearance_limit_mil;
     let s = traj.summary(limit, job.config.timing.sample_time_s);
     Ok(Outcome {
@@ -129,6 +164,7 @@ fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, TablesError>
         constrained: job.constrained,
         scenario: job.scenario.clone(),
         fault: job.fault.clone(),
+        step_disturbance_model: job.step_disturbance_model,
         min_clearance_rel_mil: s.min_clearance_mil - limit,
         t_min_s: s.t_min_clearance_s,
         qp_non_optimal_steps: traj
@@ -147,11 +183,15 @@ pub fn run(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Study, TablesError> {
     let start = std::time::Instant::now();
-    // tables once per (case, model kind)
+    // tables once per (case, model kind, disturbance model)
     let mut tables = vec![];
     for (case, cfg) in cases {
         for model in [ModelKind::Rlpv, ModelKind::Jacobian] {
-            tables.push(((case.clone(), model), ControllerTables::build(cfg, model)?));
+            tables.push(((case.clone(), model, false), ControllerTables::build(cfg, model)?));
+        }
+        if has_rate_state(cfg) {
+            let step = with_step_disturbance_model(cfg);
+            tables.push(((case.clone(), cfg.model.kind, true), ControllerTables::build(&step, cfg.model.kind)?));
         }
     }
     let jobs = jobs(cases);
@@ -166,7 +206,7 @@ pub fn run(
                     let Some(job) = jobs.get(i) else { break };
                     let t = &tables
                         .iter()
-                        .find(|((c, m), _)| *c == job.case && *m == job.model)
+                        .find(|((c, m, step), _)| *c == job.case && *m == job.model && *step == job.step_disturbance_model)
                         .expect("tables built for every case")
                         .1;
                     let r = run_job(job, t);
@@ -201,7 +241,24 @@ impl Study {
                 && o.constrained == constrained
                 && o.scenario == scenario
                 && o.fault.as_deref() == fault
+                && !o.step_disturbance_model
         })
+    }
+
+    /// A sensitivity run: constrained, no fault, with or without the step disturbance model.
+    pub fn find_sensitivity(&self, case: &str, scenario: &str, step_disturbance_model: bool) -> Option<&Outcome> {
+        self.outcomes.iter().find(|o| {
+            o.case == case
+                && o.constrained
+                && o.scenario == scenario
+                && o.fault.is_none()
+                && o.step_disturbance_model == step_disturbance_model
+        })
+    }
+
+    /// Whether an outcome is one of the paper's runs (not a sensitivity run).
+    pub fn is_paper_run(o: &Outcome) -> bool {
+        !o.step_disturbance_model && !o.scenario.ends_with("-ramp")
     }
 
     /// The Markdown report.
@@ -270,7 +327,73 @@ impl Study {
             }
             md.push_str("\n`noise:0.06`: white noise of 6 % of the full-scale variance, 0.06 × (100 %)² (σ ≈ 24.5 % PLA), on the PLA the controller differentiates.\n");
         }
+        self.sensitivity_markdown(cases, &mut md);
+        self.differences_markdown(cases, &mut md);
         md
+    }
+
+    /// Constrained MPC: smooth vs ramp loads, ramp vs step disturbance model.
+    fn sensitivity_markdown(&self, cases: &[(String, Config)], md: &mut String) {
+        let flight: Vec<&(String, Config)> = cases.iter().filter(|(_, c)| !(c.horizon.p == 20 && c.horizon.m == 2)).collect();
+        if flight.is_empty() {
+            return;
+        }
+        md.push_str("\n## Sensitivity: load shape and disturbance model (constrained R-LPV)\n\nMinimum clearance relative to the limit [mil]. *Smooth*: the shipped events, loads rising in 1 s by half a cosine period (content below ~1 Hz, the flight-load bandwidth of Table 2). *Ramp*: the same loads rising linearly in 0.5 s (`<event>-ramp`). *Step model*: the paper's estimator, without the clearance-rate state (`estimator.clearance_rate_std_mil_s = 0`).\n\n| case | event | smooth | ramp | smooth, step model | ramp, step model |\n|---|---|---|---|---|---|\n");
+        let cell = |o: Option<&Outcome>| o.map_or("—".to_string(), |o| format!("{:+.3}", o.min_clearance_rel_mil));
+        for (case, _) in flight {
+            for event in EVENTS {
+                let ramp = format!("{event}-ramp");
+                let _ = writeln!(
+                    md,
+                    "| {case} | {event} | {} | {} | {} | {} |",
+                    cell(self.find_sensitivity(case, event, false)),
+                    cell(self.find_sensitivity(case, &ramp, false)),
+                    cell(self.find_sensitivity(case, event, true)),
+                    cell(self.find_sensitivity(case, &ramp, true)),
+                );
+            }
+        }
+        md.push_str("\nA linear ramp has a corner at its onset: the load closes the gap at its full rate from the first sample, before any measurement can show it, and the actuator then has to build up a rate of its own. The thermal actuator (first order) responds a sample later; the servohydraulic one (eq. 8: poles at 1.4, 4.0 and 223 rad/s, relative degree three) moves appreciably only after ~0.1 s, and that delay times the load's rate is a floor no causal controller beats without a margin. A smooth rise of the same size starts at zero rate, so the clearance-rate state learns the rate while it is still small and the prediction carries it over the horizon; the step model predicts the clearance to stay where it is.\n");
+    }
+
+    /// Where the reproduction's numbers differ from the paper's, with the reasons we know.
+    fn differences_markdown(&self, cases: &[(String, Config)], md: &mut String) {
+        let range = |f: &dyn Fn(&Outcome) -> bool| {
+            let v: Vec<f64> = self.outcomes.iter().filter(|o| f(o)).map(|o| o.min_clearance_rel_mil).collect();
+            (v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+        };
+        let flight = |o: &Outcome| {
+            cases.iter().any(|(c, cfg)| *c == o.case && !(cfg.horizon.p == 20 && cfg.horizon.m == 2))
+                && EVENTS.contains(&o.scenario.as_str())
+                && o.fault.is_none()
+                && !o.step_disturbance_model
+        };
+        let slow = |o: &Outcome| {
+            cases.iter().any(|(c, cfg)| *c == o.case && cfg.actuator.tau_s.is_some_and(|t| t > 3.0))
+        };
+        let (u_lo, u_hi) = range(&|o| flight(o) && !o.constrained && !slow(o));
+        let (c_lo, c_hi) = range(&|o| flight(o) && o.constrained && !slow(o));
+        let (s_lo, s_hi) = range(&|o| flight(o) && o.constrained && slow(o));
+        if !u_lo.is_finite() && !s_lo.is_finite() {
+            return;
+        }
+        md.push_str("\n## Where our numbers differ from the paper's, and why\n\nThe shape of Table 3 is reproduced: the constraint buys clearance in every event, the fast thermal and hydraulic actuators ride the limit, the slow thermal actuator loses authority. The digits differ:\n\n");
+        if u_lo.is_finite() {
+            let _ = writeln!(
+                md,
+                "- **Unconstrained violations are smaller** ({u_lo:+.2} to {u_hi:+.2} mil with the fast actuators; paper −0.28 to −3.26). Our flight loads are 4–5 mil rising smoothly in 1 s (the engine notes' proposal of 2–6 mil at ≤ 1 Hz); the paper reproduced its events from flight data, and Table 2 allows flight loads up to 20 mil. The demand-driven part of each event is anticipated by the R-LPV prediction in both variants, so what is left for the unconstrained controller to miss is mostly the load."
+            );
+            let _ = writeln!(
+                md,
+                "- **The constrained fast-actuator cases ride the limit** ({c_lo:+.3} to {c_hi:+.3} mil with the fast actuators; paper −0.13 to −0.71 for the hydraulic actuator, which it attributes to the mismatch between the nonlinear truth actuator and the linear model). Our truth actuator matches eq. 8 in small signal, the flight configs add the clearance-rate state, and the hydraulic ones a stiffer slack penalty (`weights.slack_quadratic` = 3e4 per mil², default 1e4). With the paper's step disturbance model, and with loads that ramp linearly, see the sensitivity table above."
+            );
+        }
+        if s_lo.is_finite() {
+            let _ = writeln!(
+                md,
+                "- **The slow thermal actuator misses the limit by less** ({s_lo:+.2} to {s_hi:+.2} mil constrained; paper −4.69 to −9.80). Both violate and the constrained controller less, as in the paper. Our actuator sits ~30–45 mil extended before each event, so the slow actuator keeps more authority than in the paper's Fig. 9, and our engine accelerates within a surge-margin fuel schedule (~5 s idle to max; the paper's had no limit loops), so its clearance transients are slower."
+            );
+        }
     }
 }
 

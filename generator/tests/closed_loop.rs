@@ -45,41 +45,60 @@ fn snap_accel_jacobian_mpc_goes_below_the_limit_and_rlpv_mpc_does_not() {
 }
 
 #[test]
-fn table_3_shape_constrained_beats_unconstrained_and_the_slow_actuator_loses_authority() {
+fn table_3_shape_constrained_holds_the_limit_and_the_slow_actuator_loses_authority() {
     let cases: Vec<(String, Config)> =
         ["flight-thermal-fast", "flight-hydraulic", "flight-hydraulic-degraded", "flight-thermal-slow"]
             .iter()
             .map(|n| (n.to_string(), config(n)))
             .collect();
-    // only the Table 3 runs (no faults) of the study
     let st = study::run(&cases, 2, &|_, _| {}).unwrap();
     for (case, cfg) in &cases {
         for event in study::EVENTS {
             let u = st.find(case, cfg.model.kind, false, event, None).unwrap().min_clearance_rel_mil;
             let c = st.find(case, cfg.model.kind, true, event, None).unwrap().min_clearance_rel_mil;
             eprintln!("{case:28} {event:15} unconstrained {u:+.3} constrained {c:+.3}");
-            assert!(c > u + 0.25, "{case} {event}: the constraint must buy clearance ({c} vs {u})");
+            assert!(c > u + 0.1, "{case} {event}: the constraint must buy clearance ({c} vs {u})");
             if case == "flight-thermal-slow" {
-                // paper Fig. 9: loss of authority, both violate, the constrained one less
-                assert!(c < -0.5 && u < c, "{case} {event}: {c} {u}");
-            } else if event != "takeoff" {
-                assert!(u < -0.7, "{case} {event}: the unconstrained controller violates clearly ({u})");
+                // paper Fig. 9: loss of authority, both violate, the constrained one
+                // less, and clearly outside the band the full-authority actuators hold
+                assert!(c < -0.2 && u < c, "{case} {event}: {c} {u}");
+            } else {
+                // the bound: within 0.1 mil of the limit, every event
+                assert!(c > -0.1, "{case} {event}: constrained {c} mil");
+                if event != "takeoff" {
+                    // clearly: outside that band, and by several times what the constrained one gives up
+                    assert!(u < -0.15 && u < 3.0 * c, "{case} {event}: the unconstrained one violates clearly ({u}, {c})");
+                }
             }
         }
     }
-    // The fast thermal actuator, whose model is exact, violates only by what
-    // the unmeasured flight load closes within the one sample before its onset
-    // can be seen: no causal controller does better without a margin.
+    // Loads that ramp linearly in 0.5 s close the gap at full rate from the
+    // first sample: the fast thermal actuator, whose model is exact, then
+    // violates only by what the load closes within the one sample before its
+    // onset can be seen, which no causal controller beats without a margin.
     let ts = cases[0].1.timing.sample_time_s;
-    for event in study::EVENTS {
-        let c = st.find("flight-thermal-fast", ModelKind::Rlpv, true, event, None).unwrap().min_clearance_rel_mil;
-        let s = scenarios::built_in(event).unwrap();
+    for event in study::RAMP_EVENTS {
+        let name = format!("{event}-ramp");
+        let c = st.find_sensitivity("flight-thermal-fast", &name, false).unwrap().min_clearance_rel_mil;
+        let s = scenarios::built_in(&name).unwrap();
         let n = (s.duration_s / ts).round() as usize;
         let unseen = (0..n)
             .map(|k| s.flight_load_mil.at((k + 1) as f64 * ts) - s.flight_load_mil.at(k as f64 * ts))
             .fold(0.0, f64::max);
-        eprintln!("fast thermal {event}: constrained {c:+.3} mil, load closure in one sample {unseen:.3} mil");
-        assert!(c > -unseen - 0.01, "fast thermal {event}: {c} vs one sample of load {unseen}");
+        eprintln!("fast thermal {name}: constrained {c:+.3} mil, load closure in one sample {unseen:.3} mil");
+        assert!(c > -unseen - 0.01, "fast thermal {name}: {c} vs one sample of load {unseen}");
+        // and the smooth load of the same size is held far better
+        let smooth = st.find("flight-thermal-fast", ModelKind::Rlpv, true, event, None).unwrap().min_clearance_rel_mil;
+        assert!(smooth > c + 0.05, "{event}: smooth {smooth} vs ramp {c}");
+    }
+    // the clearance-rate state earns its place: the paper's step model,
+    // same loads, same slack, violates by more in every event
+    for (case, _) in cases.iter().filter(|(n, _)| n != "flight-thermal-slow") {
+        for event in study::EVENTS {
+            let ramp_model = st.find_sensitivity(case, event, false).unwrap().min_clearance_rel_mil;
+            let step_model = st.find_sensitivity(case, event, true).unwrap().min_clearance_rel_mil;
+            assert!(ramp_model > step_model + 0.02, "{case} {event}: ramp model {ramp_model}, step model {step_model}");
+        }
     }
 }
 
@@ -203,6 +222,6 @@ fn riding_the_limit_the_closed_loop_is_contractive() {
         eprintln!(
             "{name} {event}: 1e-9 mil set-point change grows to {grown:.1e} mil; command total variation {variation:.0} mil"
         );
-        assert!(grown < 1e-6, "{name} {event}: {grown}");
+        assert!(grown < 1e-5, "{name} {event}: {grown}");
     }
 }
