@@ -24,8 +24,10 @@ fn models_writes_tables_and_report_with_the_documented_keys() {
         assert_eq!(report["grid_pla_pct"].as_array().unwrap().len(), 9);
         let n_states = report["rlpv_states"].as_array().unwrap().len();
         let hydraulic = name.contains("hydraulic");
-        // paper: 15 + 6 estimator states with the hydraulic actuator (plus u' in velocity form)
-        assert_eq!(n_states, if hydraulic { 21 } else { 19 }, "{name}");
+        // paper: 15 + 6 estimator states with the hydraulic actuator (plus u' in velocity form),
+        // plus the clearance-rate state where the config asks for it
+        let rate_state = mpcgen::config::Config::load(&cfg).unwrap().estimator.clearance_rate_std_mil_s > 0.0;
+        assert_eq!(n_states, if hydraulic { 21 } else { 19 } + usize::from(rate_state), "{name}");
         for kind in ["rlpv", "jacobian"] {
             assert!(report["riccati_residual_max"][kind].as_f64().unwrap() <= 1e-9, "{name} {kind}");
             assert!(report["kalman_spectral_radius_max"][kind].as_f64().unwrap() < 1.0, "{name} {kind}");
