@@ -198,12 +198,101 @@ impl QpData {
     pub fn max_violation(&self, x: &DVector<f64>) -> f64 {
         (&self.g * x - &self.w).iter().fold(0.0, |a: f64, v| a.max(*v))
     }
+
+    /// A KKT certificate that `x` is *the* optimum (the QP is strictly
+    /// convex): `x` is feasible and multipliers λ ≥ 0 on the rows active at
+    /// `x` make it stationary, H x + f + Gᵀλ = 0. λ comes from non-negative
+    /// least squares (Lawson–Hanson), so many weakly active rows (riding the
+    /// limit, every clearance row sits on it) are no obstacle. `tol` is
+    /// relative to the size of the data. Returns λ (all rows) if certified.
+    /// Independent of any solver: the check for QPs where Clarabel stalls.
+    pub fn optimality_certificate(&self, x: &DVector<f64>, tol: f64) -> Option<DVector<f64>> {
+        let scale = 1.0 + self.w.amax() + (&self.g * x).amax();
+        if !x.iter().all(|v| v.is_finite()) || self.max_violation(x) > tol * scale {
+            return None;
+        }
+        let active: Vec<usize> = (0..self.g.nrows()).filter(|&i| self.w[i] - self.g.row(i).dot(&x.transpose()) <= tol * scale).collect();
+        let residual = &self.hessian * x + &self.gradient;
+        let a = DMatrix::from_fn(x.len(), active.len(), |j, k| self.g[(active[k], j)]);
+        let b = -&residual;
+        let lambda = nnls(&a, &b)?;
+        let size = 1.0 + (&self.hessian * x).amax() + self.gradient.amax();
+        if (&a * &lambda - &b).amax() > tol * size {
+            return None;
+        }
+        let mut all = DVector::zeros(self.g.nrows());
+        for (k, &i) in active.iter().enumerate() {
+            all[i] = lambda[k];
+        }
+        Some(all)
+    }
+}
+
+/// Non-negative least squares min ‖A λ − b‖, λ ≥ 0 (Lawson and Hanson, 1974).
+fn nnls(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
+    let n = a.ncols();
+    let mut lambda = DVector::zeros(n);
+    let mut passive = vec![false; n];
+    let tol = 1e-12 * (1.0 + a.amax()) * (1.0 + b.amax());
+    for _ in 0..3 * n + 10 {
+        let w = a.transpose() * (b - a * &lambda);
+        let Some(j) = (0..n).filter(|&j| !passive[j] && w[j] > tol).max_by(|&i, &k| w[i].total_cmp(&w[k])) else {
+            return Some(lambda);
+        };
+        passive[j] = true;
+        loop {
+            let cols: Vec<usize> = (0..n).filter(|&j| passive[j]).collect();
+            let ap = DMatrix::from_fn(a.nrows(), cols.len(), |r, k| a[(r, cols[k])]);
+            let sp = ap.svd(true, true).solve(b, 1e-14).ok()?;
+            if sp.iter().all(|v| *v > 0.0) {
+                for (k, &c) in cols.iter().enumerate() {
+                    lambda[c] = sp[k];
+                }
+                break;
+            }
+            // step back to the boundary and drop the columns that reach zero
+            let alpha = cols
+                .iter()
+                .enumerate()
+                .filter(|&(k, _)| sp[k] <= 0.0)
+                .map(|(k, &c)| lambda[c] / (lambda[c] - sp[k]))
+                .fold(f64::INFINITY, f64::min);
+            for (k, &c) in cols.iter().enumerate() {
+                lambda[c] += alpha * (sp[k] - lambda[c]);
+                if lambda[c] <= 1e-15 {
+                    lambda[c] = 0.0;
+                    passive[c] = false;
+                }
+            }
+        }
+    }
+    None
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn certificate_accepts_the_optimum_and_rejects_other_points() {
+        // min ½‖x‖² − x0 − x1 s.t. x0 + x1 ≤ 1 and x0 ≤ 2: optimum (½, ½), λ = ½ on the first row
+        let qp = QpData {
+            hessian: DMatrix::identity(2, 2),
+            gradient: DVector::from_row_slice(&[-1.0, -1.0]),
+            g: DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 0.0]),
+            w: DVector::from_row_slice(&[1.0, 2.0]),
+        };
+        let lambda = qp.optimality_certificate(&DVector::from_row_slice(&[0.5, 0.5]), 1e-12).unwrap();
+        assert!((lambda[0] - 0.5).abs() < 1e-12 && lambda[1] == 0.0, "{lambda}");
+        assert!(qp.optimality_certificate(&DVector::from_row_slice(&[0.4, 0.6]), 1e-9).is_none(), "feasible, not optimal");
+        assert!(qp.optimality_certificate(&DVector::from_row_slice(&[0.6, 0.6]), 1e-9).is_none(), "infeasible");
+        assert!(qp.optimality_certificate(&DVector::from_row_slice(&[0.0, 0.0]), 1e-9).is_none(), "interior, not stationary");
+        // a row active at the point but pushing the wrong way gets no negative multiplier
+        let wrong = QpData { gradient: DVector::from_row_slice(&[1.0, 1.0]), ..qp.clone() };
+        assert!(wrong.optimality_certificate(&DVector::from_row_slice(&[0.5, 0.5]), 1e-9).is_none());
+        assert!(wrong.optimality_certificate(&DVector::from_row_slice(&[-1.0, -1.0]), 1e-12).is_some());
+    }
 
     /// The commands c_0 … c_{p−1} by running the actuator logic step by step.
     fn simulate_commands(kind: ModelKind, ts_s: f64, p: usize, moves: &[f64], rate_prev: f64, c_prev: f64) -> Vec<f64> {

@@ -53,6 +53,9 @@ struct Worst {
     cases: u32,
     /// steps where Clarabel did not reach full accuracy (or failed)
     reference_failures: u32,
+    /// steps whose generated solution a KKT certificate proved optimal where
+    /// Clarabel's point could not be trusted
+    certified_instead: u32,
 }
 
 fn cases_per_config() -> u32 {
@@ -69,7 +72,7 @@ macro_rules! property_for {
         let reference = std::cell::RefCell::new(ReferenceController::new(tables, true));
         let prefix = cfg.codegen.prefix.clone();
         let worst =
-            std::cell::RefCell::new(Worst { qp_data: 0.0, objective: 0.0, violation: 0.0, command: 0.0, cases: 0, reference_failures: 0 });
+            std::cell::RefCell::new(Worst { qp_data: 0.0, objective: 0.0, violation: 0.0, command: 0.0, cases: 0, reference_failures: 0, certified_instead: 0 });
         // a fixed seed keeps CI reproducible; MPCGEN_PROPTEST_SEED explores others
         let seed = std::env::var("MPCGEN_PROPTEST_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(0x6d70_6367_656e);
         let mut runner = TestRunner::new(PtConfig {
@@ -132,9 +135,17 @@ macro_rules! property_for {
                     .max(relv(&qp.gradient, &d.qp.gradient))
                     .max(relv(&qp.w, &d.qp.w));
                 let x = DVector::from_column_slice(v.solution);
-                let (xc, _, _, _) = mpcgen::reference::solve_clarabel(&qp);
+                let (xc, clarabel_status, _, _) = mpcgen::reference::solve_clarabel(&qp);
                 let (jg, jc) = (qp.objective(&x), qp.objective(&xc));
-                let excess = (jg - jc) / jc.abs().max(1.0);
+                // far-out states (a 2 mil clearance jump read by a near-deadbeat
+                // clearance-rate state as 100 mil/s) give QPs where Clarabel stalls
+                // and its point is neither feasible nor optimal: then the generated
+                // point must carry a KKT certificate of its own
+                let clarabel_trusted = matches!(clarabel_status, clarabel::solver::SolverStatus::Solved)
+                    && qp.max_violation(&xc) <= 1e-7 * (1.0 + qp.w.amax());
+                let certificate = qp.optimality_certificate(&x, 1e-9);
+                let excess = if clarabel_trusted { (jg - jc) / jc.abs().max(1.0) } else { 0.0 };
+                worst.certified_instead += u32::from(!clarabel_trusted);
                 let viol = qp.max_violation(&x);
                 // Clarabel failed, or stopped at reduced accuracy (far-out states give
                 // objectives of ~1e6 where it can stall): its point is not the optimum
@@ -149,6 +160,7 @@ macro_rules! property_for {
                 worst.command = worst.command.max(dcmd);
                 prop_assert!(data <= 1e-9, "QP data differ by {}", data);
                 prop_assert!(excess <= 1e-8, "generated objective exceeds Clarabel's by {}", excess);
+                prop_assert!(certificate.is_some(), "no KKT certificate for the generated point (Clarabel trusted: {}, J gen {:e}, J clarabel {:e})", clarabel_trusted, jg, jc);
                 prop_assert!(viol <= 1e-7 * (1.0 + qp.w.amax()), "row violation {}", viol);
                 prop_assert!(dcmd <= 1e-2, "command differs by {} (reference {:?}, J gen {:e}, J clarabel {:e}, J ref own {:e})", dcmd, d.status, jg, jc, d.qp.objective(&d.solution));
                 applied = gr.command_mil as f64;
@@ -158,8 +170,8 @@ macro_rules! property_for {
         });
         let worst = worst.into_inner();
         eprintln!(
-            "{name}: {} cases, worst QP data {:.1e}, objective excess {:.1e}, violation {:.1e} mil, command {:.1e} mil; Clarabel not fully accurate on {} steps",
-            worst.cases, worst.qp_data, worst.objective, worst.violation, worst.command, worst.reference_failures
+            "{name}: {} cases, worst QP data {:.1e}, objective excess {:.1e}, violation {:.1e} mil, command {:.1e} mil; Clarabel not fully accurate on {} steps, untrusted (generated point KKT-certified instead) on {}",
+            worst.cases, worst.qp_data, worst.objective, worst.violation, worst.command, worst.reference_failures, worst.certified_instead
         );
         if let Err(e) = result {
             panic!("{name}: {e}");

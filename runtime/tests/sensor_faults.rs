@@ -46,7 +46,9 @@ fn a_clearance_probe_dropout_during_takeoff_stays_near_the_limit_and_recovers() 
         // the dropout is centred on the pinch of the fault-free run: the worst place to lose the probe
         let (clean, _) = run_faulted(name, prefix, Impl::Rust, &s, sim::Faults::NONE, |_| {});
         let pinch = clean.samples.iter().min_by(|a, b| a.outputs.clr_mil.total_cmp(&b.outputs.clr_mil)).unwrap();
-        let start_s = (pinch.t_s - 0.25).max(0.0);
+        // on the sample grid (a start between two samples would leave the count of
+        // 25 samples to the rounding of the pinch time)
+        let start_s = ((pinch.t_s - 0.25) / ts).round().max(0.0) * ts;
         let dropout = SensorFault {
             channel: FaultChannel::Output(3),
             reading: FaultReading::Value(f64::NAN),
