@@ -248,9 +248,9 @@ pub struct EstimatorConfig {
     pub pla_filter_tau_s: f64,
     /// Per-sample random walk of the clearance disturbance's rate [mil/s]
     /// (≥ 0). 0 = no such state (a step disturbance model, the paper's);
-    /// > 0 adds one estimator state, a ramp disturbance model, so that an
-    /// unmeasured flight load still closing the gap is predicted to go on
-    /// closing it over the horizon.
+    /// a positive value adds one estimator state, a ramp disturbance model,
+    /// so that an unmeasured flight load still closing the gap is predicted
+    /// to go on closing it over the horizon.
     pub clearance_rate_std_mil_s: f64,
 }
 
