@@ -111,7 +111,10 @@ fn a_corrupted_pla_does_not_degrade_the_constrained_controller() {
     for (gain, noise) in [(1.05, 0.0), (0.95, 0.0), (1.0, (0.06f64 * 1e4).sqrt())] {
         let f = Faults { pla_gain: gain, pla_noise_std_pct: noise, sensor_noise_std: None, seed: 3, ..Faults::NONE };
         let got = min_rel(&cfg, kind, "thrust-reverse", f);
+        eprintln!("thrust reverse, PLA gain {gain} noise σ {noise:.1} %: {got:+.3} mil (clean PLA {nominal:+.3})");
         assert!(got > nominal - 0.1, "gain {gain} noise {noise}: {got} vs nominal {nominal}");
+        // the bound: the constraint still held within 0.1 mil
+        assert!(got > -0.1, "gain {gain} noise {noise}: {got} mil below the limit");
     }
 }
 
