@@ -24,6 +24,7 @@ typedef {{ c.prefix }}_real real;
 #define MAX_ITERATIONS {{ c.max_iterations }}
 #define RATE_BASED {% if c.rate_based %}1{% else %}0{% endif %}
 #define HAS_RATE_LIMIT {% if c.has_rate_limit %}1{% else %}0{% endif %}
+#define MOVE_RESPONSE_VARIES {% if c.move_response_varies %}1{% else %}0{% endif %} /* the move part of G changes between steps */
 #define IDX_XN2 {{ c.idx_xn2 }}
 #define IDX_CLR {{ c.idx_clr }}
 #define IDX_UACT {{ c.idx_uact }}
@@ -47,14 +48,66 @@ static const real {{ t.name }}[{{ t.outer }}][{{ t.inner }}] = {
     { {{ r }} },
 {%- endfor %}
 };
-{%- if let Some(pt) = t.pattern %}
-/* {{ t.name }} by pattern: row r holds stored entries row_start[r] .. row_start[r + 1], entry k in column col[k]. */
-static const unsigned short {{ t.name }}_ROW_START[{{ pt.row_starts }}] = { {{ pt.row_start }} };
-static const unsigned short {{ t.name }}_COL[{{ t.inner }}] = { {{ pt.col }} };
-#define {{ t.name }}_ARGS (&{{ t.name }}[0][0]), {{ t.inner }}, {{ t.name }}_ROW_START, {{ t.name }}_COL
-{%- else %}
-#define {{ t.name }}_ARGS (&{{ t.name }}[0][0]), {{ t.inner }}
-{%- endif %}
+{%- endfor %}
+
+/* A dense block of a matrix table: per grid point (1 for a fixed block) `cols` columns of
+ * `padded` stored rows; stored row r is matrix row row[r], column j matrix column col[j]. */
+typedef struct {
+    const real *values; /* [grid points][stored columns][padded] */
+    const unsigned short *row;
+    const unsigned short *col;
+    int grid_points, rows, cols, padded, stride; /* stride: values per grid point */
+} block;
+
+/* A matrix table (rows x cols): T(rho) x = (1 - w) V_s x + w V_s+1 x + F x + S x, with V the
+ * entries that vary over the grid, F those equal at every grid point that fill a block, S the
+ * other fixed entries (entry k at row sparse_row[k], column sparse_col[k]). */
+typedef struct {
+    block varying, fixed;
+    const real *sparse;
+    const unsigned short *sparse_row;
+    const unsigned short *sparse_col;
+    int sparse_entries, rows, cols;
+} matrix;
+
+#define BLOCK_ROWS_MAX {{ c.block_rows_max }}
+#define NX {{ c.nx }}
+#define X_U NZ            /* x = [z; u; v; 1; set point] */
+#define X_V (NZ + 1)
+#define X_ONE (NZ + 2)
+#define X_SETPOINT (NZ + 3)
+{%- macro block_values(b) %}
+{%- for g in b.values %}
+    {
+{%- for col in g %}
+        { {{ col }} },
+{%- endfor %}
+    },
+{%- endfor %}
+{%- endmacro %}
+{% for t in c.matrices %}
+/* {{ t.doc }}
+ * Entries that vary over the grid, per grid point and column ({{ t.varying.rows }} rows x {{ t.varying.cols }} columns). */
+static const real {{ t.name }}_VARYING[{{ c.ng }}][{{ t.varying.stored_cols }}][{{ t.varying.padded }}] = {
+{%- call block_values(t.varying) %}{% endcall %}
+};
+static const unsigned short {{ t.name }}_VARYING_ROW[{{ t.varying.padded }}] = { {{ t.varying.row }} };
+static const unsigned short {{ t.name }}_VARYING_COL[{{ t.varying.stored_cols }}] = { {{ t.varying.col }} };
+/* Entries equal at every grid point, per column ({{ t.fixed.rows }} rows x {{ t.fixed.cols }} columns). */
+static const real {{ t.name }}_FIXED[1][{{ t.fixed.stored_cols }}][{{ t.fixed.padded }}] = {
+{%- call block_values(t.fixed) %}{% endcall %}
+};
+static const unsigned short {{ t.name }}_FIXED_ROW[{{ t.fixed.padded }}] = { {{ t.fixed.row }} };
+static const unsigned short {{ t.name }}_FIXED_COL[{{ t.fixed.stored_cols }}] = { {{ t.fixed.col }} };
+/* The other entries equal at every grid point ({{ t.sparse.count }}), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
+static const real {{ t.name }}_SPARSE[{{ t.sparse.entries }}] = { {{ t.sparse.values }} };
+static const unsigned short {{ t.name }}_SPARSE_ROW[{{ t.sparse.entries }}] = { {{ t.sparse.row }} };
+static const unsigned short {{ t.name }}_SPARSE_COL[{{ t.sparse.entries }}] = { {{ t.sparse.col }} };
+static const matrix {{ t.name }} = {
+    { &{{ t.name }}_VARYING[0][0][0], {{ t.name }}_VARYING_ROW, {{ t.name }}_VARYING_COL, {{ c.ng }}, {{ t.varying.rows }}, {{ t.varying.cols }}, {{ t.varying.padded }}, {{ t.varying.stored_cols }} * {{ t.varying.padded }} },
+    { &{{ t.name }}_FIXED[0][0][0], {{ t.name }}_FIXED_ROW, {{ t.name }}_FIXED_COL, 1, {{ t.fixed.rows }}, {{ t.fixed.cols }}, {{ t.fixed.padded }}, {{ t.fixed.stored_cols }} * {{ t.fixed.padded }} },
+    {{ t.name }}_SPARSE, {{ t.name }}_SPARSE_ROW, {{ t.name }}_SPARSE_COL, {{ t.sparse.count }}, {{ t.rows }}, {{ t.cols }}
+};
 {%- endfor %}
 
 /* ---- the explicit QP routine ---- */
@@ -127,40 +180,106 @@ static int locate(real rho, real *w)
     return seg;
 }
 
-/* One interpolated table entry; `t` points at row 0 of a [NG][inner] table. */
-static real entry(const real *t, int inner, int seg, real w, int k)
-{
-    return lerp(t[seg * inner + k], t[(seg + 1) * inner + k], w);
-}
+/* One interpolated entry of a plain table. */
+#define ENTRY(t, seg, w, k) lerp((t)[(seg)][(k)], (t)[(seg) + 1][(k)], (w))
 
-/* Row `row` of T(rho) times x for a matrix table of `cols` columns stored by its pattern
- * (the skipped entries are zero everywhere). */
-static real row_dot(const real *t, int inner, const unsigned short *row_start, const unsigned short *col, int seg, real w,
-                    int cols, int row, const real *x)
+/* out[row[r]] += the block's product with x: a varying block blends the products of the two
+ * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x; a fixed block has one. Two
+ * stored rows per pass (the count is even), which a compiler may pair into one SIMD operation;
+ * the first column starts the sums. */
+static void block_product(const block *b, int seg, real w, const real *x, real *out)
 {
-    const real *a = t + seg * inner;
-    const real *b = t + (seg + 1) * inner;
-    real acc = (real)0;
-    int k;
-    (void)cols;
-    for (k = row_start[row]; k < row_start[row + 1]; k++) {
-        acc += lerp(a[k], b[k], w) * x[col[k]];
+    real ya[BLOCK_ROWS_MAX], yb[BLOCK_ROWS_MAX];
+    const real *ca = b->values + (b->grid_points > 1 ? seg * b->stride : 0);
+    const real *cb = ca + b->stride;
+    real xj;
+    int j, r;
+    if (b->cols == 0) {
+        return;
     }
-    return acc;
+    xj = x[b->col[0]];
+    if (b->grid_points > 1) {
+        for (r = 0; r < b->padded; r += 2) {
+            ya[r] = ca[r] * xj;
+            ya[r + 1] = ca[r + 1] * xj;
+            yb[r] = cb[r] * xj;
+            yb[r + 1] = cb[r + 1] * xj;
+        }
+        for (j = 1; j < b->cols; j++) {
+            ca += b->padded;
+            cb += b->padded;
+            xj = x[b->col[j]];
+            for (r = 0; r < b->padded; r += 2) {
+                ya[r] += ca[r] * xj;
+                ya[r + 1] += ca[r + 1] * xj;
+                yb[r] += cb[r] * xj;
+                yb[r + 1] += cb[r + 1] * xj;
+            }
+        }
+        for (r = 0; r < b->rows; r++) {
+            out[b->row[r]] += lerp(ya[r], yb[r], w);
+        }
+    } else {
+        for (r = 0; r < b->padded; r += 2) {
+            ya[r] = ca[r] * xj;
+            ya[r + 1] = ca[r + 1] * xj;
+        }
+        for (j = 1; j < b->cols; j++) {
+            ca += b->padded;
+            xj = x[b->col[j]];
+            for (r = 0; r < b->padded; r += 2) {
+                ya[r] += ca[r] * xj;
+                ya[r + 1] += ca[r + 1] * xj;
+            }
+        }
+        for (r = 0; r < b->rows; r++) {
+            out[b->row[r]] += ya[r];
+        }
+    }
 }
 
-/* out[rows] = T(rho) x for a matrix table of `cols` columns stored by its pattern. */
-static void mat_vec(const real *t, int inner, const unsigned short *row_start, const unsigned short *col, int seg, real w,
-                    int rows, int cols, const real *x, real *out)
+/* out[0 .. rows) = T(rho) x for a matrix table. */
+static void product(const matrix *t, int seg, real w, const real *x, real *out)
 {
     int i;
-    for (i = 0; i < rows; i++) {
-        out[i] = row_dot(t, inner, row_start, col, seg, w, cols, i, x);
+    for (i = 0; i < t->rows; i++) {
+        out[i] = (real)0;
+    }
+    block_product(&t->varying, seg, w, x, out);
+    block_product(&t->fixed, seg, w, x, out);
+    for (i = 0; i < t->sparse_entries; i++) {
+        out[t->sparse_row[i]] += t->sparse[i] * x[t->sparse_col[i]];
     }
 }
 
-/* A table's arguments: its values and their stride, plus the pattern of a matrix table. */
-#define TABLE(name) name##_ARGS
+{%- if !c.scheduled %}
+
+/* (frozen prediction: the entries of THETA and HESS)
+ * out[row[r] * stride + col[j]] += scale x the block's entries (interpolated for a varying block). */
+static void block_entries(const block *b, int seg, real w, real scale, real *out, int stride)
+{
+    const real *ca = b->values + (b->grid_points > 1 ? seg * b->stride : 0);
+    const real *cb = ca + b->stride;
+    int j, r;
+    for (j = 0; j < b->cols; j++) {
+        for (r = 0; r < b->rows; r++) {
+            const real a = ca[j * b->padded + r];
+            out[b->row[r] * stride + b->col[j]] += scale * (b->grid_points > 1 ? lerp(a, cb[j * b->padded + r], w) : a);
+        }
+    }
+}
+
+/* out[i * stride + j] += scale x T(rho)_ij over the entries of a matrix table. */
+static void add_entries(const matrix *t, int seg, real w, real scale, real *out, int stride)
+{
+    int i;
+    block_entries(&t->varying, seg, w, scale, out, stride);
+    block_entries(&t->fixed, seg, w, scale, out, stride);
+    for (i = 0; i < t->sparse_entries; i++) {
+        out[t->sparse_row[i] * stride + t->sparse_col[i]] += scale * t->sparse[i];
+    }
+}
+{%- endif %}
 
 void {{ c.prefix }}_init({{ c.prefix }}_state *s)
 {
@@ -288,15 +407,14 @@ static screening screen({{ c.prefix }}_state *s, const real y[NY], real pla_pct)
     return r;
 }
 
-/* Time update z_k+1|k = A z_k|k + B_u input + B_v dist + e, and what was applied. */
-static void advance({{ c.prefix }}_state *s, int seg, real w, const real post[NZ], real input, real dist, real command, real pla_pct)
+/* Time update z_k+1|k = A z_k|k + B_u input + B_v dist + e, and what was applied; x = [z_k|k; -; dist; 1; -]. */
+static void advance({{ c.prefix }}_state *s, int seg, real w, real x[NX], real input, real command, real pla_pct)
 {
     int k;
-    mat_vec(TABLE(MODEL_A), seg, w, NZ, NZ, post, s->prior);
+    x[X_U] = input;
+    product(&MODEL_ADVANCE, seg, w, x, s->prior);
     for (k = 0; k < NZ; k++) {
-        s->prior[k] += entry(TABLE(MODEL_BU), seg, w, k) * input + entry(TABLE(MODEL_BV), seg, w, k) * dist +
-                       entry(TABLE(MODEL_E), seg, w, k);
-        s->posterior[k] = post[k];
+        s->posterior[k] = x[k];
     }
     s->last_input = input;
     s->command_mil = command;
@@ -324,28 +442,34 @@ static void initialise({{ c.prefix }}_state *s, const real y[NY], real pla_pct, 
     }
 {%- else %}
     {
-        real u0 = entry(TABLE(REST_UV0), seg, w, 0);
-        real v0 = entry(TABLE(REST_UV0), seg, w, 1);
-        real predicted[NY];
+        real u0 = ENTRY(REST_UV0, seg, w, 0);
+        real v0 = ENTRY(REST_UV0, seg, w, 1);
+        real x[NX], predicted[NY];
         s->last_input = uact;
         for (k = 0; k < N; k++) {
-            s->prior[k] = entry(TABLE(REST_X0), seg, w, k) + entry(TABLE(REST_SU), seg, w, k) * (uact - u0) +
-                          entry(TABLE(REST_SV), seg, w, k) * (pla_pct - v0);
+            s->prior[k] = ENTRY(REST_X0, seg, w, k) + ENTRY(REST_SU, seg, w, k) * (uact - u0) +
+                          ENTRY(REST_SV, seg, w, k) * (pla_pct - v0);
         }
-        mat_vec(TABLE(MODEL_C), seg, w, NY, NZ, s->prior, predicted);
+        for (k = 0; k < NZ; k++) {
+            x[k] = s->prior[k];
+        }
+        x[X_U] = uact;
+        x[X_V] = pla_pct;
+        x[X_ONE] = (real)1;
+        x[X_SETPOINT] = (real)0;
+        product(&MODEL_OUTPUT, seg, w, x, predicted);
         for (k = 0; k < NY; k++) {
-            real p = predicted[k] + entry(TABLE(MODEL_DU), seg, w, k) * uact + entry(TABLE(MODEL_DV), seg, w, k) * pla_pct +
-                     entry(TABLE(MODEL_F), seg, w, k);
-            s->prior[N + k] = y[k] - p;
+            s->prior[N + k] = y[k] - predicted[k];
         }
     }
 {%- endif %}
 }
 
-/* Predicted free clearance, its response to the moves, and the QP cost over the moves. */
-static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ], const real zv[NZV], real dist, real sp, real rho)
+/* Predicted free clearance, its response to the moves, and the QP cost over the moves;
+ * x = [z_k|k; u_prev; dist; 1; set point]. */
+static void predict({{ c.prefix }}_state *s, int seg, real w, const real x[NX], real rho)
 {
-    int a, b, i, k;
+    int a, b, k;
     for (k = 0; k < NV * NV; k++) {
         s->hessian[k] = (real)0;
     }
@@ -354,44 +478,53 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ
     }
 {%- if c.scheduled %}
     {
-        /* quasi-LPV (eq. 6): each stage uses the model at the fan speed the previous stage predicts */
-        real u_prev = zv[NZ];
+        /* quasi-LPV (eq. 6): each stage uses the model at the fan speed the previous stage predicts;
+         * a stage's x = [stage; u_prev; dist; 1; -], a move response's [response; held; 0; 0; -] */
+        real u_prev = x[X_U];
+        real sp = x[X_SETPOINT];
         real rho_i = rho;
-        int j;
+        real xs[NX], xm[NX], out[NY];
+        int i, j;
         (void)seg;
         (void)w;
         for (k = 0; k < NZ; k++) {
-            s->stage[k] = post[k];
+            s->stage[k] = x[k];
             for (j = 0; j < M; j++) {
                 s->moves[j][k] = (real)0;
             }
         }
+        for (k = NZ; k < NX; k++) {
+            xs[k] = x[k];
+            xm[k] = (real)0;
+        }
         for (i = 0; i < P; i++) {
             real wg;
             int sg = locate(rho_i, &wg);
-            mat_vec(TABLE(MODEL_A), sg, wg, NZ, NZ, s->stage, s->stage_next);
             for (k = 0; k < NZ; k++) {
-                s->stage_next[k] += entry(TABLE(MODEL_BU), sg, wg, k) * u_prev + entry(TABLE(MODEL_BV), sg, wg, k) * dist +
-                                    entry(TABLE(MODEL_E), sg, wg, k);
+                xs[k] = s->stage[k];
             }
+            product(&MODEL_ADVANCE, sg, wg, xs, s->stage_next);
             for (j = 0; j < M; j++) {
-                mat_vec(TABLE(MODEL_A), sg, wg, NZ, NZ, s->moves[j], s->moves_next[j]);
-                if (i >= j) {
-                    for (k = 0; k < NZ; k++) {
-                        s->moves_next[j][k] += entry(TABLE(MODEL_BU), sg, wg, k);
-                    }
+                for (k = 0; k < NZ; k++) {
+                    xm[k] = s->moves[j][k];
                 }
+                xm[X_U] = i >= j ? (real)1 : (real)0;
+                product(&MODEL_ADVANCE, sg, wg, xm, s->moves_next[j]);
             }
-#define OUT(row, z, u) (row_dot(TABLE(MODEL_C), sg, wg, NZ, (row), (z)) + entry(TABLE(MODEL_DU), sg, wg, (row)) * (u) + \
-                        entry(TABLE(MODEL_DV), sg, wg, (row)) * dist + entry(TABLE(MODEL_F), sg, wg, (row)))
-            s->y_free[i] = OUT(IDX_CLR, s->stage_next, u_prev);
+            for (k = 0; k < NZ; k++) {
+                xs[k] = s->stage_next[k];
+            }
+            product(&MODEL_OUTPUT, sg, wg, xs, out);
+            s->y_free[i] = out[IDX_CLR];
+            rho_i = out[IDX_XN2];
             for (j = 0; j < M; j++) {
-                real held = i >= j ? (real)1 : (real)0;
-                s->theta[i * M + j] = row_dot(TABLE(MODEL_C), sg, wg, NZ, IDX_CLR, s->moves_next[j]) +
-                                      entry(TABLE(MODEL_DU), sg, wg, IDX_CLR) * held;
+                for (k = 0; k < NZ; k++) {
+                    xm[k] = s->moves_next[j][k];
+                }
+                xm[X_U] = i >= j ? (real)1 : (real)0;
+                product(&MODEL_OUTPUT, sg, wg, xm, out);
+                s->theta[i * M + j] = out[IDX_CLR];
             }
-            rho_i = OUT(IDX_XN2, s->stage_next, u_prev);
-#undef OUT
             for (k = 0; k < NZ; k++) {
                 s->stage[k] = s->stage_next[k];
                 for (j = 0; j < M; j++) {
@@ -418,26 +551,21 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ
     }
 {%- else %}
     {
-        /* frozen (parsed arrays): interpolate the condensed tables */
-        real g[M];
-        (void)post;
+        /* frozen (parsed arrays): interpolate the condensed tables; one product gives the free
+         * clearance (rows 0 .. NQ-1) and the QP gradient over the moves (rows NQ ..) */
+        real out[NQ + M];
         (void)rho;
         (void)Q_CLEARANCE;
-        mat_vec(TABLE(PSI), seg, w, NQ, NZV, zv, s->y_free);
+        product(&PREDICTION, seg, w, x, out);
         for (k = 0; k < NQ; k++) {
-            s->y_free[k] += entry(TABLE(PHI), seg, w, k) * dist + entry(TABLE(KVEC), seg, w, k);
+            s->y_free[k] = out[k];
         }
-        for (a = 0; a < M; a++) {
-            for (b = 0; b < M; b++) {
-                s->hessian[a * NV + b] = entry(TABLE(HESS), seg, w, a * M + b);
-            }
-        }
-        mat_vec(TABLE(GRAD_Z), seg, w, M, NZV, zv, g);
         for (k = 0; k < M; k++) {
-            s->gradient[k] = g[k] + entry(TABLE(GRAD_S), seg, w, k) * dist + entry(TABLE(GRAD_K), seg, w, k) +
-                             entry(TABLE(GRAD_SP), seg, w, k) * sp;
+            s->gradient[k] = out[NQ + k];
         }
-        (void)i;
+        add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+        (void)a;
+        (void)b;
     }
 {%- endif %}
     /* the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1 */
@@ -446,57 +574,55 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real post[NZ
     (void)SLACK_QUADRATIC;
 }
 
-/* Clearance response to the moves, entry k of Theta (NQ x M): built online
- * (scheduled) or interpolated from the tables (frozen). */
-static real move_response(const {{ c.prefix }}_state *s, int seg, real w, int k)
+/* The move part of the clearance rows of G, -Theta (Theta the clearance response to the moves,
+ * NQ x M): built online (scheduled) or interpolated from the tables (frozen). */
+static void set_move_response({{ c.prefix }}_state *s, int seg, real w)
 {
+    int i, j;
+    for (i = 0; i < NQ; i++) {
+        for (j = 0; j < M; j++) {
+{%- if c.scheduled %}
+            s->rows[i * NV + j] = -s->theta[i * M + j];
+{%- else %}
+            s->rows[i * NV + j] = (real)0;
+{%- endif %}
+        }
+    }
 {%- if c.scheduled %}
     (void)seg;
     (void)w;
-    return s->theta[k];
 {%- else %}
-    (void)s;
-    return entry(TABLE(THETA), seg, w, k);
+    add_entries(&THETA, seg, w, (real)-1, s->rows, NV);
 {%- endif %}
 }
 
 /* Inequality rows G x <= w over x = [moves; slack]: clearance lower bounds, command stroke
  * lower bounds, command stroke upper bounds, rate limits (if any), slack >= 0; every limit
- * softened by the slack. */
+ * softened by the slack. G is written whole when the estimator starts (initialise): only the
+ * move part of the clearance rows can change, and only if MOVE_RESPONSE_VARIES. */
 static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
 {
     int i, j, sign_k, r = 0;
     for (i = 0; i < NC * NV; i++) {
         s->rows[i] = (real)0;
     }
-    for (i = 0; i < NC; i++) {
-        s->bounds[i] = (real)0;
-    }
+    set_move_response(s, seg, w);
     for (i = 0; i < P; i++, r++) {
-        for (j = 0; j < M; j++) {
-            real t = move_response(s, seg, w, i * M + j);
-            s->rows[r * NV + j] = -t;
-        }
         s->rows[r * NV + M] = -SLACK_SCALE;
-        s->bounds[r] = s->y_free[i] - CLEARANCE_LIMIT_MIL;
     }
     /* the command c_i = c_prev + STROKE_RATE_i u'_prev + STROKE_MOVES_i moves */
     for (sign_k = 0; sign_k < 2; sign_k++) {
         real sign = sign_k == 0 ? (real)-1 : (real)1;
         for (i = 0; i < N_STROKE; i++, r++) {
-            real command = s->command_mil + STROKE_RATE[0][i] * s->last_input;
             for (j = 0; j < M; j++) {
                 s->rows[r * NV + j] = sign * STROKE_MOVES[0][i * M + j];
             }
             s->rows[r * NV + M] = -SLACK_SCALE;
-            s->bounds[r] = sign_k == 0 ? command - STROKE_MIN_MIL : STROKE_MAX_MIL - command;
         }
     }
 #if HAS_RATE_LIMIT
     {
         /* R-LPV: rate_j = u'_prev + sum_{l<=j} moves_l; Jacobian: move j is the command step */
-        real offset = RATE_BASED ? s->last_input : (real)0;
-        real bound = RATE_BASED ? RATE_LIMIT_MIL_S : RATE_LIMIT_MIL_S * SAMPLE_TIME_S;
         int l;
         for (j = 0; j < M; j++) {
             for (sign_k = 0; sign_k < 2; sign_k++, r++) {
@@ -506,14 +632,41 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
                         s->rows[r * NV + l] = sign;
                     }
                 }
+            }
+        }
+    }
+#endif
+    s->rows[r * NV + M] = (real)-1;
+}
+
+/* The right-hand sides w of the rows (in assemble_rows' order). */
+static void assemble_bounds({{ c.prefix }}_state *s)
+{
+    int i, j, sign_k, r = 0;
+    for (i = 0; i < P; i++, r++) {
+        s->bounds[r] = s->y_free[i] - CLEARANCE_LIMIT_MIL;
+    }
+    for (sign_k = 0; sign_k < 2; sign_k++) {
+        for (i = 0; i < N_STROKE; i++, r++) {
+            real command = s->command_mil + STROKE_RATE[0][i] * s->last_input;
+            s->bounds[r] = sign_k == 0 ? command - STROKE_MIN_MIL : STROKE_MAX_MIL - command;
+        }
+    }
+#if HAS_RATE_LIMIT
+    {
+        real offset = RATE_BASED ? s->last_input : (real)0;
+        real bound = RATE_BASED ? RATE_LIMIT_MIL_S : RATE_LIMIT_MIL_S * SAMPLE_TIME_S;
+        for (j = 0; j < M; j++) {
+            for (sign_k = 0; sign_k < 2; sign_k++, r++) {
+                real sign = sign_k == 0 ? (real)1 : (real)-1;
                 s->bounds[r] = bound - sign * offset;
             }
         }
     }
 #else
+    (void)j;
     (void)RATE_LIMIT_MIL_S;
 #endif
-    s->rows[r * NV + M] = (real)-1;
     s->bounds[r] = (real)0;
 }
 
@@ -525,7 +678,7 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
     {{ c.prefix }}_qp_status qs;
     screening sc = screen(s, y, pla_pct);
     real sp = s->setpoint_mil;
-    real innovation[NY], correction[NZ], post[NZ], zv[NZV];
+    real innovation[NY], correction[NZ], x[NX];
     real rho, dist, w, first, first_move, command, input;
     int k, seg, iterations = 0, all_ok = sc.measured_ok && sc.pla_ok, safe_mode = sc.bad_samples >= SAFE_AFTER_SAMPLES;
     out.faults = sc.faults;
@@ -554,6 +707,7 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
             out.faults |= FAULT_REINITIALISED;
         }
         initialise(s, y, pla_pct, seg, w);
+        assemble_rows(s, seg, w);
     }
     /* hold a rejected PLA */
     if (!sc.pla_ok) {
@@ -565,42 +719,44 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
     }
     /* differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian) */
     dist = RATE_BASED ? (pla_pct - s->last_pla_pct) / SAMPLE_TIME_S : pla_pct;
-    /* measurement update (skipped, the estimator coasts, if a measurement was rejected) */
+    /* x = [z; u; v; 1; set point] (what every matrix table multiplies): the estimate, the last
+     * input, the measured disturbance; the measurement update (skipped, the estimator coasts, if a
+     * measurement was rejected) turns z_k|k-1 into z_k|k */
     for (k = 0; k < NZ; k++) {
-        post[k] = s->prior[k];
+        x[k] = s->prior[k];
     }
+    x[X_U] = s->last_input;
+    x[X_V] = dist;
+    x[X_ONE] = (real)1;
+    x[X_SETPOINT] = sp;
     if (sc.measured_ok) {
-        mat_vec(TABLE(MODEL_C), seg, w, NY, NZ, s->prior, innovation);
+        product(&MODEL_OUTPUT, seg, w, x, innovation);
         for (k = 0; k < NY; k++) {
-            real predicted = innovation[k] + entry(TABLE(MODEL_DU), seg, w, k) * s->last_input +
-                             entry(TABLE(MODEL_DV), seg, w, k) * dist + entry(TABLE(MODEL_F), seg, w, k);
-            innovation[k] = y[k] - predicted;
+            innovation[k] = y[k] - innovation[k];
         }
-        mat_vec(TABLE(KALMAN_M), seg, w, NZ, NY, innovation, correction);
+        product(&KALMAN_M, seg, w, innovation, correction);
         for (k = 0; k < NZ; k++) {
-            post[k] = s->prior[k] + correction[k];
+            x[k] = s->prior[k] + correction[k];
         }
-    }
-    for (k = 0; k < NZ; k++) {
-        zv[k] = post[k];
     }
     if ((out.faults & (1u << IDX_CLR)) != 0u) {
         /* pessimistic coast: the unmeasured clearance is assumed to close */
-        post[N + IDX_CLR] = post[N + IDX_CLR] - COAST_CLR_CLOSURE_MIL_S * SAMPLE_TIME_S;
-        zv[N + IDX_CLR] = post[N + IDX_CLR];
+        x[N + IDX_CLR] = x[N + IDX_CLR] - COAST_CLR_CLOSURE_MIL_S * SAMPLE_TIME_S;
     }
-    zv[NZ] = s->last_input;
     if (safe_mode) {
         /* no QP: ramp to the safe position, the estimator coasts with what is applied */
         command = clamp(safe_ramp(s->command_mil), STROKE_MIN_MIL, STROKE_MAX_MIL);
         input = RATE_BASED ? (command - s->command_mil) / SAMPLE_TIME_S : command;
-        advance(s, seg, w, post, input, dist, command, pla_pct);
+        advance(s, seg, w, x, input, command, pla_pct);
         out.command_mil = command;
         out.status = {{ c.prefix_upper }}_SAFE_MODE;
         return out;
     }
-    predict(s, seg, w, post, zv, dist, sp, rho);
-    assemble_rows(s, seg, w);
+    predict(s, seg, w, x, rho);
+    if (MOVE_RESPONSE_VARIES) {
+        set_move_response(s, seg, w);
+    }
+    assemble_bounds(s);
     problem.nv = NV;
     problem.nc = NC;
     problem.H = s->hessian;
@@ -630,7 +786,7 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
         command = clamp(s->command_mil + first_move, STROKE_MIN_MIL, STROKE_MAX_MIL);
         input = command;
     }
-    advance(s, seg, w, post, input, dist, command, pla_pct);
+    advance(s, seg, w, x, input, command, pla_pct);
     out.command_mil = command;
     out.qp_iterations = iterations;
     return out;

@@ -88,6 +88,8 @@ pub const MAX_ITERATIONS: u32 = {{ c.max_iterations }};
 pub const RATE_BASED: bool = {{ c.rate_based }};
 /// The QP has command rate-limit rows.
 pub const HAS_RATE_LIMIT: bool = {{ c.has_rate_limit }};
+/// The move part of the QP rows changes between steps (scheduled, or a frozen Θ that varies over the grid).
+pub const MOVE_RESPONSE_VARIES: bool = {{ c.move_response_varies }};
 const IDX_XN2: usize = {{ c.idx_xn2 }};
 const IDX_CLR: usize = {{ c.idx_clr }};
 const IDX_UACT: usize = {{ c.idx_uact }};
@@ -110,33 +112,82 @@ pub const FAULT_REINITIALISED: u32 = 1 << 9;
 pub const {{ k.name }}: Real = {{ k.value }};
 {%- endfor %}
 
-/// A matrix table stored by its pattern: per grid point the entries that are
-/// nonzero at some grid point, row by row; row r holds stored entries
-/// `row_start[r] .. row_start[r + 1]`, entry k sits in column `col[k]`.
-pub struct Sparse<const K: usize, const R: usize> {
-    pub values: [[Real; K]; NG],
-    pub row_start: [u16; R],
+/// Length of the augmented vector x = [z; u; v; 1; set point] that every
+/// matrix table over the state multiplies: the state z (estimate, stage or
+/// move response), the model input u, the measured disturbance v, one, the
+/// clearance set point.
+pub const NX: usize = {{ c.nx }};
+const X_U: usize = NZ;
+const X_V: usize = NZ + 1;
+const X_ONE: usize = NZ + 2;
+const X_SETPOINT: usize = NZ + 3;
+
+/// A dense block of a matrix table: per grid point (`G` = 1 for a fixed
+/// block) `C` columns of `P` stored rows; stored row r is matrix row
+/// `row[r]`, column j matrix column `col[j]`, of which the first `rows` rows
+/// and `cols` columns are real (C has no empty arrays).
+pub struct Block<const G: usize, const C: usize, const P: usize> {
+    pub rows: usize,
+    pub cols: usize,
+    pub row: [u16; P],
+    pub col: [u16; C],
+    pub values: [[[Real; P]; C]; G],
+}
+
+/// The other fixed entries of a matrix table, row by row: the first
+/// `entries` of them, entry k at row `row[k]`, column `col[k]`.
+pub struct Sparse<const K: usize> {
+    pub entries: usize,
+    pub row: [u16; K],
     pub col: [u16; K],
+    pub values: [Real; K],
+}
+
+/// A matrix table (`rows` x `cols`): T(rho) x = (1 − w) V_s x + w V_s+1 x + F x + S x,
+/// with V the entries that vary over the grid (a block per grid point: the
+/// products of the two grid points around the segment are blended), F those
+/// equal at every grid point that fill a block, S the other fixed entries.
+pub struct Matrix<V, F, S> {
+    pub rows: usize,
+    pub cols: usize,
+    pub varying: V,
+    pub fixed: F,
+    pub sparse: S,
 }
 {% for t in c.tables %}
 /// {{ t.doc }}
-{%- if let Some(pt) = t.pattern %}
-pub static {{ t.name }}: Sparse<{{ t.inner }}, {{ pt.row_starts }}> = Sparse {
-    values: [
-{%- for r in t.rows %}
-        [{{ r }}],
-{%- endfor %}
-    ],
-    row_start: [{{ pt.row_start }}],
-    col: [{{ pt.col }}],
-};
-{%- else %}
 pub static {{ t.name }}: [[Real; {{ t.inner }}]; {{ t.outer }}] = [
 {%- for r in t.rows %}
     [{{ r }}],
 {%- endfor %}
 ];
-{%- endif %}
+{%- endfor %}
+{%- macro block(b) -%}
+Block {
+        rows: {{ b.rows }},
+        cols: {{ b.cols }},
+        row: [{{ b.row }}],
+        col: [{{ b.col }}],
+        values: [
+{%- for g in b.values %}
+            [
+{%- for col in g %}
+                [{{ col }}],
+{%- endfor %}
+            ],
+{%- endfor %}
+        ],
+    }
+{%- endmacro %}
+{% for t in c.matrices %}
+/// {{ t.doc }}
+pub static {{ t.name }}: Matrix<Block<NG, {{ t.varying.stored_cols }}, {{ t.varying.padded }}>, Block<1, {{ t.fixed.stored_cols }}, {{ t.fixed.padded }}>, Sparse<{{ t.sparse.entries }}>> = Matrix {
+    rows: {{ t.rows }},
+    cols: {{ t.cols }},
+    varying: {% call block(t.varying) %}{% endcall %},
+    fixed: {% call block(t.fixed) %}{% endcall %},
+    sparse: Sparse { entries: {{ t.sparse.count }}, row: [{{ t.sparse.row }}], col: [{{ t.sparse.col }}], values: [{{ t.sparse.values }}] },
+};
 {%- endfor %}
 
 /// How a step ended: the most severe of SafeMode > QpFailed > BadInput >
@@ -329,27 +380,121 @@ fn entry<const K: usize>(t: &[[Real; K]; NG], seg: usize, w: Real, k: usize) -> 
     lerp(get(a, k), get(b, k), w)
 }
 
-/// out = T(rho) x for a matrix table of `_cols` columns (its pattern knows
-/// where the stored entries sit; the skipped entries are zero everywhere).
-fn mat_vec<const K: usize, const R: usize>(t: &Sparse<K, R>, seg: usize, w: Real, _cols: usize, x: &[Real], out: &mut [Real]) {
-    for (row, o) in out.iter_mut().enumerate() {
-        *o = row_dot(t, seg, w, _cols, row, x);
+/// One part of a matrix table (a block or the sparse entries).
+pub trait TablePart {
+    /// out[row] += the part's product with x (a varying block blends the two grid points' products).
+    fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]);
+    /// out[row * stride + col] += scale · the part's entries (interpolated for a varying block).
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize);
+}
+
+/// The stored columns of one grid point of a block.
+type Columns<const C: usize, const P: usize> = [[Real; P]; C];
+
+impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
+    /// The stored values of the two grid points around a segment (the same for a fixed block).
+    fn around(&self, seg: usize) -> Option<(&Columns<C, P>, &Columns<C, P>)> {
+        if G > 1 { Some((self.values.get(seg)?, self.values.get(seg + 1)?)) } else { self.values.first().map(|v| (v, v)) }
     }
 }
 
-/// Row `row` of T(rho) times x.
-fn row_dot<const K: usize, const R: usize>(t: &Sparse<K, R>, seg: usize, w: Real, _cols: usize, row: usize, x: &[Real]) -> Real {
-    let (a, b) = pair(&t.values, seg);
-    let start = usize::from(t.row_start.get(row).copied().unwrap_or(0));
-    let end = usize::from(t.row_start.get(row + 1).copied().unwrap_or(0));
-    let (Some(ra), Some(rb), Some(cols)) = (a.get(start..end), b.get(start..end), t.col.get(start..end)) else {
-        return 0.0;
-    };
-    let mut acc = 0.0;
-    for ((ea, eb), c) in ra.iter().zip(rb.iter()).zip(cols.iter()) {
-        acc += lerp(*ea, *eb, w) * get(x, usize::from(*c));
+impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P> {
+    /// As the C: the first column starts the sums.
+    fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
+        let Some((va, vb)) = self.around(seg) else { return };
+        let mut columns = va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols);
+        let Some(((ca, cb), c)) = columns.next() else { return };
+        let xj = get(x, usize::from(*c));
+        let (mut ya, mut yb) = ([0.0; P], [0.0; P]);
+        if G > 1 {
+            for ((ya, yb), (ea, eb)) in ya.iter_mut().zip(yb.iter_mut()).zip(ca.iter().zip(cb.iter())) {
+                *ya = *ea * xj;
+                *yb = *eb * xj;
+            }
+            for ((ca, cb), c) in columns {
+                let xj = get(x, usize::from(*c));
+                for ((ya, yb), (ea, eb)) in ya.iter_mut().zip(yb.iter_mut()).zip(ca.iter().zip(cb.iter())) {
+                    *ya += *ea * xj;
+                    *yb += *eb * xj;
+                }
+            }
+            for ((r, ya), yb) in self.row.iter().zip(ya.iter()).zip(yb.iter()).take(self.rows) {
+                if let Some(o) = out.get_mut(usize::from(*r)) {
+                    *o += lerp(*ya, *yb, w);
+                }
+            }
+        } else {
+            for (ya, ea) in ya.iter_mut().zip(ca.iter()) {
+                *ya = *ea * xj;
+            }
+            for ((ca, _), c) in columns {
+                let xj = get(x, usize::from(*c));
+                for (ya, ea) in ya.iter_mut().zip(ca.iter()) {
+                    *ya += *ea * xj;
+                }
+            }
+            for (r, ya) in self.row.iter().zip(ya.iter()).take(self.rows) {
+                if let Some(o) = out.get_mut(usize::from(*r)) {
+                    *o += *ya;
+                }
+            }
+        }
     }
-    acc
+
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize) {
+        let Some((va, vb)) = self.around(seg) else { return };
+        for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
+            for ((ea, eb), r) in ca.iter().zip(cb.iter()).zip(self.row.iter()).take(self.rows) {
+                if let Some(o) = out.get_mut(usize::from(*r) * stride + usize::from(*c)) {
+                    *o += scale * if G > 1 { lerp(*ea, *eb, w) } else { *ea };
+                }
+            }
+        }
+    }
+}
+
+impl<const K: usize> Sparse<K> {
+    /// (row, column, value) of each entry.
+    fn iter(&self) -> impl Iterator<Item = (usize, usize, Real)> + '_ {
+        self.row.iter().zip(self.col.iter()).zip(self.values.iter()).take(self.entries).map(|((r, c), v)| (usize::from(*r), usize::from(*c), *v))
+    }
+}
+
+impl<const K: usize> TablePart for Sparse<K> {
+    fn add_product(&self, _seg: usize, _w: Real, x: &[Real], out: &mut [Real]) {
+        for (r, c, v) in self.iter() {
+            if let Some(o) = out.get_mut(r) {
+                *o += v * get(x, c);
+            }
+        }
+    }
+
+    fn add_entries(&self, _seg: usize, _w: Real, scale: Real, out: &mut [Real], stride: usize) {
+        for (r, c, v) in self.iter() {
+            if let Some(o) = out.get_mut(r * stride + c) {
+                *o += scale * v;
+            }
+        }
+    }
+}
+
+impl<V: TablePart, F: TablePart, S: TablePart> Matrix<V, F, S> {
+    /// out[..rows] = T(rho) x.
+    fn product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
+        for o in out.iter_mut().take(self.rows) {
+            *o = 0.0;
+        }
+        self.varying.add_product(seg, w, x, out);
+        self.fixed.add_product(seg, w, x, out);
+        self.sparse.add_product(seg, w, x, out);
+    }
+
+    /// out[i * stride + j] += scale · T(rho)_ij over the entries.
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize) {
+        self.varying.add_entries(seg, w, scale, out, stride);
+        self.fixed.add_entries(seg, w, scale, out, stride);
+        self.sparse.add_entries(seg, w, scale, out, stride);
+    }
 }
 
 impl Controller {
@@ -448,6 +593,7 @@ impl Controller {
                 faults |= FAULT_REINITIALISED;
             }
             self.initialise(y, pla_pct, seg, w);
+            self.assemble_rows(seg, w);
         }
         // hold a rejected PLA
         let pla_pct = if screen.pla_ok { pla_pct } else { self.last_pla_pct };
@@ -456,44 +602,47 @@ impl Controller {
             if PLA_FILTER_ALPHA < 1.0 { self.last_pla_pct + PLA_FILTER_ALPHA * (pla_pct - self.last_pla_pct) } else { pla_pct };
         // differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian)
         let s = if RATE_BASED { (pla_pct - self.last_pla_pct) / SAMPLE_TIME_S } else { pla_pct };
-        // measurement update z_k|k = z_k|k-1 + M (y − C z − D_u u_prev − D_v s − f),
+        // x = [z; u; v; 1; set point] (what every matrix table multiplies): the
+        // estimate, the last input, the measured disturbance; the measurement
+        // update z_k|k = z_k|k-1 + M (y − C z − D_u u_prev − D_v s − f) is
         // skipped (the estimator coasts) when a measurement was rejected
-        let mut post = self.prior;
+        let mut x = [0.0; NX];
+        for (a, b) in x.iter_mut().zip(self.prior.iter()) {
+            *a = *b;
+        }
+        x[X_U] = self.last_input;
+        x[X_V] = s;
+        x[X_ONE] = 1.0;
+        x[X_SETPOINT] = sp;
         if screen.measured_ok {
             let mut innovation = [0.0; NY];
-            mat_vec(&MODEL_C, seg, w, NZ, &self.prior, &mut innovation);
-            for (k, e) in innovation.iter_mut().enumerate() {
-                let predicted = *e
-                    + entry(&MODEL_DU, seg, w, k) * self.last_input
-                    + entry(&MODEL_DV, seg, w, k) * s
-                    + entry(&MODEL_F, seg, w, k);
-                *e = get(y, k) - predicted;
+            MODEL_OUTPUT.product(seg, w, &x, &mut innovation);
+            for (e, v) in innovation.iter_mut().zip(y.iter()) {
+                *e = *v - *e;
             }
             let mut correction = [0.0; NZ];
-            mat_vec(&KALMAN_M, seg, w, NY, &innovation, &mut correction);
-            for (z, c) in post.iter_mut().zip(correction.iter()) {
-                *z += *c;
+            KALMAN_M.product(seg, w, &innovation, &mut correction);
+            for ((a, p), c) in x.iter_mut().zip(self.prior.iter()).zip(correction.iter()) {
+                *a = *p + *c;
             }
         }
         if faults & (1 << IDX_CLR) != 0 {
             // pessimistic coast: the unmeasured clearance is assumed to close
-            let clr = get(&post, N + IDX_CLR) - COAST_CLR_CLOSURE_MIL_S * SAMPLE_TIME_S;
-            set(&mut post, N + IDX_CLR, clr);
+            let clr = get(&x, N + IDX_CLR) - COAST_CLR_CLOSURE_MIL_S * SAMPLE_TIME_S;
+            set(&mut x, N + IDX_CLR, clr);
         }
         if safe_mode {
             // no QP: ramp to the safe position, the estimator coasts with what is applied
             let command = clamp(safe_ramp(self.command_mil), STROKE_MIN_MIL, STROKE_MAX_MIL);
             let input = if RATE_BASED { (command - self.command_mil) / SAMPLE_TIME_S } else { command };
-            self.advance(seg, w, &post, input, s, command, pla_pct);
+            self.advance(seg, w, &mut x, input, command, pla_pct);
             return Output { command_mil: command, status: Status::SafeMode, qp_iterations: 0, slack_mil: 0.0, faults };
         }
-        let mut zv = [0.0; NZV];
-        for (a, b) in zv.iter_mut().zip(post.iter()) {
-            *a = *b;
+        self.predict(seg, w, &x, rho);
+        if MOVE_RESPONSE_VARIES {
+            self.set_move_response(seg, w);
         }
-        zv[NZ] = self.last_input;
-        self.predict(seg, w, &post, &zv, s, sp, rho);
-        self.assemble_rows(seg, w);
+        self.assemble_bounds();
         let problem = qp::QpProblem { nv: NV, nc: NC, h: &self.hessian, f: &self.gradient, g: &self.rows, w: &self.bounds };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = self.max_iterations;
@@ -522,18 +671,18 @@ impl Controller {
             let command = clamp(self.command_mil + first_move, STROKE_MIN_MIL, STROKE_MAX_MIL);
             (command, command)
         };
-        self.advance(seg, w, &post, input, s, command, pla_pct);
+        self.advance(seg, w, &mut x, input, command, pla_pct);
         Output { command_mil: command, status, qp_iterations: outcome.iterations, slack_mil, faults }
     }
 
-    /// Time update z_k+1|k = A z_k|k + B_u input + B_v s + e, and what was applied.
-    #[allow(clippy::too_many_arguments)]
-    fn advance(&mut self, seg: usize, w: Real, post: &[Real; NZ], input: Real, s: Real, command: Real, pla_pct: Real) {
-        mat_vec(&MODEL_A, seg, w, NZ, post, &mut self.prior);
-        for (k, z) in self.prior.iter_mut().enumerate() {
-            *z += entry(&MODEL_BU, seg, w, k) * input + entry(&MODEL_BV, seg, w, k) * s + entry(&MODEL_E, seg, w, k);
+    /// Time update z_k+1|k = A z_k|k + B_u input + B_v s + e, and what was
+    /// applied; x = [z_k|k; -; s; 1; -].
+    fn advance(&mut self, seg: usize, w: Real, x: &mut [Real; NX], input: Real, command: Real, pla_pct: Real) {
+        x[X_U] = input;
+        MODEL_ADVANCE.product(seg, w, x, &mut self.prior);
+        for (p, z) in self.posterior.iter_mut().zip(x.iter()) {
+            *p = *z;
         }
-        self.posterior = *post;
         self.last_input = input;
         self.command_mil = command;
         self.last_pla_pct = pla_pct;
@@ -607,56 +756,66 @@ impl Controller {
         for (k, z) in self.prior.iter_mut().take(N).enumerate() {
             *z = entry(&REST_X0, seg, w, k) + entry(&REST_SU, seg, w, k) * (uact - u0) + entry(&REST_SV, seg, w, k) * (pla_pct - v0);
         }
-        let mut predicted = [0.0; NY];
-        mat_vec(&MODEL_C, seg, w, NZ, &self.prior, &mut predicted);
-        let mut bias = [0.0; NY];
-        for (k, b) in bias.iter_mut().enumerate() {
-            let p = get(&predicted, k) + entry(&MODEL_DU, seg, w, k) * uact + entry(&MODEL_DV, seg, w, k) * pla_pct + entry(&MODEL_F, seg, w, k);
-            *b = get(y, k) - p;
+        let mut x = [0.0; NX];
+        for (a, b) in x.iter_mut().zip(self.prior.iter()) {
+            *a = *b;
         }
-        for (z, b) in self.prior.iter_mut().skip(N).zip(bias.iter()) {
-            *z = *b;
+        x[X_U] = uact;
+        x[X_V] = pla_pct;
+        x[X_ONE] = 1.0;
+        let mut predicted = [0.0; NY];
+        MODEL_OUTPUT.product(seg, w, &x, &mut predicted);
+        for ((z, p), v) in self.prior.iter_mut().skip(N).zip(predicted.iter()).zip(y.iter()) {
+            *z = *v - *p;
         }
 {%- endif %}
     }
 
-    /// Predicted free clearance, its response to the moves, and the QP cost over the moves.
-    #[allow(clippy::too_many_arguments)]
-    fn predict(&mut self, seg: usize, w: Real, post: &[Real; NZ], zv: &[Real; NZV], s: Real, sp: Real, rho: Real) {
+    /// Predicted free clearance, its response to the moves, and the QP cost
+    /// over the moves; x = [z_k|k; u_prev; s; 1; set point].
+    fn predict(&mut self, seg: usize, w: Real, x: &[Real; NX], rho: Real) {
         self.hessian = [0.0; NV * NV];
         self.gradient = [0.0; NV];
 {%- if c.scheduled %}
         // quasi-LPV (eq. 6): each stage uses the model at the fan speed the
-        // previous stage predicts; beyond the current move nothing moves
+        // previous stage predicts; beyond the current move nothing moves.
+        // A stage's x = [stage; u_prev; s; 1; -], a move response's [response; held; 0; 0; -].
         let _ = (seg, w);
-        let u_prev = zv[NZ];
+        let (u_prev, sp) = (x[X_U], x[X_SETPOINT]);
         let mut rho_i = rho;
-        self.stage = *post;
+        let (mut xs, mut xm) = (*x, [0.0; NX]);
         self.moves = [[0.0; NZ]; M];
+        for (a, b) in self.stage.iter_mut().zip(x.iter()) {
+            *a = *b;
+        }
+        let mut out = [0.0; NY];
         for i in 0..P {
             let (sg, wg) = locate(rho_i);
-            mat_vec(&MODEL_A, sg, wg, NZ, &self.stage, &mut self.stage_next);
-            for (k, z) in self.stage_next.iter_mut().enumerate() {
-                *z += entry(&MODEL_BU, sg, wg, k) * u_prev + entry(&MODEL_BV, sg, wg, k) * s + entry(&MODEL_E, sg, wg, k);
+            for (a, b) in xs.iter_mut().zip(self.stage.iter()) {
+                *a = *b;
             }
+            MODEL_ADVANCE.product(sg, wg, &xs, &mut self.stage_next);
             for (j, (dz, dz_next)) in self.moves.iter().zip(self.moves_next.iter_mut()).enumerate() {
-                mat_vec(&MODEL_A, sg, wg, NZ, dz, dz_next);
-                if i >= j {
-                    for (k, z) in dz_next.iter_mut().enumerate() {
-                        *z += entry(&MODEL_BU, sg, wg, k);
-                    }
+                for (a, b) in xm.iter_mut().zip(dz.iter()) {
+                    *a = *b;
                 }
+                xm[X_U] = if i >= j { 1.0 } else { 0.0 };
+                MODEL_ADVANCE.product(sg, wg, &xm, dz_next);
             }
-            let out = |row: usize, z: &[Real], u: Real| {
-                row_dot(&MODEL_C, sg, wg, NZ, row, z) + entry(&MODEL_DU, sg, wg, row) * u + entry(&MODEL_DV, sg, wg, row) * s + entry(&MODEL_F, sg, wg, row)
-            };
-            set(&mut self.y_free, i, out(IDX_CLR, &self.stage_next, u_prev));
+            for (a, b) in xs.iter_mut().zip(self.stage_next.iter()) {
+                *a = *b;
+            }
+            MODEL_OUTPUT.product(sg, wg, &xs, &mut out);
+            set(&mut self.y_free, i, out[IDX_CLR]);
+            rho_i = out[IDX_XN2];
             for (j, dz) in self.moves_next.iter().enumerate() {
-                let held = if i >= j { 1.0 } else { 0.0 };
-                let clr = row_dot(&MODEL_C, sg, wg, NZ, IDX_CLR, dz) + entry(&MODEL_DU, sg, wg, IDX_CLR) * held;
-                set(&mut self.theta, i * M + j, clr);
+                for (a, b) in xm.iter_mut().zip(dz.iter()) {
+                    *a = *b;
+                }
+                xm[X_U] = if i >= j { 1.0 } else { 0.0 };
+                MODEL_OUTPUT.product(sg, wg, &xm, &mut out);
+                set(&mut self.theta, i * M + j, out[IDX_CLR]);
             }
-            rho_i = out(IDX_XN2, &self.stage_next, u_prev);
             core::mem::swap(&mut self.stage, &mut self.stage_next);
             core::mem::swap(&mut self.moves, &mut self.moves_next);
         }
@@ -676,73 +835,71 @@ impl Controller {
             set(&mut self.gradient, a, 2.0 * acc + get(&MOVE_COST_F[0], a) * u_prev);
         }
 {%- else %}
-        // frozen (parsed arrays): interpolate the condensed tables
-        let _ = (post, rho);
-        mat_vec(&PSI, seg, w, NZV, zv, &mut self.y_free);
-        for (k, v) in self.y_free.iter_mut().enumerate() {
-            *v += entry(&PHI, seg, w, k) * s + entry(&KVEC, seg, w, k);
+        // frozen (parsed arrays): interpolate the condensed tables; one product gives the
+        // free clearance (rows 0 .. NQ-1) and the QP gradient over the moves (rows NQ ..)
+        let _ = rho;
+        let mut out = [0.0; NQ + M];
+        PREDICTION.product(seg, w, x, &mut out);
+        for (a, b) in self.y_free.iter_mut().zip(out.iter()) {
+            *a = *b;
         }
-        for a in 0..M {
-            for b in 0..M {
-                set(&mut self.hessian, a * NV + b, entry(&HESS, seg, w, a * M + b));
-            }
+        for (a, b) in self.gradient.iter_mut().zip(out.iter().skip(NQ)).take(M) {
+            *a = *b;
         }
-        let mut g = [0.0; M];
-        mat_vec(&GRAD_Z, seg, w, NZV, zv, &mut g);
-        for (k, gk) in g.iter().enumerate() {
-            let v = *gk + entry(&GRAD_S, seg, w, k) * s + entry(&GRAD_K, seg, w, k) + entry(&GRAD_SP, seg, w, k) * sp;
-            set(&mut self.gradient, k, v);
-        }
+        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV);
 {%- endif %}
         // the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1
         self.hessian[M * NV + M] = 1.0;
         self.gradient[M] = SLACK_SCALE * SLACK_LINEAR;
     }
 
-    /// Clearance response to the moves, entry k of Θ (NQ x M): built online
-    /// (scheduled) or interpolated from the tables (frozen).
-    fn move_response(&self, seg: usize, w: Real, k: usize) -> Real {
+    /// The move part of the clearance rows of G, −Θ (Θ the clearance
+    /// response to the moves, NQ x M): built online (scheduled) or
+    /// interpolated from the tables (frozen).
+    fn set_move_response(&mut self, seg: usize, w: Real) {
 {%- if c.scheduled %}
         let _ = (seg, w);
-        get(&self.theta, k)
+        for (row, theta) in self.rows.chunks_exact_mut(NV).zip(self.theta.chunks_exact(M)) {
+            for (g, t) in row.iter_mut().zip(theta.iter()) {
+                *g = -*t;
+            }
+        }
 {%- else %}
-        entry(&THETA, seg, w, k)
+        for row in self.rows.chunks_exact_mut(NV).take(NQ) {
+            for g in row.iter_mut().take(M) {
+                *g = 0.0;
+            }
+        }
+        THETA.add_entries(seg, w, -1.0, &mut self.rows, NV);
 {%- endif %}
     }
 
     /// Inequality rows G x ≤ w over x = [moves; slack], in the order:
     /// clearance lower bounds, command stroke lower bounds, command stroke
-    /// upper bounds, rate limits (if any), slack ≥ 0. Every limit is softened by the slack.
+    /// upper bounds, rate limits (if any), slack ≥ 0. Every limit is softened
+    /// by the slack. G is written whole when the estimator starts: only the
+    /// move part of the clearance rows can change, and only if `MOVE_RESPONSE_VARIES`.
     fn assemble_rows(&mut self, seg: usize, w: Real) {
         self.rows = [0.0; NC * NV];
-        self.bounds = [0.0; NC];
+        self.set_move_response(seg, w);
         let mut r = 0;
-        for i in 0..P {
-            for j in 0..M {
-                let t = self.move_response(seg, w, i * M + j);
-                set(&mut self.rows, r * NV + j, -t);
-            }
+        for _ in 0..P {
             set(&mut self.rows, r * NV + M, -SLACK_SCALE);
-            set(&mut self.bounds, r, get(&self.y_free, i) - CLEARANCE_LIMIT_MIL);
             r += 1;
         }
         // the command c_i = c_prev + STROKE_RATE_i u'_prev + STROKE_MOVES_i moves
-        let (moves, rate) = (&STROKE_MOVES[0], &STROKE_RATE[0]);
+        let moves = &STROKE_MOVES[0];
         for sign in [-1.0, 1.0] {
             for i in 0..N_STROKE {
                 for j in 0..M {
                     set(&mut self.rows, r * NV + j, sign * get(moves, i * M + j));
                 }
                 set(&mut self.rows, r * NV + M, -SLACK_SCALE);
-                let command = self.command_mil + get(rate, i) * self.last_input;
-                let bound = if sign < 0.0 { command - STROKE_MIN_MIL } else { STROKE_MAX_MIL - command };
-                set(&mut self.bounds, r, bound);
                 r += 1;
             }
         }
         if HAS_RATE_LIMIT {
             // R-LPV: rate_j = u'_prev + Σ_{l≤j} Δ_l; Jacobian: Δ_j is the command step
-            let (offset, bound) = if RATE_BASED { (self.last_input, RATE_LIMIT_MIL_S) } else { (0.0, RATE_LIMIT_MIL_S * SAMPLE_TIME_S) };
             for j in 0..M {
                 for sign in [1.0, -1.0] {
                     for l in 0..=j {
@@ -750,12 +907,38 @@ impl Controller {
                             set(&mut self.rows, r * NV + l, sign);
                         }
                     }
-                    set(&mut self.bounds, r, bound - sign * offset);
                     r += 1;
                 }
             }
         }
         set(&mut self.rows, r * NV + M, -1.0);
+    }
+
+    /// The right-hand sides w of the rows (in `assemble_rows`' order).
+    fn assemble_bounds(&mut self) {
+        let mut r = 0;
+        for i in 0..P {
+            set(&mut self.bounds, r, get(&self.y_free, i) - CLEARANCE_LIMIT_MIL);
+            r += 1;
+        }
+        let rate = &STROKE_RATE[0];
+        for sign in [-1.0, 1.0] {
+            for i in 0..N_STROKE {
+                let command = self.command_mil + get(rate, i) * self.last_input;
+                let bound = if sign < 0.0 { command - STROKE_MIN_MIL } else { STROKE_MAX_MIL - command };
+                set(&mut self.bounds, r, bound);
+                r += 1;
+            }
+        }
+        if HAS_RATE_LIMIT {
+            let (offset, bound) = if RATE_BASED { (self.last_input, RATE_LIMIT_MIL_S) } else { (0.0, RATE_LIMIT_MIL_S * SAMPLE_TIME_S) };
+            for _ in 0..M {
+                for sign in [1.0, -1.0] {
+                    set(&mut self.bounds, r, bound - sign * offset);
+                    r += 1;
+                }
+            }
+        }
         set(&mut self.bounds, r, 0.0);
     }
 }

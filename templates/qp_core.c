@@ -31,15 +31,22 @@ static int {{ c.prefix }}_qp_isfinite({{ c.prefix }}_qp_real x)
     return y == y;
 }
 
+/* x - x is 0 for a finite x and NaN for inf or NaN, so the sums below are NaN exactly when an
+ * entry is not finite: no branch per entry, and two sums a compiler may pair into one SIMD operation. */
 static int {{ c.prefix }}_qp_all_finite(const {{ c.prefix }}_qp_real *a, int n)
 {
+    {{ c.prefix }}_qp_real s0 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real s1 = {{ c.prefix_upper }}_QP_ZERO;
     int i;
-    for (i = 0; i < n; i++) {
-        if (!{{ c.prefix }}_qp_isfinite(a[i])) {
-            return 0;
-        }
+    for (i = 0; i + 1 < n; i += 2) {
+        s0 += a[i] - a[i];
+        s1 += a[i + 1] - a[i + 1];
     }
-    return 1;
+    if (i < n) {
+        s0 += a[i] - a[i];
+    }
+    s0 += s1;
+    return s0 == s0;
 }
 
 static int {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *h, int nv, {{ c.prefix }}_qp_real pd_tol)

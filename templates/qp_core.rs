@@ -231,8 +231,23 @@ const fn ix(i: usize, j: usize) -> usize {
     i * NV_MAX + j
 }
 
+/// x − x is 0 for a finite x and NaN for inf or NaN, so the sums are NaN
+/// exactly when an entry is not finite (as the C: no branch per entry).
 fn all_finite(a: &[Real], n: usize) -> bool {
-    a.iter().take(n).all(|x| x.is_finite())
+    let a = a.get(..n).unwrap_or(a);
+    let (mut s0, mut s1): (Real, Real) = (0.0, 0.0);
+    let mut pairs = a.chunks_exact(2);
+    for p in &mut pairs {
+        if let [a, b] = p {
+            s0 += *a - *a;
+            s1 += *b - *b;
+        }
+    }
+    for x in pairs.remainder() {
+        s0 += x - x;
+    }
+    s0 += s1;
+    s0 == s0
 }
 
 /// H = L D Lᵀ (row-oriented); false if some H_ii ≤ 0, a pivot is not > pd_tol·max_k H_kk,

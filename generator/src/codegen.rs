@@ -13,7 +13,7 @@ use serde::Serialize;
 
 /// One static table: `outer` grid points (1 for a config constant) of `inner` values each.
 pub struct Table {
-    /// Upper-case name (`MODEL_A`); C prefixes it.
+    /// Upper-case name (`GRID_RHO_RPM`); C prefixes it.
     pub name: String,
     /// What it holds, its shape and layout.
     pub doc: String,
@@ -21,25 +21,106 @@ pub struct Table {
     pub inner: usize,
     /// Printed literals, one string of comma-separated values per grid point.
     pub rows: Vec<String>,
-    /// A matrix stored by its pattern (the entries that are nonzero at some
-    /// grid point, row by row); `inner` is then the number of stored entries.
-    pub pattern: Option<Pattern>,
-}
-
-/// Where the stored entries of a matrix table sit.
-pub struct Pattern {
-    /// Matrix rows + 1: row r holds stored entries `row_start[r] .. row_start[r + 1]`.
-    pub row_starts: usize,
-    /// Printed `row_start` list.
-    pub row_start: String,
-    /// Printed column of each stored entry.
-    pub col: String,
 }
 
 impl Table {
-    /// Bytes of the table in a precision: its values plus, for a pattern, the u16 indices.
+    /// Bytes of the table in a precision.
     pub fn bytes(&self, real: usize) -> usize {
-        self.outer * self.inner * real + self.pattern.as_ref().map_or(0, |p| 2 * (p.row_starts + self.inner))
+        self.outer * self.inner * real
+    }
+}
+
+/// The augmented vector every matrix table multiplies:
+/// x = [z (NZ); u; v; 1; set point], z the estimator state (or a stage or
+/// move response), u the model input (or the held move), v the measured
+/// disturbance (PLA rate or PLA). Matrices and vectors that act on the same
+/// quantity are one table side by side over x (e.g. [A B_u B_v e]), so
+/// one product does what several loops did and their zero columns cost nothing.
+pub const X_EXTRA: usize = 4;
+
+/// A matrix table (most act on x, rows × NX, NX = NZ + `X_EXTRA`), split by
+/// what its entries do over the grid. Its product with a vector x is
+///
+///   T(rho) x = (1 − w) (V_s x) + w (V_{s+1} x) + F x + S x
+///
+/// with V the entries that change over the grid (a dense column-major block
+/// per grid point: the two grid points' products are blended, not their
+/// entries), F the entries that are the same at every grid point and fill a
+/// block densely (stored once), and S the remaining entries that are the same
+/// at every grid point (listed one by one). Entries that are zero at every
+/// grid point are not stored.
+pub struct Matrix {
+    /// Upper-case name (`MODEL_ADVANCE`); C prefixes it.
+    pub name: String,
+    pub doc: String,
+    /// Rows and columns of the matrix.
+    pub rows: usize,
+    pub cols: usize,
+    /// Entries that vary over the grid, one block per grid point.
+    pub varying: Block,
+    /// Entries equal at every grid point that fill a block densely, one block.
+    pub fixed: Block,
+    /// The other entries equal at every grid point, one by one.
+    pub sparse: SparsePart,
+}
+
+/// A dense block of a matrix table: columns `col` × rows `row`, stored
+/// column by column (`padded` values per column, the rows beyond `rows` zero:
+/// an even count lets a compiler pair the rows into one SIMD operation).
+pub struct Block {
+    /// Rows and columns of the matrix the block covers.
+    pub rows: usize,
+    pub cols: usize,
+    /// Stored rows per column (even, ≥ 2) and stored columns (≥ 1: C has no empty arrays).
+    pub padded: usize,
+    pub stored_cols: usize,
+    /// Printed matrix row of each stored row (`padded`, the pad rows 0) and matrix column of each column.
+    pub row: String,
+    pub col: String,
+    /// Printed values: per grid point (1 for a fixed block), per column, `padded` values.
+    pub values: Vec<Vec<String>>,
+}
+
+impl Block {
+    fn bytes(&self, real: usize) -> usize {
+        self.values.len() * self.stored_cols * self.padded * real + 2 * (self.padded + self.stored_cols)
+    }
+}
+
+/// Entries of a matrix table listed one by one, row by row: entry k sits
+/// at row `row[k]`, column `col[k]`.
+pub struct SparsePart {
+    /// Entries, and stored entries (≥ 1: C has no empty arrays).
+    pub count: usize,
+    pub entries: usize,
+    pub row: String,
+    pub col: String,
+    pub values: String,
+}
+
+impl Matrix {
+    /// Bytes of the table in a precision: values plus u16 indices.
+    pub fn bytes(&self, real: usize) -> usize {
+        let s = &self.sparse;
+        self.varying.bytes(real) + self.fixed.bytes(real) + s.entries * (real + 2 * 2)
+    }
+
+    /// Names of the C arrays that hold the table.
+    pub fn c_arrays(&self) -> Vec<String> {
+        [
+            "VARYING",
+            "VARYING_ROW",
+            "VARYING_COL",
+            "FIXED",
+            "FIXED_ROW",
+            "FIXED_COL",
+            "SPARSE",
+            "SPARSE_ROW",
+            "SPARSE_COL",
+        ]
+        .iter()
+        .map(|part| format!("{}_{part}", self.name))
+        .collect()
     }
 }
 
@@ -66,6 +147,8 @@ pub struct Context {
     pub rate_based: bool,
     pub scheduled: bool,
     pub has_rate_limit: bool,
+    /// The move part of the QP rows (−Θ) changes between steps: scheduled, or a frozen Θ that varies over the grid.
+    pub move_response_varies: bool,
     pub nz: usize,
     pub n: usize,
     pub ny: usize,
@@ -89,6 +172,11 @@ pub struct Context {
     pub fault_safe_after_samples: u32,
     pub constants: Vec<Constant>,
     pub tables: Vec<Table>,
+    pub matrices: Vec<Matrix>,
+    /// Longest stored block column over the matrix tables (scratch size of a product).
+    pub block_rows_max: usize,
+    /// Length of the augmented vector x (see `X_EXTRA`).
+    pub nx: usize,
     pub state_names: Vec<String>,
 }
 
@@ -157,54 +245,136 @@ struct Builder {
     precision: Precision,
     c: bool,
     tables: Vec<Table>,
+    matrices: Vec<Matrix>,
+}
+
+fn index(k: usize) -> u16 {
+    u16::try_from(k).expect("p <= 200 and the model size bound every table below 65 536 entries")
+}
+
+fn join<T: ToString>(v: impl IntoIterator<Item = T>) -> String {
+    v.into_iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// Sorted distinct rows and columns of some entries.
+fn span(entries: &[(usize, usize)]) -> (Vec<usize>, Vec<usize>) {
+    let mut rows: Vec<usize> = entries.iter().map(|e| e.0).collect();
+    let mut cols: Vec<usize> = entries.iter().map(|e| e.1).collect();
+    for v in [&mut rows, &mut cols] {
+        v.sort_unstable();
+        v.dedup();
+    }
+    (rows, cols)
 }
 
 impl Builder {
-    fn table(&mut self, name: &str, doc: &str, per_point: Vec<Vec<f64>>) {
-        let inner = per_point.first().map_or(0, |v| v.len());
-        let rows = per_point
-            .iter()
-            .map(|v| v.iter().map(|x| literal(*x, self.precision, self.c)).collect::<Vec<_>>().join(", "))
-            .collect();
-        self.tables.push(Table {
-            name: name.into(),
-            doc: doc.into(),
-            outer: per_point.len(),
-            inner,
-            rows,
-            pattern: None,
-        });
+    fn lit(&self, v: f64) -> String {
+        literal(v, self.precision, self.c)
     }
 
-    /// A matrix per grid point stored by its pattern: entries that are zero at
-    /// every grid point are not stored (the R-LPV output matrix is a selector,
-    /// A and Ψ have zero blocks), so they cost neither flash nor a multiply.
-    /// Skipping an exact zero leaves every sum bit for bit as the dense one.
-    fn matrix_table(&mut self, name: &str, doc: &str, per_point: Vec<&DMatrix<f64>>) {
-        let Some(first) = per_point.first() else { return };
-        let (rows, cols) = first.shape();
-        let mut entries: Vec<(usize, usize)> = (0..rows)
-            .flat_map(|i| (0..cols).map(move |j| (i, j)))
-            .filter(|&(i, j)| per_point.iter().any(|m| m[(i, j)] != 0.0))
+    fn table(&mut self, name: &str, doc: &str, per_point: Vec<Vec<f64>>) {
+        let inner = per_point.first().map_or(0, |v| v.len());
+        let rows = per_point.iter().map(|v| join(v.iter().map(|x| self.lit(*x)))).collect();
+        self.tables.push(Table { name: name.into(), doc: doc.into(), outer: per_point.len(), inner, rows });
+    }
+
+    /// A dense block over `rows` × `cols` holding `value(point, i, j)` per
+    /// point (zero where `value` gives none), column-major, rows padded to even.
+    fn block(
+        &self,
+        rows: &[usize],
+        cols: &[usize],
+        points: &[&DMatrix<f64>],
+        keep: impl Fn(usize, usize) -> bool,
+    ) -> Block {
+        let padded = rows.len().max(1).div_ceil(2) * 2;
+        let stored_cols = cols.len().max(1);
+        let values = points
+            .iter()
+            .map(|m| {
+                (0..stored_cols)
+                    .map(|jj| {
+                        join((0..padded).map(|r| match (rows.get(r), cols.get(jj)) {
+                            (Some(&i), Some(&j)) if keep(i, j) => self.lit(m[(i, j)]),
+                            _ => self.lit(0.0),
+                        }))
+                    })
+                    .collect()
+            })
             .collect();
-        if entries.is_empty() {
-            // C has no empty arrays: keep one (zero) entry
-            entries.push((0, 0));
-        }
-        let index =
-            |k: usize| u16::try_from(k).expect("p <= 200 and the model size bound every table below 65 536 entries");
-        let row_start: Vec<u16> =
-            (0..=rows).map(|r| index(entries.iter().take_while(|&&(i, _)| i < r).count())).collect();
-        let values = per_point.iter().map(|m| entries.iter().map(|&(i, j)| m[(i, j)]).collect()).collect();
-        self.table(name, doc, values);
-        if let Some(t) = self.tables.last_mut() {
-            t.pattern = Some(Pattern {
-                row_starts: rows + 1,
-                row_start: row_start.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(", "),
-                col: entries.iter().map(|&(_, j)| index(j).to_string()).collect::<Vec<_>>().join(", "),
-            });
+        Block {
+            rows: rows.len(),
+            cols: cols.len(),
+            padded,
+            stored_cols,
+            row: join((0..padded).map(|r| rows.get(r).map_or(0, |&i| index(i)))),
+            col: join((0..stored_cols).map(|j| cols.get(j).map_or(0, |&c| index(c)))),
+            values,
         }
     }
+
+    /// A matrix per grid point, split by what its entries do over the grid
+    /// (see `Matrix`): the rows and columns holding an entry that varies span
+    /// the varying block (the other nonzero entries inside that span ride
+    /// along in it); of the remaining nonzero entries, equal at every grid
+    /// point, those in the columns that hold at least half as many as the
+    /// fullest form the fixed block if they fill it at least half, the others
+    /// are listed one by one. Entries zero at every grid point cost neither
+    /// flash nor a multiply.
+    fn matrix(&mut self, name: &str, doc: &str, per_point: &[DMatrix<f64>]) {
+        let Some(first) = per_point.first() else { return };
+        let (rows, cols) = first.shape();
+        let points: Vec<&DMatrix<f64>> = per_point.iter().collect();
+        let entries = (0..rows).flat_map(|i| (0..cols).map(move |j| (i, j)));
+        let varies = |(i, j): (usize, usize)| points.iter().any(|m| m[(i, j)] != first[(i, j)]);
+        let (v_rows, v_cols) = span(&entries.clone().filter(|&e| varies(e)).collect::<Vec<_>>());
+        let in_varying = |(i, j): (usize, usize)| v_rows.contains(&i) && v_cols.contains(&j);
+        let fixed: Vec<(usize, usize)> =
+            entries.filter(|&(i, j)| first[(i, j)] != 0.0 && !in_varying((i, j))).collect();
+        // the fixed block: the columns holding at least half as many fixed entries as the
+        // fullest column, if their entries fill at least half of the block they span
+        let (_, f_cols) = span(&fixed);
+        let in_column = |j: usize| fixed.iter().filter(|e| e.1 == j).count();
+        let most = f_cols.iter().map(|&j| in_column(j)).max().unwrap_or(0);
+        let (mut block_fixed, mut sparse): (Vec<_>, Vec<_>) = fixed.iter().partition(|e| 2 * in_column(e.1) >= most);
+        let (bf_rows, bf_cols) = span(&block_fixed);
+        if 2 * block_fixed.len() < bf_rows.len() * bf_cols.len() {
+            sparse = fixed.clone();
+            block_fixed.clear();
+        }
+        let (bf_rows, bf_cols) = span(&block_fixed);
+        let varying = self.block(&v_rows, &v_cols, &points, |i, j| in_varying((i, j)));
+        let fixed_block = self.block(&bf_rows, &bf_cols, &points[..1], |i, j| block_fixed.contains(&(i, j)));
+        let sparse = SparsePart {
+            count: sparse.len(),
+            entries: sparse.len().max(1),
+            row: if sparse.is_empty() { "0".into() } else { join(sparse.iter().map(|e| index(e.0))) },
+            col: if sparse.is_empty() { "0".into() } else { join(sparse.iter().map(|e| index(e.1))) },
+            values: if sparse.is_empty() {
+                self.lit(0.0)
+            } else {
+                join(sparse.iter().map(|&(i, j)| self.lit(first[(i, j)])))
+            },
+        };
+        self.matrices.push(Matrix {
+            name: name.into(),
+            doc: doc.into(),
+            rows,
+            cols,
+            varying,
+            fixed: fixed_block,
+            sparse,
+        });
+    }
+}
+
+/// Place blocks side by side: each (first column, matrix) at its column offset in a `rows` × `cols` matrix.
+fn side_by_side(rows: usize, cols: usize, parts: &[(usize, &DMatrix<f64>)]) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(rows, cols);
+    for &(at, part) in parts {
+        m.view_mut((0, at), part.shape()).copy_from(part);
+    }
+    m
 }
 
 /// A stable 64-bit FNV-1a hash of the config text as TOML (every field
@@ -217,7 +387,7 @@ pub fn config_hash(config: &Config) -> String {
 pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Context {
     let precision = config.codegen.precision;
     let lit = |v: f64| literal(v, precision, c_language);
-    let mut b = Builder { precision, c: c_language, tables: vec![] };
+    let mut b = Builder { precision, c: c_language, tables: vec![], matrices: vec![] };
     let (nz, n, ny, ng, p, m) = (t.nz, t.n, t.ny, t.points.len(), t.p, t.m);
     let nzv = nz + 1;
     let nq = p;
@@ -227,50 +397,35 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         "Scheduling grid: equilibrium fan speed XN2 [rpm] of each linearisation point, increasing.",
         vec![t.grid_rho_rpm.clone()],
     );
-    b.matrix_table(
-        "MODEL_A",
-        "Discrete state matrix A (NZ x NZ, by pattern) per grid point: z+ = A z + B_u u + B_v v + e.",
-        pts.iter().map(|g| &g.discrete.a).collect(),
+    // the augmented vector x = [z; u; v; 1; set point] (see X_EXTRA)
+    let nx = nz + X_EXTRA;
+    let (x_u, x_v, x_one, x_sp) = (nz, nz + 1, nz + 2, nz + 3);
+    let column = |v: &DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
+    b.matrix(
+        "MODEL_ADVANCE",
+        "Time update [A B_u B_v e] (NZ x NX) per grid point: z+ = A z + B_u u + B_v v + e, x = [z; u; v; 1; -] \
+         (u = command rate u' [mil/s] for R-LPV, command [mil] for Jacobian; v = PLA rate [%/s] for R-LPV, PLA [%] for Jacobian).",
+        &pts.iter()
+            .map(|g| {
+                let d = &g.discrete;
+                side_by_side(nz, nx, &[(0, &d.a), (x_u, &d.b_u), (x_v, &d.b_v), (x_one, &column(&d.e))])
+            })
+            .collect::<Vec<_>>(),
     );
-    b.table(
-        "MODEL_BU",
-        "Input column B_u (NZ) per grid point (u = command rate u' [mil/s] for R-LPV, command [mil] for Jacobian).",
-        pts.iter().map(|g| g.discrete.b_u.column(0).iter().copied().collect()).collect(),
+    b.matrix(
+        "MODEL_OUTPUT",
+        "Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].",
+        &pts.iter()
+            .map(|g| {
+                let d = &g.discrete;
+                side_by_side(ny, nx, &[(0, &d.c), (x_u, &d.d_u), (x_v, &d.d_v), (x_one, &column(&d.f))])
+            })
+            .collect::<Vec<_>>(),
     );
-    b.table(
-        "MODEL_BV",
-        "Measured-disturbance column B_v (NZ) per grid point (v = PLA rate [%/s] for R-LPV, PLA [%] for Jacobian).",
-        pts.iter().map(|g| g.discrete.b_v.column(0).iter().copied().collect()).collect(),
-    );
-    b.table(
-        "MODEL_E",
-        "Affine state term e (NZ) per grid point (zero for R-LPV).",
-        pts.iter().map(|g| g.discrete.e.iter().copied().collect()).collect(),
-    );
-    b.matrix_table(
-        "MODEL_C",
-        "Output matrix C (NY x NZ, by pattern) per grid point: y = C z + D_u u + D_v v + f.",
-        pts.iter().map(|g| &g.discrete.c).collect(),
-    );
-    b.table(
-        "MODEL_DU",
-        "Output feed-through of the last applied input D_u (NY) per grid point.",
-        pts.iter().map(|g| g.discrete.d_u.column(0).iter().copied().collect()).collect(),
-    );
-    b.table(
-        "MODEL_DV",
-        "Output feed-through of the measured disturbance D_v (NY) per grid point.",
-        pts.iter().map(|g| g.discrete.d_v.column(0).iter().copied().collect()).collect(),
-    );
-    b.table(
-        "MODEL_F",
-        "Affine output term f (NY) per grid point (zero for R-LPV).",
-        pts.iter().map(|g| g.discrete.f.iter().copied().collect()).collect(),
-    );
-    b.matrix_table(
+    b.matrix(
         "KALMAN_M",
-        "Steady-state Kalman measurement-update gain M (NZ x NY, by pattern) per grid point.",
-        pts.iter().map(|g| &g.kalman.gain).collect(),
+        "Steady-state Kalman measurement-update gain M (NZ x NY) per grid point: z_k|k = z_k|k-1 + M (y - y_predicted).",
+        &pts.iter().map(|g| g.kalman.gain.clone()).collect::<Vec<_>>(),
     );
     if t.model_kind == ModelKind::Jacobian {
         b.table(
@@ -317,51 +472,39 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             vec![qp.grad_z.column(nzv - 1).iter().copied().collect()],
         );
     } else {
-        b.matrix_table(
-            "PSI",
-            "Frozen prediction: free response to z = [estimate; last input] (NQ x NZV, rows CLR_1 .. CLR_P, by pattern) per grid point.",
-            pts.iter().map(|g| &g.frozen.psi).collect(),
+        // the free clearance and the QP gradient both act on z = [estimate; last input]: one table
+        // (the reference uses grad_ref · Yr with Yr = the set point on every CLR row)
+        b.matrix(
+            "PREDICTION",
+            "Frozen prediction and QP gradient ((NQ + M) x NX) per grid point, x = [z; u_prev; v; 1; set point]: \
+             rows 0 .. NQ-1 the free clearance CLR_1 .. CLR_P = Psi [z; u_prev] + Phi v + K, \
+             rows NQ .. NQ+M-1 the QP gradient over the moves G_z [z; u_prev] + G_s v + g_k + G_r set point.",
+            &pts.iter()
+                .map(|g| {
+                    let f = &g.frozen;
+                    let grad_sp = DMatrix::from_fn(m, 1, |i, _| f.grad_ref.row(i).sum());
+                    let free = side_by_side(nq, nx, &[(0, &f.psi), (x_v, &f.phi), (x_one, &column(&f.k))]);
+                    let grad = side_by_side(
+                        m,
+                        nx,
+                        &[(0, &f.grad_z), (x_v, &f.grad_s), (x_one, &column(&f.grad_k)), (x_sp, &grad_sp)],
+                    );
+                    let mut both = DMatrix::zeros(nq + m, nx);
+                    both.rows_mut(0, nq).copy_from(&free);
+                    both.rows_mut(nq, m).copy_from(&grad);
+                    both
+                })
+                .collect::<Vec<_>>(),
         );
-        b.table(
+        b.matrix(
             "THETA",
-            "Frozen prediction: response to the moves (NQ x M, row-major) per grid point.",
-            pts.iter().map(|g| flat_rows(&g.frozen.theta)).collect(),
+            "Frozen prediction: clearance response to the moves Theta (NQ x M) per grid point.",
+            &pts.iter().map(|g| g.frozen.theta.clone()).collect::<Vec<_>>(),
         );
-        b.table(
-            "PHI",
-            "Frozen prediction: response to the held measured disturbance (NQ) per grid point.",
-            pts.iter().map(|g| g.frozen.phi.column(0).iter().copied().collect()).collect(),
-        );
-        b.table(
-            "KVEC",
-            "Frozen prediction: response to the affine terms (NQ) per grid point.",
-            pts.iter().map(|g| g.frozen.k.iter().copied().collect()).collect(),
-        );
-        b.table(
+        b.matrix(
             "HESS",
             "QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.",
-            pts.iter().map(|g| flat_rows(&g.frozen.hessian)).collect(),
-        );
-        b.matrix_table(
-            "GRAD_Z",
-            "QP gradient map of z (M x NZV, by pattern) per grid point.",
-            pts.iter().map(|g| &g.frozen.grad_z).collect(),
-        );
-        b.table(
-            "GRAD_S",
-            "QP gradient map of the measured disturbance (M) per grid point.",
-            pts.iter().map(|g| g.frozen.grad_s.column(0).iter().copied().collect()).collect(),
-        );
-        b.table(
-            "GRAD_K",
-            "QP gradient constant (M) per grid point.",
-            pts.iter().map(|g| g.frozen.grad_k.iter().copied().collect()).collect(),
-        );
-        // the reference uses grad_ref · Yr with Yr = the set point on every CLR row
-        b.table(
-            "GRAD_SP",
-            "QP gradient per mil of clearance set point (M) per grid point.",
-            pts.iter().map(|g| (0..m).map(|i| g.frozen.grad_ref.row(i).sum()).collect()).collect(),
+            &pts.iter().map(|g| g.frozen.hessian.clone()).collect::<Vec<_>>(),
         );
     }
     // the command over stage i, c_i = c_prev + a_i u'_prev + sum_j g_ij move_j, in
@@ -449,6 +592,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         rate_based: t.model_kind == ModelKind::Rlpv,
         scheduled,
         has_rate_limit: rate_limit.is_some(),
+        move_response_varies: scheduled || b.matrices.iter().any(|t| t.name == "THETA" && t.varying.cols > 0),
         nz,
         n,
         ny,
@@ -457,6 +601,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         m,
         nq,
         nzv,
+        nx: nz + X_EXTRA,
         nv: m + 1,
         nc,
         n_clr_rows,
@@ -468,7 +613,9 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         fault_stale_samples: fp.stale_samples.map(|x| x.to_string()).join(", "),
         fault_safe_after_samples: fp.safe_after_samples,
         constants,
+        block_rows_max: b.matrices.iter().map(|t| t.varying.padded.max(t.fixed.padded)).max().unwrap_or(2),
         tables: b.tables,
+        matrices: b.matrices,
         state_names: t.estimator_state_names.clone(),
     }
 }
@@ -552,7 +699,8 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
         files.push((format!("{prefix}.rs"), RustModule { c: &rust_ctx }.render()?));
     }
     let bytes = |real: usize| DataBytes {
-        table_bytes: rust_ctx.tables.iter().map(|t| t.bytes(real)).sum(),
+        table_bytes: rust_ctx.tables.iter().map(|t| t.bytes(real)).sum::<usize>()
+            + rust_ctx.matrices.iter().map(|t| t.bytes(real)).sum::<usize>(),
         state_bytes: c_state_bytes(&rust_ctx, real),
     };
     let (f32, f64) = (bytes(4), bytes(8));
@@ -564,4 +712,64 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     });
     let footprint = Footprint { table_bytes: configured.table_bytes, state_bytes: configured.state_bytes, f32, f64 };
     Ok(Emitted { files, footprint, context_summary })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn numbers(s: &str) -> Vec<f64> {
+        s.split(", ").map(|v| v.parse().unwrap()).collect()
+    }
+
+    /// Every entry of grid point g as the parts of a matrix table store it.
+    fn reassemble(t: &Matrix, g: usize) -> DMatrix<f64> {
+        let mut m = DMatrix::zeros(t.rows, t.cols);
+        for (b, point) in [(&t.varying, g), (&t.fixed, 0)] {
+            let (rows, cols) = (numbers(&b.row), numbers(&b.col));
+            for (j, column) in b.values[point].iter().enumerate().take(b.cols) {
+                for (r, v) in numbers(column).iter().enumerate().take(b.rows) {
+                    m[(rows[r] as usize, cols[j] as usize)] += v;
+                }
+            }
+        }
+        let (rows, cols, values) = (numbers(&t.sparse.row), numbers(&t.sparse.col), numbers(&t.sparse.values));
+        for k in 0..t.sparse.count {
+            m[(rows[k] as usize, cols[k] as usize)] += values[k];
+        }
+        m
+    }
+
+    #[test]
+    fn matrix_tables_store_every_entry_once_split_by_what_it_does_over_the_grid() {
+        // a 3 x 2 dense block that varies, a fixed column over the same rows, a
+        // fixed scattered entry, zeros elsewhere
+        let point = |g: f64| {
+            DMatrix::from_row_slice(
+                5,
+                6,
+                &[
+                    1.0 + g, 2.0, 0.0, 7.0, 0.0, 0.0, //
+                    3.0, 4.0 * g, 0.0, 7.5, 0.0, 0.0, //
+                    5.0 - g, 6.0, 0.0, 8.0, 0.0, 0.0, //
+                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, //
+                    0.0, 0.0, 0.0, 0.0, 0.0, 9.0,
+                ],
+            )
+        };
+        let points = vec![point(0.0), point(0.5), point(2.0)];
+        let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![] };
+        b.matrix("T", "test", &points);
+        let t = &b.matrices[0];
+        // the varying block spans rows 0..2 and columns 0..1 (the fixed 2.0 rides along)
+        assert_eq!((t.varying.rows, t.varying.cols, t.varying.padded, t.varying.values.len()), (3, 2, 4, 3));
+        // the fixed column 3 fills its span: a fixed block; the lone 9.0 is listed
+        assert_eq!((t.fixed.rows, t.fixed.cols, t.fixed.values.len()), (3, 1, 1));
+        assert_eq!((t.sparse.count, numbers(&t.sparse.values)), (1, vec![9.0]));
+        for (g, m) in points.iter().enumerate() {
+            assert_eq!(&reassemble(t, g), m, "grid point {g}");
+        }
+        // flash: 3 points x 2 columns x 4 rows + 1 x 1 x 4 + one listed entry, and their u16 indices
+        assert_eq!(t.bytes(8), (24 + 4 + 1) * 8 + 2 * (4 + 2) + 2 * (4 + 1) + 2 * 2);
+    }
 }

@@ -47,14 +47,13 @@ fn manifest_footprint_per_precision_is_the_compiled_sizeof() {
                 std::fs::write(dir.join(name), text).unwrap();
             }
             let prefix = &cfg.codegen.prefix;
-            // every table's values, and the index arrays of the ones stored by pattern
-            let names: Vec<String> = mpcgen::codegen::context(&cfg, &tables, true)
+            // every table's values, and every array of the matrix tables (values and indices)
+            let ctx = mpcgen::codegen::context(&cfg, &tables, true);
+            let names: Vec<String> = ctx
                 .tables
                 .iter()
-                .flat_map(|t| match t.pattern {
-                    Some(_) => vec![t.name.clone(), format!("{}_ROW_START", t.name), format!("{}_COL", t.name)],
-                    None => vec![t.name.clone()],
-                })
+                .map(|t| t.name.clone())
+                .chain(ctx.matrices.iter().flat_map(|t| t.c_arrays()))
                 .collect();
             let probe = format!(
                 "#include <stdio.h>\n#include \"{prefix}.c\"\nint main(void) {{ unsigned long t = 0; {} printf(\"%lu %lu\\n\", t, (unsigned long)sizeof({prefix}_state)); return 0; }}\n",
