@@ -184,56 +184,73 @@ static int locate(real rho, real *w)
 #define ENTRY(t, seg, w, k) lerp((t)[(seg)][(k)], (t)[(seg) + 1][(k)], (w))
 
 /* out[row[r]] += the block's product with x: a varying block blends the products of the two
- * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x; a fixed block has one. Two
- * stored rows per pass (the count is even), which a compiler may pair into one SIMD operation;
- * the first column starts the sums. */
+ * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x; a fixed block has one. Eight
+ * stored rows at a time (the stored count is a multiple of 8; a pad row adds its zero sum to
+ * the block's first row), their sums kept in locals across the columns, which a compiler may
+ * hold in registers and pair into SIMD operations. */
 static void block_product(const block *b, int seg, real w, const real *x, real *out)
 {
-    real ya[BLOCK_ROWS_MAX], yb[BLOCK_ROWS_MAX];
-    const real *ca = b->values + (b->grid_points > 1 ? seg * b->stride : 0);
-    const real *cb = ca + b->stride;
-    real xj;
-    int j, r;
-    if (b->cols == 0) {
-        return;
-    }
-    xj = x[b->col[0]];
-    if (b->grid_points > 1) {
-        for (r = 0; r < b->padded; r += 2) {
-            ya[r] = ca[r] * xj;
-            ya[r + 1] = ca[r + 1] * xj;
-            yb[r] = cb[r] * xj;
-            yb[r + 1] = cb[r + 1] * xj;
-        }
-        for (j = 1; j < b->cols; j++) {
-            ca += b->padded;
-            cb += b->padded;
-            xj = x[b->col[j]];
-            for (r = 0; r < b->padded; r += 2) {
-                ya[r] += ca[r] * xj;
-                ya[r + 1] += ca[r + 1] * xj;
-                yb[r] += cb[r] * xj;
-                yb[r + 1] += cb[r + 1] * xj;
+    const real *va = b->values + (b->grid_points > 1 ? seg * b->stride : 0);
+    const real *vb = b->grid_points > 1 ? va + b->stride : va;
+    int r, j;
+    for (r = 0; r < b->rows; r += 8) {
+        const unsigned short *row = b->row + r;
+        const real *ca = va + r;
+        const real *cb = vb + r;
+        real a0 = (real)0, a1 = (real)0, a2 = (real)0, a3 = (real)0, a4 = (real)0, a5 = (real)0, a6 = (real)0, a7 = (real)0;
+        real y[8];
+        if (b->grid_points > 1) {
+            real b0 = (real)0, b1 = (real)0, b2 = (real)0, b3 = (real)0, b4 = (real)0, b5 = (real)0, b6 = (real)0, b7 = (real)0;
+            for (j = 0; j < b->cols; j++, ca += b->padded, cb += b->padded) {
+                const real xj = x[b->col[j]];
+                a0 += ca[0] * xj;
+                a1 += ca[1] * xj;
+                a2 += ca[2] * xj;
+                a3 += ca[3] * xj;
+                a4 += ca[4] * xj;
+                a5 += ca[5] * xj;
+                a6 += ca[6] * xj;
+                a7 += ca[7] * xj;
+                b0 += cb[0] * xj;
+                b1 += cb[1] * xj;
+                b2 += cb[2] * xj;
+                b3 += cb[3] * xj;
+                b4 += cb[4] * xj;
+                b5 += cb[5] * xj;
+                b6 += cb[6] * xj;
+                b7 += cb[7] * xj;
             }
-        }
-        for (r = 0; r < b->rows; r++) {
-            out[b->row[r]] += lerp(ya[r], yb[r], w);
-        }
-    } else {
-        for (r = 0; r < b->padded; r += 2) {
-            ya[r] = ca[r] * xj;
-            ya[r + 1] = ca[r + 1] * xj;
-        }
-        for (j = 1; j < b->cols; j++) {
-            ca += b->padded;
-            xj = x[b->col[j]];
-            for (r = 0; r < b->padded; r += 2) {
-                ya[r] += ca[r] * xj;
-                ya[r + 1] += ca[r + 1] * xj;
+            y[0] = lerp(a0, b0, w);
+            y[1] = lerp(a1, b1, w);
+            y[2] = lerp(a2, b2, w);
+            y[3] = lerp(a3, b3, w);
+            y[4] = lerp(a4, b4, w);
+            y[5] = lerp(a5, b5, w);
+            y[6] = lerp(a6, b6, w);
+            y[7] = lerp(a7, b7, w);
+        } else {
+            for (j = 0; j < b->cols; j++, ca += b->padded) {
+                const real xj = x[b->col[j]];
+                a0 += ca[0] * xj;
+                a1 += ca[1] * xj;
+                a2 += ca[2] * xj;
+                a3 += ca[3] * xj;
+                a4 += ca[4] * xj;
+                a5 += ca[5] * xj;
+                a6 += ca[6] * xj;
+                a7 += ca[7] * xj;
             }
+            y[0] = a0;
+            y[1] = a1;
+            y[2] = a2;
+            y[3] = a3;
+            y[4] = a4;
+            y[5] = a5;
+            y[6] = a6;
+            y[7] = a7;
         }
-        for (r = 0; r < b->rows; r++) {
-            out[b->row[r]] += ya[r];
+        for (j = 0; j < 8; j++) {
+            out[row[j]] += y[j];
         }
     }
 }

@@ -125,7 +125,8 @@ const X_SETPOINT: usize = NZ + 3;
 /// A dense block of a matrix table: per grid point (`G` = 1 for a fixed
 /// block) `C` columns of `P` stored rows; stored row r is matrix row
 /// `row[r]`, column j matrix column `col[j]`, of which the first `rows` rows
-/// and `cols` columns are real (C has no empty arrays).
+/// and `cols` columns are real (C has no empty arrays; a pad row is zero and
+/// names the block's first row).
 pub struct Block<const G: usize, const C: usize, const P: usize> {
     pub rows: usize,
     pub cols: usize,
@@ -399,43 +400,30 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
 }
 
 impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P> {
-    /// As the C: the first column starts the sums.
+    /// As the C: eight stored rows at a time, their sums in locals across the
+    /// columns; a pad row adds its zero sum to the block's first row.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
         let Some((va, vb)) = self.around(seg) else { return };
-        let mut columns = va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols);
-        let Some(((ca, cb), c)) = columns.next() else { return };
-        let xj = get(x, usize::from(*c));
-        let (mut ya, mut yb) = ([0.0; P], [0.0; P]);
-        if G > 1 {
-            for ((ya, yb), (ea, eb)) in ya.iter_mut().zip(yb.iter_mut()).zip(ca.iter().zip(cb.iter())) {
-                *ya = *ea * xj;
-                *yb = *eb * xj;
-            }
-            for ((ca, cb), c) in columns {
+        for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
+            let at = 8 * chunk;
+            let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
+            for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
                 let xj = get(x, usize::from(*c));
-                for ((ya, yb), (ea, eb)) in ya.iter_mut().zip(yb.iter_mut()).zip(ca.iter().zip(cb.iter())) {
-                    *ya += *ea * xj;
-                    *yb += *eb * xj;
+                let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
+                if G > 1 {
+                    for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
+                        *a += *ea * xj;
+                        *b += *eb * xj;
+                    }
+                } else {
+                    for (a, ea) in a.iter_mut().zip(ea.iter()) {
+                        *a += *ea * xj;
+                    }
                 }
             }
-            for ((r, ya), yb) in self.row.iter().zip(ya.iter()).zip(yb.iter()).take(self.rows) {
+            for ((r, a), b) in rows.iter().zip(a.iter()).zip(b.iter()) {
                 if let Some(o) = out.get_mut(usize::from(*r)) {
-                    *o += lerp(*ya, *yb, w);
-                }
-            }
-        } else {
-            for (ya, ea) in ya.iter_mut().zip(ca.iter()) {
-                *ya = *ea * xj;
-            }
-            for ((ca, _), c) in columns {
-                let xj = get(x, usize::from(*c));
-                for (ya, ea) in ya.iter_mut().zip(ca.iter()) {
-                    *ya += *ea * xj;
-                }
-            }
-            for (r, ya) in self.row.iter().zip(ya.iter()).take(self.rows) {
-                if let Some(o) = out.get_mut(usize::from(*r)) {
-                    *o += *ya;
+                    *o += if G > 1 { lerp(*a, *b, w) } else { *a };
                 }
             }
         }

@@ -65,16 +65,17 @@ pub struct Matrix {
 }
 
 /// A dense block of a matrix table: columns `col` × rows `row`, stored
-/// column by column (`padded` values per column, the rows beyond `rows` zero:
-/// an even count lets a compiler pair the rows into one SIMD operation).
+/// column by column (`padded` values per column, the rows beyond `rows` zero
+/// and naming the first row: the product takes eight rows at a time, which a
+/// compiler can keep in registers and pair into SIMD operations).
 pub struct Block {
     /// Rows and columns of the matrix the block covers.
     pub rows: usize,
     pub cols: usize,
-    /// Stored rows per column (even, ≥ 2) and stored columns (≥ 1: C has no empty arrays).
+    /// Stored rows per column (a multiple of 8, ≥ 8) and stored columns (≥ 1: C has no empty arrays).
     pub padded: usize,
     pub stored_cols: usize,
-    /// Printed matrix row of each stored row (`padded`, the pad rows 0) and matrix column of each column.
+    /// Printed matrix row of each stored row (`padded`; a pad row names the first row) and matrix column of each column.
     pub row: String,
     pub col: String,
     /// Printed values: per grid point (1 for a fixed block), per column, `padded` values.
@@ -279,7 +280,7 @@ impl Builder {
     }
 
     /// A dense block over `rows` × `cols` holding `value(point, i, j)` per
-    /// point (zero where `value` gives none), column-major, rows padded to even.
+    /// point (zero where `value` gives none), column-major, rows padded to a multiple of 8.
     fn block(
         &self,
         rows: &[usize],
@@ -287,7 +288,7 @@ impl Builder {
         points: &[&DMatrix<f64>],
         keep: impl Fn(usize, usize) -> bool,
     ) -> Block {
-        let padded = rows.len().max(1).div_ceil(2) * 2;
+        let padded = rows.len().max(1).div_ceil(8) * 8;
         let stored_cols = cols.len().max(1);
         let values = points
             .iter()
@@ -307,7 +308,7 @@ impl Builder {
             cols: cols.len(),
             padded,
             stored_cols,
-            row: join((0..padded).map(|r| rows.get(r).map_or(0, |&i| index(i)))),
+            row: join((0..padded).map(|r| index(*rows.get(r).or(rows.first()).unwrap_or(&0)))),
             col: join((0..stored_cols).map(|j| cols.get(j).map_or(0, |&c| index(c)))),
             values,
         }
@@ -749,11 +750,36 @@ mod tests {
                 5,
                 6,
                 &[
-                    1.0 + g, 2.0, 0.0, 7.0, 0.0, 0.0, //
-                    3.0, 4.0 * g, 0.0, 7.5, 0.0, 0.0, //
-                    5.0 - g, 6.0, 0.0, 8.0, 0.0, 0.0, //
-                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, //
-                    0.0, 0.0, 0.0, 0.0, 0.0, 9.0,
+                    1.0 + g,
+                    2.0,
+                    0.0,
+                    7.0,
+                    0.0,
+                    0.0, //
+                    3.0,
+                    4.0 * g,
+                    0.0,
+                    7.5,
+                    0.0,
+                    0.0, //
+                    5.0 - g,
+                    6.0,
+                    0.0,
+                    8.0,
+                    0.0,
+                    0.0, //
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0, //
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    9.0,
                 ],
             )
         };
@@ -762,14 +788,14 @@ mod tests {
         b.matrix("T", "test", &points);
         let t = &b.matrices[0];
         // the varying block spans rows 0..2 and columns 0..1 (the fixed 2.0 rides along)
-        assert_eq!((t.varying.rows, t.varying.cols, t.varying.padded, t.varying.values.len()), (3, 2, 4, 3));
+        assert_eq!((t.varying.rows, t.varying.cols, t.varying.padded, t.varying.values.len()), (3, 2, 8, 3));
         // the fixed column 3 fills its span: a fixed block; the lone 9.0 is listed
         assert_eq!((t.fixed.rows, t.fixed.cols, t.fixed.values.len()), (3, 1, 1));
         assert_eq!((t.sparse.count, numbers(&t.sparse.values)), (1, vec![9.0]));
         for (g, m) in points.iter().enumerate() {
             assert_eq!(&reassemble(t, g), m, "grid point {g}");
         }
-        // flash: 3 points x 2 columns x 4 rows + 1 x 1 x 4 + one listed entry, and their u16 indices
-        assert_eq!(t.bytes(8), (24 + 4 + 1) * 8 + 2 * (4 + 2) + 2 * (4 + 1) + 2 * 2);
+        // flash: 3 points x 2 columns x 8 rows + 1 x 1 x 8 + one listed entry, and their u16 indices
+        assert_eq!(t.bytes(8), (48 + 8 + 1) * 8 + 2 * (8 + 2) + 2 * (8 + 1) + 2 * 2);
     }
 }
