@@ -32,20 +32,24 @@ static int {{ c.prefix }}_qp_isfinite({{ c.prefix }}_qp_real x)
 }
 
 /* x - x is 0 for a finite x and NaN for inf or NaN, so the sums below are NaN exactly when an
- * entry is not finite: no branch per entry, and two sums a compiler may pair into one SIMD operation. */
+ * entry is not finite: no branch per entry, and four sums a compiler may pair into SIMD operations. */
 static int {{ c.prefix }}_qp_all_finite(const {{ c.prefix }}_qp_real *a, int n)
 {
     {{ c.prefix }}_qp_real s0 = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix }}_qp_real s1 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real s2 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real s3 = {{ c.prefix_upper }}_QP_ZERO;
     int i;
-    for (i = 0; i + 1 < n; i += 2) {
+    for (i = 0; i + 3 < n; i += 4) {
         s0 += a[i] - a[i];
         s1 += a[i + 1] - a[i + 1];
+        s2 += a[i + 2] - a[i + 2];
+        s3 += a[i + 3] - a[i + 3];
     }
-    if (i < n) {
+    for (; i < n; i++) {
         s0 += a[i] - a[i];
     }
-    s0 += s1;
+    s0 += s1 + s2 + s3;
     return s0 == s0;
 }
 

@@ -1682,18 +1682,18 @@ const fn ix(i: usize, j: usize) -> usize {
 /// exactly when an entry is not finite (as the C: no branch per entry).
 fn all_finite(a: &[Real], n: usize) -> bool {
     let a = a.get(..n).unwrap_or(a);
-    let (mut s0, mut s1): (Real, Real) = (0.0, 0.0);
-    let mut pairs = a.chunks_exact(2);
-    for p in &mut pairs {
-        if let [a, b] = p {
-            s0 += *a - *a;
-            s1 += *b - *b;
+    let mut s: [Real; 4] = [0.0; 4];
+    let mut quads = a.chunks_exact(4);
+    for q in &mut quads {
+        for (s, x) in s.iter_mut().zip(q.iter()) {
+            *s += *x - *x;
         }
     }
-    for x in pairs.remainder() {
+    let [mut s0, s1, s2, s3] = s;
+    for x in quads.remainder() {
         s0 += x - x;
     }
-    s0 += s1;
+    s0 += s1 + s2 + s3;
     s0 == s0
 }
 
