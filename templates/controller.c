@@ -25,6 +25,7 @@ typedef {{ c.prefix }}_real real;
 #define RATE_BASED {% if c.rate_based %}1{% else %}0{% endif %}
 #define HAS_RATE_LIMIT {% if c.has_rate_limit %}1{% else %}0{% endif %}
 #define MOVE_RESPONSE_VARIES {% if c.move_response_varies %}1{% else %}0{% endif %} /* the move part of G changes between steps */
+#define HESSIAN_VARIES {% if c.hessian_varies %}1{% else %}0{% endif %}       /* H changes between steps */
 #define IDX_XN2 {{ c.idx_xn2 }}
 #define IDX_CLR {{ c.idx_clr }}
 #define IDX_UACT {{ c.idx_uact }}
@@ -57,17 +58,22 @@ typedef struct {
     const unsigned short *row;
     const unsigned short *col;
     int grid_points, rows, cols, padded, stride; /* stride: values per grid point */
+    int contiguous; /* the rows are consecutive: each chunk of eight is written as a run */
 } block;
 
 /* A matrix table (rows x cols): T(rho) x = (1 - w) V_s x + w V_s+1 x + F x + S x, with V the
  * entries that vary over the grid, F those equal at every grid point that fill a block, S the
- * other fixed entries (entry k at row sparse_row[k], column sparse_col[k]). */
+ * other fixed entries (entry k at row sparse_row[k], column sparse_col[k]). A product's output
+ * has <name>_ROWS rows (the matrix rows and any pad rows a block's runs reach): the rows the
+ * varying block does not write (zero_rows) are zeroed, the varying block writes its rows, the
+ * others add. */
 typedef struct {
     block varying, fixed;
     const real *sparse;
     const unsigned short *sparse_row;
     const unsigned short *sparse_col;
-    int sparse_entries, rows, cols;
+    const unsigned short *zero_rows;
+    int sparse_entries, zero_count, rows, cols;
 } matrix;
 
 #define BLOCK_ROWS_MAX {{ c.block_rows_max }}
@@ -103,10 +109,13 @@ static const unsigned short {{ t.name }}_FIXED_COL[{{ t.fixed.stored_cols }}] = 
 static const real {{ t.name }}_SPARSE[{{ t.sparse.entries }}] = { {{ t.sparse.values }} };
 static const unsigned short {{ t.name }}_SPARSE_ROW[{{ t.sparse.entries }}] = { {{ t.sparse.row }} };
 static const unsigned short {{ t.name }}_SPARSE_COL[{{ t.sparse.entries }}] = { {{ t.sparse.col }} };
+/* Output rows the varying block does not write ({{ t.zero_count }}). */
+static const unsigned short {{ t.name }}_ZERO_ROWS[{% if t.zero_count > 0 %}{{ t.zero_count }}{% else %}1{% endif %}] = { {{ t.zero_rows }} };
+#define {{ t.name }}_ROWS {{ t.stored_rows }}
 static const matrix {{ t.name }} = {
-    { &{{ t.name }}_VARYING[0][0][0], {{ t.name }}_VARYING_ROW, {{ t.name }}_VARYING_COL, {{ c.ng }}, {{ t.varying.rows }}, {{ t.varying.cols }}, {{ t.varying.padded }}, {{ t.varying.stored_cols }} * {{ t.varying.padded }} },
-    { &{{ t.name }}_FIXED[0][0][0], {{ t.name }}_FIXED_ROW, {{ t.name }}_FIXED_COL, 1, {{ t.fixed.rows }}, {{ t.fixed.cols }}, {{ t.fixed.padded }}, {{ t.fixed.stored_cols }} * {{ t.fixed.padded }} },
-    {{ t.name }}_SPARSE, {{ t.name }}_SPARSE_ROW, {{ t.name }}_SPARSE_COL, {{ t.sparse.count }}, {{ t.rows }}, {{ t.cols }}
+    { &{{ t.name }}_VARYING[0][0][0], {{ t.name }}_VARYING_ROW, {{ t.name }}_VARYING_COL, {{ c.ng }}, {{ t.varying.rows }}, {{ t.varying.cols }}, {{ t.varying.padded }}, {{ t.varying.stored_cols }} * {{ t.varying.padded }}, {% if t.varying.contiguous %}1{% else %}0{% endif %} },
+    { &{{ t.name }}_FIXED[0][0][0], {{ t.name }}_FIXED_ROW, {{ t.name }}_FIXED_COL, 1, {{ t.fixed.rows }}, {{ t.fixed.cols }}, {{ t.fixed.padded }}, {{ t.fixed.stored_cols }} * {{ t.fixed.padded }}, {% if t.fixed.contiguous %}1{% else %}0{% endif %} },
+    {{ t.name }}_SPARSE, {{ t.name }}_SPARSE_ROW, {{ t.name }}_SPARSE_COL, {{ t.name }}_ZERO_ROWS, {{ t.sparse.count }}, {{ t.zero_count }}, {{ t.rows }}, {{ t.cols }}
 };
 {%- endfor %}
 
@@ -183,8 +192,9 @@ static int locate(real rho, real *w)
 /* One interpolated entry of a plain table. */
 #define ENTRY(t, seg, w, k) lerp((t)[(seg)][(k)], (t)[(seg) + 1][(k)], (w))
 
-/* out[row[r]] += the block's product with x: a varying block blends the products of the two
- * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x; a fixed block has one. Eight
+/* The block's product with x into out[row[r]]: a varying block blends the products of the two
+ * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x, and writes them; a fixed block
+ * has one and adds it. Eight
  * stored rows at a time (the stored count is a multiple of 8; a pad row adds its zero sum to
  * the block's first row), their sums kept in locals across the columns, which a compiler may
  * hold in registers and pair into SIMD operations. */
@@ -249,18 +259,36 @@ static void block_product(const block *b, int seg, real w, const real *x, real *
             y[6] = a6;
             y[7] = a7;
         }
-        for (j = 0; j < 8; j++) {
-            out[row[j]] += y[j];
+        if (b->contiguous) {
+            real *o = out + row[0];
+            if (b->grid_points > 1) {
+                for (j = 0; j < 8; j++) {
+                    o[j] = y[j];
+                }
+            } else {
+                for (j = 0; j < 8; j++) {
+                    o[j] += y[j];
+                }
+            }
+        } else if (b->grid_points > 1) {
+            /* downwards: a pad row names the first row of its chunk, which is written last */
+            for (j = 8; j-- > 0;) {
+                out[row[j]] = y[j];
+            }
+        } else {
+            for (j = 0; j < 8; j++) {
+                out[row[j]] += y[j];
+            }
         }
     }
 }
 
-/* out[0 .. rows) = T(rho) x for a matrix table. */
+/* out[0 .. rows) = T(rho) x for a matrix table (out holds <name>_ROWS rows). */
 static void product(const matrix *t, int seg, real w, const real *x, real *out)
 {
     int i;
-    for (i = 0; i < t->rows; i++) {
-        out[i] = (real)0;
+    for (i = 0; i < t->zero_count; i++) {
+        out[t->zero_rows[i]] = (real)0;
     }
     block_product(&t->varying, seg, w, x, out);
     block_product(&t->fixed, seg, w, x, out);
@@ -461,7 +489,7 @@ static void initialise({{ c.prefix }}_state *s, const real y[NY], real pla_pct, 
     {
         real u0 = ENTRY(REST_UV0, seg, w, 0);
         real v0 = ENTRY(REST_UV0, seg, w, 1);
-        real x[NX], predicted[NY];
+        real x[NX], predicted[MODEL_OUTPUT_ROWS];
         s->last_input = uact;
         for (k = 0; k < N; k++) {
             s->prior[k] = ENTRY(REST_X0, seg, w, k) + ENTRY(REST_SU, seg, w, k) * (uact - u0) +
@@ -482,25 +510,41 @@ static void initialise({{ c.prefix }}_state *s, const real y[NY], real pla_pct, 
 {%- endif %}
 }
 
-/* Predicted free clearance, its response to the moves, and the QP cost over the moves;
- * x = [z_k|k; u_prev; dist; 1; set point]. */
-static void predict({{ c.prefix }}_state *s, int seg, real w, const real x[NX], real rho)
+{%- if !c.scheduled %}
+/* The QP Hessian: the interpolated HESS over the moves and, the slack variable being scaled
+ * (slack [mil] = SLACK_SCALE x), 1 for the slack. Written when the estimator starts, and again
+ * each step only if HESSIAN_VARIES. */
+static void set_hessian({{ c.prefix }}_state *s, int seg, real w)
 {
-    int a, b, k;
+    int k;
     for (k = 0; k < NV * NV; k++) {
         s->hessian[k] = (real)0;
     }
+    add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+    s->hessian[M * NV + M] = (real)1;
+}
+
+{%- endif %}
+/* Predicted free clearance, its response to the moves, and the QP cost over the moves (the
+ * slack's Hessian entry is 1: slack [mil] = SLACK_SCALE x); x = [z_k|k; u_prev; dist; 1; set point]. */
+static void predict({{ c.prefix }}_state *s, int seg, real w, const real x[NX], real rho)
+{
+    int a, b, k;
     for (k = 0; k < NV; k++) {
         s->gradient[k] = (real)0;
     }
 {%- if c.scheduled %}
+    for (k = 0; k < NV * NV; k++) {
+        s->hessian[k] = (real)0;
+    }
+    s->hessian[M * NV + M] = (real)1;
     {
         /* quasi-LPV (eq. 6): each stage uses the model at the fan speed the previous stage predicts;
          * a stage's x = [stage; u_prev; dist; 1; -], a move response's [response; held; 0; 0; -] */
         real u_prev = x[X_U];
         real sp = x[X_SETPOINT];
         real rho_i = rho;
-        real xs[NX], xm[NX], out[NY];
+        real xs[NX], xm[NX], out[MODEL_OUTPUT_ROWS];
         int i, j;
         (void)seg;
         (void)w;
@@ -570,7 +614,7 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real x[NX], 
     {
         /* frozen (parsed arrays): interpolate the condensed tables; one product gives the free
          * clearance (rows 0 .. NQ-1) and the QP gradient over the moves (rows NQ ..) */
-        real out[NQ + M];
+        real out[PREDICTION_ROWS];
         (void)rho;
         (void)Q_CLEARANCE;
         product(&PREDICTION, seg, w, x, out);
@@ -580,13 +624,13 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real x[NX], 
         for (k = 0; k < M; k++) {
             s->gradient[k] = out[NQ + k];
         }
-        add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+        if (HESSIAN_VARIES) {
+            set_hessian(s, seg, w);
+        }
         (void)a;
         (void)b;
     }
 {%- endif %}
-    /* the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1 */
-    s->hessian[M * NV + M] = (real)1;
     s->gradient[M] = SLACK_SCALE * SLACK_LINEAR;
     (void)SLACK_QUADRATIC;
 }
@@ -695,7 +739,7 @@ static void assemble_bounds({{ c.prefix }}_state *s)
     {{ c.prefix }}_qp_status qs;
     screening sc = screen(s, y, pla_pct);
     real sp = s->setpoint_mil;
-    real innovation[NY], correction[NZ], x[NX];
+    real innovation[MODEL_OUTPUT_ROWS], correction[KALMAN_M_ROWS], x[NX];
     real rho, dist, w, first, first_move, command, input;
     int k, seg, iterations = 0, all_ok = sc.measured_ok && sc.pla_ok, safe_mode = sc.bad_samples >= SAFE_AFTER_SAMPLES;
     out.faults = sc.faults;
@@ -725,6 +769,9 @@ static void assemble_bounds({{ c.prefix }}_state *s)
         }
         initialise(s, y, pla_pct, seg, w);
         assemble_rows(s, seg, w);
+{%- if !c.scheduled %}
+        set_hessian(s, seg, w);
+{%- endif %}
     }
     /* hold a rejected PLA */
     if (!sc.pla_ok) {

@@ -90,6 +90,8 @@ pub const RATE_BASED: bool = {{ c.rate_based }};
 pub const HAS_RATE_LIMIT: bool = {{ c.has_rate_limit }};
 /// The move part of the QP rows changes between steps (scheduled, or a frozen Θ that varies over the grid).
 pub const MOVE_RESPONSE_VARIES: bool = {{ c.move_response_varies }};
+/// The QP Hessian changes between steps (scheduled, or a frozen H that varies over the grid).
+pub const HESSIAN_VARIES: bool = {{ c.hessian_varies }};
 const IDX_XN2: usize = {{ c.idx_xn2 }};
 const IDX_CLR: usize = {{ c.idx_clr }};
 const IDX_UACT: usize = {{ c.idx_uact }};
@@ -130,6 +132,8 @@ const X_SETPOINT: usize = NZ + 3;
 pub struct Block<const G: usize, const C: usize, const P: usize> {
     pub rows: usize,
     pub cols: usize,
+    /// The rows are consecutive: each chunk of eight is written as a run.
+    pub contiguous: bool,
     pub row: [u16; P],
     pub col: [u16; C],
     pub values: [[[Real; P]; C]; G],
@@ -148,9 +152,14 @@ pub struct Sparse<const K: usize> {
 /// with V the entries that vary over the grid (a block per grid point: the
 /// products of the two grid points around the segment are blended), F those
 /// equal at every grid point that fill a block, S the other fixed entries.
-pub struct Matrix<V, F, S> {
+/// A product's output has `<NAME>_ROWS` rows (the matrix rows and any pad
+/// rows a block's runs reach): the rows the varying block does not write
+/// (`zero_rows`) are zeroed, the varying block writes its rows, the others add.
+pub struct Matrix<V, F, S, const Z: usize> {
     pub rows: usize,
     pub cols: usize,
+    pub zero_count: usize,
+    pub zero_rows: [u16; Z],
     pub varying: V,
     pub fixed: F,
     pub sparse: S,
@@ -167,6 +176,7 @@ pub static {{ t.name }}: [[Real; {{ t.inner }}]; {{ t.outer }}] = [
 Block {
         rows: {{ b.rows }},
         cols: {{ b.cols }},
+        contiguous: {{ b.contiguous }},
         row: [{{ b.row }}],
         col: [{{ b.col }}],
         values: [
@@ -181,10 +191,14 @@ Block {
     }
 {%- endmacro %}
 {% for t in c.matrices %}
+/// Rows of the output of a product with `{{ t.name }}`.
+pub const {{ t.name }}_ROWS: usize = {{ t.stored_rows }};
 /// {{ t.doc }}
-pub static {{ t.name }}: Matrix<Block<NG, {{ t.varying.stored_cols }}, {{ t.varying.padded }}>, Block<1, {{ t.fixed.stored_cols }}, {{ t.fixed.padded }}>, Sparse<{{ t.sparse.entries }}>> = Matrix {
+pub static {{ t.name }}: Matrix<Block<NG, {{ t.varying.stored_cols }}, {{ t.varying.padded }}>, Block<1, {{ t.fixed.stored_cols }}, {{ t.fixed.padded }}>, Sparse<{{ t.sparse.entries }}>, {% if t.zero_count > 0 %}{{ t.zero_count }}{% else %}1{% endif %}> = Matrix {
     rows: {{ t.rows }},
     cols: {{ t.cols }},
+    zero_count: {{ t.zero_count }},
+    zero_rows: [{{ t.zero_rows }}],
     varying: {% call block(t.varying) %}{% endcall %},
     fixed: {% call block(t.fixed) %}{% endcall %},
     sparse: Sparse { entries: {{ t.sparse.count }}, row: [{{ t.sparse.row }}], col: [{{ t.sparse.col }}], values: [{{ t.sparse.values }}] },
@@ -401,7 +415,7 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
 
 impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P> {
     /// As the C: eight stored rows at a time, their sums in locals across the
-    /// columns; a pad row adds its zero sum to the block's first row.
+    /// columns; a varying block writes them, a fixed block adds them.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
         let Some((va, vb)) = self.around(seg) else { return };
         for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
@@ -421,9 +435,30 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
                     }
                 }
             }
-            for ((r, a), b) in rows.iter().zip(a.iter()).zip(b.iter()) {
-                if let Some(o) = out.get_mut(usize::from(*r)) {
-                    *o += if G > 1 { lerp(*a, *b, w) } else { *a };
+            if G > 1 {
+                for (a, b) in a.iter_mut().zip(b.iter()) {
+                    *a = lerp(*a, *b, w);
+                }
+            }
+            let first = rows.first().map_or(0, |r| usize::from(*r));
+            if self.contiguous {
+                if let Some(run) = out.get_mut(first..first + 8) {
+                    for (o, y) in run.iter_mut().zip(a.iter()) {
+                        *o = if G > 1 { *y } else { *o + *y };
+                    }
+                }
+            } else if G > 1 {
+                // downwards: a pad row names the first row of its chunk, which is written last
+                for (r, y) in rows.iter().zip(a.iter()).rev() {
+                    if let Some(o) = out.get_mut(usize::from(*r)) {
+                        *o = *y;
+                    }
+                }
+            } else {
+                for (r, y) in rows.iter().zip(a.iter()) {
+                    if let Some(o) = out.get_mut(usize::from(*r)) {
+                        *o += *y;
+                    }
                 }
             }
         }
@@ -466,11 +501,13 @@ impl<const K: usize> TablePart for Sparse<K> {
     }
 }
 
-impl<V: TablePart, F: TablePart, S: TablePart> Matrix<V, F, S> {
-    /// out[..rows] = T(rho) x.
+impl<V: TablePart, F: TablePart, S: TablePart, const Z: usize> Matrix<V, F, S, Z> {
+    /// out[..rows] = T(rho) x (out holds `<NAME>_ROWS` rows).
     fn product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
-        for o in out.iter_mut().take(self.rows) {
-            *o = 0.0;
+        for r in self.zero_rows.iter().take(self.zero_count) {
+            if let Some(o) = out.get_mut(usize::from(*r)) {
+                *o = 0.0;
+            }
         }
         self.varying.add_product(seg, w, x, out);
         self.fixed.add_product(seg, w, x, out);
@@ -582,6 +619,9 @@ impl Controller {
             }
             self.initialise(y, pla_pct, seg, w);
             self.assemble_rows(seg, w);
+{%- if !c.scheduled %}
+            self.set_hessian(seg, w);
+{%- endif %}
         }
         // hold a rejected PLA
         let pla_pct = if screen.pla_ok { pla_pct } else { self.last_pla_pct };
@@ -603,12 +643,12 @@ impl Controller {
         x[X_ONE] = 1.0;
         x[X_SETPOINT] = sp;
         if screen.measured_ok {
-            let mut innovation = [0.0; NY];
+            let mut innovation = [0.0; MODEL_OUTPUT_ROWS];
             MODEL_OUTPUT.product(seg, w, &x, &mut innovation);
             for (e, v) in innovation.iter_mut().zip(y.iter()) {
                 *e = *v - *e;
             }
-            let mut correction = [0.0; NZ];
+            let mut correction = [0.0; KALMAN_M_ROWS];
             KALMAN_M.product(seg, w, &innovation, &mut correction);
             for ((a, p), c) in x.iter_mut().zip(self.prior.iter()).zip(correction.iter()) {
                 *a = *p + *c;
@@ -751,7 +791,7 @@ impl Controller {
         x[X_U] = uact;
         x[X_V] = pla_pct;
         x[X_ONE] = 1.0;
-        let mut predicted = [0.0; NY];
+        let mut predicted = [0.0; MODEL_OUTPUT_ROWS];
         MODEL_OUTPUT.product(seg, w, &x, &mut predicted);
         for ((z, p), v) in self.prior.iter_mut().skip(N).zip(predicted.iter()).zip(y.iter()) {
             *z = *v - *p;
@@ -760,11 +800,13 @@ impl Controller {
     }
 
     /// Predicted free clearance, its response to the moves, and the QP cost
-    /// over the moves; x = [z_k|k; u_prev; s; 1; set point].
+    /// over the moves (the slack's Hessian entry is 1: slack [mil] =
+    /// SLACK_SCALE x); x = [z_k|k; u_prev; s; 1; set point].
     fn predict(&mut self, seg: usize, w: Real, x: &[Real; NX], rho: Real) {
-        self.hessian = [0.0; NV * NV];
         self.gradient = [0.0; NV];
 {%- if c.scheduled %}
+        self.hessian = [0.0; NV * NV];
+        self.hessian[M * NV + M] = 1.0;
         // quasi-LPV (eq. 6): each stage uses the model at the fan speed the
         // previous stage predicts; beyond the current move nothing moves.
         // A stage's x = [stage; u_prev; s; 1; -], a move response's [response; held; 0; 0; -].
@@ -776,7 +818,7 @@ impl Controller {
         for (a, b) in self.stage.iter_mut().zip(x.iter()) {
             *a = *b;
         }
-        let mut out = [0.0; NY];
+        let mut out = [0.0; MODEL_OUTPUT_ROWS];
         for i in 0..P {
             let (sg, wg) = locate(rho_i);
             for (a, b) in xs.iter_mut().zip(self.stage.iter()) {
@@ -826,7 +868,7 @@ impl Controller {
         // frozen (parsed arrays): interpolate the condensed tables; one product gives the
         // free clearance (rows 0 .. NQ-1) and the QP gradient over the moves (rows NQ ..)
         let _ = rho;
-        let mut out = [0.0; NQ + M];
+        let mut out = [0.0; PREDICTION_ROWS];
         PREDICTION.product(seg, w, x, &mut out);
         for (a, b) in self.y_free.iter_mut().zip(out.iter()) {
             *a = *b;
@@ -834,12 +876,23 @@ impl Controller {
         for (a, b) in self.gradient.iter_mut().zip(out.iter().skip(NQ)).take(M) {
             *a = *b;
         }
-        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV);
+        if HESSIAN_VARIES {
+            self.set_hessian(seg, w);
+        }
 {%- endif %}
-        // the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1
-        self.hessian[M * NV + M] = 1.0;
         self.gradient[M] = SLACK_SCALE * SLACK_LINEAR;
     }
+{%- if !c.scheduled %}
+
+    /// The QP Hessian: the interpolated HESS over the moves and, the slack
+    /// variable being scaled (slack [mil] = SLACK_SCALE x), 1 for the slack.
+    /// Written when the estimator starts, and again each step only if `HESSIAN_VARIES`.
+    fn set_hessian(&mut self, seg: usize, w: Real) {
+        self.hessian = [0.0; NV * NV];
+        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV);
+        self.hessian[M * NV + M] = 1.0;
+    }
+{%- endif %}
 
     /// The move part of the clearance rows of G, −Θ (Θ the clearance
     /// response to the moves, NQ x M): built online (scheduled) or

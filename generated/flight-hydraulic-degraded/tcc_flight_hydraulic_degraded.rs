@@ -90,6 +90,8 @@ pub const RATE_BASED: bool = true;
 pub const HAS_RATE_LIMIT: bool = false;
 /// The move part of the QP rows changes between steps (scheduled, or a frozen Θ that varies over the grid).
 pub const MOVE_RESPONSE_VARIES: bool = false;
+/// The QP Hessian changes between steps (scheduled, or a frozen H that varies over the grid).
+pub const HESSIAN_VARIES: bool = false;
 const IDX_XN2: usize = 0;
 const IDX_CLR: usize = 3;
 const IDX_UACT: usize = 5;
@@ -161,6 +163,8 @@ const X_SETPOINT: usize = NZ + 3;
 pub struct Block<const G: usize, const C: usize, const P: usize> {
     pub rows: usize,
     pub cols: usize,
+    /// The rows are consecutive: each chunk of eight is written as a run.
+    pub contiguous: bool,
     pub row: [u16; P],
     pub col: [u16; C],
     pub values: [[[Real; P]; C]; G],
@@ -179,9 +183,14 @@ pub struct Sparse<const K: usize> {
 /// with V the entries that vary over the grid (a block per grid point: the
 /// products of the two grid points around the segment are blended), F those
 /// equal at every grid point that fill a block, S the other fixed entries.
-pub struct Matrix<V, F, S> {
+/// A product's output has `<NAME>_ROWS` rows (the matrix rows and any pad
+/// rows a block's runs reach): the rows the varying block does not write
+/// (`zero_rows`) are zeroed, the varying block writes its rows, the others add.
+pub struct Matrix<V, F, S, const Z: usize> {
     pub rows: usize,
     pub cols: usize,
+    pub zero_count: usize,
+    pub zero_rows: [u16; Z],
     pub varying: V,
     pub fixed: F,
     pub sparse: S,
@@ -212,13 +221,18 @@ pub static MAX_STEP: [[Real; 6]; 1] = [
     [1311.6393750000002, 1.1167490233152269, 156.29684490496726, 64.92452382480472, 50.0, 50.0],
 ];
 
+/// Rows of the output of a product with `MODEL_ADVANCE`.
+pub const MODEL_ADVANCE_ROWS: usize = 21;
 /// Time update [A B_u B_v e] (NZ x NX) per grid point: z+ = A z + B_u u + B_v v + e, x = [z; u; v; 1; -] (u = command rate u' [mil/s] for R-LPV, command [mil] for Jacobian; v = PLA rate [%/s] for R-LPV, PLA [%] for Jacobian).
-pub static MODEL_ADVANCE: Matrix<Block<NG, 14, 16>, Block<1, 4, 8>, Sparse<5>> = Matrix {
+pub static MODEL_ADVANCE: Matrix<Block<NG, 14, 16>, Block<1, 4, 8>, Sparse<5>, 5> = Matrix {
     rows: 21,
     cols: 25,
+    zero_count: 5,
+    zero_rows: [12, 13, 14, 19, 20],
     varying: Block {
         rows: 16,
         cols: 14,
+        contiguous: false,
         row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 15, 16, 17, 18],
         col: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 17, 22],
         values: [
@@ -371,6 +385,7 @@ pub static MODEL_ADVANCE: Matrix<Block<NG, 14, 16>, Block<1, 4, 8>, Sparse<5>> =
     fixed: Block {
         rows: 6,
         cols: 4,
+        contiguous: false,
         row: [12, 13, 14, 18, 19, 20, 12, 12],
         col: [12, 13, 14, 21],
         values: [
@@ -384,13 +399,18 @@ pub static MODEL_ADVANCE: Matrix<Block<NG, 14, 16>, Block<1, 4, 8>, Sparse<5>> =
     },
     sparse: Sparse { entries: 5, row: [15, 16, 18, 19, 20], col: [15, 16, 18, 19, 20], values: [1.0, 1.0, 1.0, 1.0, 1.0] },
 };
+/// Rows of the output of a product with `MODEL_OUTPUT`.
+pub const MODEL_OUTPUT_ROWS: usize = 6;
 /// Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].
-pub static MODEL_OUTPUT: Matrix<Block<NG, 1, 8>, Block<1, 1, 8>, Sparse<6>> = Matrix {
+pub static MODEL_OUTPUT: Matrix<Block<NG, 1, 8>, Block<1, 1, 8>, Sparse<6>, 6> = Matrix {
     rows: 6,
     cols: 25,
+    zero_count: 6,
+    zero_rows: [0, 1, 2, 3, 4, 5],
     varying: Block {
         rows: 0,
         cols: 0,
+        contiguous: false,
         row: [0, 0, 0, 0, 0, 0, 0, 0],
         col: [0],
         values: [
@@ -426,6 +446,7 @@ pub static MODEL_OUTPUT: Matrix<Block<NG, 1, 8>, Block<1, 1, 8>, Sparse<6>> = Ma
     fixed: Block {
         rows: 0,
         cols: 0,
+        contiguous: false,
         row: [0, 0, 0, 0, 0, 0, 0, 0],
         col: [0],
         values: [
@@ -436,14 +457,19 @@ pub static MODEL_OUTPUT: Matrix<Block<NG, 1, 8>, Block<1, 1, 8>, Sparse<6>> = Ma
     },
     sparse: Sparse { entries: 6, row: [0, 1, 2, 3, 4, 5], col: [15, 16, 17, 18, 19, 20], values: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] },
 };
+/// Rows of the output of a product with `KALMAN_M`.
+pub const KALMAN_M_ROWS: usize = 28;
 /// Steady-state Kalman measurement-update gain M (NZ x NY) per grid point: z_k|k = z_k|k-1 + M (y - y_predicted).
-pub static KALMAN_M: Matrix<Block<NG, 5, 24>, Block<1, 1, 8>, Sparse<1>> = Matrix {
+pub static KALMAN_M: Matrix<Block<NG, 5, 24>, Block<1, 1, 8>, Sparse<1>, 4> = Matrix {
     rows: 21,
     cols: 6,
+    zero_count: 4,
+    zero_rows: [24, 25, 26, 27],
     varying: Block {
         rows: 20,
         cols: 5,
-        row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 0, 0, 0, 0],
+        contiguous: true,
+        row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23],
         col: [0, 1, 2, 3, 4],
         values: [
             [
@@ -514,7 +540,8 @@ pub static KALMAN_M: Matrix<Block<NG, 5, 24>, Block<1, 1, 8>, Sparse<1>> = Matri
     fixed: Block {
         rows: 1,
         cols: 1,
-        row: [20, 20, 20, 20, 20, 20, 20, 20],
+        contiguous: true,
+        row: [20, 21, 22, 23, 24, 25, 26, 27],
         col: [5],
         values: [
             [
@@ -524,14 +551,19 @@ pub static KALMAN_M: Matrix<Block<NG, 5, 24>, Block<1, 1, 8>, Sparse<1>> = Matri
     },
     sparse: Sparse { entries: 0, row: [0], col: [0], values: [0.0] },
 };
+/// Rows of the output of a product with `PREDICTION`.
+pub const PREDICTION_ROWS: usize = 56;
 /// Frozen prediction and QP gradient ((NQ + M) x NX) per grid point, x = [z; u_prev; v; 1; set point]: rows 0 .. NQ-1 the free clearance CLR_1 .. CLR_P = Psi [z; u_prev] + Phi v + K, rows NQ .. NQ+M-1 the QP gradient over the moves G_z [z; u_prev] + G_s v + g_k + G_r set point.
-pub static PREDICTION: Matrix<Block<NG, 14, 56>, Block<1, 5, 56>, Sparse<5>> = Matrix {
+pub static PREDICTION: Matrix<Block<NG, 14, 56>, Block<1, 5, 56>, Sparse<5>, 1> = Matrix {
     rows: 55,
     cols: 25,
+    zero_count: 0,
+    zero_rows: [0],
     varying: Block {
         rows: 55,
         cols: 14,
-        row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 0],
+        contiguous: true,
+        row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55],
         col: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 17, 22],
         values: [
             [
@@ -683,7 +715,8 @@ pub static PREDICTION: Matrix<Block<NG, 14, 56>, Block<1, 5, 56>, Sparse<5>> = M
     fixed: Block {
         rows: 55,
         cols: 5,
-        row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 0],
+        contiguous: true,
+        row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55],
         col: [12, 13, 14, 18, 21],
         values: [
             [
@@ -697,13 +730,18 @@ pub static PREDICTION: Matrix<Block<NG, 14, 56>, Block<1, 5, 56>, Sparse<5>> = M
     },
     sparse: Sparse { entries: 5, row: [50, 51, 52, 53, 54], col: [24, 24, 24, 24, 24], values: [9.73974860541382, 9.127585936515436, 8.540649996510673, 7.978536097697148, 7.440829758919609] },
 };
+/// Rows of the output of a product with `THETA`.
+pub const THETA_ROWS: usize = 56;
 /// Frozen prediction: clearance response to the moves Theta (NQ x M) per grid point.
-pub static THETA: Matrix<Block<NG, 1, 8>, Block<1, 5, 56>, Sparse<1>> = Matrix {
+pub static THETA: Matrix<Block<NG, 1, 8>, Block<1, 5, 56>, Sparse<1>, 56> = Matrix {
     rows: 50,
     cols: 5,
+    zero_count: 56,
+    zero_rows: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55],
     varying: Block {
         rows: 0,
         cols: 0,
+        contiguous: false,
         row: [0, 0, 0, 0, 0, 0, 0, 0],
         col: [0],
         values: [
@@ -739,7 +777,8 @@ pub static THETA: Matrix<Block<NG, 1, 8>, Block<1, 5, 56>, Sparse<1>> = Matrix {
     fixed: Block {
         rows: 50,
         cols: 5,
-        row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 0, 0, 0, 0, 0, 0],
+        contiguous: true,
+        row: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55],
         col: [0, 1, 2, 3, 4],
         values: [
             [
@@ -753,13 +792,18 @@ pub static THETA: Matrix<Block<NG, 1, 8>, Block<1, 5, 56>, Sparse<1>> = Matrix {
     },
     sparse: Sparse { entries: 0, row: [0], col: [0], values: [0.0] },
 };
+/// Rows of the output of a product with `HESS`.
+pub const HESS_ROWS: usize = 8;
 /// QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.
-pub static HESS: Matrix<Block<NG, 1, 8>, Block<1, 5, 8>, Sparse<1>> = Matrix {
+pub static HESS: Matrix<Block<NG, 1, 8>, Block<1, 5, 8>, Sparse<1>, 8> = Matrix {
     rows: 5,
     cols: 5,
+    zero_count: 8,
+    zero_rows: [0, 1, 2, 3, 4, 5, 6, 7],
     varying: Block {
         rows: 0,
         cols: 0,
+        contiguous: false,
         row: [0, 0, 0, 0, 0, 0, 0, 0],
         col: [0],
         values: [
@@ -795,7 +839,8 @@ pub static HESS: Matrix<Block<NG, 1, 8>, Block<1, 5, 8>, Sparse<1>> = Matrix {
     fixed: Block {
         rows: 5,
         cols: 5,
-        row: [0, 1, 2, 3, 4, 0, 0, 0],
+        contiguous: true,
+        row: [0, 1, 2, 3, 4, 5, 6, 7],
         col: [0, 1, 2, 3, 4],
         values: [
             [
@@ -1010,7 +1055,7 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
 
 impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P> {
     /// As the C: eight stored rows at a time, their sums in locals across the
-    /// columns; a pad row adds its zero sum to the block's first row.
+    /// columns; a varying block writes them, a fixed block adds them.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
         let Some((va, vb)) = self.around(seg) else { return };
         for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
@@ -1030,9 +1075,30 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
                     }
                 }
             }
-            for ((r, a), b) in rows.iter().zip(a.iter()).zip(b.iter()) {
-                if let Some(o) = out.get_mut(usize::from(*r)) {
-                    *o += if G > 1 { lerp(*a, *b, w) } else { *a };
+            if G > 1 {
+                for (a, b) in a.iter_mut().zip(b.iter()) {
+                    *a = lerp(*a, *b, w);
+                }
+            }
+            let first = rows.first().map_or(0, |r| usize::from(*r));
+            if self.contiguous {
+                if let Some(run) = out.get_mut(first..first + 8) {
+                    for (o, y) in run.iter_mut().zip(a.iter()) {
+                        *o = if G > 1 { *y } else { *o + *y };
+                    }
+                }
+            } else if G > 1 {
+                // downwards: a pad row names the first row of its chunk, which is written last
+                for (r, y) in rows.iter().zip(a.iter()).rev() {
+                    if let Some(o) = out.get_mut(usize::from(*r)) {
+                        *o = *y;
+                    }
+                }
+            } else {
+                for (r, y) in rows.iter().zip(a.iter()) {
+                    if let Some(o) = out.get_mut(usize::from(*r)) {
+                        *o += *y;
+                    }
                 }
             }
         }
@@ -1075,11 +1141,13 @@ impl<const K: usize> TablePart for Sparse<K> {
     }
 }
 
-impl<V: TablePart, F: TablePart, S: TablePart> Matrix<V, F, S> {
-    /// out[..rows] = T(rho) x.
+impl<V: TablePart, F: TablePart, S: TablePart, const Z: usize> Matrix<V, F, S, Z> {
+    /// out[..rows] = T(rho) x (out holds `<NAME>_ROWS` rows).
     fn product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
-        for o in out.iter_mut().take(self.rows) {
-            *o = 0.0;
+        for r in self.zero_rows.iter().take(self.zero_count) {
+            if let Some(o) = out.get_mut(usize::from(*r)) {
+                *o = 0.0;
+            }
         }
         self.varying.add_product(seg, w, x, out);
         self.fixed.add_product(seg, w, x, out);
@@ -1182,6 +1250,7 @@ impl Controller {
             }
             self.initialise(y, pla_pct, seg, w);
             self.assemble_rows(seg, w);
+            self.set_hessian(seg, w);
         }
         // hold a rejected PLA
         let pla_pct = if screen.pla_ok { pla_pct } else { self.last_pla_pct };
@@ -1203,12 +1272,12 @@ impl Controller {
         x[X_ONE] = 1.0;
         x[X_SETPOINT] = sp;
         if screen.measured_ok {
-            let mut innovation = [0.0; NY];
+            let mut innovation = [0.0; MODEL_OUTPUT_ROWS];
             MODEL_OUTPUT.product(seg, w, &x, &mut innovation);
             for (e, v) in innovation.iter_mut().zip(y.iter()) {
                 *e = *v - *e;
             }
-            let mut correction = [0.0; NZ];
+            let mut correction = [0.0; KALMAN_M_ROWS];
             KALMAN_M.product(seg, w, &innovation, &mut correction);
             for ((a, p), c) in x.iter_mut().zip(self.prior.iter()).zip(correction.iter()) {
                 *a = *p + *c;
@@ -1340,14 +1409,14 @@ impl Controller {
     }
 
     /// Predicted free clearance, its response to the moves, and the QP cost
-    /// over the moves; x = [z_k|k; u_prev; s; 1; set point].
+    /// over the moves (the slack's Hessian entry is 1: slack [mil] =
+    /// SLACK_SCALE x); x = [z_k|k; u_prev; s; 1; set point].
     fn predict(&mut self, seg: usize, w: Real, x: &[Real; NX], rho: Real) {
-        self.hessian = [0.0; NV * NV];
         self.gradient = [0.0; NV];
         // frozen (parsed arrays): interpolate the condensed tables; one product gives the
         // free clearance (rows 0 .. NQ-1) and the QP gradient over the moves (rows NQ ..)
         let _ = rho;
-        let mut out = [0.0; NQ + M];
+        let mut out = [0.0; PREDICTION_ROWS];
         PREDICTION.product(seg, w, x, &mut out);
         for (a, b) in self.y_free.iter_mut().zip(out.iter()) {
             *a = *b;
@@ -1355,10 +1424,19 @@ impl Controller {
         for (a, b) in self.gradient.iter_mut().zip(out.iter().skip(NQ)).take(M) {
             *a = *b;
         }
-        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV);
-        // the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1
-        self.hessian[M * NV + M] = 1.0;
+        if HESSIAN_VARIES {
+            self.set_hessian(seg, w);
+        }
         self.gradient[M] = SLACK_SCALE * SLACK_LINEAR;
+    }
+
+    /// The QP Hessian: the interpolated HESS over the moves and, the slack
+    /// variable being scaled (slack [mil] = SLACK_SCALE x), 1 for the slack.
+    /// Written when the estimator starts, and again each step only if `HESSIAN_VARIES`.
+    fn set_hessian(&mut self, seg: usize, w: Real) {
+        self.hessian = [0.0; NV * NV];
+        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV);
+        self.hessian[M * NV + M] = 1.0;
     }
 
     /// The move part of the clearance rows of G, −Θ (Θ the clearance

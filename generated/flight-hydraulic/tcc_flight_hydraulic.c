@@ -25,6 +25,7 @@ typedef tcc_flight_hydraulic_real real;
 #define RATE_BASED 1
 #define HAS_RATE_LIMIT 0
 #define MOVE_RESPONSE_VARIES 0 /* the move part of G changes between steps */
+#define HESSIAN_VARIES 0       /* H changes between steps */
 #define IDX_XN2 0
 #define IDX_CLR 3
 #define IDX_UACT 5
@@ -105,17 +106,22 @@ typedef struct {
     const unsigned short *row;
     const unsigned short *col;
     int grid_points, rows, cols, padded, stride; /* stride: values per grid point */
+    int contiguous; /* the rows are consecutive: each chunk of eight is written as a run */
 } block;
 
 /* A matrix table (rows x cols): T(rho) x = (1 - w) V_s x + w V_s+1 x + F x + S x, with V the
  * entries that vary over the grid, F those equal at every grid point that fill a block, S the
- * other fixed entries (entry k at row sparse_row[k], column sparse_col[k]). */
+ * other fixed entries (entry k at row sparse_row[k], column sparse_col[k]). A product's output
+ * has <name>_ROWS rows (the matrix rows and any pad rows a block's runs reach): the rows the
+ * varying block does not write (zero_rows) are zeroed, the varying block writes its rows, the
+ * others add. */
 typedef struct {
     block varying, fixed;
     const real *sparse;
     const unsigned short *sparse_row;
     const unsigned short *sparse_col;
-    int sparse_entries, rows, cols;
+    const unsigned short *zero_rows;
+    int sparse_entries, zero_count, rows, cols;
 } matrix;
 
 #define BLOCK_ROWS_MAX 56
@@ -290,10 +296,13 @@ static const unsigned short MODEL_ADVANCE_FIXED_COL[4] = { 12, 13, 14, 21 };
 static const real MODEL_ADVANCE_SPARSE[5] = { 1.0, 1.0, 1.0, 1.0, 1.0 };
 static const unsigned short MODEL_ADVANCE_SPARSE_ROW[5] = { 15, 16, 18, 19, 20 };
 static const unsigned short MODEL_ADVANCE_SPARSE_COL[5] = { 15, 16, 18, 19, 20 };
+/* Output rows the varying block does not write (5). */
+static const unsigned short MODEL_ADVANCE_ZERO_ROWS[5] = { 12, 13, 14, 19, 20 };
+#define MODEL_ADVANCE_ROWS 21
 static const matrix MODEL_ADVANCE = {
-    { &MODEL_ADVANCE_VARYING[0][0][0], MODEL_ADVANCE_VARYING_ROW, MODEL_ADVANCE_VARYING_COL, 9, 16, 14, 16, 14 * 16 },
-    { &MODEL_ADVANCE_FIXED[0][0][0], MODEL_ADVANCE_FIXED_ROW, MODEL_ADVANCE_FIXED_COL, 1, 6, 4, 8, 4 * 8 },
-    MODEL_ADVANCE_SPARSE, MODEL_ADVANCE_SPARSE_ROW, MODEL_ADVANCE_SPARSE_COL, 5, 21, 25
+    { &MODEL_ADVANCE_VARYING[0][0][0], MODEL_ADVANCE_VARYING_ROW, MODEL_ADVANCE_VARYING_COL, 9, 16, 14, 16, 14 * 16, 0 },
+    { &MODEL_ADVANCE_FIXED[0][0][0], MODEL_ADVANCE_FIXED_ROW, MODEL_ADVANCE_FIXED_COL, 1, 6, 4, 8, 4 * 8, 0 },
+    MODEL_ADVANCE_SPARSE, MODEL_ADVANCE_SPARSE_ROW, MODEL_ADVANCE_SPARSE_COL, MODEL_ADVANCE_ZERO_ROWS, 5, 5, 21, 25
 };
 /* Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
@@ -340,10 +349,13 @@ static const unsigned short MODEL_OUTPUT_FIXED_COL[1] = { 0 };
 static const real MODEL_OUTPUT_SPARSE[6] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
 static const unsigned short MODEL_OUTPUT_SPARSE_ROW[6] = { 0, 1, 2, 3, 4, 5 };
 static const unsigned short MODEL_OUTPUT_SPARSE_COL[6] = { 15, 16, 17, 18, 19, 20 };
+/* Output rows the varying block does not write (6). */
+static const unsigned short MODEL_OUTPUT_ZERO_ROWS[6] = { 0, 1, 2, 3, 4, 5 };
+#define MODEL_OUTPUT_ROWS 6
 static const matrix MODEL_OUTPUT = {
-    { &MODEL_OUTPUT_VARYING[0][0][0], MODEL_OUTPUT_VARYING_ROW, MODEL_OUTPUT_VARYING_COL, 9, 0, 0, 8, 1 * 8 },
-    { &MODEL_OUTPUT_FIXED[0][0][0], MODEL_OUTPUT_FIXED_ROW, MODEL_OUTPUT_FIXED_COL, 1, 0, 0, 8, 1 * 8 },
-    MODEL_OUTPUT_SPARSE, MODEL_OUTPUT_SPARSE_ROW, MODEL_OUTPUT_SPARSE_COL, 6, 6, 25
+    { &MODEL_OUTPUT_VARYING[0][0][0], MODEL_OUTPUT_VARYING_ROW, MODEL_OUTPUT_VARYING_COL, 9, 0, 0, 8, 1 * 8, 0 },
+    { &MODEL_OUTPUT_FIXED[0][0][0], MODEL_OUTPUT_FIXED_ROW, MODEL_OUTPUT_FIXED_COL, 1, 0, 0, 8, 1 * 8, 0 },
+    MODEL_OUTPUT_SPARSE, MODEL_OUTPUT_SPARSE_ROW, MODEL_OUTPUT_SPARSE_COL, MODEL_OUTPUT_ZERO_ROWS, 6, 6, 6, 25
 };
 /* Steady-state Kalman measurement-update gain M (NZ x NY) per grid point: z_k|k = z_k|k-1 + M (y - y_predicted).
  * Entries that vary over the grid, per grid point and column (20 rows x 5 columns). */
@@ -412,7 +424,7 @@ static const real KALMAN_M_VARYING[9][5][24] = {
         { -0.21826131577541957, -0.7803958947159549, 0.09940662021589784, 0.033849750789924284, 0.008605486554871337, -5.712635463172105, -0.2624176336943975, 2.398813325103599, 0.06492166210333523, 4.51516528219579e-5, 0.00019713278338417712, 3.985122710049835e-5, 1.2584315683334015, 1.8417881229276123, 1.8520521943277348, -1.0717092906713633e-5, -1.728807409229158e-8, 5.1866194472675815e-6, -2.861118398158934e-5, 0.9976049776920333, 0.0, 0.0, 0.0, 0.0 },
     },
 };
-static const unsigned short KALMAN_M_VARYING_ROW[24] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 0, 0, 0, 0 };
+static const unsigned short KALMAN_M_VARYING_ROW[24] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23 };
 static const unsigned short KALMAN_M_VARYING_COL[5] = { 0, 1, 2, 3, 4 };
 /* Entries equal at every grid point, per column (1 rows x 1 columns). */
 static const real KALMAN_M_FIXED[1][1][8] = {
@@ -420,16 +432,19 @@ static const real KALMAN_M_FIXED[1][1][8] = {
         { 0.9975124224178054, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
     },
 };
-static const unsigned short KALMAN_M_FIXED_ROW[8] = { 20, 20, 20, 20, 20, 20, 20, 20 };
+static const unsigned short KALMAN_M_FIXED_ROW[8] = { 20, 21, 22, 23, 24, 25, 26, 27 };
 static const unsigned short KALMAN_M_FIXED_COL[1] = { 5 };
 /* The other entries equal at every grid point (0), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real KALMAN_M_SPARSE[1] = { 0.0 };
 static const unsigned short KALMAN_M_SPARSE_ROW[1] = { 0 };
 static const unsigned short KALMAN_M_SPARSE_COL[1] = { 0 };
+/* Output rows the varying block does not write (4). */
+static const unsigned short KALMAN_M_ZERO_ROWS[4] = { 24, 25, 26, 27 };
+#define KALMAN_M_ROWS 28
 static const matrix KALMAN_M = {
-    { &KALMAN_M_VARYING[0][0][0], KALMAN_M_VARYING_ROW, KALMAN_M_VARYING_COL, 9, 20, 5, 24, 5 * 24 },
-    { &KALMAN_M_FIXED[0][0][0], KALMAN_M_FIXED_ROW, KALMAN_M_FIXED_COL, 1, 1, 1, 8, 1 * 8 },
-    KALMAN_M_SPARSE, KALMAN_M_SPARSE_ROW, KALMAN_M_SPARSE_COL, 0, 21, 6
+    { &KALMAN_M_VARYING[0][0][0], KALMAN_M_VARYING_ROW, KALMAN_M_VARYING_COL, 9, 20, 5, 24, 5 * 24, 1 },
+    { &KALMAN_M_FIXED[0][0][0], KALMAN_M_FIXED_ROW, KALMAN_M_FIXED_COL, 1, 1, 1, 8, 1 * 8, 1 },
+    KALMAN_M_SPARSE, KALMAN_M_SPARSE_ROW, KALMAN_M_SPARSE_COL, KALMAN_M_ZERO_ROWS, 0, 4, 21, 6
 };
 /* Frozen prediction and QP gradient ((NQ + M) x NX) per grid point, x = [z; u_prev; v; 1; set point]: rows 0 .. NQ-1 the free clearance CLR_1 .. CLR_P = Psi [z; u_prev] + Phi v + K, rows NQ .. NQ+M-1 the QP gradient over the moves G_z [z; u_prev] + G_s v + g_k + G_r set point.
  * Entries that vary over the grid, per grid point and column (55 rows x 14 columns). */
@@ -579,7 +594,7 @@ static const real PREDICTION_VARYING[9][14][56] = {
         { -4.294909913061351e-7, -6.128466863085055e-6, -2.779955922500957e-5, -7.90434430933686e-5, -0.00017422069131409022, -0.00032715731677355033, -0.000550388784726378, -0.0008547580593762803, -0.0012492498183723194, -0.0017409815839216334, -0.00233529639093925, -0.003035917403948779, -0.003845135991960771, -0.004764012927716162, -0.005792578536346985, -0.006930022317383434, -0.008174866139981684, -0.009525117797347625, -0.01097840367902956, -0.012532080721169188, -0.014183328743262518, -0.015929224875131202, -0.017766802103347138, -0.019693094091882364, -0.02170516841425836, -0.02380015021974848, -0.025975238180276222, -0.02822771435519254, -0.03055494938868456, -0.03295440423391514, -0.035423629389159446, -0.03796026244052181, -0.04056202453675856, -0.04322671627565121, -0.045952213358091146, -0.04873646226433736, -0.05157747612491843, -0.054473330894137736, -0.057422161884731523, -0.06042216068556697, -0.06347157245812077, -0.0665686935898092, -0.0697118696712405, -0.0728994937585684, -0.07613000488002117, -0.07940188674627746, -0.08271366662677981, -0.08606391435762961, -0.08945124145086451, -0.0928743002792887, 0.5789143888586957, 0.5483501611473648, 0.51858316091449, 0.4896261834710292, 0.4614915347034651, 0.0 },
     },
 };
-static const unsigned short PREDICTION_VARYING_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 0 };
+static const unsigned short PREDICTION_VARYING_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
 static const unsigned short PREDICTION_VARYING_COL[14] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 17, 22 };
 /* Entries equal at every grid point, per column (55 rows x 5 columns). */
 static const real PREDICTION_FIXED[1][5][56] = {
@@ -591,16 +606,19 @@ static const real PREDICTION_FIXED[1][5][56] = {
         { -4.208067687829437e-6, -4.263028244866745e-5, -0.00015474186548087936, -0.0003762276052562169, -0.0007388484975138997, -0.0012707732904606796, -0.0019968886546062794, -0.0029390844748693598, -0.004116516159011367, -0.005545845767935346, -0.007241463633401429, -0.009215691998925548, -0.011478972099915854, -0.014040035988688502, -0.01690606430816949, -0.02008283112416659, -0.023574836839471213, -0.02738543013315786, -0.031516919794766424, -0.035970677255098026, -0.04074723055268369, -0.04584635041718738, -0.051267129097701786, -0.05700805251473868, -0.06306706626938317, -0.06944163600127627, -0.07612880254853892, -0.08312523232720018, -0.09042726331491024, -0.09803094699348956, -0.10593208657699087, -0.11412627182624877, -0.12260891072719204, -0.1313752582883424, -0.14042044269277568, -0.14973948902124612, -0.15932734074604782, -0.16917887917939822, -0.1792889410455724, -0.18965233433259748, -0.20026385256694695, -0.21111828764327029, -0.2222104413306837, -0.23353513556745814, -0.24508722164701144, -0.25686158838988116, -0.2688531693887697, -0.28105694940676285, -0.29346797000238156, -0.30608133444919144, 1.8445280630783352, 1.7480579833070746, 1.6540632914604134, 1.5625844224056311, 1.4736603744961787, 0.0 },
     },
 };
-static const unsigned short PREDICTION_FIXED_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 0 };
+static const unsigned short PREDICTION_FIXED_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
 static const unsigned short PREDICTION_FIXED_COL[5] = { 12, 13, 14, 18, 21 };
 /* The other entries equal at every grid point (5), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real PREDICTION_SPARSE[5] = { 9.73974860541382, 9.127585936515436, 8.540649996510673, 7.978536097697148, 7.440829758919609 };
 static const unsigned short PREDICTION_SPARSE_ROW[5] = { 50, 51, 52, 53, 54 };
 static const unsigned short PREDICTION_SPARSE_COL[5] = { 24, 24, 24, 24, 24 };
+/* Output rows the varying block does not write (0). */
+static const unsigned short PREDICTION_ZERO_ROWS[1] = { 0 };
+#define PREDICTION_ROWS 56
 static const matrix PREDICTION = {
-    { &PREDICTION_VARYING[0][0][0], PREDICTION_VARYING_ROW, PREDICTION_VARYING_COL, 9, 55, 14, 56, 14 * 56 },
-    { &PREDICTION_FIXED[0][0][0], PREDICTION_FIXED_ROW, PREDICTION_FIXED_COL, 1, 55, 5, 56, 5 * 56 },
-    PREDICTION_SPARSE, PREDICTION_SPARSE_ROW, PREDICTION_SPARSE_COL, 5, 55, 25
+    { &PREDICTION_VARYING[0][0][0], PREDICTION_VARYING_ROW, PREDICTION_VARYING_COL, 9, 55, 14, 56, 14 * 56, 1 },
+    { &PREDICTION_FIXED[0][0][0], PREDICTION_FIXED_ROW, PREDICTION_FIXED_COL, 1, 55, 5, 56, 5 * 56, 1 },
+    PREDICTION_SPARSE, PREDICTION_SPARSE_ROW, PREDICTION_SPARSE_COL, PREDICTION_ZERO_ROWS, 5, 0, 55, 25
 };
 /* Frozen prediction: clearance response to the moves Theta (NQ x M) per grid point.
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
@@ -645,16 +663,19 @@ static const real THETA_FIXED[1][5][56] = {
         { 0.0, 0.0, 0.0, 0.0, -4.208067687829437e-6, -4.263028244866745e-5, -0.00015474186548087936, -0.0003762276052562169, -0.0007388484975138997, -0.0012707732904606796, -0.0019968886546062794, -0.0029390844748693598, -0.004116516159011367, -0.005545845767935346, -0.007241463633401429, -0.009215691998925548, -0.011478972099915854, -0.014040035988688502, -0.01690606430816949, -0.02008283112416659, -0.023574836839471213, -0.02738543013315786, -0.031516919794766424, -0.035970677255098026, -0.04074723055268369, -0.04584635041718738, -0.051267129097701786, -0.05700805251473868, -0.06306706626938317, -0.06944163600127627, -0.07612880254853892, -0.08312523232720018, -0.09042726331491024, -0.09803094699348956, -0.10593208657699087, -0.11412627182624877, -0.12260891072719204, -0.1313752582883424, -0.14042044269277568, -0.14973948902124612, -0.15932734074604782, -0.16917887917939822, -0.1792889410455724, -0.18965233433259748, -0.20026385256694695, -0.21111828764327029, -0.2222104413306837, -0.23353513556745814, -0.24508722164701144, -0.25686158838988116, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
     },
 };
-static const unsigned short THETA_FIXED_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 0, 0, 0, 0, 0, 0 };
+static const unsigned short THETA_FIXED_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
 static const unsigned short THETA_FIXED_COL[5] = { 0, 1, 2, 3, 4 };
 /* The other entries equal at every grid point (0), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real THETA_SPARSE[1] = { 0.0 };
 static const unsigned short THETA_SPARSE_ROW[1] = { 0 };
 static const unsigned short THETA_SPARSE_COL[1] = { 0 };
+/* Output rows the varying block does not write (56). */
+static const unsigned short THETA_ZERO_ROWS[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
+#define THETA_ROWS 56
 static const matrix THETA = {
-    { &THETA_VARYING[0][0][0], THETA_VARYING_ROW, THETA_VARYING_COL, 9, 0, 0, 8, 1 * 8 },
-    { &THETA_FIXED[0][0][0], THETA_FIXED_ROW, THETA_FIXED_COL, 1, 50, 5, 56, 5 * 56 },
-    THETA_SPARSE, THETA_SPARSE_ROW, THETA_SPARSE_COL, 0, 50, 5
+    { &THETA_VARYING[0][0][0], THETA_VARYING_ROW, THETA_VARYING_COL, 9, 0, 0, 8, 1 * 8, 0 },
+    { &THETA_FIXED[0][0][0], THETA_FIXED_ROW, THETA_FIXED_COL, 1, 50, 5, 56, 5 * 56, 1 },
+    THETA_SPARSE, THETA_SPARSE_ROW, THETA_SPARSE_COL, THETA_ZERO_ROWS, 0, 56, 50, 5
 };
 /* QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
@@ -699,16 +720,19 @@ static const real HESS_FIXED[1][5][8] = {
         { 1.4736603744961787, 1.3979225486908127, 1.3240511315006742, 1.252079319505802, 1.1820397266468574, 0.0, 0.0, 0.0 },
     },
 };
-static const unsigned short HESS_FIXED_ROW[8] = { 0, 1, 2, 3, 4, 0, 0, 0 };
+static const unsigned short HESS_FIXED_ROW[8] = { 0, 1, 2, 3, 4, 5, 6, 7 };
 static const unsigned short HESS_FIXED_COL[5] = { 0, 1, 2, 3, 4 };
 /* The other entries equal at every grid point (0), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real HESS_SPARSE[1] = { 0.0 };
 static const unsigned short HESS_SPARSE_ROW[1] = { 0 };
 static const unsigned short HESS_SPARSE_COL[1] = { 0 };
+/* Output rows the varying block does not write (8). */
+static const unsigned short HESS_ZERO_ROWS[8] = { 0, 1, 2, 3, 4, 5, 6, 7 };
+#define HESS_ROWS 8
 static const matrix HESS = {
-    { &HESS_VARYING[0][0][0], HESS_VARYING_ROW, HESS_VARYING_COL, 9, 0, 0, 8, 1 * 8 },
-    { &HESS_FIXED[0][0][0], HESS_FIXED_ROW, HESS_FIXED_COL, 1, 5, 5, 8, 5 * 8 },
-    HESS_SPARSE, HESS_SPARSE_ROW, HESS_SPARSE_COL, 0, 5, 5
+    { &HESS_VARYING[0][0][0], HESS_VARYING_ROW, HESS_VARYING_COL, 9, 0, 0, 8, 1 * 8, 0 },
+    { &HESS_FIXED[0][0][0], HESS_FIXED_ROW, HESS_FIXED_COL, 1, 5, 5, 8, 5 * 8, 1 },
+    HESS_SPARSE, HESS_SPARSE_ROW, HESS_SPARSE_COL, HESS_ZERO_ROWS, 0, 8, 5, 5
 };
 
 /* ---- the explicit QP routine ---- */
@@ -1402,8 +1426,9 @@ static int locate(real rho, real *w)
 /* One interpolated entry of a plain table. */
 #define ENTRY(t, seg, w, k) lerp((t)[(seg)][(k)], (t)[(seg) + 1][(k)], (w))
 
-/* out[row[r]] += the block's product with x: a varying block blends the products of the two
- * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x; a fixed block has one. Eight
+/* The block's product with x into out[row[r]]: a varying block blends the products of the two
+ * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x, and writes them; a fixed block
+ * has one and adds it. Eight
  * stored rows at a time (the stored count is a multiple of 8; a pad row adds its zero sum to
  * the block's first row), their sums kept in locals across the columns, which a compiler may
  * hold in registers and pair into SIMD operations. */
@@ -1468,18 +1493,36 @@ static void block_product(const block *b, int seg, real w, const real *x, real *
             y[6] = a6;
             y[7] = a7;
         }
-        for (j = 0; j < 8; j++) {
-            out[row[j]] += y[j];
+        if (b->contiguous) {
+            real *o = out + row[0];
+            if (b->grid_points > 1) {
+                for (j = 0; j < 8; j++) {
+                    o[j] = y[j];
+                }
+            } else {
+                for (j = 0; j < 8; j++) {
+                    o[j] += y[j];
+                }
+            }
+        } else if (b->grid_points > 1) {
+            /* downwards: a pad row names the first row of its chunk, which is written last */
+            for (j = 8; j-- > 0;) {
+                out[row[j]] = y[j];
+            }
+        } else {
+            for (j = 0; j < 8; j++) {
+                out[row[j]] += y[j];
+            }
         }
     }
 }
 
-/* out[0 .. rows) = T(rho) x for a matrix table. */
+/* out[0 .. rows) = T(rho) x for a matrix table (out holds <name>_ROWS rows). */
 static void product(const matrix *t, int seg, real w, const real *x, real *out)
 {
     int i;
-    for (i = 0; i < t->rows; i++) {
-        out[i] = (real)0;
+    for (i = 0; i < t->zero_count; i++) {
+        out[t->zero_rows[i]] = (real)0;
     }
     block_product(&t->varying, seg, w, x, out);
     block_product(&t->fixed, seg, w, x, out);
@@ -1657,22 +1700,30 @@ static void initialise(tcc_flight_hydraulic_state *s, const real y[NY], real pla
         s->prior[N + k] = y[k];
     }
 }
-
-/* Predicted free clearance, its response to the moves, and the QP cost over the moves;
- * x = [z_k|k; u_prev; dist; 1; set point]. */
-static void predict(tcc_flight_hydraulic_state *s, int seg, real w, const real x[NX], real rho)
+/* The QP Hessian: the interpolated HESS over the moves and, the slack variable being scaled
+ * (slack [mil] = SLACK_SCALE x), 1 for the slack. Written when the estimator starts, and again
+ * each step only if HESSIAN_VARIES. */
+static void set_hessian(tcc_flight_hydraulic_state *s, int seg, real w)
 {
-    int a, b, k;
+    int k;
     for (k = 0; k < NV * NV; k++) {
         s->hessian[k] = (real)0;
     }
+    add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+    s->hessian[M * NV + M] = (real)1;
+}
+/* Predicted free clearance, its response to the moves, and the QP cost over the moves (the
+ * slack's Hessian entry is 1: slack [mil] = SLACK_SCALE x); x = [z_k|k; u_prev; dist; 1; set point]. */
+static void predict(tcc_flight_hydraulic_state *s, int seg, real w, const real x[NX], real rho)
+{
+    int a, b, k;
     for (k = 0; k < NV; k++) {
         s->gradient[k] = (real)0;
     }
     {
         /* frozen (parsed arrays): interpolate the condensed tables; one product gives the free
          * clearance (rows 0 .. NQ-1) and the QP gradient over the moves (rows NQ ..) */
-        real out[NQ + M];
+        real out[PREDICTION_ROWS];
         (void)rho;
         (void)Q_CLEARANCE;
         product(&PREDICTION, seg, w, x, out);
@@ -1682,12 +1733,12 @@ static void predict(tcc_flight_hydraulic_state *s, int seg, real w, const real x
         for (k = 0; k < M; k++) {
             s->gradient[k] = out[NQ + k];
         }
-        add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+        if (HESSIAN_VARIES) {
+            set_hessian(s, seg, w);
+        }
         (void)a;
         (void)b;
     }
-    /* the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1 */
-    s->hessian[M * NV + M] = (real)1;
     s->gradient[M] = SLACK_SCALE * SLACK_LINEAR;
     (void)SLACK_QUADRATIC;
 }
@@ -1787,7 +1838,7 @@ tcc_flight_hydraulic_output tcc_flight_hydraulic_step(tcc_flight_hydraulic_state
     tcc_flight_hydraulic_qp_status qs;
     screening sc = screen(s, y, pla_pct);
     real sp = s->setpoint_mil;
-    real innovation[NY], correction[NZ], x[NX];
+    real innovation[MODEL_OUTPUT_ROWS], correction[KALMAN_M_ROWS], x[NX];
     real rho, dist, w, first, first_move, command, input;
     int k, seg, iterations = 0, all_ok = sc.measured_ok && sc.pla_ok, safe_mode = sc.bad_samples >= SAFE_AFTER_SAMPLES;
     out.faults = sc.faults;
@@ -1817,6 +1868,7 @@ tcc_flight_hydraulic_output tcc_flight_hydraulic_step(tcc_flight_hydraulic_state
         }
         initialise(s, y, pla_pct, seg, w);
         assemble_rows(s, seg, w);
+        set_hessian(s, seg, w);
     }
     /* hold a rejected PLA */
     if (!sc.pla_ok) {

@@ -25,6 +25,7 @@ typedef tcc_flight_thermal_slow_real real;
 #define RATE_BASED 1
 #define HAS_RATE_LIMIT 0
 #define MOVE_RESPONSE_VARIES 0 /* the move part of G changes between steps */
+#define HESSIAN_VARIES 0       /* H changes between steps */
 #define IDX_XN2 0
 #define IDX_CLR 3
 #define IDX_UACT 5
@@ -105,17 +106,22 @@ typedef struct {
     const unsigned short *row;
     const unsigned short *col;
     int grid_points, rows, cols, padded, stride; /* stride: values per grid point */
+    int contiguous; /* the rows are consecutive: each chunk of eight is written as a run */
 } block;
 
 /* A matrix table (rows x cols): T(rho) x = (1 - w) V_s x + w V_s+1 x + F x + S x, with V the
  * entries that vary over the grid, F those equal at every grid point that fill a block, S the
- * other fixed entries (entry k at row sparse_row[k], column sparse_col[k]). */
+ * other fixed entries (entry k at row sparse_row[k], column sparse_col[k]). A product's output
+ * has <name>_ROWS rows (the matrix rows and any pad rows a block's runs reach): the rows the
+ * varying block does not write (zero_rows) are zeroed, the varying block writes its rows, the
+ * others add. */
 typedef struct {
     block varying, fixed;
     const real *sparse;
     const unsigned short *sparse_row;
     const unsigned short *sparse_col;
-    int sparse_entries, rows, cols;
+    const unsigned short *zero_rows;
+    int sparse_entries, zero_count, rows, cols;
 } matrix;
 
 #define BLOCK_ROWS_MAX 56
@@ -288,10 +294,13 @@ static const unsigned short MODEL_ADVANCE_FIXED_COL[2] = { 12, 19 };
 static const real MODEL_ADVANCE_SPARSE[5] = { 1.0, 1.0, 1.0, 1.0, 1.0 };
 static const unsigned short MODEL_ADVANCE_SPARSE_ROW[5] = { 13, 14, 16, 17, 18 };
 static const unsigned short MODEL_ADVANCE_SPARSE_COL[5] = { 13, 14, 16, 17, 18 };
+/* Output rows the varying block does not write (3). */
+static const unsigned short MODEL_ADVANCE_ZERO_ROWS[3] = { 12, 17, 18 };
+#define MODEL_ADVANCE_ROWS 19
 static const matrix MODEL_ADVANCE = {
-    { &MODEL_ADVANCE_VARYING[0][0][0], MODEL_ADVANCE_VARYING_ROW, MODEL_ADVANCE_VARYING_COL, 9, 16, 14, 16, 14 * 16 },
-    { &MODEL_ADVANCE_FIXED[0][0][0], MODEL_ADVANCE_FIXED_ROW, MODEL_ADVANCE_FIXED_COL, 1, 4, 2, 8, 2 * 8 },
-    MODEL_ADVANCE_SPARSE, MODEL_ADVANCE_SPARSE_ROW, MODEL_ADVANCE_SPARSE_COL, 5, 19, 23
+    { &MODEL_ADVANCE_VARYING[0][0][0], MODEL_ADVANCE_VARYING_ROW, MODEL_ADVANCE_VARYING_COL, 9, 16, 14, 16, 14 * 16, 0 },
+    { &MODEL_ADVANCE_FIXED[0][0][0], MODEL_ADVANCE_FIXED_ROW, MODEL_ADVANCE_FIXED_COL, 1, 4, 2, 8, 2 * 8, 0 },
+    MODEL_ADVANCE_SPARSE, MODEL_ADVANCE_SPARSE_ROW, MODEL_ADVANCE_SPARSE_COL, MODEL_ADVANCE_ZERO_ROWS, 5, 3, 19, 23
 };
 /* Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
@@ -338,10 +347,13 @@ static const unsigned short MODEL_OUTPUT_FIXED_COL[1] = { 0 };
 static const real MODEL_OUTPUT_SPARSE[6] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
 static const unsigned short MODEL_OUTPUT_SPARSE_ROW[6] = { 0, 1, 2, 3, 4, 5 };
 static const unsigned short MODEL_OUTPUT_SPARSE_COL[6] = { 13, 14, 15, 16, 17, 18 };
+/* Output rows the varying block does not write (6). */
+static const unsigned short MODEL_OUTPUT_ZERO_ROWS[6] = { 0, 1, 2, 3, 4, 5 };
+#define MODEL_OUTPUT_ROWS 6
 static const matrix MODEL_OUTPUT = {
-    { &MODEL_OUTPUT_VARYING[0][0][0], MODEL_OUTPUT_VARYING_ROW, MODEL_OUTPUT_VARYING_COL, 9, 0, 0, 8, 1 * 8 },
-    { &MODEL_OUTPUT_FIXED[0][0][0], MODEL_OUTPUT_FIXED_ROW, MODEL_OUTPUT_FIXED_COL, 1, 0, 0, 8, 1 * 8 },
-    MODEL_OUTPUT_SPARSE, MODEL_OUTPUT_SPARSE_ROW, MODEL_OUTPUT_SPARSE_COL, 6, 6, 23
+    { &MODEL_OUTPUT_VARYING[0][0][0], MODEL_OUTPUT_VARYING_ROW, MODEL_OUTPUT_VARYING_COL, 9, 0, 0, 8, 1 * 8, 0 },
+    { &MODEL_OUTPUT_FIXED[0][0][0], MODEL_OUTPUT_FIXED_ROW, MODEL_OUTPUT_FIXED_COL, 1, 0, 0, 8, 1 * 8, 0 },
+    MODEL_OUTPUT_SPARSE, MODEL_OUTPUT_SPARSE_ROW, MODEL_OUTPUT_SPARSE_COL, MODEL_OUTPUT_ZERO_ROWS, 6, 6, 6, 23
 };
 /* Steady-state Kalman measurement-update gain M (NZ x NY) per grid point: z_k|k = z_k|k-1 + M (y - y_predicted).
  * Entries that vary over the grid, per grid point and column (18 rows x 5 columns). */
@@ -410,7 +422,7 @@ static const real KALMAN_M_VARYING[9][5][24] = {
         { -0.29216609753032713, -1.0557590508367496, 0.14415540647924902, 0.04980470176487848, 0.013244657042405936, -8.174459082016261, -0.371741831184842, 3.4301595712647064, 0.09458131261831504, 6.093298772084468e-5, 0.0002587402954041793, 5.432203759307482e-5, 2.6026653572495198, -1.4351693291215105e-5, -2.2793277837963838e-8, 7.13608254974294e-6, -3.857620211619726e-5, 0.9976424576636138, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
     },
 };
-static const unsigned short KALMAN_M_VARYING_ROW[24] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 0, 0, 0, 0, 0, 0 };
+static const unsigned short KALMAN_M_VARYING_ROW[24] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23 };
 static const unsigned short KALMAN_M_VARYING_COL[5] = { 0, 1, 2, 3, 4 };
 /* Entries equal at every grid point, per column (1 rows x 1 columns). */
 static const real KALMAN_M_FIXED[1][1][8] = {
@@ -418,16 +430,19 @@ static const real KALMAN_M_FIXED[1][1][8] = {
         { 0.9975124224178054, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
     },
 };
-static const unsigned short KALMAN_M_FIXED_ROW[8] = { 18, 18, 18, 18, 18, 18, 18, 18 };
+static const unsigned short KALMAN_M_FIXED_ROW[8] = { 18, 19, 20, 21, 22, 23, 24, 25 };
 static const unsigned short KALMAN_M_FIXED_COL[1] = { 5 };
 /* The other entries equal at every grid point (0), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real KALMAN_M_SPARSE[1] = { 0.0 };
 static const unsigned short KALMAN_M_SPARSE_ROW[1] = { 0 };
 static const unsigned short KALMAN_M_SPARSE_COL[1] = { 0 };
+/* Output rows the varying block does not write (2). */
+static const unsigned short KALMAN_M_ZERO_ROWS[2] = { 24, 25 };
+#define KALMAN_M_ROWS 26
 static const matrix KALMAN_M = {
-    { &KALMAN_M_VARYING[0][0][0], KALMAN_M_VARYING_ROW, KALMAN_M_VARYING_COL, 9, 18, 5, 24, 5 * 24 },
-    { &KALMAN_M_FIXED[0][0][0], KALMAN_M_FIXED_ROW, KALMAN_M_FIXED_COL, 1, 1, 1, 8, 1 * 8 },
-    KALMAN_M_SPARSE, KALMAN_M_SPARSE_ROW, KALMAN_M_SPARSE_COL, 0, 19, 6
+    { &KALMAN_M_VARYING[0][0][0], KALMAN_M_VARYING_ROW, KALMAN_M_VARYING_COL, 9, 18, 5, 24, 5 * 24, 1 },
+    { &KALMAN_M_FIXED[0][0][0], KALMAN_M_FIXED_ROW, KALMAN_M_FIXED_COL, 1, 1, 1, 8, 1 * 8, 1 },
+    KALMAN_M_SPARSE, KALMAN_M_SPARSE_ROW, KALMAN_M_SPARSE_COL, KALMAN_M_ZERO_ROWS, 0, 2, 19, 6
 };
 /* Frozen prediction and QP gradient ((NQ + M) x NX) per grid point, x = [z; u_prev; v; 1; set point]: rows 0 .. NQ-1 the free clearance CLR_1 .. CLR_P = Psi [z; u_prev] + Phi v + K, rows NQ .. NQ+M-1 the QP gradient over the moves G_z [z; u_prev] + G_s v + g_k + G_r set point.
  * Entries that vary over the grid, per grid point and column (55 rows x 14 columns). */
@@ -577,7 +592,7 @@ static const real PREDICTION_VARYING[9][14][56] = {
         { -4.2949099130613487e-7, -6.128466863085049e-6, -2.7799559225009554e-5, -7.904344309336856e-5, -0.00017422069131409017, -0.0003271573167735502, -0.0005503887847263778, -0.0008547580593762801, -0.0012492498183723194, -0.0017409815839216334, -0.0023352963909392503, -0.0030359174039487798, -0.0038451359919607726, -0.004764012927716165, -0.005792578536346989, -0.00693002231738344, -0.008174866139981692, -0.009525117797347635, -0.010978403679029573, -0.012532080721169205, -0.014183328743262539, -0.015929224875131227, -0.01776680210334717, -0.019693094091882402, -0.021705168414258402, -0.023800150219748524, -0.025975238180276274, -0.028227714355192595, -0.03055494938868462, -0.0329544042339152, -0.035423629389159515, -0.037960262440521884, -0.04056202453675865, -0.04322671627565129, -0.045952213358091236, -0.048736462264337456, -0.05157747612491853, -0.05447333089413785, -0.05742216188473164, -0.06042216068556709, -0.0634715724581209, -0.06656869358980934, -0.06971186967124064, -0.07289949375856854, -0.07613000488002131, -0.07940188674627761, -0.08271366662677998, -0.08606391435762978, -0.08945124145086468, -0.09287430027928888, 0.1751223280764418, 0.1668145660337911, 0.15871112321587177, 0.15081277159960055, 0.14312028401170984, 0.0 },
     },
 };
-static const unsigned short PREDICTION_VARYING_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 0 };
+static const unsigned short PREDICTION_VARYING_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
 static const unsigned short PREDICTION_VARYING_COL[14] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 15, 20 };
 /* Entries equal at every grid point, per column (55 rows x 3 columns). */
 static const real PREDICTION_FIXED[1][3][56] = {
@@ -587,16 +602,19 @@ static const real PREDICTION_FIXED[1][3][56] = {
         { -3.768842732822405e-5, -0.00015056437981700145, -0.0003383446656165807, -0.0006007471595119159, -0.0009374907989052151, -0.00134829557981362, -0.0018328825528819606, -0.002390973819410527, -0.0030222925273978045, -0.0037265628675981098, -0.004503510069594081, -0.005352860397883957, -0.006274341147983593, -0.007267680642543163, -0.008332608227478482, -0.009468854268116904, -0.010676150145357737, -0.011954228251847113, -0.013302821988167277, -0.014721665759040213, -0.016210494969545585, -0.017769046021352916, -0.01939705630896795, -0.021094264215993176, -0.0228604091114024, -0.024695231345829387, -0.026598472247870462, -0.028569874120401028, -0.030609180236905984, -0.032716134837823936, -0.0348904831269052, -0.037131971267583525, -0.03944034637936143, -0.04181535653420925, -0.04425675075297765, -0.0467642790018237, -0.049337692188650424, -0.05197674215955971, -0.05468118169531864, -0.05745076450783906, -0.06028524523667047, -0.06318437944550612, -0.06614792361870218, -0.0691756351578102, -0.07226727237812237, -0.0754225945052301, -0.07864136167159527, -0.08192333491313458, -0.08526827616581673, -0.08867594826227235, 0.17249986920665866, 0.16434994909209968, 0.15640323953835206, 0.14866049459716377, 0.141122448440795, 0.0 },
     },
 };
-static const unsigned short PREDICTION_FIXED_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 0 };
+static const unsigned short PREDICTION_FIXED_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
 static const unsigned short PREDICTION_FIXED_COL[3] = { 12, 16, 19 };
 /* The other entries equal at every grid point (5), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real PREDICTION_SPARSE[5] = { 3.0909965321229502, 2.9136446355984056, 2.743108083266772, 2.579261413440503, 2.4219786900973124 };
 static const unsigned short PREDICTION_SPARSE_ROW[5] = { 50, 51, 52, 53, 54 };
 static const unsigned short PREDICTION_SPARSE_COL[5] = { 22, 22, 22, 22, 22 };
+/* Output rows the varying block does not write (0). */
+static const unsigned short PREDICTION_ZERO_ROWS[1] = { 0 };
+#define PREDICTION_ROWS 56
 static const matrix PREDICTION = {
-    { &PREDICTION_VARYING[0][0][0], PREDICTION_VARYING_ROW, PREDICTION_VARYING_COL, 9, 55, 14, 56, 14 * 56 },
-    { &PREDICTION_FIXED[0][0][0], PREDICTION_FIXED_ROW, PREDICTION_FIXED_COL, 1, 55, 3, 56, 3 * 56 },
-    PREDICTION_SPARSE, PREDICTION_SPARSE_ROW, PREDICTION_SPARSE_COL, 5, 55, 23
+    { &PREDICTION_VARYING[0][0][0], PREDICTION_VARYING_ROW, PREDICTION_VARYING_COL, 9, 55, 14, 56, 14 * 56, 1 },
+    { &PREDICTION_FIXED[0][0][0], PREDICTION_FIXED_ROW, PREDICTION_FIXED_COL, 1, 55, 3, 56, 3 * 56, 1 },
+    PREDICTION_SPARSE, PREDICTION_SPARSE_ROW, PREDICTION_SPARSE_COL, PREDICTION_ZERO_ROWS, 5, 0, 55, 23
 };
 /* Frozen prediction: clearance response to the moves Theta (NQ x M) per grid point.
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
@@ -641,16 +659,19 @@ static const real THETA_FIXED[1][5][56] = {
         { 0.0, 0.0, 0.0, 0.0, -3.768842732822405e-5, -0.00015056437981700145, -0.0003383446656165807, -0.0006007471595119159, -0.0009374907989052151, -0.00134829557981362, -0.0018328825528819606, -0.002390973819410527, -0.0030222925273978045, -0.0037265628675981098, -0.004503510069594081, -0.005352860397883957, -0.006274341147983593, -0.007267680642543163, -0.008332608227478482, -0.009468854268116904, -0.010676150145357737, -0.011954228251847113, -0.013302821988167277, -0.014721665759040213, -0.016210494969545585, -0.017769046021352916, -0.01939705630896795, -0.021094264215993176, -0.0228604091114024, -0.024695231345829387, -0.026598472247870462, -0.028569874120401028, -0.030609180236905984, -0.032716134837823936, -0.0348904831269052, -0.037131971267583525, -0.03944034637936143, -0.04181535653420925, -0.04425675075297765, -0.0467642790018237, -0.049337692188650424, -0.05197674215955971, -0.05468118169531864, -0.05745076450783906, -0.06028524523667047, -0.06318437944550612, -0.06614792361870218, -0.0691756351578102, -0.07226727237812237, -0.0754225945052301, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
     },
 };
-static const unsigned short THETA_FIXED_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 0, 0, 0, 0, 0, 0 };
+static const unsigned short THETA_FIXED_ROW[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
 static const unsigned short THETA_FIXED_COL[5] = { 0, 1, 2, 3, 4 };
 /* The other entries equal at every grid point (0), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real THETA_SPARSE[1] = { 0.0 };
 static const unsigned short THETA_SPARSE_ROW[1] = { 0 };
 static const unsigned short THETA_SPARSE_COL[1] = { 0 };
+/* Output rows the varying block does not write (56). */
+static const unsigned short THETA_ZERO_ROWS[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
+#define THETA_ROWS 56
 static const matrix THETA = {
-    { &THETA_VARYING[0][0][0], THETA_VARYING_ROW, THETA_VARYING_COL, 9, 0, 0, 8, 1 * 8 },
-    { &THETA_FIXED[0][0][0], THETA_FIXED_ROW, THETA_FIXED_COL, 1, 50, 5, 56, 5 * 56 },
-    THETA_SPARSE, THETA_SPARSE_ROW, THETA_SPARSE_COL, 0, 50, 5
+    { &THETA_VARYING[0][0][0], THETA_VARYING_ROW, THETA_VARYING_COL, 9, 0, 0, 8, 1 * 8, 0 },
+    { &THETA_FIXED[0][0][0], THETA_FIXED_ROW, THETA_FIXED_COL, 1, 50, 5, 56, 5 * 56, 1 },
+    THETA_SPARSE, THETA_SPARSE_ROW, THETA_SPARSE_COL, THETA_ZERO_ROWS, 0, 56, 50, 5
 };
 /* QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
@@ -695,16 +716,19 @@ static const real HESS_FIXED[1][5][8] = {
         { 0.141122448440795, 0.1346332999594337, 0.12830275403175329, 0.12213141028862369, 0.11612007062794778, 0.0, 0.0, 0.0 },
     },
 };
-static const unsigned short HESS_FIXED_ROW[8] = { 0, 1, 2, 3, 4, 0, 0, 0 };
+static const unsigned short HESS_FIXED_ROW[8] = { 0, 1, 2, 3, 4, 5, 6, 7 };
 static const unsigned short HESS_FIXED_COL[5] = { 0, 1, 2, 3, 4 };
 /* The other entries equal at every grid point (0), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real HESS_SPARSE[1] = { 0.0 };
 static const unsigned short HESS_SPARSE_ROW[1] = { 0 };
 static const unsigned short HESS_SPARSE_COL[1] = { 0 };
+/* Output rows the varying block does not write (8). */
+static const unsigned short HESS_ZERO_ROWS[8] = { 0, 1, 2, 3, 4, 5, 6, 7 };
+#define HESS_ROWS 8
 static const matrix HESS = {
-    { &HESS_VARYING[0][0][0], HESS_VARYING_ROW, HESS_VARYING_COL, 9, 0, 0, 8, 1 * 8 },
-    { &HESS_FIXED[0][0][0], HESS_FIXED_ROW, HESS_FIXED_COL, 1, 5, 5, 8, 5 * 8 },
-    HESS_SPARSE, HESS_SPARSE_ROW, HESS_SPARSE_COL, 0, 5, 5
+    { &HESS_VARYING[0][0][0], HESS_VARYING_ROW, HESS_VARYING_COL, 9, 0, 0, 8, 1 * 8, 0 },
+    { &HESS_FIXED[0][0][0], HESS_FIXED_ROW, HESS_FIXED_COL, 1, 5, 5, 8, 5 * 8, 1 },
+    HESS_SPARSE, HESS_SPARSE_ROW, HESS_SPARSE_COL, HESS_ZERO_ROWS, 0, 8, 5, 5
 };
 
 /* ---- the explicit QP routine ---- */
@@ -1398,8 +1422,9 @@ static int locate(real rho, real *w)
 /* One interpolated entry of a plain table. */
 #define ENTRY(t, seg, w, k) lerp((t)[(seg)][(k)], (t)[(seg) + 1][(k)], (w))
 
-/* out[row[r]] += the block's product with x: a varying block blends the products of the two
- * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x; a fixed block has one. Eight
+/* The block's product with x into out[row[r]]: a varying block blends the products of the two
+ * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x, and writes them; a fixed block
+ * has one and adds it. Eight
  * stored rows at a time (the stored count is a multiple of 8; a pad row adds its zero sum to
  * the block's first row), their sums kept in locals across the columns, which a compiler may
  * hold in registers and pair into SIMD operations. */
@@ -1464,18 +1489,36 @@ static void block_product(const block *b, int seg, real w, const real *x, real *
             y[6] = a6;
             y[7] = a7;
         }
-        for (j = 0; j < 8; j++) {
-            out[row[j]] += y[j];
+        if (b->contiguous) {
+            real *o = out + row[0];
+            if (b->grid_points > 1) {
+                for (j = 0; j < 8; j++) {
+                    o[j] = y[j];
+                }
+            } else {
+                for (j = 0; j < 8; j++) {
+                    o[j] += y[j];
+                }
+            }
+        } else if (b->grid_points > 1) {
+            /* downwards: a pad row names the first row of its chunk, which is written last */
+            for (j = 8; j-- > 0;) {
+                out[row[j]] = y[j];
+            }
+        } else {
+            for (j = 0; j < 8; j++) {
+                out[row[j]] += y[j];
+            }
         }
     }
 }
 
-/* out[0 .. rows) = T(rho) x for a matrix table. */
+/* out[0 .. rows) = T(rho) x for a matrix table (out holds <name>_ROWS rows). */
 static void product(const matrix *t, int seg, real w, const real *x, real *out)
 {
     int i;
-    for (i = 0; i < t->rows; i++) {
-        out[i] = (real)0;
+    for (i = 0; i < t->zero_count; i++) {
+        out[t->zero_rows[i]] = (real)0;
     }
     block_product(&t->varying, seg, w, x, out);
     block_product(&t->fixed, seg, w, x, out);
@@ -1653,22 +1696,30 @@ static void initialise(tcc_flight_thermal_slow_state *s, const real y[NY], real 
         s->prior[N + k] = y[k];
     }
 }
-
-/* Predicted free clearance, its response to the moves, and the QP cost over the moves;
- * x = [z_k|k; u_prev; dist; 1; set point]. */
-static void predict(tcc_flight_thermal_slow_state *s, int seg, real w, const real x[NX], real rho)
+/* The QP Hessian: the interpolated HESS over the moves and, the slack variable being scaled
+ * (slack [mil] = SLACK_SCALE x), 1 for the slack. Written when the estimator starts, and again
+ * each step only if HESSIAN_VARIES. */
+static void set_hessian(tcc_flight_thermal_slow_state *s, int seg, real w)
 {
-    int a, b, k;
+    int k;
     for (k = 0; k < NV * NV; k++) {
         s->hessian[k] = (real)0;
     }
+    add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+    s->hessian[M * NV + M] = (real)1;
+}
+/* Predicted free clearance, its response to the moves, and the QP cost over the moves (the
+ * slack's Hessian entry is 1: slack [mil] = SLACK_SCALE x); x = [z_k|k; u_prev; dist; 1; set point]. */
+static void predict(tcc_flight_thermal_slow_state *s, int seg, real w, const real x[NX], real rho)
+{
+    int a, b, k;
     for (k = 0; k < NV; k++) {
         s->gradient[k] = (real)0;
     }
     {
         /* frozen (parsed arrays): interpolate the condensed tables; one product gives the free
          * clearance (rows 0 .. NQ-1) and the QP gradient over the moves (rows NQ ..) */
-        real out[NQ + M];
+        real out[PREDICTION_ROWS];
         (void)rho;
         (void)Q_CLEARANCE;
         product(&PREDICTION, seg, w, x, out);
@@ -1678,12 +1729,12 @@ static void predict(tcc_flight_thermal_slow_state *s, int seg, real w, const rea
         for (k = 0; k < M; k++) {
             s->gradient[k] = out[NQ + k];
         }
-        add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+        if (HESSIAN_VARIES) {
+            set_hessian(s, seg, w);
+        }
         (void)a;
         (void)b;
     }
-    /* the slack variable is scaled (slack [mil] = SLACK_SCALE x): its Hessian entry is 1 */
-    s->hessian[M * NV + M] = (real)1;
     s->gradient[M] = SLACK_SCALE * SLACK_LINEAR;
     (void)SLACK_QUADRATIC;
 }
@@ -1783,7 +1834,7 @@ tcc_flight_thermal_slow_output tcc_flight_thermal_slow_step(tcc_flight_thermal_s
     tcc_flight_thermal_slow_qp_status qs;
     screening sc = screen(s, y, pla_pct);
     real sp = s->setpoint_mil;
-    real innovation[NY], correction[NZ], x[NX];
+    real innovation[MODEL_OUTPUT_ROWS], correction[KALMAN_M_ROWS], x[NX];
     real rho, dist, w, first, first_move, command, input;
     int k, seg, iterations = 0, all_ok = sc.measured_ok && sc.pla_ok, safe_mode = sc.bad_samples >= SAFE_AFTER_SAMPLES;
     out.faults = sc.faults;
@@ -1813,6 +1864,7 @@ tcc_flight_thermal_slow_output tcc_flight_thermal_slow_step(tcc_flight_thermal_s
         }
         initialise(s, y, pla_pct, seg, w);
         assemble_rows(s, seg, w);
+        set_hessian(s, seg, w);
     }
     /* hold a rejected PLA */
     if (!sc.pla_ok) {

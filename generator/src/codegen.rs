@@ -53,9 +53,14 @@ pub struct Matrix {
     /// Upper-case name (`MODEL_ADVANCE`); C prefixes it.
     pub name: String,
     pub doc: String,
-    /// Rows and columns of the matrix.
+    /// Rows and columns of the matrix, and the rows of a product's output (the
+    /// matrix rows and any pad rows a block's runs reach).
     pub rows: usize,
+    pub stored_rows: usize,
     pub cols: usize,
+    /// Rows of the output the varying block does not write (zeroed first), and their count.
+    pub zero_rows: String,
+    pub zero_count: usize,
     /// Entries that vary over the grid, one block per grid point.
     pub varying: Block,
     /// Entries equal at every grid point that fill a block densely, one block.
@@ -65,9 +70,9 @@ pub struct Matrix {
 }
 
 /// A dense block of a matrix table: columns `col` × rows `row`, stored
-/// column by column (`padded` values per column, the rows beyond `rows` zero
-/// and naming the first row: the product takes eight rows at a time, which a
-/// compiler can keep in registers and pair into SIMD operations).
+/// column by column (`padded` values per column, the rows beyond `rows`
+/// zero: the product takes eight rows at a time, which a compiler can keep
+/// in registers and pair into SIMD operations).
 pub struct Block {
     /// Rows and columns of the matrix the block covers.
     pub rows: usize,
@@ -75,7 +80,11 @@ pub struct Block {
     /// Stored rows per column (a multiple of 8, ≥ 8) and stored columns (≥ 1: C has no empty arrays).
     pub padded: usize,
     pub stored_cols: usize,
-    /// Printed matrix row of each stored row (`padded`; a pad row names the first row) and matrix column of each column.
+    /// The rows are consecutive: the product writes each chunk of eight as a run
+    /// (the pad rows continue the run, into pad rows of the matrix if need be).
+    pub contiguous: bool,
+    /// Printed matrix row of each stored row (`padded`; a pad row continues a consecutive run,
+    /// else names the first row of its chunk) and matrix column of each column.
     pub row: String,
     pub col: String,
     /// Printed values: per grid point (1 for a fixed block), per column, `padded` values.
@@ -103,7 +112,7 @@ impl Matrix {
     /// Bytes of the table in a precision: values plus u16 indices.
     pub fn bytes(&self, real: usize) -> usize {
         let s = &self.sparse;
-        self.varying.bytes(real) + self.fixed.bytes(real) + s.entries * (real + 2 * 2)
+        self.varying.bytes(real) + self.fixed.bytes(real) + s.entries * (real + 2 * 2) + 2 * self.zero_count.max(1)
     }
 
     /// Names of the C arrays that hold the table.
@@ -118,6 +127,7 @@ impl Matrix {
             "SPARSE",
             "SPARSE_ROW",
             "SPARSE_COL",
+            "ZERO_ROWS",
         ]
         .iter()
         .map(|part| format!("{}_{part}", self.name))
@@ -150,6 +160,8 @@ pub struct Context {
     pub has_rate_limit: bool,
     /// The move part of the QP rows (−Θ) changes between steps: scheduled, or a frozen Θ that varies over the grid.
     pub move_response_varies: bool,
+    /// The QP Hessian changes between steps: scheduled, or a frozen H that varies over the grid.
+    pub hessian_varies: bool,
     pub nz: usize,
     pub n: usize,
     pub ny: usize,
@@ -257,6 +269,14 @@ fn join<T: ToString>(v: impl IntoIterator<Item = T>) -> String {
     v.into_iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
 }
 
+/// Printed matrix row of each of `padded` stored rows: a pad row continues a
+/// consecutive run, else it names the first row of its chunk of eight.
+fn pad_rows(rows: &[usize], padded: usize, contiguous: bool) -> String {
+    let last_chunk = rows.len().saturating_sub(1) / 8 * 8;
+    let pad = |r: usize| if contiguous { rows[0] + r } else { rows.get(last_chunk).copied().unwrap_or(0) };
+    join((0..padded).map(|r| index(rows.get(r).copied().unwrap_or_else(|| pad(r)))))
+}
+
 /// Sorted distinct rows and columns of some entries.
 fn span(entries: &[(usize, usize)]) -> (Vec<usize>, Vec<usize>) {
     let mut rows: Vec<usize> = entries.iter().map(|e| e.0).collect();
@@ -303,14 +323,29 @@ impl Builder {
                     .collect()
             })
             .collect();
+        // consecutive rows: the pad rows continue them (the product writes the chunk as a
+        // run); otherwise a pad row names the first row of its chunk (written last)
+        let contiguous = !rows.is_empty() && rows.windows(2).all(|p| p[1] == p[0] + 1);
         Block {
             rows: rows.len(),
             cols: cols.len(),
             padded,
             stored_cols,
-            row: join((0..padded).map(|r| index(*rows.get(r).or(rows.first()).unwrap_or(&0)))),
+            contiguous,
+            row: pad_rows(rows, padded, contiguous),
             col: join((0..stored_cols).map(|j| cols.get(j).map_or(0, |&c| index(c)))),
             values,
+        }
+    }
+
+    /// The same block with its rows written one by one (not as runs).
+    fn block_scattered(&self, b: &Block, rows: &[usize]) -> Block {
+        Block {
+            contiguous: false,
+            row: pad_rows(rows, b.padded, false),
+            values: b.values.clone(),
+            col: b.col.clone(),
+            ..*b
         }
     }
 
@@ -323,6 +358,12 @@ impl Builder {
     /// are listed one by one. Entries zero at every grid point cost neither
     /// flash nor a multiply.
     fn matrix(&mut self, name: &str, doc: &str, per_point: &[DMatrix<f64>]) {
+        self.matrix_into(name, doc, per_point, true);
+    }
+
+    /// `matrix`, with `pad_rows` false when the product's output is exactly the
+    /// matrix rows (the state): no block run may then reach past them.
+    fn matrix_into(&mut self, name: &str, doc: &str, per_point: &[DMatrix<f64>], pad_rows: bool) {
         let Some(first) = per_point.first() else { return };
         let (rows, cols) = first.shape();
         let points: Vec<&DMatrix<f64>> = per_point.iter().collect();
@@ -344,8 +385,15 @@ impl Builder {
             block_fixed.clear();
         }
         let (bf_rows, bf_cols) = span(&block_fixed);
-        let varying = self.block(&v_rows, &v_cols, &points, |i, j| in_varying((i, j)));
-        let fixed_block = self.block(&bf_rows, &bf_cols, &points[..1], |i, j| block_fixed.contains(&(i, j)));
+        let mut varying = self.block(&v_rows, &v_cols, &points, |i, j| in_varying((i, j)));
+        let mut fixed_block = self.block(&bf_rows, &bf_cols, &points[..1], |i, j| block_fixed.contains(&(i, j)));
+        if !pad_rows {
+            for (b, r) in [(&mut varying, &v_rows), (&mut fixed_block, &bf_rows)] {
+                if b.contiguous && r[0] + b.padded > rows {
+                    *b = self.block_scattered(b, r);
+                }
+            }
+        }
         let sparse = SparsePart {
             count: sparse.len(),
             entries: sparse.len().max(1),
@@ -357,14 +405,25 @@ impl Builder {
                 join(sparse.iter().map(|&(i, j)| self.lit(first[(i, j)])))
             },
         };
+        // a block written as runs may reach past the last row: the product's output holds
+        // those pad rows too; the varying block writes its rows, the rows it does not write
+        // are zeroed first
+        let run_end = |b: &Block, rows: &[usize]| if b.contiguous { rows[0] + b.padded } else { 0 };
+        let stored_rows = rows.max(run_end(&varying, &v_rows)).max(run_end(&fixed_block, &bf_rows));
+        let written: Vec<usize> =
+            if varying.contiguous { (v_rows[0]..v_rows[0] + varying.padded).collect() } else { v_rows.clone() };
+        let zero: Vec<usize> = (0..stored_rows).filter(|i| !written.contains(i)).collect();
         self.matrices.push(Matrix {
             name: name.into(),
             doc: doc.into(),
             rows,
+            stored_rows,
             cols,
             varying,
             fixed: fixed_block,
             sparse,
+            zero_count: zero.len(),
+            zero_rows: if zero.is_empty() { "0".into() } else { join(zero.iter().map(|&i| index(i))) },
         });
     }
 }
@@ -402,7 +461,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     let nx = nz + X_EXTRA;
     let (x_u, x_v, x_one, x_sp) = (nz, nz + 1, nz + 2, nz + 3);
     let column = |v: &DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
-    b.matrix(
+    b.matrix_into(
         "MODEL_ADVANCE",
         "Time update [A B_u B_v e] (NZ x NX) per grid point: z+ = A z + B_u u + B_v v + e, x = [z; u; v; 1; -] \
          (u = command rate u' [mil/s] for R-LPV, command [mil] for Jacobian; v = PLA rate [%/s] for R-LPV, PLA [%] for Jacobian).",
@@ -412,6 +471,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
                 side_by_side(nz, nx, &[(0, &d.a), (x_u, &d.b_u), (x_v, &d.b_v), (x_one, &column(&d.e))])
             })
             .collect::<Vec<_>>(),
+        false,
     );
     b.matrix(
         "MODEL_OUTPUT",
@@ -594,6 +654,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         scheduled,
         has_rate_limit: rate_limit.is_some(),
         move_response_varies: scheduled || b.matrices.iter().any(|t| t.name == "THETA" && t.varying.cols > 0),
+        hessian_varies: scheduled || b.matrices.iter().any(|t| t.name == "HESS" && t.varying.cols > 0),
         nz,
         n,
         ny,
@@ -795,7 +856,36 @@ mod tests {
         for (g, m) in points.iter().enumerate() {
             assert_eq!(&reassemble(t, g), m, "grid point {g}");
         }
-        // flash: 3 points x 2 columns x 8 rows + 1 x 1 x 8 + one listed entry, and their u16 indices
-        assert_eq!(t.bytes(8), (48 + 8 + 1) * 8 + 2 * (8 + 2) + 2 * (8 + 1) + 2 * 2);
+        // rows 0..2 are consecutive: the blocks write runs of eight, so a product's output
+        // holds 8 rows, all of them written by the varying block (none zeroed first)
+        assert!(t.varying.contiguous && t.fixed.contiguous);
+        assert_eq!((t.stored_rows, t.zero_count, numbers(&t.varying.row)), (8, 0, (0..8).map(f64::from).collect()));
+        // flash: 3 points x 2 columns x 8 rows + 1 x 1 x 8 + one listed entry, their u16
+        // indices, one (unused) zero-row index
+        assert_eq!(t.bytes(8), (48 + 8 + 1) * 8 + 2 * (8 + 2) + 2 * (8 + 1) + 2 * 2 + 2);
+    }
+
+    #[test]
+    fn a_table_that_writes_the_state_never_pads_past_its_rows() {
+        // a varying block on the last three rows of five: as runs it would reach row 8
+        let point = |g: f64| {
+            let mut m = DMatrix::zeros(5, 2);
+            for i in 2..5 {
+                m[(i, 0)] = 1.0 + g * i as f64;
+            }
+            m[(0, 1)] = 3.0;
+            m
+        };
+        let points = vec![point(0.0), point(1.0)];
+        let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![] };
+        b.matrix_into("T", "test", &points, false);
+        let t = &b.matrices[0];
+        // rows written one by one, the pad rows naming the chunk's first row (written last)
+        assert!(!t.varying.contiguous);
+        assert_eq!(numbers(&t.varying.row), vec![2.0, 3.0, 4.0, 2.0, 2.0, 2.0, 2.0, 2.0]);
+        assert_eq!((t.stored_rows, t.zero_count, numbers(&t.zero_rows)), (5, 2, vec![0.0, 1.0]));
+        for (g, m) in points.iter().enumerate() {
+            assert_eq!(&reassemble(t, g), m, "grid point {g}");
+        }
     }
 }
