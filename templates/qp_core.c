@@ -369,6 +369,10 @@ static int {{ c.prefix }}_qp_most_violated(const {{ c.prefix }}_qp_workspace *ws
         }
         wj = p->w[j];
         r = a - wj;
+        /* tol (1 + |w_j|) >= tol: a row within tol of its bound needs no threshold */
+        if (!(r > tol)) {
+            continue;
+        }
         thr = tol * ({{ c.prefix_upper }}_QP_ONE + (wj < {{ c.prefix_upper }}_QP_ZERO ? -wj : wj));
         if (r > thr) {
             /* score r^2 / K_jj (dual gain of adding j alone) */

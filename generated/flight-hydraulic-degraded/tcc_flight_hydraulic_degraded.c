@@ -1107,6 +1107,10 @@ static int tcc_flight_hydraulic_degraded_qp_most_violated(const tcc_flight_hydra
         }
         wj = p->w[j];
         r = a - wj;
+        /* tol (1 + |w_j|) >= tol: a row within tol of its bound needs no threshold */
+        if (!(r > tol)) {
+            continue;
+        }
         thr = tol * (TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ONE + (wj < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO ? -wj : wj));
         if (r > thr) {
             /* score r^2 / K_jj (dual gain of adding j alone) */

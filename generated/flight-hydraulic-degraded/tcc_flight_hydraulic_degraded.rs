@@ -2097,6 +2097,10 @@ fn most_violated(ws: &QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
         }
         let wj = rd(p.w, j);
         let r = a - wj;
+        // tol (1 + |w_j|) ≥ tol: a row within tol of its bound needs no threshold
+        if !(r > tol) {
+            continue;
+        }
         let thr = tol * (1.0 + if wj < 0.0 { -wj } else { wj });
         if r > thr {
             // score r^2 / K_jj  (dual-objective gain of adding j alone)
