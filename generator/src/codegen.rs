@@ -807,42 +807,13 @@ mod tests {
         // a 3 x 2 dense block that varies, a fixed column over the same rows, a
         // fixed scattered entry, zeros elsewhere
         let point = |g: f64| {
-            DMatrix::from_row_slice(
-                5,
-                6,
-                &[
-                    1.0 + g,
-                    2.0,
-                    0.0,
-                    7.0,
-                    0.0,
-                    0.0, //
-                    3.0,
-                    4.0 * g,
-                    0.0,
-                    7.5,
-                    0.0,
-                    0.0, //
-                    5.0 - g,
-                    6.0,
-                    0.0,
-                    8.0,
-                    0.0,
-                    0.0, //
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0, //
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    9.0,
-                ],
-            )
+            let mut m = DMatrix::zeros(5, 6);
+            let varying = [(0, 0, 1.0 + g), (0, 1, 2.0), (1, 0, 3.0), (1, 1, 4.0 * g), (2, 0, 5.0 - g), (2, 1, 6.0)];
+            let fixed = [(0, 3, 7.0), (1, 3, 7.5), (2, 3, 8.0), (4, 5, 9.0)];
+            for (i, j, v) in varying.into_iter().chain(fixed) {
+                m[(i, j)] = v;
+            }
+            m
         };
         let points = vec![point(0.0), point(0.5), point(2.0)];
         let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![] };
