@@ -134,12 +134,20 @@ static int {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {{
         ws->cm[i] = a;
         ws->cs[i] = a * ws->dinv[i];
     }
-    for (t = 0; t < nv; t++) {
+    for (t = 0; t + 1 < nv; t += 2) {
+        kjj += ws->cm[t] * ws->cs[t];
+        kjj += ws->cm[t + 1] * ws->cs[t + 1];
+    }
+    if (t < nv) {
         kjj += ws->cm[t] * ws->cs[t];
     }
     for (k = 0; k < nw; k++) {
         {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        for (t = 0; t < nv; t++) {
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
+            a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t + 1)] * ws->cs[t + 1];
+        }
+        if (t < nv) {
             a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
         }
         ws->ck[k] = a;
@@ -263,7 +271,11 @@ static int {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c.
     for (k = 0; k < ws->nw; k++) {
         const int j = ws->idx[k];
         {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        for (t = 0; t < nv; t++) {
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += p->G[j * nv + t] * ws->z[t];
+            a += p->G[j * nv + t + 1] * ws->z[t + 1];
+        }
+        if (t < nv) {
             a += p->G[j * nv + t] * ws->z[t];
         }
         ws->lam_star[k] = a - p->w[j];
@@ -364,7 +376,12 @@ static int {{ c.prefix }}_qp_most_violated(const {{ c.prefix }}_qp_workspace *ws
         if (ws->in_w[j]) {
             continue;
         }
-        for (t = 0; t < nv; t++) {
+        /* g_j'z, in order, two terms per pass */
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += p->G[j * nv + t] * ws->z[t];
+            a += p->G[j * nv + t + 1] * ws->z[t + 1];
+        }
+        if (t < nv) {
             a += p->G[j * nv + t] * ws->z[t];
         }
         wj = p->w[j];

@@ -866,12 +866,20 @@ static int tcc_transient_hydraulic_qp_candidate(tcc_transient_hydraulic_qp_works
         ws->cm[i] = a;
         ws->cs[i] = a * ws->dinv[i];
     }
-    for (t = 0; t < nv; t++) {
+    for (t = 0; t + 1 < nv; t += 2) {
+        kjj += ws->cm[t] * ws->cs[t];
+        kjj += ws->cm[t + 1] * ws->cs[t + 1];
+    }
+    if (t < nv) {
         kjj += ws->cm[t] * ws->cs[t];
     }
     for (k = 0; k < nw; k++) {
         tcc_transient_hydraulic_qp_real a = TCC_TRANSIENT_HYDRAULIC_QP_ZERO;
-        for (t = 0; t < nv; t++) {
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += ws->m[TCC_TRANSIENT_HYDRAULIC_QP_IX(k, t)] * ws->cs[t];
+            a += ws->m[TCC_TRANSIENT_HYDRAULIC_QP_IX(k, t + 1)] * ws->cs[t + 1];
+        }
+        if (t < nv) {
             a += ws->m[TCC_TRANSIENT_HYDRAULIC_QP_IX(k, t)] * ws->cs[t];
         }
         ws->ck[k] = a;
@@ -995,7 +1003,11 @@ static int tcc_transient_hydraulic_qp_refine(tcc_transient_hydraulic_qp_workspac
     for (k = 0; k < ws->nw; k++) {
         const int j = ws->idx[k];
         tcc_transient_hydraulic_qp_real a = TCC_TRANSIENT_HYDRAULIC_QP_ZERO;
-        for (t = 0; t < nv; t++) {
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += p->G[j * nv + t] * ws->z[t];
+            a += p->G[j * nv + t + 1] * ws->z[t + 1];
+        }
+        if (t < nv) {
             a += p->G[j * nv + t] * ws->z[t];
         }
         ws->lam_star[k] = a - p->w[j];
@@ -1096,7 +1108,12 @@ static int tcc_transient_hydraulic_qp_most_violated(const tcc_transient_hydrauli
         if (ws->in_w[j]) {
             continue;
         }
-        for (t = 0; t < nv; t++) {
+        /* g_j'z, in order, two terms per pass */
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += p->G[j * nv + t] * ws->z[t];
+            a += p->G[j * nv + t + 1] * ws->z[t + 1];
+        }
+        if (t < nv) {
             a += p->G[j * nv + t] * ws->z[t];
         }
         wj = p->w[j];
