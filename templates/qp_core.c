@@ -31,15 +31,26 @@ static int {{ c.prefix }}_qp_isfinite({{ c.prefix }}_qp_real x)
     return y == y;
 }
 
+/* x - x is 0 for a finite x and NaN for inf or NaN, so the sums below are NaN exactly when an
+ * entry is not finite: no branch per entry, and four sums a compiler may pair into SIMD operations. */
 static int {{ c.prefix }}_qp_all_finite(const {{ c.prefix }}_qp_real *a, int n)
 {
+    {{ c.prefix }}_qp_real s0 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real s1 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real s2 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real s3 = {{ c.prefix_upper }}_QP_ZERO;
     int i;
-    for (i = 0; i < n; i++) {
-        if (!{{ c.prefix }}_qp_isfinite(a[i])) {
-            return 0;
-        }
+    for (i = 0; i + 3 < n; i += 4) {
+        s0 += a[i] - a[i];
+        s1 += a[i + 1] - a[i + 1];
+        s2 += a[i + 2] - a[i + 2];
+        s3 += a[i + 3] - a[i + 3];
     }
-    return 1;
+    for (; i < n; i++) {
+        s0 += a[i] - a[i];
+    }
+    s0 += s1 + s2 + s3;
+    return s0 == s0;
 }
 
 static int {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *h, int nv, {{ c.prefix }}_qp_real pd_tol)
@@ -123,12 +134,20 @@ static int {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {{
         ws->cm[i] = a;
         ws->cs[i] = a * ws->dinv[i];
     }
-    for (t = 0; t < nv; t++) {
+    for (t = 0; t + 1 < nv; t += 2) {
+        kjj += ws->cm[t] * ws->cs[t];
+        kjj += ws->cm[t + 1] * ws->cs[t + 1];
+    }
+    if (t < nv) {
         kjj += ws->cm[t] * ws->cs[t];
     }
     for (k = 0; k < nw; k++) {
         {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        for (t = 0; t < nv; t++) {
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
+            a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t + 1)] * ws->cs[t + 1];
+        }
+        if (t < nv) {
             a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
         }
         ws->ck[k] = a;
@@ -252,7 +271,11 @@ static int {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c.
     for (k = 0; k < ws->nw; k++) {
         const int j = ws->idx[k];
         {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        for (t = 0; t < nv; t++) {
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += p->G[j * nv + t] * ws->z[t];
+            a += p->G[j * nv + t + 1] * ws->z[t + 1];
+        }
+        if (t < nv) {
             a += p->G[j * nv + t] * ws->z[t];
         }
         ws->lam_star[k] = a - p->w[j];
@@ -353,11 +376,20 @@ static int {{ c.prefix }}_qp_most_violated(const {{ c.prefix }}_qp_workspace *ws
         if (ws->in_w[j]) {
             continue;
         }
-        for (t = 0; t < nv; t++) {
+        /* g_j'z, in order, two terms per pass */
+        for (t = 0; t + 1 < nv; t += 2) {
+            a += p->G[j * nv + t] * ws->z[t];
+            a += p->G[j * nv + t + 1] * ws->z[t + 1];
+        }
+        if (t < nv) {
             a += p->G[j * nv + t] * ws->z[t];
         }
         wj = p->w[j];
         r = a - wj;
+        /* tol (1 + |w_j|) >= tol: a row within tol of its bound needs no threshold */
+        if (!(r > tol)) {
+            continue;
+        }
         thr = tol * ({{ c.prefix_upper }}_QP_ONE + (wj < {{ c.prefix_upper }}_QP_ZERO ? -wj : wj));
         if (r > thr) {
             /* score r^2 / K_jj (dual gain of adding j alone) */

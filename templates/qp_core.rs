@@ -231,8 +231,23 @@ const fn ix(i: usize, j: usize) -> usize {
     i * NV_MAX + j
 }
 
+/// x − x is 0 for a finite x and NaN for inf or NaN, so the sums are NaN
+/// exactly when an entry is not finite (as the C: no branch per entry).
 fn all_finite(a: &[Real], n: usize) -> bool {
-    a.iter().take(n).all(|x| x.is_finite())
+    let a = a.get(..n).unwrap_or(a);
+    let mut s: [Real; 4] = [0.0; 4];
+    let mut quads = a.chunks_exact(4);
+    for q in &mut quads {
+        for (s, x) in s.iter_mut().zip(q.iter()) {
+            *s += *x - *x;
+        }
+    }
+    let [mut s0, s1, s2, s3] = s;
+    for x in quads.remainder() {
+        s0 += x - x;
+    }
+    s0 += s1 + s2 + s3;
+    s0 == s0
 }
 
 /// H = L D Lᵀ (row-oriented); false if some H_ii ≤ 0, a pivot is not > pd_tol·max_k H_kk,
@@ -557,6 +572,10 @@ fn most_violated(ws: &QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
         }
         let wj = rd(p.w, j);
         let r = a - wj;
+        // tol (1 + |w_j|) ≥ tol: a row within tol of its bound needs no threshold
+        if !(r > tol) {
+            continue;
+        }
         let thr = tol * (1.0 + if wj < 0.0 { -wj } else { wj });
         if r > thr {
             // score r^2 / K_jj  (dual-objective gain of adding j alone)
