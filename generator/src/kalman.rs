@@ -245,32 +245,29 @@ pub fn steady_state_gain(
 
     // SDA started from W converges to the stabilising solution whenever every
     // unstable mode is excited by W (the usual case, and always if W > 0).
-    let sda = structured_doubling(&a_hat, &g, &w);
-    let first_attempt = sda.clone().and_then(|p| verified_gain(a, c, &w, &v, p));
-    if let (Ok(p), Err(RiccatiError::InaccurateSolution { .. })) = (&sda, &first_attempt) {
-        // SDA stopped short of round-off (doubling slows down when the error
-        // dynamics have eigenvalues close to 1, e.g. a disturbance integrator
-        // feeding another): Newton steps from its gain, if that is stabilising
-        if let Some(m) = measurement_gain(c, &v, p) {
-            let refined = newton_hewer(a, c, &w, &v, a * m).and_then(|p| verified_gain(a, c, &w, &v, p));
-            if refined.is_ok() {
-                return refined;
-            }
-        }
-    }
-    if let Ok(gain) = &first_attempt {
-        // Slow, lightly observed modes (eigenvalues within 1e-5 of the unit
-        // circle) leave SDA a residual of ~1e-9; Newton steps from its
-        // stabilising gain polish it to round-off. Keep whichever is better.
-        if gain.riccati_residual > REFINE_ABOVE_RESIDUAL {
-            let refined = newton_hewer(a, c, &w, &v, gain.l.clone()).and_then(|p| verified_gain(a, c, &w, &v, p));
-            if let Ok(refined) = refined {
-                if refined.riccati_residual < gain.riccati_residual {
+    if let Ok(p) = structured_doubling(&a_hat, &g, &w) {
+        let first_attempt = verified_gain(a, c, &w, &v, p.clone());
+        // SDA can stop short of round-off: slow, lightly observed modes
+        // (eigenvalues within 1e-5 of the unit circle) leave a residual of
+        // ~1e-9, two chained integrators (a disturbance and its rate) one
+        // above the acceptance bound. Newton steps from its gain, when that
+        // gain is stabilising, polish it; keep whichever is better.
+        let polish = match &first_attempt {
+            Ok(gain) => gain.riccati_residual > REFINE_ABOVE_RESIDUAL,
+            Err(e) => matches!(e, RiccatiError::InaccurateSolution { .. }),
+        };
+        if polish {
+            let refined = measurement_gain(c, &v, &p)
+                .map(|m| newton_hewer(a, c, &w, &v, a * m).and_then(|p| verified_gain(a, c, &w, &v, p)));
+            if let Some(Ok(refined)) = refined {
+                if first_attempt.as_ref().map_or(true, |gain| refined.riccati_residual < gain.riccati_residual) {
                     return Ok(refined);
                 }
             }
         }
-        return first_attempt;
+        if first_attempt.is_ok() {
+            return first_attempt;
+        }
     }
 
     // Otherwise an unstable mode may be hidden from W (SDA then settles on a
