@@ -26,7 +26,7 @@ fn models_writes_tables_and_report_with_the_documented_keys() {
         let hydraulic = name.contains("hydraulic");
         // paper: 15 + 6 estimator states with the hydraulic actuator (plus u' in velocity form),
         // plus the clearance-rate state where the config asks for it
-        let rate_state = mpcgen::config::Config::load(&cfg).unwrap().estimator.clearance_rate_std_mil_s > 0.0;
+        let rate_state = mpcgen::config::Config::load(&cfg).unwrap().estimator.has_clearance_rate_state();
         assert_eq!(n_states, if hydraulic { 21 } else { 19 } + usize::from(rate_state), "{name}");
         for kind in ["rlpv", "jacobian"] {
             assert!(report["riccati_residual_max"][kind].as_f64().unwrap() <= 1e-9, "{name} {kind}");

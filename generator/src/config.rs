@@ -254,6 +254,13 @@ pub struct EstimatorConfig {
     pub clearance_rate_std_mil_s: f64,
 }
 
+impl EstimatorConfig {
+    /// Whether the estimator carries the clearance-rate (ramp disturbance) state.
+    pub fn has_clearance_rate_state(&self) -> bool {
+        self.clearance_rate_std_mil_s > 0.0
+    }
+}
+
 impl Default for EstimatorConfig {
     fn default() -> Self {
         EstimatorConfig {

@@ -98,7 +98,7 @@ pub fn jobs(cases: &[(String, Config)]) -> Vec<Job> {
             fault: fault.map(str::to_string),
             step_disturbance_model: false,
         };
-        if cfg.horizon.p == 20 && cfg.horizon.m == 2 {
+        if is_transient(cfg) {
             for model in [ModelKind::Jacobian, ModelKind::Rlpv] {
                 for constrained in [true, false] {
                     v.push(job(model, constrained, "snap-accel", None));
@@ -122,9 +122,14 @@ pub fn jobs(cases: &[(String, Config)]) -> Vec<Job> {
             for scenario in &ramps {
                 v.push(job(cfg.model.kind, true, scenario, None));
             }
-            if has_rate_state(cfg) {
+            if cfg.estimator.has_clearance_rate_state() {
                 for scenario in EVENTS.iter().copied().chain(ramps.iter().map(String::as_str)) {
-                    v.push(Job { step_disturbance_model: true, ..job(cfg.model.kind, true, scenario, None) });
+                    let step = Job {
+                        config: with_step_disturbance_model(cfg),
+                        step_disturbance_model: true,
+                        ..job(cfg.model.kind, true, scenario, None)
+                    };
+                    v.push(step);
                 }
             }
         }
@@ -132,9 +137,9 @@ pub fn jobs(cases: &[(String, Config)]) -> Vec<Job> {
     v
 }
 
-/// Whether a config's estimator has the clearance-rate (ramp disturbance) state.
-fn has_rate_state(cfg: &Config) -> bool {
-    cfg.estimator.clearance_rate_std_mil_s > 0.0
+/// The paper's transient case (Fig. 7 runs) rather than a flight case (Table 3 runs).
+fn is_transient(cfg: &Config) -> bool {
+    cfg.horizon.p == 20 && cfg.horizon.m == 2
 }
 
 /// The config with the paper's step disturbance model.
@@ -154,8 +159,7 @@ fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, TablesError>
         None => (1.0, 0.0),
     };
     let faults = Faults { pla_gain, pla_noise_std_pct, sensor_noise_std: None, seed: 1, ..Faults::NONE };
-    let config = if job.step_disturbance_model { with_step_disturbance_model(&job.config) } else { job.config.clone() };
-    let traj = closed_loop::run_with_tables(&config, Some(tables), job.constrained, &scenario, faults)?;
+    let traj = closed_loop::run_with_tables(&job.config, Some(tables), job.constrained, &scenario, faults)?;
     let limit = job.config.constraints.clearance_limit_mil;
     let s = traj.summary(limit, job.config.timing.sample_time_s);
     Ok(Outcome {
@@ -189,7 +193,7 @@ pub fn run(
         for model in [ModelKind::Rlpv, ModelKind::Jacobian] {
             tables.push(((case.clone(), model, false), ControllerTables::build(cfg, model)?));
         }
-        if has_rate_state(cfg) {
+        if cfg.estimator.has_clearance_rate_state() {
             let step = with_step_disturbance_model(cfg);
             tables.push(((case.clone(), cfg.model.kind, true), ControllerTables::build(&step, cfg.model.kind)?));
         }
@@ -206,7 +210,9 @@ pub fn run(
                     let Some(job) = jobs.get(i) else { break };
                     let t = &tables
                         .iter()
-                        .find(|((c, m, step), _)| *c == job.case && *m == job.model && *step == job.step_disturbance_model)
+                        .find(|((c, m, step), _)| {
+                            *c == job.case && *m == job.model && *step == job.step_disturbance_model
+                        })
                         .expect("tables built for every case")
                         .1;
                     let r = run_job(job, t);
@@ -270,8 +276,7 @@ impl Study {
             self.outcomes.len()
         );
         // Fig. 7
-        let transient: Vec<&String> =
-            cases.iter().filter(|(_, c)| c.horizon.p == 20 && c.horizon.m == 2).map(|(n, _)| n).collect();
+        let transient: Vec<&String> = cases.iter().filter(|(_, c)| is_transient(c)).map(|(n, _)| n).collect();
         if !transient.is_empty() {
             md.push_str("## Fig. 7: Jacobian vs R-LPV MPC on snap-accel (p = 20, m = 2)\n\n| case | model | constrained | unconstrained |\n|---|---|---|---|\n");
             for case in &transient {
@@ -290,7 +295,7 @@ impl Study {
         // Table 3
         md.push_str("## Table 3 analogue: constrained vs unconstrained R-LPV MPC\n\n| case | event | unconstrained | constrained | delta | paper (unc. / con.) |\n|---|---|---|---|---|---|\n");
         let mut benefits = vec![];
-        for (case, cfg) in cases.iter().filter(|(_, c)| !(c.horizon.p == 20 && c.horizon.m == 2)) {
+        for (case, cfg) in cases.iter().filter(|(_, c)| !is_transient(c)) {
             let paper = paper_row(cfg);
             let (mut worst_u, mut worst_c) = (f64::INFINITY, f64::INFINITY);
             for (k, event) in EVENTS.iter().enumerate() {
@@ -334,7 +339,7 @@ impl Study {
 
     /// Constrained MPC: smooth vs ramp loads, ramp vs step disturbance model.
     fn sensitivity_markdown(&self, cases: &[(String, Config)], md: &mut String) {
-        let flight: Vec<&(String, Config)> = cases.iter().filter(|(_, c)| !(c.horizon.p == 20 && c.horizon.m == 2)).collect();
+        let flight: Vec<&(String, Config)> = cases.iter().filter(|(_, c)| !is_transient(c)).collect();
         if flight.is_empty() {
             return;
         }
@@ -363,14 +368,13 @@ impl Study {
             (v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
         };
         let flight = |o: &Outcome| {
-            cases.iter().any(|(c, cfg)| *c == o.case && !(cfg.horizon.p == 20 && cfg.horizon.m == 2))
+            cases.iter().any(|(c, cfg)| *c == o.case && !is_transient(cfg))
                 && EVENTS.contains(&o.scenario.as_str())
                 && o.fault.is_none()
                 && !o.step_disturbance_model
         };
-        let slow = |o: &Outcome| {
-            cases.iter().any(|(c, cfg)| *c == o.case && cfg.actuator.tau_s.is_some_and(|t| t > 3.0))
-        };
+        let slow =
+            |o: &Outcome| cases.iter().any(|(c, cfg)| *c == o.case && cfg.actuator.tau_s.is_some_and(|t| t > 3.0));
         let (u_lo, u_hi) = range(&|o| flight(o) && !o.constrained && !slow(o));
         let (c_lo, c_hi) = range(&|o| flight(o) && o.constrained && !slow(o));
         let (s_lo, s_hi) = range(&|o| flight(o) && o.constrained && slow(o));

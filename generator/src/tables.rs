@@ -228,7 +228,7 @@ pub fn covariances(config: &Config, model: &ModelledEngine) -> (DMatrix<f64>, DM
     let est = &config.estimator;
     let scales = linearize::state_scales(model);
     let n = scales.len();
-    let nr = usize::from(est.clearance_rate_std_mil_s > 0.0);
+    let nr = usize::from(est.has_clearance_rate_state());
     let mut w = DMatrix::zeros(n + N_OUTPUTS + nr, n + N_OUTPUTS + nr);
     for (i, s) in scales.iter().enumerate() {
         // engine-model states (or their rates, per second) scaled to their size
@@ -299,7 +299,7 @@ impl ControllerTables {
         let y0: Vec<[f64; 6]> = linear.iter().map(|lp| std::array::from_fn(|i| lp.y0[i])).collect();
         let (w, v) = covariances(config, &model);
         let output_scale = DVector::from_row_slice(&OUTPUT_SCALES);
-        let rate_state = config.estimator.clearance_rate_std_mil_s > 0.0;
+        let rate_state = config.estimator.has_clearance_rate_state();
         let state_scale = DVector::from_iterator(
             model.n_states() + N_OUTPUTS + usize::from(rate_state),
             linearize::state_scales(&model)
