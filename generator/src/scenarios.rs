@@ -152,35 +152,11 @@ pub fn built_in(name: &str) -> Option<Scenario> {
         ),
         // landing roll: approach power, reverse thrust near max with reverser
         // loads, then back to idle
-        "thrust-reverse" => built(
-            name,
-            35.0,
-            THRUST_REVERSE_PLA,
-            &[(0.0, 0.0), (2.0, 0.0), (3.0, 4.0), (18.0, 4.0), (21.0, 0.0)],
-            Shape::Smooth,
-        ),
-        "thrust-reverse-ramp" => built(
-            name,
-            35.0,
-            THRUST_REVERSE_PLA,
-            &[(0.0, 0.0), (2.0, 0.0), (2.5, 4.0), (18.0, 4.0), (21.0, 0.0)],
-            Shape::Linear,
-        ),
+        "thrust-reverse" => built(name, 35.0, THRUST_REVERSE_PLA, &thrust_reverse_load(1.0), Shape::Smooth),
+        "thrust-reverse-ramp" => built(name, 35.0, THRUST_REVERSE_PLA, &thrust_reverse_load(0.5), Shape::Linear),
         // purely exogenous: constant power, stall buffet/manoeuvre load
-        "aircraft-stall" => built(
-            name,
-            20.0,
-            &[(0.0, 70.0)],
-            &[(0.0, 0.0), (2.0, 0.0), (3.0, 5.0), (8.0, 5.0), (10.0, 0.0)],
-            Shape::Smooth,
-        ),
-        "aircraft-stall-ramp" => built(
-            name,
-            20.0,
-            &[(0.0, 70.0)],
-            &[(0.0, 0.0), (2.0, 0.0), (2.5, 5.0), (8.0, 5.0), (10.0, 0.0)],
-            Shape::Linear,
-        ),
+        "aircraft-stall" => built(name, 20.0, &[(0.0, 70.0)], &stall_load(1.0), Shape::Smooth),
+        "aircraft-stall-ramp" => built(name, 20.0, &[(0.0, 70.0)], &stall_load(0.5), Shape::Linear),
         // max-power soaked engine: chop to idle, dwell 90 s, re-accelerate
         "reburst" => built(
             name,
@@ -194,6 +170,16 @@ pub fn built_in(name: &str) -> Option<Scenario> {
 }
 
 const THRUST_REVERSE_PLA: &[(f64, f64)] = &[(0.0, 15.0), (1.0, 15.0), (2.5, 85.0), (18.0, 85.0), (20.0, 0.0)];
+
+/// Reverser load [mil]: 4 mil from t = 2 s, risen in `rise_s`, released over 3 s from 18 s.
+fn thrust_reverse_load(rise_s: f64) -> [(f64, f64); 5] {
+    [(0.0, 0.0), (2.0, 0.0), (2.0 + rise_s, 4.0), (18.0, 4.0), (21.0, 0.0)]
+}
+
+/// Stall load [mil]: 5 mil from t = 2 s, risen in `rise_s`, released over 2 s from 8 s.
+fn stall_load(rise_s: f64) -> [(f64, f64); 5] {
+    [(0.0, 0.0), (2.0, 0.0), (2.0 + rise_s, 5.0), (8.0, 5.0), (10.0, 0.0)]
+}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
