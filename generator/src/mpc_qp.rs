@@ -211,7 +211,8 @@ impl QpData {
         if !x.iter().all(|v| v.is_finite()) || self.max_violation(x) > tol * scale {
             return None;
         }
-        let active: Vec<usize> = (0..self.g.nrows()).filter(|&i| self.w[i] - self.g.row(i).dot(&x.transpose()) <= tol * scale).collect();
+        let active: Vec<usize> =
+            (0..self.g.nrows()).filter(|&i| self.w[i] - self.g.row(i).dot(&x.transpose()) <= tol * scale).collect();
         let residual = &self.hessian * x + &self.gradient;
         let a = DMatrix::from_fn(x.len(), active.len(), |j, k| self.g[(active[k], j)]);
         let b = -&residual;
@@ -285,9 +286,15 @@ mod tests {
         };
         let lambda = qp.optimality_certificate(&DVector::from_row_slice(&[0.5, 0.5]), 1e-12).unwrap();
         assert!((lambda[0] - 0.5).abs() < 1e-12 && lambda[1] == 0.0, "{lambda}");
-        assert!(qp.optimality_certificate(&DVector::from_row_slice(&[0.4, 0.6]), 1e-9).is_none(), "feasible, not optimal");
+        assert!(
+            qp.optimality_certificate(&DVector::from_row_slice(&[0.4, 0.6]), 1e-9).is_none(),
+            "feasible, not optimal"
+        );
         assert!(qp.optimality_certificate(&DVector::from_row_slice(&[0.6, 0.6]), 1e-9).is_none(), "infeasible");
-        assert!(qp.optimality_certificate(&DVector::from_row_slice(&[0.0, 0.0]), 1e-9).is_none(), "interior, not stationary");
+        assert!(
+            qp.optimality_certificate(&DVector::from_row_slice(&[0.0, 0.0]), 1e-9).is_none(),
+            "interior, not stationary"
+        );
         // a row active at the point but pushing the wrong way gets no negative multiplier
         let wrong = QpData { gradient: DVector::from_row_slice(&[1.0, 1.0]), ..qp.clone() };
         assert!(wrong.optimality_certificate(&DVector::from_row_slice(&[0.5, 0.5]), 1e-9).is_none());

@@ -67,7 +67,10 @@ fn table_3_shape_constrained_holds_the_limit_and_the_slow_actuator_loses_authori
                 assert!(c > -0.1, "{case} {event}: constrained {c} mil");
                 if event != "takeoff" {
                     // clearly: outside that band, and by several times what the constrained one gives up
-                    assert!(u < -0.15 && u < 3.0 * c, "{case} {event}: the unconstrained one violates clearly ({u}, {c})");
+                    assert!(
+                        u < -0.15 && u < 3.0 * c,
+                        "{case} {event}: the unconstrained one violates clearly ({u}, {c})"
+                    );
                 }
             }
         }
