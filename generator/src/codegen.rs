@@ -762,7 +762,9 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     }
     let bytes = |real: usize| DataBytes {
         table_bytes: rust_ctx.tables.iter().map(|t| t.bytes(real)).sum::<usize>()
-            + rust_ctx.matrices.iter().map(|t| t.bytes(real)).sum::<usize>(),
+            + rust_ctx.matrices.iter().map(|t| t.bytes(real)).sum::<usize>()
+            // STALE_SAMPLES: one 32-bit count per output, whatever the precision
+            + rust_ctx.ny * std::mem::size_of::<u32>(),
         state_bytes: c_state_bytes(&rust_ctx, real),
     };
     let (f32, f64) = (bytes(4), bytes(8));

@@ -47,13 +47,14 @@ fn manifest_footprint_per_precision_is_the_compiled_sizeof() {
                 std::fs::write(dir.join(name), text).unwrap();
             }
             let prefix = &cfg.codegen.prefix;
-            // every table's values, and every array of the matrix tables (values and indices)
+            // every table's values, every array of the matrix tables (values and indices), the stale counts
             let ctx = mpcgen::codegen::context(&cfg, &tables, true);
             let names: Vec<String> = ctx
                 .tables
                 .iter()
                 .map(|t| t.name.clone())
                 .chain(ctx.matrices.iter().flat_map(|t| t.c_arrays()))
+                .chain(["STALE_SAMPLES".to_string()])
                 .collect();
             let probe = format!(
                 "#include <stdio.h>\n#include \"{prefix}.c\"\nint main(void) {{ unsigned long t = 0; {} printf(\"%lu %lu\\n\", t, (unsigned long)sizeof({prefix}_state)); return 0; }}\n",
@@ -77,6 +78,31 @@ fn manifest_footprint_per_precision_is_the_compiled_sizeof() {
                 sizes[0], sizes[1]
             );
             assert_eq!(sizes, vec![expected.table_bytes, expected.state_bytes], "{prediction:?} {precision:?}");
+            // completeness, independent of the generator's list of arrays: all the
+            // read-only data the compiler lays out (`nm -S`, types r/R), less the
+            // scalar constants, is what the footprint counts as tables
+            let obj = dir.join("controller.o");
+            let compiled = std::process::Command::new("gcc")
+                .args(["-std=c99", "-O0", "-c"])
+                .arg(dir.join(format!("{prefix}.c")))
+                .arg("-o")
+                .arg(&obj)
+                .output()
+                .unwrap();
+            assert!(compiled.status.success(), "{}", String::from_utf8_lossy(&compiled.stderr));
+            let nm = std::process::Command::new("nm").arg("-S").arg(&obj).output().expect("nm (binutils)");
+            let scalars: Vec<&str> = ctx.constants.iter().map(|k| k.name.as_str()).collect();
+            let rodata: usize = String::from_utf8(nm.stdout)
+                .unwrap()
+                .lines()
+                .filter_map(|l| match l.split_whitespace().collect::<Vec<_>>()[..] {
+                    [_, size, kind, name] if (kind == "r" || kind == "R") && !scalars.contains(&name) => {
+                        Some(usize::from_str_radix(size, 16).unwrap())
+                    }
+                    _ => None,
+                })
+                .sum();
+            assert_eq!(rodata, expected.table_bytes, "{prediction:?} {precision:?}: read-only arrays in the object");
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
