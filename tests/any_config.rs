@@ -65,28 +65,53 @@ fn compile_driver(dir: &Path, prefix: &str) -> std::path::PathBuf {
     exe
 }
 
+/// Write `text` as a config under a scratch directory, build it, compile the
+/// C driver: (config, driver executable).
+fn build_case(dir_name: &str, text: &str) -> (Config, std::path::PathBuf) {
+    let dir = scratch_dir(dir_name);
+    let cfg_path = dir.join("config.toml");
+    std::fs::write(&cfg_path, text).unwrap();
+    assert_eq!(mpcgen(&["build", cfg_path.to_str().unwrap()]), 0, "{dir_name}");
+    let cfg = Config::load(&cfg_path).unwrap();
+    let out = dir.join("out");
+    let prefix = &cfg.codegen.prefix;
+    assert!(out.join(format!("{prefix}.rs")).exists());
+    let exe = compile_driver(&out, prefix);
+    (cfg, exe)
+}
+
+/// A 12 s takeoff in closed loop with the reference controller.
+fn takeoff_record(cfg: &Config) -> mpcgen::sim::Trajectory {
+    let mut sc = mpcgen::scenarios::built_in("takeoff").unwrap();
+    sc.duration_s = 12.0;
+    let kind = mpcgen::closed_loop::ControllerKind::Mpc { model: cfg.model.kind, constrained: true };
+    mpcgen::closed_loop::run(cfg, kind, &sc, mpcgen::sim::Faults::NONE).unwrap()
+}
+
+/// One driver input line: the six measurements and PLA.
+fn feed_line(o: &mpcgen::engine::EngineOutputs, pla_pct: f64) -> String {
+    format!(
+        "{:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}\n",
+        o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, pla_pct
+    )
+}
+
+/// Run the driver on `input`: one row (command, status, fault bits) per step.
+fn run_driver(exe: &Path, input: &str) -> Vec<Vec<f64>> {
+    let mut child = Command::new(exe).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    let result = child.wait_with_output().unwrap();
+    String::from_utf8_lossy(&result.stdout)
+        .lines()
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
 #[test]
 fn freshly_written_configs_generate_code_that_matches_the_reference() {
     for (name, text, tolerance_mil) in CASES {
-        let dir = scratch_dir(&format!("any-{name}"));
-        let cfg_path = dir.join("config.toml");
-        std::fs::write(&cfg_path, text).unwrap();
-        assert_eq!(mpcgen(&["build", cfg_path.to_str().unwrap()]), 0, "{name}");
-        let cfg = Config::load(&cfg_path).unwrap();
-        let out = dir.join("out");
-        let prefix = &cfg.codegen.prefix;
-        assert!(out.join(format!("{prefix}.rs")).exists());
-        let exe = compile_driver(&out, prefix);
-        // closed-loop record with the reference controller
-        let mut sc = mpcgen::scenarios::built_in("takeoff").unwrap();
-        sc.duration_s = 12.0;
-        let rec = mpcgen::closed_loop::run(
-            &cfg,
-            mpcgen::closed_loop::ControllerKind::Mpc { model: cfg.model.kind, constrained: true },
-            &sc,
-            mpcgen::sim::Faults::NONE,
-        )
-        .unwrap();
+        let (cfg, exe) = build_case(&format!("any-{name}"), text);
+        let rec = takeoff_record(&cfg);
         // replay: the reference decides, both see its applied command
         let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
         let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
@@ -96,20 +121,11 @@ fn freshly_written_configs_generate_code_that_matches_the_reference() {
         for s in &rec.samples {
             let mut o = s.outputs;
             o.uact_mil = applied;
-            input.push_str(&format!(
-                "{:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}\n",
-                o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, s.pla_pct
-            ));
+            input.push_str(&feed_line(&o, s.pla_pct));
             applied = reference.step(&o, s.pla_pct);
             expected.push(applied);
         }
-        let mut child = Command::new(&exe).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
-        child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
-        let result = child.wait_with_output().unwrap();
-        let lines: Vec<Vec<f64>> = String::from_utf8_lossy(&result.stdout)
-            .lines()
-            .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
-            .collect();
+        let lines = run_driver(&exe, &input);
         assert_eq!(lines.len(), expected.len(), "{name}");
         let worst = lines.iter().zip(&expected).map(|(l, e)| (l[0] - e).abs()).fold(0.0, f64::max);
         let statuses_ok = lines.iter().all(|l| l[1] == 0.0 || l[1] == 1.0);
@@ -125,21 +141,8 @@ fn stale_detection_in_the_generated_c_matches_the_reference() {
     // bit-identical at equilibrium), so the emitted path is exercised here: a
     // noisy clearance probe that freezes for 1 s during a takeoff.
     let text = "[faults.stale_samples]\nxn2_rpm = 0\nwf_kg_s = 0\nt5_k = 0\nclr_mil = 10\nxact_mil = 0\nuact_mil = 0\n[codegen]\nprefix = \"ecu_stale\"\nout_dir = \"out\"\n";
-    let dir = scratch_dir("any-stale");
-    let cfg_path = dir.join("config.toml");
-    std::fs::write(&cfg_path, text).unwrap();
-    assert_eq!(mpcgen(&["build", cfg_path.to_str().unwrap()]), 0);
-    let cfg = Config::load(&cfg_path).unwrap();
-    let exe = compile_driver(&dir.join("out"), "ecu_stale");
-    let mut sc = mpcgen::scenarios::built_in("takeoff").unwrap();
-    sc.duration_s = 12.0;
-    let rec = mpcgen::closed_loop::run(
-        &cfg,
-        mpcgen::closed_loop::ControllerKind::Mpc { model: cfg.model.kind, constrained: true },
-        &sc,
-        mpcgen::sim::Faults::NONE,
-    )
-    .unwrap();
+    let (cfg, exe) = build_case("any-stale", text);
+    let rec = takeoff_record(&cfg);
     let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
     let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
     let (frozen_from, frozen_to) = (400, 450);
@@ -159,21 +162,12 @@ fn stale_detection_in_the_generated_c_matches_the_reference() {
         if (frozen_from..frozen_to).contains(&k) {
             o.clr_mil = frozen_clr;
         }
-        input.push_str(&format!(
-            "{:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}\n",
-            o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, s.pla_pct
-        ));
+        input.push_str(&feed_line(&o, s.pla_pct));
         applied = reference.step(&o, s.pla_pct);
         let bad = reference.last_status == mpcgen::reference::StepStatus::BadMeasurement;
         expected.push((applied, bad, reference.last_faults));
     }
-    let mut child = Command::new(&exe).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
-    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
-    let result = child.wait_with_output().unwrap();
-    let lines: Vec<Vec<f64>> = String::from_utf8_lossy(&result.stdout)
-        .lines()
-        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
-        .collect();
+    let lines = run_driver(&exe, &input);
     assert_eq!(lines.len(), expected.len());
     let mut flagged = vec![];
     let mut worst = 0.0f64;
