@@ -827,6 +827,8 @@ static void assemble_bounds({{ c.prefix }}_state *s)
     problem.f = s->gradient;
     problem.G = s->rows;
     problem.w = s->bounds;
+    /* H and G written once from the constant tables: nothing to check each step */
+    problem.matrices_finite = !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES;
     {{ c.prefix }}_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = {{ c.prefix }}_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);

@@ -671,7 +671,16 @@ impl Controller {
             self.set_move_response(seg, w);
         }
         self.assemble_bounds();
-        let problem = qp::QpProblem { nv: NV, nc: NC, h: &self.hessian, f: &self.gradient, g: &self.rows, w: &self.bounds };
+        // H and G written once from the constant tables: nothing to check each step
+        let problem = qp::QpProblem {
+            nv: NV,
+            nc: NC,
+            h: &self.hessian,
+            f: &self.gradient,
+            g: &self.rows,
+            w: &self.bounds,
+            matrices_finite: !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES,
+        };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = self.max_iterations;
         let outcome = qp::qp_solve(&problem, &settings, &mut self.workspace, &mut self.active, &mut self.solution);

@@ -490,8 +490,9 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         !{{ c.prefix }}_qp_tol_ok(set->pivot_tol) || !{{ c.prefix }}_qp_tol_ok(set->pd_tol)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_INVALID_INPUT, nv, as, z, iterations);
     }
-    if (!({{ c.prefix }}_qp_all_finite(p->H, nv * nv) && {{ c.prefix }}_qp_all_finite(p->f, nv) &&
-          (nc == 0 || ({{ c.prefix }}_qp_all_finite(p->G, nc * nv) && {{ c.prefix }}_qp_all_finite(p->w, nc))))) {
+    if (!((p->matrices_finite ||
+           ({{ c.prefix }}_qp_all_finite(p->H, nv * nv) && (nc == 0 || {{ c.prefix }}_qp_all_finite(p->G, nc * nv)))) &&
+          {{ c.prefix }}_qp_all_finite(p->f, nv) && (nc == 0 || {{ c.prefix }}_qp_all_finite(p->w, nc)))) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
     if (!{{ c.prefix }}_qp_factor_h(ws, p->H, nv, set->pd_tol)) {

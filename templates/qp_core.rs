@@ -123,6 +123,9 @@ pub struct QpProblem<'a> {
     pub f: &'a [Real],
     pub g: &'a [Real],
     pub w: &'a [Real],
+    /// The caller vouches that `h` and `g` are finite (the controller's come from
+    /// its constant tables), so only `f` and `w` are checked each call.
+    pub matrices_finite: bool,
 }
 
 /// Working set, in and out.  On entry `idx[0..n]` is the warm start (n = 0: cold start;
@@ -662,9 +665,8 @@ pub fn qp_solve(
     if !sizes_ok || !settings_valid(set) {
         return fail(QpStatus::InvalidInput, act, z);
     }
-    if !(all_finite(p.h, nv * nv)
+    if !((p.matrices_finite || (all_finite(p.h, nv * nv) && all_finite(p.g, nc * nv)))
         && all_finite(p.f, nv)
-        && all_finite(p.g, nc * nv)
         && all_finite(p.w, nc))
     {
         return fail(QpStatus::NonFiniteInput, act, z);

@@ -29,6 +29,8 @@ typedef struct {
     const {{ c.prefix }}_qp_real *f;
     const {{ c.prefix }}_qp_real *G;
     const {{ c.prefix }}_qp_real *w;
+    int matrices_finite; /* nonzero: the caller vouches that H and G are finite (the controller's come
+                            from its constant tables), so only f and w are checked each call */
 } {{ c.prefix }}_qp_problem;
 
 typedef struct {

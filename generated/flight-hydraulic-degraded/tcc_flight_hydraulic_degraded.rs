@@ -1301,7 +1301,16 @@ impl Controller {
             self.set_move_response(seg, w);
         }
         self.assemble_bounds();
-        let problem = qp::QpProblem { nv: NV, nc: NC, h: &self.hessian, f: &self.gradient, g: &self.rows, w: &self.bounds };
+        // H and G written once from the constant tables: nothing to check each step
+        let problem = qp::QpProblem {
+            nv: NV,
+            nc: NC,
+            h: &self.hessian,
+            f: &self.gradient,
+            g: &self.rows,
+            w: &self.bounds,
+            matrices_finite: !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES,
+        };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = self.max_iterations;
         let outcome = qp::qp_solve(&problem, &settings, &mut self.workspace, &mut self.active, &mut self.solution);
@@ -1649,6 +1658,9 @@ pub struct QpProblem<'a> {
     pub f: &'a [Real],
     pub g: &'a [Real],
     pub w: &'a [Real],
+    /// The caller vouches that `h` and `g` are finite (the controller's come from
+    /// its constant tables), so only `f` and `w` are checked each call.
+    pub matrices_finite: bool,
 }
 
 /// Working set, in and out.  On entry `idx[0..n]` is the warm start (n = 0: cold start;
@@ -2188,9 +2200,8 @@ pub fn qp_solve(
     if !sizes_ok || !settings_valid(set) {
         return fail(QpStatus::InvalidInput, act, z);
     }
-    if !(all_finite(p.h, nv * nv)
+    if !((p.matrices_finite || (all_finite(p.h, nv * nv) && all_finite(p.g, nc * nv)))
         && all_finite(p.f, nv)
-        && all_finite(p.g, nc * nv)
         && all_finite(p.w, nc))
     {
         return fail(QpStatus::NonFiniteInput, act, z);

@@ -1229,8 +1229,9 @@ static tcc_flight_hydraulic_qp_status tcc_flight_hydraulic_qp_solve(const tcc_fl
         !tcc_flight_hydraulic_qp_tol_ok(set->pivot_tol) || !tcc_flight_hydraulic_qp_tol_ok(set->pd_tol)) {
         return tcc_flight_hydraulic_qp_fail(TCC_FLIGHT_HYDRAULIC_QP_INVALID_INPUT, nv, as, z, iterations);
     }
-    if (!(tcc_flight_hydraulic_qp_all_finite(p->H, nv * nv) && tcc_flight_hydraulic_qp_all_finite(p->f, nv) &&
-          (nc == 0 || (tcc_flight_hydraulic_qp_all_finite(p->G, nc * nv) && tcc_flight_hydraulic_qp_all_finite(p->w, nc))))) {
+    if (!((p->matrices_finite ||
+           (tcc_flight_hydraulic_qp_all_finite(p->H, nv * nv) && (nc == 0 || tcc_flight_hydraulic_qp_all_finite(p->G, nc * nv)))) &&
+          tcc_flight_hydraulic_qp_all_finite(p->f, nv) && (nc == 0 || tcc_flight_hydraulic_qp_all_finite(p->w, nc)))) {
         return tcc_flight_hydraulic_qp_fail(TCC_FLIGHT_HYDRAULIC_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
     if (!tcc_flight_hydraulic_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
@@ -1946,6 +1947,8 @@ tcc_flight_hydraulic_output tcc_flight_hydraulic_step(tcc_flight_hydraulic_state
     problem.f = s->gradient;
     problem.G = s->rows;
     problem.w = s->bounds;
+    /* H and G written once from the constant tables: nothing to check each step */
+    problem.matrices_finite = !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES;
     tcc_flight_hydraulic_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = tcc_flight_hydraulic_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);

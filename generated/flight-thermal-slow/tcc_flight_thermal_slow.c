@@ -1226,8 +1226,9 @@ static tcc_flight_thermal_slow_qp_status tcc_flight_thermal_slow_qp_solve(const 
         !tcc_flight_thermal_slow_qp_tol_ok(set->pivot_tol) || !tcc_flight_thermal_slow_qp_tol_ok(set->pd_tol)) {
         return tcc_flight_thermal_slow_qp_fail(TCC_FLIGHT_THERMAL_SLOW_QP_INVALID_INPUT, nv, as, z, iterations);
     }
-    if (!(tcc_flight_thermal_slow_qp_all_finite(p->H, nv * nv) && tcc_flight_thermal_slow_qp_all_finite(p->f, nv) &&
-          (nc == 0 || (tcc_flight_thermal_slow_qp_all_finite(p->G, nc * nv) && tcc_flight_thermal_slow_qp_all_finite(p->w, nc))))) {
+    if (!((p->matrices_finite ||
+           (tcc_flight_thermal_slow_qp_all_finite(p->H, nv * nv) && (nc == 0 || tcc_flight_thermal_slow_qp_all_finite(p->G, nc * nv)))) &&
+          tcc_flight_thermal_slow_qp_all_finite(p->f, nv) && (nc == 0 || tcc_flight_thermal_slow_qp_all_finite(p->w, nc)))) {
         return tcc_flight_thermal_slow_qp_fail(TCC_FLIGHT_THERMAL_SLOW_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
     if (!tcc_flight_thermal_slow_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
@@ -1943,6 +1944,8 @@ tcc_flight_thermal_slow_output tcc_flight_thermal_slow_step(tcc_flight_thermal_s
     problem.f = s->gradient;
     problem.G = s->rows;
     problem.w = s->bounds;
+    /* H and G written once from the constant tables: nothing to check each step */
+    problem.matrices_finite = !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES;
     tcc_flight_thermal_slow_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = tcc_flight_thermal_slow_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);

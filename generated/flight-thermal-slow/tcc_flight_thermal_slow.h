@@ -58,6 +58,8 @@ typedef struct {
     const tcc_flight_thermal_slow_qp_real *f;
     const tcc_flight_thermal_slow_qp_real *G;
     const tcc_flight_thermal_slow_qp_real *w;
+    int matrices_finite; /* nonzero: the caller vouches that H and G are finite (the controller's come
+                            from its constant tables), so only f and w are checked each call */
 } tcc_flight_thermal_slow_qp_problem;
 
 typedef struct {

@@ -1222,8 +1222,9 @@ static tcc_transient_hydraulic_qp_status tcc_transient_hydraulic_qp_solve(const 
         !tcc_transient_hydraulic_qp_tol_ok(set->pivot_tol) || !tcc_transient_hydraulic_qp_tol_ok(set->pd_tol)) {
         return tcc_transient_hydraulic_qp_fail(TCC_TRANSIENT_HYDRAULIC_QP_INVALID_INPUT, nv, as, z, iterations);
     }
-    if (!(tcc_transient_hydraulic_qp_all_finite(p->H, nv * nv) && tcc_transient_hydraulic_qp_all_finite(p->f, nv) &&
-          (nc == 0 || (tcc_transient_hydraulic_qp_all_finite(p->G, nc * nv) && tcc_transient_hydraulic_qp_all_finite(p->w, nc))))) {
+    if (!((p->matrices_finite ||
+           (tcc_transient_hydraulic_qp_all_finite(p->H, nv * nv) && (nc == 0 || tcc_transient_hydraulic_qp_all_finite(p->G, nc * nv)))) &&
+          tcc_transient_hydraulic_qp_all_finite(p->f, nv) && (nc == 0 || tcc_transient_hydraulic_qp_all_finite(p->w, nc)))) {
         return tcc_transient_hydraulic_qp_fail(TCC_TRANSIENT_HYDRAULIC_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
     if (!tcc_transient_hydraulic_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
@@ -1939,6 +1940,8 @@ tcc_transient_hydraulic_output tcc_transient_hydraulic_step(tcc_transient_hydrau
     problem.f = s->gradient;
     problem.G = s->rows;
     problem.w = s->bounds;
+    /* H and G written once from the constant tables: nothing to check each step */
+    problem.matrices_finite = !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES;
     tcc_transient_hydraulic_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = tcc_transient_hydraulic_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);
