@@ -38,7 +38,8 @@ int qp_bench_solve(int nv, int nc, const double *h, const double *f, const doubl
     problem.nc = nc;
     problem.H = h;
     problem.f = f;
-    problem.matrices_finite = 0; /* a standalone QP: every input checked */
+    problem.matrices_finite = 0; /* a standalone QP: every input checked, H factored */
+    problem.h_factored = 0;
     problem.G = g;
     problem.w = w;
     CTL(_qp_default_settings)(&settings);

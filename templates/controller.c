@@ -358,6 +358,7 @@ void {{ c.prefix }}_init({{ c.prefix }}_state *s)
     s->pla_age = 0u;
     s->bad_samples = 0u;
     s->max_iterations = (unsigned int)MAX_ITERATIONS;
+    s->h_factored = 0u;
     s->active.n = 0;
     for (i = 0; i < NV; i++) {
         s->active.idx[i] = 0;
@@ -477,6 +478,7 @@ static void initialise({{ c.prefix }}_state *s, const real y[NY], real pla_pct, 
         s->prior[k] = (real)0;
     }
     s->active.n = 0;
+    s->h_factored = 0u;
     s->initialised = 1;
 {%- if c.rate_based %}
     (void)seg;
@@ -829,9 +831,14 @@ static void assemble_bounds({{ c.prefix }}_state *s)
     problem.w = s->bounds;
     /* H and G written once from the constant tables: nothing to check each step */
     problem.matrices_finite = !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES;
+    /* a constant H is factored once, by the first QP call that gets that far */
+    problem.h_factored = !HESSIAN_VARIES && s->h_factored != 0u;
     {{ c.prefix }}_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = {{ c.prefix }}_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);
+    if (qs != {{ c.prefix_upper }}_QP_INVALID_INPUT && qs != {{ c.prefix_upper }}_QP_NON_FINITE_INPUT && qs != {{ c.prefix_upper }}_QP_NOT_CONVEX) {
+        s->h_factored = 1u;
+    }
     out.status = qs == {{ c.prefix_upper }}_QP_OPTIMAL ? {{ c.prefix_upper }}_OPTIMAL
                : (qs == {{ c.prefix_upper }}_QP_ITERATION_LIMIT ? {{ c.prefix_upper }}_ITERATION_LIMIT : {{ c.prefix_upper }}_QP_FAILED);
     first = s->solution[0];

@@ -107,6 +107,7 @@ typedef struct {
     unsigned int pla_age;                               /* samples since PLA was last accepted */
     unsigned int bad_samples;                           /* consecutive samples with a rejected measurement or PLA */
     unsigned int max_iterations;                        /* QP iteration cap in use */
+    unsigned int h_factored;                            /* the workspace holds the factor of the constant H */
 } {{ c.prefix }}_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

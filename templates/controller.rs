@@ -298,6 +298,8 @@ pub struct Controller {
     /// Consecutive samples with a rejected measurement or PLA.
     bad_samples: u32,
     max_iterations: u32,
+    /// The QP workspace holds the factor of the constant H.
+    h_factored: bool,
 }
 
 /// What the input screening of one sample found.
@@ -557,6 +559,7 @@ impl Controller {
             pla_age: 0,
             bad_samples: 0,
             max_iterations: MAX_ITERATIONS,
+            h_factored: false,
         }
     }
 
@@ -680,10 +683,15 @@ impl Controller {
             g: &self.rows,
             w: &self.bounds,
             matrices_finite: !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES,
+            // a constant H is factored once, by the first QP call that gets that far
+            h_factored: !HESSIAN_VARIES && self.h_factored,
         };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = self.max_iterations;
         let outcome = qp::qp_solve(&problem, &settings, &mut self.workspace, &mut self.active, &mut self.solution);
+        if !matches!(outcome.status, qp::QpStatus::InvalidInput | qp::QpStatus::NonFiniteInput | qp::QpStatus::NotConvex) {
+            self.h_factored = true;
+        }
         let mut status = match outcome.status {
             qp::QpStatus::Optimal => Status::Optimal,
             qp::QpStatus::IterationLimit => Status::IterationLimit,
@@ -780,6 +788,7 @@ impl Controller {
         self.last_pla_pct = pla_pct;
         self.prior = [0.0; NZ];
         self.active = qp::QpActiveSet::new();
+        self.h_factored = false;
         self.initialised = true;
 {%- if c.rate_based %}
         let _ = (seg, w);

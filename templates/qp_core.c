@@ -495,7 +495,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
           {{ c.prefix }}_qp_all_finite(p->f, nv) && (nc == 0 || {{ c.prefix }}_qp_all_finite(p->w, nc)))) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
-    if (!{{ c.prefix }}_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
+    if (!p->h_factored && !{{ c.prefix }}_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NOT_CONVEX, nv, as, z, iterations);
     }
     {{ c.prefix }}_qp_solve_unconstrained(ws, p->f, nv);

@@ -126,6 +126,9 @@ pub struct QpProblem<'a> {
     /// The caller vouches that `h` and `g` are finite (the controller's come from
     /// its constant tables), so only `f` and `w` are checked each call.
     pub matrices_finite: bool,
+    /// The workspace still holds the factor of this same `h` from an earlier call
+    /// (the caller has not changed `h` nor used the workspace elsewhere).
+    pub h_factored: bool,
 }
 
 /// Working set, in and out.  On entry `idx[0..n]` is the warm start (n = 0: cold start;
@@ -671,7 +674,7 @@ pub fn qp_solve(
     {
         return fail(QpStatus::NonFiniteInput, act, z);
     }
-    if !factor_h(ws, p.h, nv, set.pd_tol) {
+    if !p.h_factored && !factor_h(ws, p.h, nv, set.pd_tol) {
         return fail(QpStatus::NotConvex, act, z);
     }
     solve_unconstrained(ws, p.f, nv);

@@ -31,6 +31,8 @@ typedef struct {
     const {{ c.prefix }}_qp_real *w;
     int matrices_finite; /* nonzero: the caller vouches that H and G are finite (the controller's come
                             from its constant tables), so only f and w are checked each call */
+    int h_factored;      /* nonzero: the workspace still holds the factor of this same H from an earlier
+                            call (the caller has not changed H nor used the workspace elsewhere) */
 } {{ c.prefix }}_qp_problem;
 
 typedef struct {

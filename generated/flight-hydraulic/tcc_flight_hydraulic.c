@@ -1234,7 +1234,7 @@ static tcc_flight_hydraulic_qp_status tcc_flight_hydraulic_qp_solve(const tcc_fl
           tcc_flight_hydraulic_qp_all_finite(p->f, nv) && (nc == 0 || tcc_flight_hydraulic_qp_all_finite(p->w, nc)))) {
         return tcc_flight_hydraulic_qp_fail(TCC_FLIGHT_HYDRAULIC_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
-    if (!tcc_flight_hydraulic_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
+    if (!p->h_factored && !tcc_flight_hydraulic_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
         return tcc_flight_hydraulic_qp_fail(TCC_FLIGHT_HYDRAULIC_QP_NOT_CONVEX, nv, as, z, iterations);
     }
     tcc_flight_hydraulic_qp_solve_unconstrained(ws, p->f, nv);
@@ -1601,6 +1601,7 @@ void tcc_flight_hydraulic_init(tcc_flight_hydraulic_state *s)
     s->pla_age = 0u;
     s->bad_samples = 0u;
     s->max_iterations = (unsigned int)MAX_ITERATIONS;
+    s->h_factored = 0u;
     s->active.n = 0;
     for (i = 0; i < NV; i++) {
         s->active.idx[i] = 0;
@@ -1715,6 +1716,7 @@ static void initialise(tcc_flight_hydraulic_state *s, const real y[NY], real pla
         s->prior[k] = (real)0;
     }
     s->active.n = 0;
+    s->h_factored = 0u;
     s->initialised = 1;
     (void)seg;
     (void)w;
@@ -1949,9 +1951,14 @@ tcc_flight_hydraulic_output tcc_flight_hydraulic_step(tcc_flight_hydraulic_state
     problem.w = s->bounds;
     /* H and G written once from the constant tables: nothing to check each step */
     problem.matrices_finite = !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES;
+    /* a constant H is factored once, by the first QP call that gets that far */
+    problem.h_factored = !HESSIAN_VARIES && s->h_factored != 0u;
     tcc_flight_hydraulic_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = tcc_flight_hydraulic_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);
+    if (qs != TCC_FLIGHT_HYDRAULIC_QP_INVALID_INPUT && qs != TCC_FLIGHT_HYDRAULIC_QP_NON_FINITE_INPUT && qs != TCC_FLIGHT_HYDRAULIC_QP_NOT_CONVEX) {
+        s->h_factored = 1u;
+    }
     out.status = qs == TCC_FLIGHT_HYDRAULIC_QP_OPTIMAL ? TCC_FLIGHT_HYDRAULIC_OPTIMAL
                : (qs == TCC_FLIGHT_HYDRAULIC_QP_ITERATION_LIMIT ? TCC_FLIGHT_HYDRAULIC_ITERATION_LIMIT : TCC_FLIGHT_HYDRAULIC_QP_FAILED);
     first = s->solution[0];

@@ -60,6 +60,8 @@ typedef struct {
     const tcc_flight_thermal_slow_qp_real *w;
     int matrices_finite; /* nonzero: the caller vouches that H and G are finite (the controller's come
                             from its constant tables), so only f and w are checked each call */
+    int h_factored;      /* nonzero: the workspace still holds the factor of this same H from an earlier
+                            call (the caller has not changed H nor used the workspace elsewhere) */
 } tcc_flight_thermal_slow_qp_problem;
 
 typedef struct {
@@ -166,6 +168,7 @@ typedef struct {
     unsigned int pla_age;                               /* samples since PLA was last accepted */
     unsigned int bad_samples;                           /* consecutive samples with a rejected measurement or PLA */
     unsigned int max_iterations;                        /* QP iteration cap in use */
+    unsigned int h_factored;                            /* the workspace holds the factor of the constant H */
 } tcc_flight_thermal_slow_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

@@ -936,6 +936,8 @@ pub struct Controller {
     /// Consecutive samples with a rejected measurement or PLA.
     bad_samples: u32,
     max_iterations: u32,
+    /// The QP workspace holds the factor of the constant H.
+    h_factored: bool,
 }
 
 /// What the input screening of one sample found.
@@ -1186,6 +1188,7 @@ impl Controller {
             pla_age: 0,
             bad_samples: 0,
             max_iterations: MAX_ITERATIONS,
+            h_factored: false,
         }
     }
 
@@ -1307,10 +1310,15 @@ impl Controller {
             g: &self.rows,
             w: &self.bounds,
             matrices_finite: !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES,
+            // a constant H is factored once, by the first QP call that gets that far
+            h_factored: !HESSIAN_VARIES && self.h_factored,
         };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = self.max_iterations;
         let outcome = qp::qp_solve(&problem, &settings, &mut self.workspace, &mut self.active, &mut self.solution);
+        if !matches!(outcome.status, qp::QpStatus::InvalidInput | qp::QpStatus::NonFiniteInput | qp::QpStatus::NotConvex) {
+            self.h_factored = true;
+        }
         let mut status = match outcome.status {
             qp::QpStatus::Optimal => Status::Optimal,
             qp::QpStatus::IterationLimit => Status::IterationLimit,
@@ -1407,6 +1415,7 @@ impl Controller {
         self.last_pla_pct = pla_pct;
         self.prior = [0.0; NZ];
         self.active = qp::QpActiveSet::new();
+        self.h_factored = false;
         self.initialised = true;
         let _ = (seg, w);
         self.last_input = 0.0;
@@ -1658,6 +1667,9 @@ pub struct QpProblem<'a> {
     /// The caller vouches that `h` and `g` are finite (the controller's come from
     /// its constant tables), so only `f` and `w` are checked each call.
     pub matrices_finite: bool,
+    /// The workspace still holds the factor of this same `h` from an earlier call
+    /// (the caller has not changed `h` nor used the workspace elsewhere).
+    pub h_factored: bool,
 }
 
 /// Working set, in and out.  On entry `idx[0..n]` is the warm start (n = 0: cold start;
@@ -2203,7 +2215,7 @@ pub fn qp_solve(
     {
         return fail(QpStatus::NonFiniteInput, act, z);
     }
-    if !factor_h(ws, p.h, nv, set.pd_tol) {
+    if !p.h_factored && !factor_h(ws, p.h, nv, set.pd_tol) {
         return fail(QpStatus::NotConvex, act, z);
     }
     solve_unconstrained(ws, p.f, nv);

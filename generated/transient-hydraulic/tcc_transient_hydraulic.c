@@ -1227,7 +1227,7 @@ static tcc_transient_hydraulic_qp_status tcc_transient_hydraulic_qp_solve(const 
           tcc_transient_hydraulic_qp_all_finite(p->f, nv) && (nc == 0 || tcc_transient_hydraulic_qp_all_finite(p->w, nc)))) {
         return tcc_transient_hydraulic_qp_fail(TCC_TRANSIENT_HYDRAULIC_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
-    if (!tcc_transient_hydraulic_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
+    if (!p->h_factored && !tcc_transient_hydraulic_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
         return tcc_transient_hydraulic_qp_fail(TCC_TRANSIENT_HYDRAULIC_QP_NOT_CONVEX, nv, as, z, iterations);
     }
     tcc_transient_hydraulic_qp_solve_unconstrained(ws, p->f, nv);
@@ -1594,6 +1594,7 @@ void tcc_transient_hydraulic_init(tcc_transient_hydraulic_state *s)
     s->pla_age = 0u;
     s->bad_samples = 0u;
     s->max_iterations = (unsigned int)MAX_ITERATIONS;
+    s->h_factored = 0u;
     s->active.n = 0;
     for (i = 0; i < NV; i++) {
         s->active.idx[i] = 0;
@@ -1708,6 +1709,7 @@ static void initialise(tcc_transient_hydraulic_state *s, const real y[NY], real 
         s->prior[k] = (real)0;
     }
     s->active.n = 0;
+    s->h_factored = 0u;
     s->initialised = 1;
     (void)seg;
     (void)w;
@@ -1942,9 +1944,14 @@ tcc_transient_hydraulic_output tcc_transient_hydraulic_step(tcc_transient_hydrau
     problem.w = s->bounds;
     /* H and G written once from the constant tables: nothing to check each step */
     problem.matrices_finite = !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES;
+    /* a constant H is factored once, by the first QP call that gets that far */
+    problem.h_factored = !HESSIAN_VARIES && s->h_factored != 0u;
     tcc_transient_hydraulic_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = tcc_transient_hydraulic_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);
+    if (qs != TCC_TRANSIENT_HYDRAULIC_QP_INVALID_INPUT && qs != TCC_TRANSIENT_HYDRAULIC_QP_NON_FINITE_INPUT && qs != TCC_TRANSIENT_HYDRAULIC_QP_NOT_CONVEX) {
+        s->h_factored = 1u;
+    }
     out.status = qs == TCC_TRANSIENT_HYDRAULIC_QP_OPTIMAL ? TCC_TRANSIENT_HYDRAULIC_OPTIMAL
                : (qs == TCC_TRANSIENT_HYDRAULIC_QP_ITERATION_LIMIT ? TCC_TRANSIENT_HYDRAULIC_ITERATION_LIMIT : TCC_TRANSIENT_HYDRAULIC_QP_FAILED);
     first = s->solution[0];

@@ -729,7 +729,8 @@ pub fn c_state_bytes(c: &Context, real: usize) -> usize {
     let place = |offset: usize, s: (usize, usize)| offset.div_ceil(s.1) * s.1 + s.0;
     offset = place(place(offset, active), workspace);
     // y_free, [theta,] hessian, gradient, rows, bounds, solution, [stage, moves],
-    // then the input screening: last_good, last_raw, good_age, raw_run, pla_age/bad_samples/max_iterations
+    // then the input screening: last_good, last_raw, good_age, raw_run, pla_age/bad_samples/max_iterations,
+    // and h_factored
     fields = vec![(real, nq)];
     if c.scheduled {
         fields.push((real, nq * m));
@@ -738,7 +739,7 @@ pub fn c_state_bytes(c: &Context, real: usize) -> usize {
     if c.scheduled {
         fields.extend([(real, nz), (real, nz), (real, m * nz), (real, m * nz)]);
     }
-    fields.extend([(real, c.ny), (real, c.ny), (4, c.ny), (4, c.ny), (4, 3)]);
+    fields.extend([(real, c.ny), (real, c.ny), (4, c.ny), (4, c.ny), (4, 4)]);
     for (size, count) in fields {
         offset = offset.div_ceil(size) * size + size * count;
     }

@@ -68,8 +68,16 @@ pub fn solve(qp: &QpData, warm: &mut qp::QpActiveSet, ws: &mut qp::QpWorkspace, 
     let (nv, nc) = (qp.hessian.nrows(), qp.g.nrows());
     let h: Vec<f64> = (0..nv * nv).map(|k| qp.hessian[(k / nv, k % nv)]).collect();
     let g: Vec<f64> = (0..nc * nv).map(|k| qp.g[(k / nv, k % nv)]).collect();
-    let problem =
-        qp::QpProblem { nv, nc, h: &h, f: qp.gradient.as_slice(), g: &g, w: qp.w.as_slice(), matrices_finite: false };
+    let problem = qp::QpProblem {
+        nv,
+        nc,
+        h: &h,
+        f: qp.gradient.as_slice(),
+        g: &g,
+        w: qp.w.as_slice(),
+        matrices_finite: false,
+        h_factored: false,
+    };
     let mut settings = qp::QpSettings::new();
     settings.max_iter = cap;
     let mut z = vec![0.0; nv];
