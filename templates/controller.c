@@ -26,6 +26,7 @@ typedef {{ c.prefix }}_real real;
 #define HAS_RATE_LIMIT {% if c.has_rate_limit %}1{% else %}0{% endif %}
 #define MOVE_RESPONSE_VARIES {% if c.move_response_varies %}1{% else %}0{% endif %} /* the move part of G changes between steps */
 #define HESSIAN_VARIES {% if c.hessian_varies %}1{% else %}0{% endif %}       /* H changes between steps */
+#define STALE_DETECTION {% if c.stale_detection %}1{% else %}0{% endif %}      /* some channel is checked for a frozen value */
 #define IDX_XN2 {{ c.idx_xn2 }}
 #define IDX_CLR {{ c.idx_clr }}
 #define IDX_UACT {{ c.idx_uact }}
@@ -416,15 +417,17 @@ static screening screen({{ c.prefix }}_state *s, const real y[NY], real pla_pct)
     for (i = 0; i < NY; i++) {
         real v = y[i];
         int ok;
-        s->raw_run[i] = v == s->last_raw[i] ? saturating_inc(s->raw_run[i]) : 1u;
-        s->last_raw[i] = v;
+        if (STALE_DETECTION) {
+            s->raw_run[i] = v == s->last_raw[i] ? saturating_inc(s->raw_run[i]) : 1u;
+            s->last_raw[i] = v;
+        }
         ok = is_finite(v) && v >= PLAUSIBLE_MIN[0][i] && v <= PLAUSIBLE_MAX[0][i];
         if (ok && s->initialised) {
             /* UACT echoes the command applied over the last sample: compare it with that */
             real last = i == IDX_UACT ? s->command_mil : s->last_good[i];
             ok = distance(v, last) <= MAX_STEP[0][i] * ((real)s->good_age[i] + (real)1);
         }
-        if (ok && STALE_SAMPLES[i] > 0u && s->raw_run[i] >= STALE_SAMPLES[i]) {
+        if (STALE_DETECTION && ok && STALE_SAMPLES[i] > 0u && s->raw_run[i] >= STALE_SAMPLES[i]) {
             ok = 0;
         }
         if (ok) {

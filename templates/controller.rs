@@ -92,6 +92,8 @@ pub const HAS_RATE_LIMIT: bool = {{ c.has_rate_limit }};
 pub const MOVE_RESPONSE_VARIES: bool = {{ c.move_response_varies }};
 /// The QP Hessian changes between steps (scheduled, or a frozen H that varies over the grid).
 pub const HESSIAN_VARIES: bool = {{ c.hessian_varies }};
+/// Whether some channel is checked for a frozen value (else the raw-run tracking is skipped).
+pub const STALE_DETECTION: bool = {{ c.stale_detection }};
 const IDX_XN2: usize = {{ c.idx_xn2 }};
 const IDX_CLR: usize = {{ c.idx_clr }};
 const IDX_UACT: usize = {{ c.idx_uact }};
@@ -742,8 +744,10 @@ impl Controller {
             else {
                 continue;
             };
-            *run = if v == *raw { run.saturating_add(1) } else { 1 };
-            *raw = v;
+            if STALE_DETECTION {
+                *run = if v == *raw { run.saturating_add(1) } else { 1 };
+                *raw = v;
+            }
             let mut ok = v.is_finite() && v >= get(&PLAUSIBLE_MIN[0], i) && v <= get(&PLAUSIBLE_MAX[0], i);
             if ok && self.initialised {
                 // UACT echoes the command applied over the last sample: compare it with that
@@ -751,7 +755,7 @@ impl Controller {
                 ok = distance(v, last) <= get(&MAX_STEP[0], i) * (*age as Real + 1.0);
             }
             let stale = STALE_SAMPLES.get(i).copied().unwrap_or(0);
-            if ok && stale > 0 && *run >= stale {
+            if STALE_DETECTION && ok && stale > 0 && *run >= stale {
                 ok = false;
             }
             if ok {

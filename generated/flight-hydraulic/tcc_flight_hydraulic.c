@@ -26,6 +26,7 @@ typedef tcc_flight_hydraulic_real real;
 #define HAS_RATE_LIMIT 0
 #define MOVE_RESPONSE_VARIES 0 /* the move part of G changes between steps */
 #define HESSIAN_VARIES 0       /* H changes between steps */
+#define STALE_DETECTION 0      /* some channel is checked for a frozen value */
 #define IDX_XN2 0
 #define IDX_CLR 3
 #define IDX_UACT 5
@@ -1654,15 +1655,17 @@ static screening screen(tcc_flight_hydraulic_state *s, const real y[NY], real pl
     for (i = 0; i < NY; i++) {
         real v = y[i];
         int ok;
-        s->raw_run[i] = v == s->last_raw[i] ? saturating_inc(s->raw_run[i]) : 1u;
-        s->last_raw[i] = v;
+        if (STALE_DETECTION) {
+            s->raw_run[i] = v == s->last_raw[i] ? saturating_inc(s->raw_run[i]) : 1u;
+            s->last_raw[i] = v;
+        }
         ok = is_finite(v) && v >= PLAUSIBLE_MIN[0][i] && v <= PLAUSIBLE_MAX[0][i];
         if (ok && s->initialised) {
             /* UACT echoes the command applied over the last sample: compare it with that */
             real last = i == IDX_UACT ? s->command_mil : s->last_good[i];
             ok = distance(v, last) <= MAX_STEP[0][i] * ((real)s->good_age[i] + (real)1);
         }
-        if (ok && STALE_SAMPLES[i] > 0u && s->raw_run[i] >= STALE_SAMPLES[i]) {
+        if (STALE_DETECTION && ok && STALE_SAMPLES[i] > 0u && s->raw_run[i] >= STALE_SAMPLES[i]) {
             ok = 0;
         }
         if (ok) {

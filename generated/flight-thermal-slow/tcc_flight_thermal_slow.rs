@@ -92,6 +92,8 @@ pub const HAS_RATE_LIMIT: bool = false;
 pub const MOVE_RESPONSE_VARIES: bool = false;
 /// The QP Hessian changes between steps (scheduled, or a frozen H that varies over the grid).
 pub const HESSIAN_VARIES: bool = false;
+/// Whether some channel is checked for a frozen value (else the raw-run tracking is skipped).
+pub const STALE_DETECTION: bool = false;
 const IDX_XN2: usize = 0;
 const IDX_CLR: usize = 3;
 const IDX_UACT: usize = 5;
@@ -1369,8 +1371,10 @@ impl Controller {
             else {
                 continue;
             };
-            *run = if v == *raw { run.saturating_add(1) } else { 1 };
-            *raw = v;
+            if STALE_DETECTION {
+                *run = if v == *raw { run.saturating_add(1) } else { 1 };
+                *raw = v;
+            }
             let mut ok = v.is_finite() && v >= get(&PLAUSIBLE_MIN[0], i) && v <= get(&PLAUSIBLE_MAX[0], i);
             if ok && self.initialised {
                 // UACT echoes the command applied over the last sample: compare it with that
@@ -1378,7 +1382,7 @@ impl Controller {
                 ok = distance(v, last) <= get(&MAX_STEP[0], i) * (*age as Real + 1.0);
             }
             let stale = STALE_SAMPLES.get(i).copied().unwrap_or(0);
-            if ok && stale > 0 && *run >= stale {
+            if STALE_DETECTION && ok && stale > 0 && *run >= stale {
                 ok = false;
             }
             if ok {

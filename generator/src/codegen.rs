@@ -182,6 +182,8 @@ pub struct Context {
     /// Input-fault policy counts: stale run lengths (NY, comma-separated) and
     /// the bad samples before safe mode.
     pub fault_stale_samples: String,
+    /// Whether any channel has stale detection on (else the raw-run tracking is skipped).
+    pub stale_detection: bool,
     pub fault_safe_after_samples: u32,
     pub constants: Vec<Constant>,
     pub tables: Vec<Table>,
@@ -673,6 +675,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         idx_uact: UACT,
         max_iterations: config.codegen.max_iterations,
         fault_stale_samples: fp.stale_samples.map(|x| x.to_string()).join(", "),
+        stale_detection: fp.stale_samples.iter().any(|&n| n > 0),
         fault_safe_after_samples: fp.safe_after_samples,
         constants,
         block_rows_max: b.matrices.iter().map(|t| t.varying.padded.max(t.fixed.padded)).max().unwrap_or(2),
