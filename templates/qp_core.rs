@@ -155,7 +155,8 @@ impl Default for QpActiveSet {
 
 const NN: usize = NV_MAX * NV_MAX;
 
-/// Caller-owned scratch memory; its contents between calls are irrelevant.
+/// Caller-owned scratch memory; its contents between calls are irrelevant, except the
+/// factor of H (`lh`, `dh`, `dinv`) that a call with `QpProblem::h_factored` reuses.
 #[derive(Clone, Debug)]
 pub struct QpWorkspace {
     lh: [Real; NN],      // L of H, strict lower part, stride NV_MAX

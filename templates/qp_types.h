@@ -43,7 +43,8 @@ typedef struct {
 
 #define {{ c.prefix_upper }}_QP_NN ({{ c.prefix_upper }}_QP_NV_MAX * {{ c.prefix_upper }}_QP_NV_MAX)
 
-/* Caller-owned scratch memory; contents between calls are irrelevant. */
+/* Caller-owned scratch memory; contents between calls are irrelevant, except the factor of H
+   (lh, dh, dinv) that a call with problem.h_factored set reuses. */
 typedef struct {
     {{ c.prefix }}_qp_real lh[{{ c.prefix_upper }}_QP_NN];      /* L of H, strict lower part, stride {{ c.prefix_upper }}_QP_NV_MAX */
     {{ c.prefix }}_qp_real dh[{{ c.prefix_upper }}_QP_NV_MAX];  /* D of H */

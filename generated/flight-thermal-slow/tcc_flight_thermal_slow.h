@@ -72,7 +72,8 @@ typedef struct {
 
 #define TCC_FLIGHT_THERMAL_SLOW_QP_NN (TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX * TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX)
 
-/* Caller-owned scratch memory; contents between calls are irrelevant. */
+/* Caller-owned scratch memory; contents between calls are irrelevant, except the factor of H
+   (lh, dh, dinv) that a call with problem.h_factored set reuses. */
 typedef struct {
     tcc_flight_thermal_slow_qp_real lh[TCC_FLIGHT_THERMAL_SLOW_QP_NN];      /* L of H, strict lower part, stride TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX */
     tcc_flight_thermal_slow_qp_real dh[TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX];  /* D of H */
