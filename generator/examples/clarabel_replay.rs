@@ -6,7 +6,7 @@
 //!
 //!     cargo run --release -p mpcgen --example clarabel_replay -- <dump.jsonl>
 
-use mpcgen::mpc_qp::QpData;
+use mpcgen::reference::mpc_qp::QpData;
 use nalgebra::{DMatrix, DVector};
 use serde_json::Value;
 use std::io::Write;
@@ -35,7 +35,7 @@ fn qp_of(qp: &Value) -> Option<QpData> {
 /// One solve, kept out of line so that callgrind can attribute it.
 #[inline(never)]
 fn replay_solve(qp: &QpData) -> (DVector<f64>, clarabel::solver::SolverStatus, u32) {
-    let (x, status, iterations, _) = mpcgen::reference::solve_clarabel(std::hint::black_box(qp));
+    let (x, status, iterations, _) = mpcgen::reference::controller::solve_clarabel(std::hint::black_box(qp));
     (x, status, iterations)
 }
 

@@ -15,10 +15,10 @@
 //! bench/instructions.sh.
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
+use mpcgen::analysis::qp_dump::QpRecorder;
 use mpcgen::config::Config;
-use mpcgen::qp_dump::QpRecorder;
-use mpcgen::reference::ReferenceController;
-use mpcgen::tables::ControllerTables;
+use mpcgen::design::tables::ControllerTables;
+use mpcgen::reference::controller::ReferenceController;
 use runtime::{CController, OnlineController, Reference};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -37,9 +37,9 @@ fn config_of(name: &str) -> Option<Config> {
 }
 
 fn record_feed(cfg: &Config, tables: &ControllerTables, scenario: &str) -> Feed {
-    let scenario = mpcgen::scenarios::load(scenario).expect("BENCH_SCENARIO names a built-in scenario or a file");
+    let scenario = mpcgen::sim::scenarios::load(scenario).expect("BENCH_SCENARIO names a built-in scenario or a file");
     let mut recorder = QpRecorder::new(ReferenceController::new(tables.clone(), true), true);
-    mpcgen::closed_loop::run_with_controller(cfg, &scenario, mpcgen::sim::Faults::NONE, &mut recorder)
+    mpcgen::sim::closed_loop::run_with_controller(cfg, &scenario, mpcgen::sim::Faults::NONE, &mut recorder)
         .expect("the scenario starts from a trim");
     recorder.steps.iter().map(|s| (s.measured, s.pla_pct)).collect()
 }

@@ -10,7 +10,7 @@
 //! wrote (prefix `<prefix>_f32`), which `generated/` holds for every shipped config.
 
 use mpcgen::config::Config;
-use mpcgen::tables::ControllerTables;
+use mpcgen::design::tables::ControllerTables;
 use runtime::{CController, InLoop, OnlineController, Reference};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -49,7 +49,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let scenario = match mpcgen::scenarios::load(&scenario) {
+    let scenario = match mpcgen::sim::scenarios::load(&scenario) {
         Ok(s) => s,
         Err(e) => return usage(&e),
     };
@@ -78,7 +78,7 @@ fn main() -> ExitCode {
             None => return usage(&format!("no generated C controller '{prefix}' in this build")),
         },
         "reference" => match ControllerTables::build(&cfg, cfg.model.kind) {
-            Ok(t) => Box::new(Reference(mpcgen::reference::ReferenceController::new(t, true))),
+            Ok(t) => Box::new(Reference(mpcgen::reference::controller::ReferenceController::new(t, true))),
             Err(e) => {
                 eprintln!("error: {e}");
                 return ExitCode::from(1);
@@ -86,8 +86,8 @@ fn main() -> ExitCode {
         },
         other => return usage(&format!("--impl {other}: expected rust, c or reference")),
     };
-    let engine = cfg.truth_engine();
-    let x0 = match mpcgen::closed_loop::initial_state_at_setpoint(&cfg, &scenario) {
+    let engine = mpcgen::plant::truth_engine(&cfg);
+    let x0 = match mpcgen::sim::closed_loop::initial_state_at_setpoint(&cfg, &scenario) {
         Ok(x) => x,
         Err(e) => {
             eprintln!("error: {e}");
@@ -99,9 +99,9 @@ fn main() -> ExitCode {
     let traj = mpcgen::sim::run(&engine, &scenario, timing, x0, &mut l);
     let limit = cfg.constraints.clearance_limit_mil;
     let summary = traj.summary(limit, timing.sample_time_s);
-    let csv = mpcgen::report::trajectory_csv(&traj);
-    for (name, text) in [("trajectory.csv", csv), ("summary.json", mpcgen::report::summary_json(&summary))] {
-        if let Err(e) = mpcgen::report::write_file(&out.join(name), &text) {
+    let csv = mpcgen::analysis::plots::trajectory_csv(&traj);
+    for (name, text) in [("trajectory.csv", csv), ("summary.json", mpcgen::analysis::plots::summary_json(&summary))] {
+        if let Err(e) = mpcgen::analysis::plots::write_file(&out.join(name), &text) {
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }

@@ -20,7 +20,7 @@ pub struct StepReport {
     pub iterations: u32,
     /// Constraint slack [mil].
     pub slack_mil: f64,
-    /// Input-fault bits (`mpcgen::fault_policy`).
+    /// Input-fault bits (`mpcgen::design::fault_policy`).
     pub faults: u32,
     /// The controller's clearance estimate ŷ_CLR,k|k [mil].
     pub clr_estimate_mil: f64,
@@ -180,7 +180,7 @@ pub fn outputs_of(y: &[f64; 6]) -> EngineOutputs {
 }
 
 /// The reference controller (Clarabel) as an online controller.
-pub struct Reference(pub mpcgen::reference::ReferenceController);
+pub struct Reference(pub mpcgen::reference::controller::ReferenceController);
 
 impl OnlineController for Reference {
     fn step(&mut self, y: &[f64; 6], pla_pct: f64, setpoint_mil: Option<f64>) -> StepReport {
@@ -191,7 +191,7 @@ impl OnlineController for Reference {
         let status = status_code(self.0.last_status);
         let (iterations, slack_mil) = match &self.0.last {
             None => (0, 0.0),
-            Some(d) => (d.iterations, mpcgen::mpc_qp::slack_scale(self.0.tables()) * d.solution[self.0.tables().m]),
+            Some(d) => (d.iterations, self.0.tables().layout.slack_scale * d.solution[self.0.tables().m]),
         };
         let clr_estimate_mil = self.0.last.as_ref().map_or(0.0, |d| d.estimate[mpcgen::engine::modelled::CLR]);
         StepReport { command_mil, status, iterations, slack_mil, faults: self.0.last_faults, clr_estimate_mil }
@@ -199,8 +199,8 @@ impl OnlineController for Reference {
 }
 
 /// A reference status as the emitted code's status number.
-pub fn status_code(s: mpcgen::reference::StepStatus) -> u8 {
-    use mpcgen::reference::StepStatus;
+pub fn status_code(s: mpcgen::reference::controller::StepStatus) -> u8 {
+    use mpcgen::reference::controller::StepStatus;
     match s {
         StepStatus::Optimal | StepStatus::ReducedAccuracy => 0,
         StepStatus::SolverFailed => 2,

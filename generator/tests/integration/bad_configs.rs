@@ -292,7 +292,7 @@ fn simulate_help_lists_every_built_in_scenario() {
     let o = crate::mpcgen(&["simulate", "--help"]);
     assert_eq!(o.status.code(), Some(0));
     let help = String::from_utf8_lossy(&o.stdout);
-    for name in mpcgen::scenarios::BUILT_IN {
+    for name in mpcgen::sim::scenarios::BUILT_IN {
         assert!(help.contains(name), "simulate --help does not name {name}: {help}");
     }
     assert!(help.contains("aircraft-stall-ramp") && help.contains("--allow-long"), "{help}");

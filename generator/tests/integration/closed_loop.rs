@@ -1,13 +1,13 @@
 //! Closed-loop evidence (paper Fig. 7–10, Table 3) with the reference MPC,
 //! and the reference controller's QP against independent checks.
 
-use mpcgen::closed_loop::{self, ControllerKind};
+use mpcgen::analysis::study;
 use mpcgen::config::{Config, ModelKind, PredictionMode};
-use mpcgen::reference::{self, ReferenceController};
-use mpcgen::scenarios;
+use mpcgen::design::tables::ControllerTables;
+use mpcgen::reference::controller::{self, ReferenceController};
+use mpcgen::sim::closed_loop::{self, ControllerKind};
+use mpcgen::sim::scenarios;
 use mpcgen::sim::{self, Faults};
-use mpcgen::study;
-use mpcgen::tables::ControllerTables;
 use nalgebra::DVector;
 use std::path::Path;
 
@@ -155,7 +155,7 @@ fn reference_qp_solutions_are_feasible_and_locally_optimal_in_both_modes() {
             cfg.model.prediction = prediction;
             let tables = ControllerTables::build(&cfg, model).unwrap();
             let mut c = ReferenceController::new(tables.clone(), true);
-            let engine = cfg.truth_engine();
+            let engine = mpcgen::plant::truth_engine(&cfg);
             let mut s = scenarios::built_in("takeoff").unwrap();
             s.duration_s = 9.0;
             let x0 = closed_loop::initial_state_at_setpoint(&cfg, &s).unwrap();
@@ -188,13 +188,13 @@ fn reference_qp_solutions_are_feasible_and_locally_optimal_in_both_modes() {
 #[test]
 fn clarabel_wrapper_solves_a_qp_with_a_known_solution() {
     // min ½(x1² + x2²) − x1 − x2 s.t. x1 + x2 ≤ 1  →  x = (½, ½)
-    let qp = mpcgen::mpc_qp::QpData {
+    let qp = mpcgen::reference::mpc_qp::QpData {
         hessian: nalgebra::DMatrix::identity(2, 2),
         gradient: DVector::from_row_slice(&[-1.0, -1.0]),
         g: nalgebra::DMatrix::from_row_slice(1, 2, &[1.0, 1.0]),
         w: DVector::from_row_slice(&[1.0]),
     };
-    let (x, status, _, duals) = reference::solve_clarabel(&qp);
+    let (x, status, _, duals) = controller::solve_clarabel(&qp);
     assert_eq!(status, clarabel::solver::SolverStatus::Solved);
     assert!((x[0] - 0.5).abs() < 1e-8 && (x[1] - 0.5).abs() < 1e-8);
     assert!((duals[0] - 0.5).abs() < 1e-7, "multiplier {}", duals[0]);

@@ -1,10 +1,10 @@
 //! Physical sanity of the truth engine against public figures and the paper.
 
+use mpcgen::design::trim;
 use mpcgen::engine::core::Degradation;
 use mpcgen::engine::{ActuatorKind, EngineInputs, TruthEngine, TruthState};
-use mpcgen::scenarios::{self, Scenario};
+use mpcgen::sim::scenarios::{self, Scenario};
 use mpcgen::sim::{self, OpenLoop, Timing, Trajectory};
-use mpcgen::trim;
 
 const TIMING: Timing = Timing { sample_time_s: 0.02, substeps: 20 };
 

@@ -5,11 +5,11 @@
 //! speed) and the reason, and writes nothing. Faults no valid config can
 //! produce are shown at the function level on analytic cases.
 
-use mpcgen::discretize;
+use mpcgen::design::discretize;
+use mpcgen::design::kalman;
+use mpcgen::design::tables::TablesError;
+use mpcgen::design::trim::{self, TrimError};
 use mpcgen::engine::core::{Degradation, N_CORE};
-use mpcgen::kalman;
-use mpcgen::tables::TablesError;
-use mpcgen::trim::{self, TrimError};
 use nalgebra::DMatrix;
 use std::path::Path;
 use std::process::Command;

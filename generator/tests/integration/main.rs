@@ -6,6 +6,7 @@ mod closed_loop;
 mod config_fuzz;
 mod engine_physics;
 mod generator_faults;
+mod layers;
 mod models;
 mod qp_degenerate;
 

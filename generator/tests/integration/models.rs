@@ -1,12 +1,12 @@
 //! Linear models against independent computations, and the paper's
 //! Fig. 5–6 comparison of the two models' estimators and predictors.
 
+use mpcgen::analysis::model_validation;
 use mpcgen::config::{Config, ModelKind};
+use mpcgen::design::lpv::{self, DiscreteModel};
+use mpcgen::design::predict;
+use mpcgen::design::tables::ControllerTables;
 use mpcgen::engine::modelled::{CLR, UACT};
-use mpcgen::lpv::{self, DiscreteModel};
-use mpcgen::predict;
-use mpcgen::tables::ControllerTables;
-use mpcgen::validation;
 use nalgebra::{DMatrix, DVector};
 
 fn tables(kind: ModelKind) -> ControllerTables {
@@ -157,11 +157,11 @@ fn rlpv_estimator_and_predictor_beat_the_jacobian_ones_on_a_snap_acceleration() 
     // paper Fig. 5–6: same design parameters for both, estimators in the
     // loop, measured disturbance held over the horizon
     let c = Config::default();
-    let mut s = mpcgen::scenarios::built_in("snap-accel").unwrap();
+    let mut s = mpcgen::sim::scenarios::built_in("snap-accel").unwrap();
     s.duration_s = 8.0;
-    let timing = mpcgen::closed_loop::timing(&c);
-    let truth = validation::truth_run(&c.truth_engine(), &s, timing, 50.0).unwrap();
-    let run = |kind| validation::validate(&tables(kind), &truth, 50.0, (1.0, 6.0), 0);
+    let timing = mpcgen::sim::closed_loop::timing(&c);
+    let truth = model_validation::truth_run(&mpcgen::plant::truth_engine(&c), &s, timing, 50.0).unwrap();
+    let run = |kind| model_validation::validate(&tables(kind), &truth, 50.0, (1.0, 6.0), 0);
     let (r, j) = (run(ModelKind::Rlpv), run(ModelKind::Jacobian));
     let ratio = |a: f64, b: f64| a / b;
     let res_xn2 = ratio(r.residual_rms.xn2_rpm, j.residual_rms.xn2_rpm);
@@ -192,7 +192,7 @@ fn clearance_rate_state_integrates_into_the_clearance_disturbance() {
     for kind in [ModelKind::Rlpv, ModelKind::Jacobian] {
         let t = ControllerTables::build(&with_rate_state(30.0), kind).unwrap();
         assert_eq!(t.nz, t.n + t.ny + 1, "{kind:?}");
-        assert_eq!(t.estimator_state_names.last().unwrap(), mpcgen::tables::CLEARANCE_RATE_STATE_NAME);
+        assert_eq!(t.estimator_state_names.last().unwrap(), mpcgen::design::tables::CLEARANCE_RATE_STATE_NAME);
         let ts = t.sample_time_s;
         for p in &t.points {
             let a = &p.discrete.a;
@@ -229,7 +229,7 @@ fn with_the_rate_state_the_estimator_learns_a_ramp_and_predicts_it_over_the_hori
                 y[CLR] += slope_mil_s * k as f64 * ts;
                 y
             };
-            let mut est = mpcgen::estimator::Estimator::new(&t, &y_at(0), u0, pla);
+            let mut est = mpcgen::reference::estimator::Estimator::new(&t, &y_at(0), u0, pla);
             // (samples since the onset, learnt rate, p-step clearance prediction error)
             let mut row = vec![];
             for k in 0..=1500 {

@@ -1,13 +1,13 @@
 //! Degenerate QPs through the emitted QP routine (`templates/qp_core.rs`,
-//! compiled in `mpcgen::worst_case` with Real = f64): duplicate and parallel
+//! compiled in `mpcgen::analysis::worst_case` with Real = f64): duplicate and parallel
 //! rows, zero rows (w ≥ 0: ignored; w < 0: infeasible, flagged), bounds
 //! exactly active at the unconstrained optimum and degenerate vertices. Each
 //! is solved to Clarabel's optimum or flagged, and the iteration cap is
 //! never exceeded (no cycling), including with a cap of 1.
 
-use mpcgen::mpc_qp::QpData;
-use mpcgen::reference::solve_clarabel;
-use mpcgen::worst_case::{qp, solve};
+use mpcgen::analysis::worst_case::{qp, solve};
+use mpcgen::reference::controller::solve_clarabel;
+use mpcgen::reference::mpc_qp::QpData;
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 

@@ -90,7 +90,7 @@ int main(void)
 
 /// A deterministic fault feed over a closed-loop record: (y, PLA) per sample.
 fn fault_feed(name: &str, prefix: &str) -> Vec<[f64; 7]> {
-    let mut s = mpcgen::scenarios::built_in("snap-accel").unwrap();
+    let mut s = mpcgen::sim::scenarios::built_in("snap-accel").unwrap();
     s.duration_s = 24.0;
     let (t, _) = run_faulted(name, prefix, Impl::Rust, &s, mpcgen::sim::Faults::NONE, |_| {});
     let kinds = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e30, -1e30, 1e5];

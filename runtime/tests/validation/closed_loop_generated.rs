@@ -6,9 +6,9 @@ use common::{Impl, run};
 #[test]
 fn generated_controllers_track_the_reference_in_closed_loop() {
     for &(name, prefix, has_rust, has_c) in runtime::generated::GENERATED {
-        let scenario_names = mpcgen::scenarios::BUILT_IN;
+        let scenario_names = mpcgen::sim::scenarios::BUILT_IN;
         for sc in scenario_names {
-            let mut s = mpcgen::scenarios::built_in(sc).unwrap();
+            let mut s = mpcgen::sim::scenarios::built_in(sc).unwrap();
             s.duration_s = s.duration_s.min(40.0);
             let r = run(name, prefix, Impl::Reference, &s);
             for (which, present) in [(Impl::Rust, has_rust), (Impl::C, has_c)] {

@@ -1,12 +1,12 @@
 //! Shared helpers of the runtime tests.
 #![allow(dead_code)]
 
-use mpcgen::closed_loop;
 use mpcgen::config::Config;
+use mpcgen::design::tables::ControllerTables;
 use mpcgen::engine::EngineOutputs;
-use mpcgen::scenarios::Scenario;
+use mpcgen::sim::closed_loop;
+use mpcgen::sim::scenarios::Scenario;
 use mpcgen::sim::{self, Trajectory};
-use mpcgen::tables::ControllerTables;
 use runtime::{CController, InLoop, OnlineController, Reference, StepReport};
 use std::path::{Path, PathBuf};
 
@@ -33,7 +33,7 @@ pub fn controller(name: &str, prefix: &str, which: Impl) -> Box<dyn OnlineContro
         Impl::Reference => {
             let cfg = config(name);
             let t = ControllerTables::build(&cfg, cfg.model.kind).unwrap();
-            Box::new(Reference(mpcgen::reference::ReferenceController::new(t, true)))
+            Box::new(Reference(mpcgen::reference::controller::ReferenceController::new(t, true)))
         }
         Impl::Rust => runtime::generated::rust_controller(prefix).expect("generated Rust"),
         Impl::C => Box::new(CController::new(prefix).expect("generated C")),
@@ -43,7 +43,7 @@ pub fn controller(name: &str, prefix: &str, which: Impl) -> Box<dyn OnlineContro
 /// Closed loop of a scenario from equilibrium at the set point.
 pub fn run(name: &str, prefix: &str, which: Impl, scenario: &Scenario) -> Trajectory {
     let cfg = config(name);
-    let engine = cfg.truth_engine();
+    let engine = mpcgen::plant::truth_engine(&cfg);
     let x0 = closed_loop::initial_state_at_setpoint(&cfg, scenario).unwrap();
     let timing = closed_loop::timing(&cfg);
     let mut c = controller(name, prefix, which);
@@ -90,7 +90,7 @@ pub fn run_controller(
     faults: sim::Faults,
 ) -> (Trajectory, Vec<StepReport>) {
     let cfg = config(name);
-    let engine = cfg.truth_engine();
+    let engine = mpcgen::plant::truth_engine(&cfg);
     let x0 = closed_loop::initial_state_at_setpoint(&cfg, scenario).unwrap();
     let timing = closed_loop::timing(&cfg);
     let mut l = Recorder { controller, reports: vec![] };

@@ -29,8 +29,8 @@ fn f32_controllers_close_the_loop_like_f64_on_every_config_and_scenario() {
         assert_eq!(precision, "f32", "{name}");
         let prefix64 = common::config(name).codegen.prefix;
         let (mut worst_min, mut worst_sample, mut worst_min_at) = (0.0f64, 0.0f64, String::new());
-        for sc in mpcgen::scenarios::BUILT_IN {
-            let s = mpcgen::scenarios::built_in(sc).unwrap();
+        for sc in mpcgen::sim::scenarios::BUILT_IN {
+            let s = mpcgen::sim::scenarios::built_in(sc).unwrap();
             for (which, present) in [(Impl::Rust, has_rust), (Impl::C, has_c)] {
                 assert!(present, "{name}: the f32 variant has {which:?}");
                 let (t64, r64) = run_faulted(name, &prefix64, which, &s, Faults::default(), |_| {});
@@ -77,7 +77,7 @@ fn f32_controllers_close_the_loop_like_f64_on_every_config_and_scenario() {
          clearance within 0.02 mil, every sample within 0.05 mil, no status worse than f64's.\n\n\
          | config | worst difference of the minimum clearance [mil] (where) | worst difference at any sample [mil] |\n\
          |---|---|---|\n{}\n",
-        mpcgen::scenarios::BUILT_IN.len(),
+        mpcgen::sim::scenarios::BUILT_IN.len(),
         table.join("\n")
     );
     eprintln!("{page}");

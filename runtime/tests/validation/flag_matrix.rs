@@ -28,7 +28,7 @@
 
 use crate::common;
 use common::{Impl, run_controller};
-use mpcgen::scenarios::Scenario;
+use mpcgen::sim::scenarios::Scenario;
 use mpcgen::sim::{Faults, Trajectory};
 use runtime::{CController, CEntry, OnlineController, StepReport};
 use std::path::{Path, PathBuf};
@@ -202,7 +202,7 @@ fn every_shipped_controller_under_the_ecus_flags_in_closed_loop() {
     }
     let dir = scratch("x86-64");
     let scenarios: Vec<Scenario> =
-        mpcgen::scenarios::BUILT_IN.iter().map(|s| mpcgen::scenarios::built_in(s).unwrap()).collect();
+        mpcgen::sim::scenarios::BUILT_IN.iter().map(|s| mpcgen::sim::scenarios::built_in(s).unwrap()).collect();
     let mut outcomes = vec![];
     for &(name, prefix, has_rust, has_c) in runtime::generated::GENERATED {
         assert!(has_rust && has_c, "{name}");

@@ -30,11 +30,11 @@ fn manifest_footprint_per_precision_is_the_compiled_sizeof() {
         )
         .unwrap();
         cfg.model.prediction = prediction;
-        let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
-        let declared = mpcgen::codegen::emit(&cfg, &tables).unwrap().footprint;
+        let tables = mpcgen::design::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+        let declared = mpcgen::emit::context::emit(&cfg, &tables).unwrap().footprint;
         for (precision, expected) in [(Precision::F32, declared.f32), (Precision::F64, declared.f64)] {
             cfg.codegen.precision = precision;
-            let emitted = mpcgen::codegen::emit(&cfg, &tables).unwrap();
+            let emitted = mpcgen::emit::context::emit(&cfg, &tables).unwrap();
             assert_eq!(
                 (emitted.footprint.table_bytes, emitted.footprint.state_bytes),
                 (expected.table_bytes, expected.state_bytes),
@@ -48,7 +48,7 @@ fn manifest_footprint_per_precision_is_the_compiled_sizeof() {
             }
             let prefix = &cfg.codegen.prefix;
             // every table's values, every array of the matrix tables (values and indices), the stale counts
-            let ctx = mpcgen::codegen::context(&cfg, &tables, true);
+            let ctx = mpcgen::emit::context::context(&cfg, &tables, true);
             let names: Vec<String> = ctx
                 .tables
                 .iter()

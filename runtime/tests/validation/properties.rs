@@ -10,10 +10,10 @@
 //! MPCGEN_PROPTEST_SEED=S (default fixed, for reproducible CI) override.
 
 use crate::common;
+use mpcgen::design::tables::ControllerTables;
 use mpcgen::engine::EngineOutputs;
-use mpcgen::mpc_qp::QpData;
-use mpcgen::reference::ReferenceController;
-use mpcgen::tables::ControllerTables;
+use mpcgen::reference::controller::ReferenceController;
+use mpcgen::reference::mpc_qp::QpData;
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use proptest::test_runner::{Config as PtConfig, RngSeed, TestRunner};
@@ -68,7 +68,7 @@ macro_rules! property_for {
         let name: &str = $name;
         let cfg = common::config(name);
         let tables = ControllerTables::build(&cfg, cfg.model.kind).unwrap();
-        let engine = cfg.truth_engine();
+        let engine = mpcgen::plant::truth_engine(&cfg);
         let reference = std::cell::RefCell::new(ReferenceController::new(tables, true));
         let prefix = cfg.codegen.prefix.clone();
         let worst =
@@ -85,7 +85,7 @@ macro_rules! property_for {
             // the equilibrium at the case's PLA is the base of every measurement
             let pla0 = case.pla_pct.clamp(0.0, 100.0);
             let core =
-                mpcgen::trim::trim_core(pla0, &engine.degradation).map_err(|e| TestCaseError::reject(e.to_string()))?;
+                mpcgen::design::trim::trim_core(pla0, &engine.degradation).map_err(|e| TestCaseError::reject(e.to_string()))?;
             let x = engine.assemble_equilibrium(&core.state, 40.0);
             let base = engine
                 .outputs(&x, &mpcgen::engine::EngineInputs { pla_pct: pla0, uact_mil: 40.0, flight_load_mil: 0.0 });
@@ -135,7 +135,7 @@ macro_rules! property_for {
                     .max(relv(&qp.gradient, &d.qp.gradient))
                     .max(relv(&qp.w, &d.qp.w));
                 let x = DVector::from_column_slice(v.solution);
-                let (xc, clarabel_status, _, _) = mpcgen::reference::solve_clarabel(&qp);
+                let (xc, clarabel_status, _, _) = mpcgen::reference::controller::solve_clarabel(&qp);
                 let (jg, jc) = (qp.objective(&x), qp.objective(&xc));
                 // far-out states (a 2 mil clearance jump read by a near-deadbeat
                 // clearance-rate state as 100 mil/s) give QPs where Clarabel stalls
@@ -149,7 +149,7 @@ macro_rules! property_for {
                 let viol = qp.max_violation(&x);
                 // Clarabel failed, or stopped at reduced accuracy (far-out states give
                 // objectives of ~1e6 where it can stall): its point is not the optimum
-                let reference_failed = d.status != mpcgen::reference::StepStatus::Optimal;
+                let reference_failed = d.status != mpcgen::reference::controller::StepStatus::Optimal;
                 worst.reference_failures += u32::from(reference_failed);
                 // when Clarabel fails the reference falls back to holding its rate:
                 // only the objective comparison above is meaningful then

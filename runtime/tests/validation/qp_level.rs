@@ -4,7 +4,7 @@
 
 use crate::common;
 use common::{Impl, run};
-use mpcgen::mpc_qp::QpData;
+use mpcgen::reference::mpc_qp::QpData;
 use nalgebra::{DMatrix, DVector};
 use runtime::generated::tcc_flight_hydraulic as gen_flight;
 use runtime::generated::tcc_transient_hydraulic as gen_transient;
@@ -13,11 +13,11 @@ macro_rules! check_module {
     ($m:ident, $name:expr) => {{
         let name = $name;
         let cfg = common::config(name);
-        let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
-        let mut s = mpcgen::scenarios::built_in(if cfg.horizon.p == 20 { "snap-accel" } else { "aircraft-stall" }).unwrap();
+        let tables = mpcgen::design::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+        let mut s = mpcgen::sim::scenarios::built_in(if cfg.horizon.p == 20 { "snap-accel" } else { "aircraft-stall" }).unwrap();
         s.duration_s = 8.0;
         let rec = run(name, "", Impl::Reference, &s);
-        let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
+        let mut reference = mpcgen::reference::controller::ReferenceController::new(tables, true);
         let mut g = Box::new($m::Controller::new());
         let mut applied = rec.samples[0].outputs.uact_mil;
         let (mut worst_data, mut worst_obj, mut worst_viol) = (0.0f64, 0.0f64, 0.0f64);
@@ -47,7 +47,7 @@ macro_rules! check_module {
             }
             // exact: feasible and no worse than Clarabel on the same data
             let x = DVector::from_column_slice(x);
-            let (xc, _, _, _) = mpcgen::reference::solve_clarabel(&qp);
+            let (xc, _, _, _) = mpcgen::reference::controller::solve_clarabel(&qp);
             let (jg, jc) = (qp.objective(&x), qp.objective(&xc));
             worst_obj = worst_obj.max((jg - jc) / jc.abs().max(1.0));
             worst_viol = worst_viol.max(qp.max_violation(&x));

@@ -24,8 +24,8 @@ fn the_offline_worst_case_covers_every_closed_loop_count_and_the_cap_is_never_ex
         let cap = cfg.codegen.max_iterations as u32;
         let estimate = manifest_worst_case(name);
         let mut observed = 0;
-        for sc in mpcgen::scenarios::BUILT_IN {
-            let mut s = mpcgen::scenarios::built_in(sc).unwrap();
+        for sc in mpcgen::sim::scenarios::BUILT_IN {
+            let mut s = mpcgen::sim::scenarios::built_in(sc).unwrap();
             s.duration_s = s.duration_s.min(40.0);
             let (_, reports) = run_faulted(name, prefix, Impl::Rust, &s, sim::Faults::NONE, |_| {});
             for r in &reports {
@@ -46,7 +46,7 @@ fn a_run_time_cap_bounds_every_step() {
     let name = "flight-hydraulic";
     let cfg = common::config(name);
     let prefix = cfg.codegen.prefix.clone();
-    let mut s = mpcgen::scenarios::built_in("takeoff").unwrap();
+    let mut s = mpcgen::sim::scenarios::built_in("takeoff").unwrap();
     s.duration_s = 12.0;
     let (feed, _) = run_faulted(name, &prefix, Impl::Rust, &s, sim::Faults::NONE, |_| {});
     let (lo, hi) = (cfg.constraints.stroke_min_mil, cfg.constraints.stroke_max_mil);
@@ -72,7 +72,7 @@ fn a_cap_of_one_iteration_keeps_the_loop_safe() {
         let (lo, hi) = (cfg.constraints.stroke_min_mil, cfg.constraints.stroke_max_mil);
         let limit = cfg.constraints.clearance_limit_mil;
         for sc in ["takeoff", "snap-accel"] {
-            let mut s = mpcgen::scenarios::built_in(sc).unwrap();
+            let mut s = mpcgen::sim::scenarios::built_in(sc).unwrap();
             s.duration_s = s.duration_s.min(30.0);
             let (free, _) = run_faulted(name, prefix, Impl::Rust, &s, sim::Faults::NONE, |_| {});
             let (t, reports) =

@@ -1,4 +1,4 @@
-//! Sensor faults in the emitted controllers (policy: `mpcgen::fault_policy`).
+//! Sensor faults in the emitted controllers (policy: `mpcgen::design::fault_policy`).
 //!
 //! - A clearance-probe dropout (NaN for 0.5 s) centred on the takeoff pinch:
 //!   the clearance stays within 0.5 mil of the limit (of the fault-free run's
@@ -15,10 +15,10 @@
 
 use crate::common;
 use common::{Impl, run_faulted};
-use mpcgen::fault_policy::{FAULT_CHANNEL_BITS, FAULT_PLA};
-use mpcgen::reference::ReferenceController;
+use mpcgen::design::fault_policy::{FAULT_CHANNEL_BITS, FAULT_PLA};
+use mpcgen::design::tables::ControllerTables;
+use mpcgen::reference::controller::ReferenceController;
 use mpcgen::sim::{self, FaultChannel, FaultReading, SensorFault};
-use mpcgen::tables::ControllerTables;
 use proptest::prelude::*;
 use proptest::test_runner::{Config as PtConfig, RngSeed, TestRunner};
 use runtime::StepReport;
@@ -41,7 +41,7 @@ fn a_clearance_probe_dropout_during_takeoff_stays_near_the_limit_and_recovers() 
         let cfg = common::config(name);
         let limit = cfg.constraints.clearance_limit_mil;
         let ts = cfg.timing.sample_time_s;
-        let mut s = mpcgen::scenarios::built_in("takeoff").unwrap();
+        let mut s = mpcgen::sim::scenarios::built_in("takeoff").unwrap();
         s.duration_s = s.duration_s.min(30.0);
         // the dropout is centred on the pinch of the fault-free run: the worst place to lose the probe
         let (clean, _) = run_faulted(name, prefix, Impl::Rust, &s, sim::Faults::NONE, |_| {});
@@ -139,7 +139,7 @@ fn fault_patterns_give_commands_in_the_stroke_documented_statuses_and_equal_impl
         let grid_top = *tables.grid_rho_rpm.last().unwrap();
         let cap = cfg.codegen.max_iterations as u32;
         // a fault-free closed-loop feed through the snap acceleration
-        let mut s = mpcgen::scenarios::built_in("snap-accel").unwrap();
+        let mut s = mpcgen::sim::scenarios::built_in("snap-accel").unwrap();
         s.duration_s = 5.0;
         let (feed, _) = run_faulted(name, prefix, Impl::Rust, &s, sim::Faults::NONE, |_| {});
         let reference = std::cell::RefCell::new(ReferenceController::new(tables, true));
@@ -232,8 +232,10 @@ fn fault_patterns_give_commands_in_the_stroke_documented_statuses_and_equal_impl
                 if [OPTIMAL, BAD_INPUT, SAFE_MODE].contains(&gr.status) && rs != QP_FAILED {
                     prop_assert_eq!(rs, gr.status, "sample {}: status vs the reference", k);
                 }
-                if let Some(d) =
-                    reference.last.as_ref().filter(|d| d.status != mpcgen::reference::StepStatus::SolverFailed)
+                if let Some(d) = reference
+                    .last
+                    .as_ref()
+                    .filter(|d| d.status != mpcgen::reference::controller::StepStatus::SolverFailed)
                 {
                     let dcmd = (gr.command_mil - d.own_command_mil).abs();
                     prop_assert!(dcmd <= 1e-2, "sample {}: command differs from the reference by {} mil", k, dcmd);

@@ -11,12 +11,12 @@ fn same_measurements_give_the_same_commands() {
     for &(name, prefix, has_rust, has_c) in runtime::generated::GENERATED {
         let cfg = common::config(name);
         let sc = if cfg.horizon.p == 20 { "snap-accel" } else { "aircraft-stall" };
-        let mut s = mpcgen::scenarios::built_in(sc).unwrap();
+        let mut s = mpcgen::sim::scenarios::built_in(sc).unwrap();
         s.duration_s = 8.0;
         // a closed-loop record of measurements, replayed into every implementation
         let rec = run(name, prefix, Impl::Reference, &s);
-        let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
-        let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
+        let tables = mpcgen::design::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+        let mut reference = mpcgen::reference::controller::ReferenceController::new(tables, true);
         let mut rust = has_rust.then(|| common::controller(name, prefix, Impl::Rust));
         let mut c = has_c.then(|| common::controller(name, prefix, Impl::C));
         let mut applied = rec.samples[0].outputs.uact_mil;

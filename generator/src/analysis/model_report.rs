@@ -1,12 +1,12 @@
 //! `mpcgen models`: both model kinds' tables, their validation on the
 //! snap acceleration (paper Fig. 5–6) and the figures of merit in one report.
 
+use crate::analysis::model_validation::{self, ModelValidation, TruthTrace};
+use crate::analysis::plots::{Panel, Series, panels_svg};
 use crate::config::{Config, ModelKind};
-use crate::predict;
-use crate::report::{Panel, Series, panels_svg};
-use crate::scenarios;
-use crate::tables::{ControllerTables, TablesError};
-use crate::validation::{self, ModelValidation, TruthTrace};
+use crate::design::predict;
+use crate::design::tables::{ControllerTables, TablesError};
+use crate::sim::scenarios;
 use serde::Serialize;
 
 /// Per-kind numbers of the report.
@@ -94,11 +94,11 @@ pub fn build(config: &Config) -> Result<ModelsOutput, TablesError> {
     scenario.duration_s = 8.0;
     let window = (1.0, 6.0);
     let uact = config.model.linearization_uact_mil;
-    let timing = crate::closed_loop::timing(config);
-    let run = validation::truth_run(&config.truth_engine(), &scenario, timing, uact)?;
+    let timing = crate::sim::closed_loop::timing(config);
+    let run = model_validation::truth_run(&crate::plant::truth_engine(config), &scenario, timing, uact)?;
     let snap = (0.1 / config.timing.sample_time_s).round().max(1.0) as usize;
-    let vr = validation::validate(&rlpv, &run, uact, window, snap);
-    let vj = validation::validate(&jacobian, &run, uact, window, snap);
+    let vr = model_validation::validate(&rlpv, &run, uact, window, snap);
+    let vj = model_validation::validate(&jacobian, &run, uact, window, snap);
     let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
     let ratios = Ratios {
         residual_xn2: ratio(vr.residual_rms.xn2_rpm, vj.residual_rms.xn2_rpm),

@@ -3,8 +3,8 @@
 //! central differences, each variable stepped by 1e-6 of its magnitude (or
 //! of its natural scale when it is near zero).
 
+use crate::design::trim::{self, CoreTrim};
 use crate::engine::modelled::{ModelledEngine, N_OUTPUTS};
-use crate::trim::{self, CoreTrim};
 use nalgebra::{DMatrix, DVector};
 
 /// A linearisation point and its Jacobians.
@@ -13,23 +13,23 @@ pub struct LinearPoint {
     /// PLA of the trim [%] (= v0).
     pub pla_pct: f64,
     /// Equilibrium state x0, input u0 = UACT [mil], outputs y0.
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub x0: DVector<f64>,
     pub u0: f64,
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub y0: DVector<f64>,
     /// Jacobians (n×n, n×1, n×1, ny×n, ny×1, ny×1).
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub a: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub b1: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub b2: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub c: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub d1: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub d2: DMatrix<f64>,
     /// Scaled residual of the trim [1/s].
     pub trim_residual: f64,

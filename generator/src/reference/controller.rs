@@ -6,14 +6,15 @@
 //! paper Fig. 4) and exposes the QP and its solution of every step.
 
 use crate::config::{ModelKind, PredictionMode};
+use crate::design::fault_policy::{
+    FAULT_CHANNEL_BITS, FAULT_PLA, FAULT_REINITIALISED, FAULT_RHO_OUTSIDE_GRID, InputMonitor,
+};
+use crate::design::lpv;
+use crate::design::predict;
+use crate::design::tables::{ControllerTables, FrozenTable};
 use crate::engine::EngineOutputs;
-use crate::estimator::Estimator;
-use crate::fault_policy::{FAULT_CHANNEL_BITS, FAULT_PLA, FAULT_REINITIALISED, FAULT_RHO_OUTSIDE_GRID, InputMonitor};
-use crate::lpv;
-use crate::mpc_qp::{self, QpData, QpInputs};
-use crate::predict;
-use crate::sim::{ControlRecord, Controller};
-use crate::tables::{ControllerTables, FrozenTable};
+use crate::reference::estimator::Estimator;
+use crate::reference::mpc_qp::{self, QpData, QpInputs};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
@@ -38,20 +39,20 @@ pub enum StepStatus {
 #[derive(Clone, Debug, Serialize)]
 pub struct StepData {
     pub qp: QpData,
-    /// QP solution [ΔU; ε/σ] (see `mpc_qp::slack_scale`).
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    /// QP solution [ΔU; ε/σ] (see `QpLayout::slack_scale`).
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub solution: DVector<f64>,
     pub status: StepStatus,
     pub iterations: u32,
     /// Active constraint rows (multiplier > 1e-7 · scale).
     pub active_set: Vec<usize>,
     /// KKT multipliers of the rows of G (H x + f + Gᵀλ = 0, λ ≥ 0).
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub multipliers: DVector<f64>,
     /// Predicted clearance over the horizon with the optimal moves [mil].
     pub predicted_clr_mil: Vec<f64>,
     /// Estimated outputs ŷ_k|k.
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub estimate: DVector<f64>,
     /// Command applied from this sample [mil].
     pub command_mil: f64,
@@ -112,9 +113,8 @@ pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>
     let stages = lpv::scheduled_stages(&|r| t.model_at(r), rho_rpm, z, s, t.p, &t.predicted_outputs);
     let c = predict::condense(&stages, t.m).expect("stage dimensions come from validated tables");
     let q = DVector::from_iterator(t.p * t.q_predicted.len(), (0..t.p).flat_map(|_| t.q_predicted.iter().copied()));
-    let r = crate::tables::move_weights(t.model_kind, t.m, t.r_move);
-    let mut qp = predict::qp_maps(&c, &q, &r).expect("weights come from a validated config");
-    crate::tables::add_command_move_cost(t.model_kind, &mut qp, t.p, t.m, t.sample_time_s, t.r_move);
+    let mut qp = predict::qp_maps(&c, &q, &t.layout.move_weights).expect("weights come from a validated config");
+    t.layout.add_command_step_cost(&mut qp);
     FrozenTable {
         psi: c.psi,
         theta: c.theta,
@@ -396,21 +396,5 @@ impl ReferenceController {
         self.rate_mil_s = if t.model_kind == ModelKind::Rlpv { input } else { 0.0 };
         self.command_mil = command;
         command
-    }
-}
-
-impl Controller for ReferenceController {
-    fn command_mil(&mut self, _t_s: f64, measured: &EngineOutputs, pla_pct: f64) -> f64 {
-        self.step(measured, pla_pct)
-    }
-
-    fn record(&self) -> Option<ControlRecord> {
-        self.last.as_ref().map(|d| ControlRecord {
-            clr_estimate_mil: d.estimate[crate::engine::modelled::CLR],
-            qp_status: format!("{:?}", d.status),
-            qp_iterations: d.iterations,
-            slack_mil: mpc_qp::slack_scale(&self.tables) * d.solution[self.tables.m],
-            predicted_clr_mil: d.predicted_clr_mil.clone(),
-        })
     }
 }

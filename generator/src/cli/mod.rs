@@ -4,8 +4,9 @@
 //! directory that cannot be written, or a design the generator cannot
 //! realise: a trim, model or Riccati equation that fails at a grid point).
 
+use crate::analysis::plots;
 use crate::config::{Config, ConfigError, Precision};
-use crate::{report, scenarios, sim};
+use crate::sim::{self, scenarios};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -168,7 +169,7 @@ fn out_dir_problem(dir: &Path) -> Result<(), String> {
             link.display()
         ));
     }
-    crate::output::check_writable(dir)
+    crate::emit::files::check_writable(dir)
 }
 
 /// Why the file `file` cannot be written, if it cannot (checked before any work).
@@ -265,8 +266,8 @@ fn simulate(
     dump_qp: Option<&Path>,
     allow_long: bool,
 ) -> Result<(), Failure> {
-    use crate::closed_loop::{self, ControllerKind};
     use crate::config::ModelKind;
+    use crate::sim::closed_loop::{self, ControllerKind};
     let cfg = load_config(config)?;
     let scenario = scenarios::load(scenario).map_err(|e| bad_input(format!("error: {e}")))?;
     writable_out(out)?;
@@ -312,14 +313,14 @@ fn simulate(
         ControllerChoice::Jacobian => ControllerKind::Mpc { model: ModelKind::Jacobian, constrained: !unconstrained },
     };
     check_work(config, &cfg, &[(scenario.duration_s, kind != ControllerKind::None)], allow_long)?;
-    let timing = crate::closed_loop::timing(&cfg);
+    let timing = crate::sim::closed_loop::timing(&cfg);
     let mut dump = None;
     let traj = match kind {
         ControllerKind::Mpc { model, constrained } if dump_qp.is_some() => {
-            let tables = crate::tables::ControllerTables::build(&cfg, model)
+            let tables = crate::design::tables::ControllerTables::build(&cfg, model)
                 .map_err(|e| failed(format!("error: {}: {e}", config.display())))?;
-            let mut recorder = crate::qp_dump::QpRecorder::new(
-                crate::reference::ReferenceController::new(tables, constrained),
+            let mut recorder = crate::analysis::qp_dump::QpRecorder::new(
+                crate::reference::controller::ReferenceController::new(tables, constrained),
                 constrained,
             );
             let traj = closed_loop::run_with_controller(&cfg, &scenario, faults, &mut recorder)
@@ -328,7 +329,7 @@ fn simulate(
             traj
         }
         ControllerKind::None => {
-            let engine = cfg.truth_engine();
+            let engine = crate::plant::truth_engine(&cfg);
             let x0 = sim::initial_state(&engine, &scenario, uact).map_err(|e| failed(format!("error: {e}")))?;
             sim::run_with_faults(&engine, &scenario, timing, x0, &mut sim::OpenLoop { uact_mil: uact }, faults)
         }
@@ -338,7 +339,7 @@ fn simulate(
     let limit = cfg.constraints.clearance_limit_mil;
     let summary = crate::sim::RunSummary::new(&traj, limit, timing.sample_time_s, &kind, pla_fault, seed);
     let every = (0.2 / timing.sample_time_s).round().max(1.0) as usize;
-    let snapshots = report::prediction_snapshots(&traj, timing.sample_time_s, every);
+    let snapshots = plots::prediction_snapshots(&traj, timing.sample_time_s, every);
     let title = match kind {
         ControllerKind::None => format!("{} — open loop, UACT = {uact} mil", scenario.name),
         ControllerKind::Mpc { model, constrained } => format!(
@@ -348,17 +349,17 @@ fn simulate(
             if constrained { "" } else { " without clearance constraint" }
         ),
     };
-    let svg = report::trajectory_svg(&traj, limit, &title, &snapshots)
-        .map_err(|e| failed(format!("error: plotting: {e}")))?;
-    report::write_file(&out.join("trajectory.csv"), &report::trajectory_csv(&traj)).map_err(failed)?;
+    let svg =
+        plots::trajectory_svg(&traj, limit, &title, &snapshots).map_err(|e| failed(format!("error: plotting: {e}")))?;
+    plots::write_file(&out.join("trajectory.csv"), &plots::trajectory_csv(&traj)).map_err(failed)?;
     if kind != ControllerKind::None {
-        report::write_file(&out.join("predictions.csv"), &report::predictions_csv(&traj, timing.sample_time_s, every))
+        plots::write_file(&out.join("predictions.csv"), &plots::predictions_csv(&traj, timing.sample_time_s, every))
             .map_err(failed)?;
     }
-    report::write_file(&out.join("summary.json"), &pretty_json(&summary)).map_err(failed)?;
-    report::write_file(&out.join("trajectory.svg"), &svg).map_err(failed)?;
+    plots::write_file(&out.join("summary.json"), &pretty_json(&summary)).map_err(failed)?;
+    plots::write_file(&out.join("trajectory.svg"), &svg).map_err(failed)?;
     if let (Some(path), Some(text)) = (dump_qp, &dump) {
-        report::write_file(path, text).map_err(failed)?;
+        plots::write_file(path, text).map_err(failed)?;
     }
     let s = &summary.summary;
     println!(
@@ -378,14 +379,17 @@ fn models(config: &Path, out: &Path, allow_long: bool) -> Result<(), Failure> {
     writable_out(out)?;
     // the models are validated on the first 8 s of snap-accel, open loop
     check_work(config, &cfg, &[(8.0, false)], allow_long)?;
-    let built = crate::model_report::build(&cfg).map_err(|e| bad_input(format!("error: {}: {e}", config.display())))?;
+    let built = crate::analysis::model_report::build(&cfg)
+        .map_err(|e| bad_input(format!("error: {}: {e}", config.display())))?;
     let tables = serde_json::json!({ "rlpv": built.rlpv, "jacobian": built.jacobian });
-    let est = crate::model_report::estimator_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
-    let pred = crate::model_report::predictions_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
-    report::write_file(&out.join("tables.json"), &pretty_json(&tables)).map_err(failed)?;
-    report::write_file(&out.join("model_report.json"), &pretty_json(&built.report)).map_err(failed)?;
-    report::write_file(&out.join("estimators.svg"), &est).map_err(failed)?;
-    report::write_file(&out.join("predictions.svg"), &pred).map_err(failed)?;
+    let est =
+        crate::analysis::model_report::estimator_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
+    let pred =
+        crate::analysis::model_report::predictions_svg(&built).map_err(|e| failed(format!("error: plotting: {e}")))?;
+    plots::write_file(&out.join("tables.json"), &pretty_json(&tables)).map_err(failed)?;
+    plots::write_file(&out.join("model_report.json"), &pretty_json(&built.report)).map_err(failed)?;
+    plots::write_file(&out.join("estimators.svg"), &est).map_err(failed)?;
+    plots::write_file(&out.join("predictions.svg"), &pred).map_err(failed)?;
     let r = &built.report.ratios;
     println!(
         "models: {} grid points, R-LPV/Jacobian residual XN2 {:.2}, CLR {:.2}; CLR p-step prediction {:.2}; wrote {}",
@@ -404,7 +408,7 @@ fn pretty_json<T: serde::Serialize>(value: &T) -> String {
 }
 
 fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>, allow_long: bool) -> Result<(), Failure> {
-    use crate::study;
+    use crate::analysis::study;
     let mut cases = vec![];
     for c in configs {
         let name = c.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| c.display().to_string());
@@ -434,8 +438,8 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>, allow_lon
     bar.finish_and_clear();
     let st = result.map_err(|e| bad_input(format!("error: {e}")))?;
     let md = st.markdown(&cases);
-    report::write_file(&out.join("report.md"), &md).map_err(failed)?;
-    report::write_file(&out.join("report.json"), &pretty_json(&st)).map_err(failed)?;
+    plots::write_file(&out.join("report.md"), &md).map_err(failed)?;
+    plots::write_file(&out.join("report.json"), &pretty_json(&st)).map_err(failed)?;
     for (case, cfg) in &cases {
         let limit = cfg.constraints.clearance_limit_mil;
         let runs: Vec<&study::Outcome> = st
@@ -451,15 +455,15 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>, allow_lon
                 if o.model == crate::config::ModelKind::Rlpv { "R-LPV" } else { "Jacobian" },
                 if o.constrained { "" } else { " unconstr." }
             );
-            panels.push(report::Panel {
+            panels.push(plots::Panel {
                 y_label: format!("{label} [mil]"),
                 series: vec![
-                    report::Series {
+                    plots::Series {
                         name: "CLR".into(),
                         points: o.trajectory.samples.iter().map(|s| (s.t_s, s.outputs.clr_mil)).collect(),
                         reference: false,
                     },
-                    report::Series {
+                    plots::Series {
                         name: "UACT/10".into(),
                         points: o
                             .trajectory
@@ -469,7 +473,7 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>, allow_lon
                             .collect(),
                         reference: false,
                     },
-                    report::Series {
+                    plots::Series {
                         name: "limit".into(),
                         points: vec![(0.0, limit), (o.trajectory.samples.last().map_or(1.0, |s| s.t_s), limit)],
                         reference: true,
@@ -477,13 +481,13 @@ fn report_cmd(configs: &[PathBuf], out: &Path, threads: Option<usize>, allow_lon
                 ],
             });
         }
-        let svg = report::panels_svg(
+        let svg = plots::panels_svg(
             &format!("{case}: closed loop (clearance; actuator command offset to the limit, /10)"),
             "time [s]",
             &panels,
         )
         .map_err(|e| failed(format!("error: plotting: {e}")))?;
-        report::write_file(&out.join(format!("{case}.svg")), &svg).map_err(failed)?;
+        plots::write_file(&out.join(format!("{case}.svg")), &svg).map_err(failed)?;
     }
     println!("{}", md);
     println!(
@@ -522,14 +526,16 @@ fn build(
     }
     if let Some(p) = config {
         // the worst-case estimate closes the loop on its scenarios
-        let runs: Vec<(f64, bool)> = crate::worst_case::scenarios().iter().map(|s| (s.duration_s, true)).collect();
+        let runs: Vec<(f64, bool)> =
+            crate::analysis::worst_case::scenarios().iter().map(|s| (s.duration_s, true)).collect();
         check_work(p, &cfg, &runs, allow_long)?;
     }
     let name = config.map_or("the built-in default".to_string(), |p| p.display().to_string());
-    let tables = crate::tables::ControllerTables::build(&cfg, cfg.model.kind)
+    let tables = crate::design::tables::ControllerTables::build(&cfg, cfg.model.kind)
         .map_err(|e| bad_input(format!("error: {name}: {e}")))?;
-    let emitted = crate::codegen::emit(&cfg, &tables).map_err(|e| failed(format!("error: {name}: rendering: {e}")))?;
-    let worst_case = crate::worst_case::estimate(&cfg, &tables);
+    let emitted =
+        crate::emit::context::emit(&cfg, &tables).map_err(|e| failed(format!("error: {name}: rendering: {e}")))?;
+    let worst_case = crate::analysis::worst_case::estimate(&cfg, &tables);
     if (cfg.codegen.max_iterations as u64) < u64::from(worst_case.iterations) {
         eprintln!(
             "warning: {name}: codegen.max_iterations = {} is below the estimated worst case of {} QP iterations \
@@ -538,9 +544,9 @@ fn build(
         );
     }
     let source = config.and_then(Path::file_name).map(|f| f.to_string_lossy().into_owned());
-    let files = crate::output::files_with_manifest(&cfg, source.as_deref(), &tables, &emitted, &worst_case);
+    let files = crate::emit::files::files_with_manifest(&cfg, source.as_deref(), &tables, &emitted, &worst_case);
     if check {
-        let stale = crate::output::stale(&dir, &files);
+        let stale = crate::emit::files::stale(&dir, &files);
         if stale.is_empty() {
             println!("{}: up to date ({} files)", dir.display(), files.len());
             return Ok(());
@@ -557,7 +563,7 @@ fn build(
             ),
         });
     }
-    crate::output::write_all(&dir, &files).map_err(|e| failed(format!("error: {e}")))?;
+    crate::emit::files::write_all(&dir, &files).map_err(|e| failed(format!("error: {e}")))?;
     println!(
         "{}: wrote {} to {} (tables {} bytes, state {} bytes)",
         name,
@@ -580,7 +586,7 @@ fn init(file: &Path) -> Result<(), Failure> {
          # Every field below is the default; delete any you do not want to change.\n\n{}",
         Config::default().to_toml()
     );
-    report::write_file(file, &text).map_err(bad_input)?;
+    plots::write_file(file, &text).map_err(bad_input)?;
     println!("wrote {}", file.display());
     Ok(())
 }

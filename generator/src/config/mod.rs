@@ -5,8 +5,6 @@
 //! the file, line and column of the offending field and what is allowed.
 //! `Config::default()` is the paper's transient hydraulic case (Fig. 5–7).
 
-use crate::engine::ActuatorKind;
-use crate::engine::core::Degradation;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -890,12 +888,12 @@ const C_RESERVED_STARTS: &[ReservedStart] = &[
 
 /// The templates the emitted files are rendered from.
 const TEMPLATES: &[&str] = &[
-    include_str!("../../templates/controller.c"),
-    include_str!("../../templates/controller.h"),
-    include_str!("../../templates/controller.rs"),
-    include_str!("../../templates/qp_core.c"),
-    include_str!("../../templates/qp_core.rs"),
-    include_str!("../../templates/qp_types.h"),
+    include_str!("../../../templates/controller.c"),
+    include_str!("../../../templates/controller.h"),
+    include_str!("../../../templates/controller.rs"),
+    include_str!("../../../templates/qp_core.c"),
+    include_str!("../../../templates/qp_core.rs"),
+    include_str!("../../../templates/qp_types.h"),
 ];
 
 /// The identifier that starts `s`, if any.
@@ -1350,30 +1348,6 @@ impl Config {
         );
     }
 
-    /// The truth engine this design is for.
-    pub fn actuator_kind(&self) -> ActuatorKind {
-        match self.actuator.kind {
-            ActuatorChoice::Hydraulic => ActuatorKind::Hydraulic,
-            ActuatorChoice::Thermal => ActuatorKind::Thermal { tau_s: self.actuator.tau_s.unwrap_or(1.6) },
-        }
-    }
-
-    /// The engine's deterioration.
-    pub fn degradation(&self) -> Degradation {
-        match self.engine.condition {
-            Condition::Nominal => Degradation::NOMINAL,
-            Condition::Degraded => Degradation {
-                efficiency_loss: self.engine.efficiency_loss_pct() / 100.0,
-                fuel_flow_sensitivity: self.engine.fuel_flow_sensitivity(),
-            },
-        }
-    }
-
-    /// The truth engine described by this config.
-    pub fn truth_engine(&self) -> crate::engine::TruthEngine {
-        crate::engine::TruthEngine { actuator: self.actuator_kind(), degradation: self.degradation() }
-    }
-
     /// The same design in `precision` (`mpcgen build --precision`): where
     /// that differs from the config's, the prefix gets `_<precision>` and the
     /// out_dir `-<precision>`, so the variant can sit, and be compiled, next
@@ -1592,9 +1566,9 @@ mod tests {
         assert_eq!(fields, ["engine.efficiency_loss_pct", "engine.fuel_flow_sensitivity"]);
         assert_eq!(e[0].location, Some((2, 23)));
         let c = Config::parse("[engine]\ncondition = \"degraded\"\n", Path::new("c.toml")).unwrap();
-        assert_eq!(c.degradation(), Degradation { efficiency_loss: 0.02, fuel_flow_sensitivity: 0.95 });
+        assert_eq!((c.engine.efficiency_loss_pct(), c.engine.fuel_flow_sensitivity()), (2.0, 0.95));
         let c = Config::parse("[engine]\ncondition = \"degraded\"\nefficiency_loss_pct = 1.0\n", Path::new("c.toml"));
-        assert_eq!(c.unwrap().degradation().efficiency_loss, 0.01);
+        assert_eq!(c.unwrap().engine.efficiency_loss_pct(), 1.0);
         let e = errors("[engine]\ncondition = \"degraded\"\nfuel_flow_sensitivity = 2.0\n");
         assert_eq!(e[0].field.as_deref(), Some("engine.fuel_flow_sensitivity"));
     }

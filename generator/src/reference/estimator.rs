@@ -9,9 +9,9 @@
 //! v = v' = (PLA_k − PLA_k−1)/Ts (Fig. 4); for Jacobian LPV they are UACT and PLA.
 
 use crate::config::ModelKind;
+use crate::design::lpv::DiscreteModel;
+use crate::design::tables::ControllerTables;
 use crate::engine::modelled::XN2;
-use crate::lpv::DiscreteModel;
-use crate::tables::ControllerTables;
 use nalgebra::{DMatrix, DVector};
 
 /// Estimator state between samples.
@@ -53,10 +53,10 @@ impl Estimator {
                 // every map interpolated at the measured fan speed; d takes up the rest
                 let grid = tables.grid();
                 let rho = y[XN2];
-                let vec_of = |f: &dyn Fn(&crate::tables::GridPoint) -> DVector<f64>| {
+                let vec_of = |f: &dyn Fn(&crate::design::tables::GridPoint) -> DVector<f64>| {
                     grid.interp_vector(&tables.points.iter().map(f).collect::<Vec<_>>(), rho)
                 };
-                let scalar_of = |f: &dyn Fn(&crate::tables::GridPoint) -> f64| {
+                let scalar_of = |f: &dyn Fn(&crate::design::tables::GridPoint) -> f64| {
                     grid.interp_scalar(&tables.points.iter().map(f).collect::<Vec<_>>(), rho)
                 };
                 let x0 = vec_of(&|p| p.linear.x0.clone());

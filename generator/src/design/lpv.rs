@@ -25,11 +25,11 @@
 //! (Jacobian), as in the paper's Fig. 7.
 
 use crate::config::ModelKind;
-use crate::discretize::{self, DiscretizeError};
+use crate::design::discretize::{self, DiscretizeError};
+use crate::design::interp::Grid;
+use crate::design::linearize::LinearPoint;
+use crate::design::predict::Stage;
 use crate::engine::modelled::N_OUTPUTS;
-use crate::interp::Grid;
-use crate::linearize::LinearPoint;
-use crate::predict::Stage;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -41,21 +41,21 @@ pub struct DiscreteModel {
     pub rho_rpm: f64,
     /// Number of engine-model states n (the estimator has n + ny).
     pub n: usize,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub a: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub b_u: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub b_v: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub e: DVector<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub c: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub d_u: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub d_v: DMatrix<f64>,
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub f: DVector<f64>,
 }
 

@@ -6,13 +6,13 @@
 //! command held. Errors are RMS over the transient window.
 
 use crate::config::ModelKind;
+use crate::design::tables::ControllerTables;
+use crate::design::trim::TrimError;
 use crate::engine::TruthEngine;
 use crate::engine::modelled::{CLR, XACT, XN2};
-use crate::estimator::Estimator;
-use crate::scenarios::Scenario;
+use crate::reference::estimator::Estimator;
+use crate::sim::scenarios::Scenario;
 use crate::sim::{self, Timing};
-use crate::tables::ControllerTables;
-use crate::trim::TrimError;
 use nalgebra::DVector;
 use serde::Serialize;
 

@@ -5,9 +5,13 @@
 //! a new command, and the engine integrates over [t_k, t_k+1) with that
 //! command held while PLA and flight loads vary continuously.
 
+pub mod closed_loop;
+pub mod rng;
+pub mod scenarios;
+
+use crate::design::trim::{self, TrimError};
 use crate::engine::{EngineInputs, EngineOutputs, TruthEngine, TruthState};
-use crate::scenarios::Scenario;
-use crate::trim::{self, TrimError};
+use crate::sim::scenarios::Scenario;
 use serde::Serialize;
 
 /// Something that commands the clearance actuator once per sample.
@@ -259,7 +263,7 @@ pub fn run_with_faults(
     controller: &mut dyn Controller,
     faults: Faults,
 ) -> Trajectory {
-    let mut rng = crate::rng::Rng::new(faults.seed);
+    let mut rng = crate::sim::rng::Rng::new(faults.seed);
     let ts = timing.sample_time_s;
     let n = (scenario.duration_s / ts).round() as usize;
     let mut samples = Vec::with_capacity(n + 1);
@@ -378,11 +382,11 @@ impl RunSummary {
         traj: &Trajectory,
         clearance_limit_mil: f64,
         sample_time_s: f64,
-        controller: &crate::closed_loop::ControllerKind,
+        controller: &crate::sim::closed_loop::ControllerKind,
         pla_fault: Option<&str>,
         seed: u64,
     ) -> RunSummary {
-        use crate::closed_loop::ControllerKind;
+        use crate::sim::closed_loop::ControllerKind;
         let records: Vec<&ControlRecord> = traj.samples.iter().filter_map(|s| s.control.as_ref()).collect();
         let (name, constrained) = match controller {
             ControllerKind::None => ("none".to_string(), false),

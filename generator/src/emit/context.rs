@@ -5,8 +5,8 @@
 //! what depends only on the config is a constant.
 
 use crate::config::{Config, Language, ModelKind, Precision, PredictionMode};
+use crate::design::tables::ControllerTables;
 use crate::engine::modelled::{CLR, UACT, XN2};
-use crate::tables::ControllerTables;
 use askama::Template;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -173,7 +173,7 @@ pub struct Context {
     pub nv: usize,
     pub nc: usize,
     pub n_clr_rows: usize,
-    /// Stages whose command the stroke rows bound (`mpc_qp::command_stages`).
+    /// Stages whose command the stroke rows bound (`QpLayout::stroke`).
     pub n_stroke: usize,
     pub idx_xn2: usize,
     pub idx_clr: usize,
@@ -442,7 +442,7 @@ fn side_by_side(rows: usize, cols: usize, parts: &[(usize, &DMatrix<f64>)]) -> D
 /// A stable 64-bit FNV-1a hash of the config text as TOML (every field
 /// spelled out), printed in hex: the same design gives the same hash.
 pub fn config_hash(config: &Config) -> String {
-    crate::output::fnv1a64(&config.to_toml())
+    crate::emit::files::fnv1a64(&config.to_toml())
 }
 
 /// Build the template context for one language.
@@ -515,24 +515,16 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     let scheduled = t.prediction == PredictionMode::Scheduled;
     if scheduled {
         // config-only QP terms: 2R on the moves plus the R-LPV command-step cost
-        let r = crate::tables::move_weights(t.model_kind, m, t.r_move);
-        let mut qp = crate::predict::QpMaps {
-            hessian: DMatrix::from_diagonal(&(&r * 2.0)),
-            grad_z: DMatrix::zeros(m, nzv),
-            grad_s: DMatrix::zeros(m, 1),
-            grad_k: DVector::zeros(m),
-            grad_ref: DMatrix::zeros(m, 1),
-        };
-        crate::tables::add_command_move_cost(t.model_kind, &mut qp, p, m, t.sample_time_s, t.r_move);
+        let layout = &t.layout;
         b.table(
             "MOVE_COST_H",
             "Move cost added to the Hessian, 2R plus the R-LPV command-step cost (M x M, row-major).",
-            vec![flat_rows(&qp.hessian)],
+            vec![flat_rows(&layout.move_cost_hessian)],
         );
         b.table(
             "MOVE_COST_F",
             "Move cost gradient per unit last rate u'_{k-1} (M; zero for Jacobian).",
-            vec![qp.grad_z.column(nzv - 1).iter().copied().collect()],
+            vec![layout.move_cost_rate.iter().copied().collect()],
         );
     } else {
         // the free clearance and the QP gradient both act on z = [estimate; last input]: one table
@@ -570,28 +562,21 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             &pts.iter().map(|g| g.frozen.hessian.clone()).collect::<Vec<_>>(),
         );
     }
-    // the command over stage i, c_i = c_prev + a_i u'_prev + sum_j g_ij move_j, in
-    // closed form: R-LPV integrates the rate, g_ij = Ts (i + 1 - j), a_i = Ts (i + 1);
-    // Jacobian steps the command, g_ij = 1 for j <= i, a_i = 0
-    let stroke_stages = crate::mpc_qp::command_stages(t.model_kind, p, m);
-    let ts = t.sample_time_s;
-    let rate_based = t.model_kind == ModelKind::Rlpv;
+    // the command over stage i, c_i = c_prev + a_i u'_prev + sum_j g_ij move_j (the layout's stroke maps)
+    let stroke = &t.layout.stroke;
     b.table(
         "STROKE_MOVES",
         "Command of each stroke-bounded stage per move, c_i = c_prev + STROKE_RATE_i u'_prev + sum_j STROKE_MOVES_ij move_j (N_STROKE x M).",
-        vec![stroke_stages
-            .iter()
-            .flat_map(|&i| (0..m).map(move |j| if j > i { 0.0 } else if rate_based { ts * (i + 1 - j) as f64 } else { 1.0 }))
-            .collect()],
+        vec![stroke.iter().flat_map(|s| s.moves.iter().copied()).collect()],
     );
     b.table(
         "STROKE_RATE",
         "Command of each stroke-bounded stage per unit last rate u'_prev (N_STROKE; zero for Jacobian).",
-        vec![stroke_stages.iter().map(|&i| if rate_based { ts * (i + 1) as f64 } else { 0.0 }).collect()],
+        vec![stroke.iter().map(|s| s.rate).collect()],
     );
     let rate_limit = t.rate_limit_mil_s;
     let n_clr_rows = p;
-    let nc = crate::mpc_qp::row_count(t, true);
+    let nc = t.layout.rows(true);
     let mut constants = vec![];
     let mut k =
         |name: &str, doc: &str, value: String| constants.push(Constant { name: name.into(), doc: doc.into(), value });
@@ -616,7 +601,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     k(
         "SLACK_SCALE",
         "Scale of the slack variable: slack [mil] = SLACK_SCALE * x_slack, 1/sqrt(2 SLACK_QUADRATIC).",
-        lit(1.0 / (2.0 * t.slack_quadratic).sqrt()),
+        lit(t.layout.slack_scale),
     );
     // the input-fault policy (fault_policy.rs)
     let fp = &t.faults;
@@ -669,7 +654,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         nv: m + 1,
         nc,
         n_clr_rows,
-        n_stroke: stroke_stages.len(),
+        n_stroke: stroke.len(),
         idx_xn2: XN2,
         idx_clr: CLR,
         idx_uact: UACT,

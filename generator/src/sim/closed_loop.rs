@@ -2,11 +2,12 @@
 //! (or open loop), started in equilibrium with the clearance at its set point.
 
 use crate::config::{Config, ModelKind};
+use crate::design::tables::{ControllerTables, TablesError};
+use crate::engine::EngineOutputs;
 use crate::engine::{EngineInputs, TruthState};
-use crate::reference::ReferenceController;
-use crate::scenarios::Scenario;
-use crate::sim::{self, Faults, Timing, Trajectory};
-use crate::tables::{ControllerTables, TablesError};
+use crate::reference::controller::ReferenceController;
+use crate::sim::scenarios::Scenario;
+use crate::sim::{self, ControlRecord, Controller, Faults, Timing, Trajectory};
 
 /// Which controller closes the loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -19,8 +20,11 @@ pub enum ControllerKind {
 
 /// Truth equilibrium at the scenario's initial PLA with the actuator
 /// extended so that the clearance sits at the set point.
-pub fn initial_state_at_setpoint(config: &Config, scenario: &Scenario) -> Result<TruthState, crate::trim::TrimError> {
-    let engine = config.truth_engine();
+pub fn initial_state_at_setpoint(
+    config: &Config,
+    scenario: &Scenario,
+) -> Result<TruthState, crate::design::trim::TrimError> {
+    let engine = crate::plant::truth_engine(config);
     let x = sim::initial_state(&engine, scenario, 0.0)?;
     let y = engine.outputs(
         &x,
@@ -41,8 +45,8 @@ pub fn run_with_controller(
     scenario: &Scenario,
     faults: Faults,
     controller: &mut dyn sim::Controller,
-) -> Result<Trajectory, crate::trim::TrimError> {
-    let engine = config.truth_engine();
+) -> Result<Trajectory, crate::design::trim::TrimError> {
+    let engine = crate::plant::truth_engine(config);
     let timing = timing(config);
     let x0 = initial_state_at_setpoint(config, scenario)?;
     Ok(sim::run_with_faults(&engine, scenario, timing, x0, controller, faults))
@@ -68,7 +72,7 @@ pub fn run_with_tables(
             let x0 = initial_state_at_setpoint(config, scenario)?;
             let timing = timing(config);
             let mut open_loop = sim::OpenLoop { uact_mil: x0[crate::engine::ACTUATOR] };
-            sim::run_with_faults(&config.truth_engine(), scenario, timing, x0, &mut open_loop, faults)
+            sim::run_with_faults(&crate::plant::truth_engine(config), scenario, timing, x0, &mut open_loop, faults)
         }
         Some(t) => {
             run_with_controller(config, scenario, faults, &mut ReferenceController::new(t.clone(), constrained))?
@@ -89,5 +93,22 @@ pub fn run(
             let t = ControllerTables::build(config, model)?;
             run_with_tables(config, Some(&t), constrained, scenario, faults)
         }
+    }
+}
+
+/// The reference controller closes the loop like any other.
+impl Controller for ReferenceController {
+    fn command_mil(&mut self, _t_s: f64, measured: &EngineOutputs, pla_pct: f64) -> f64 {
+        self.step(measured, pla_pct)
+    }
+
+    fn record(&self) -> Option<ControlRecord> {
+        self.last.as_ref().map(|d| ControlRecord {
+            clr_estimate_mil: d.estimate[crate::engine::modelled::CLR],
+            qp_status: format!("{:?}", d.status),
+            qp_iterations: d.iterations,
+            slack_mil: self.tables().layout.slack_scale * d.solution[self.tables().m],
+            predicted_clr_mil: d.predicted_clr_mil.clone(),
+        })
     }
 }

@@ -18,7 +18,7 @@
 
 use crate::config::ModelKind;
 use crate::engine::EngineOutputs;
-use crate::reference::{ReferenceController, StepData};
+use crate::reference::controller::{ReferenceController, StepData};
 use crate::sim::{ControlRecord, Controller};
 use nalgebra::DMatrix;
 use serde::Serialize;
@@ -121,7 +121,7 @@ impl QpRecorder {
         if constrained {
             blocks.push(("clearance_lower: -(CLR_i) - eps <= -CLR_min, i = 1..p".to_string(), t.p));
         }
-        let stages = crate::mpc_qp::command_stages(t.model_kind, t.p, t.m);
+        let stages: Vec<usize> = t.layout.stroke.iter().map(|s| s.stage).collect();
         let listed = stages.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(", ");
         blocks.push((
             format!("stroke_lower: -(c_i) - eps <= -stroke_min, command c_i over stage i = {listed}"),
@@ -152,7 +152,7 @@ impl QpRecorder {
             sample_time_s: t.sample_time_s,
             problem: "minimise 0.5 x'Hx + f'x subject to G x <= w; H = hessian, f = gradient",
             variables,
-            slack_scale_mil: crate::mpc_qp::slack_scale(t),
+            slack_scale_mil: t.layout.slack_scale,
             row_blocks: blocks,
             layout: "matrices are lists of rows; multipliers has one entry per row of G",
         };

@@ -18,18 +18,11 @@
 //! weighted or constrained, so it is the only predicted output).
 //!
 //! The stroke limits the *command* c_i applied over stage i, which is what
-//! the actuator saturates, not a modelled output: it is exact and needs no
-//! model. R-LPV integrates the rate, c_i = c_{−1} + Ts Σ_{l≤i} u'_l with
-//! u'_l = u'_{−1} + Σ_{j≤min(l,m−1)} Δ_j; Jacobian LPV steps it,
-//! c_i = c_{−1} + Σ_{j≤min(i,m−1)} Δ_j. Beyond the control horizon the
-//! command is affine in i (R-LPV, from i = m−2 on) or constant (Jacobian,
-//! from i = m−1 on), so over i = 0..p−1 its extremes are at the end points
-//! of that range: the rows at I = {0 .. m−2} ∪ {p−1} (R-LPV) or
-//! I = {0 .. m−1} (Jacobian) bound the command at every step of the horizon
-//! with the same slack, and the feasible set is that of all p steps.
+//! the actuator saturates, not a modelled output; the stages bounded and
+//! their command maps are the design's `QpLayout`.
 
 use crate::config::ModelKind;
-use crate::tables::{ControllerTables, FrozenTable};
+use crate::design::tables::{ControllerTables, FrozenTable};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -37,16 +30,16 @@ use serde::Serialize;
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct QpData {
     /// Hessian (nv × nv), symmetric positive definite.
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub hessian: DMatrix<f64>,
     /// Linear term (nv).
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub gradient: DVector<f64>,
     /// Inequality rows G (nc × nv).
-    #[serde(serialize_with = "crate::tables::ser_matrix")]
+    #[serde(serialize_with = "crate::design::tables::ser_matrix")]
     pub g: DMatrix<f64>,
     /// Right-hand sides w (nc).
-    #[serde(serialize_with = "crate::tables::ser_vector")]
+    #[serde(serialize_with = "crate::design::tables::ser_vector")]
     pub w: DVector<f64>,
 }
 
@@ -66,56 +59,9 @@ pub struct QpInputs<'a> {
     pub clearance_constraint: bool,
 }
 
-/// Scale σ of the slack variable: ε [mil] = σ · x_slack.
-pub fn slack_scale(t: &ControllerTables) -> f64 {
-    1.0 / (2.0 * t.slack_quadratic).sqrt()
-}
-
 /// Free response Y_free = Ψ z + Φ s + K.
 pub fn free_response(f: &FrozenTable, z: &DVector<f64>, s: f64) -> DVector<f64> {
     &f.psi * z + &f.phi * s + &f.k
-}
-
-/// The stages i whose command the stroke rows bound (the set I of the module doc).
-pub fn command_stages(kind: ModelKind, p: usize, m: usize) -> Vec<usize> {
-    let mut stages: Vec<usize> = match kind {
-        ModelKind::Rlpv => (0..=m.saturating_sub(2)).chain([p - 1]).collect(),
-        ModelKind::Jacobian => (0..m).collect(),
-    };
-    stages.dedup();
-    stages
-}
-
-/// The command over stage i as c_i = c_{−1} + a_i u'_{−1} + g_i ΔU, found by
-/// running the command recursion on unit inputs: returns (g_i over the moves, a_i).
-/// Jacobian LPV has no rate, a_i = 0.
-pub fn command_map(kind: ModelKind, ts_s: f64, m: usize, stage: usize) -> (Vec<f64>, f64) {
-    // columns: the m moves, then the last rate; the command starts at 0
-    let mut rate = vec![0.0; m + 1];
-    let mut command = vec![0.0; m + 1];
-    rate[m] = 1.0;
-    for l in 0..=stage {
-        if l < m {
-            match kind {
-                ModelKind::Rlpv => rate[l] = 1.0,
-                ModelKind::Jacobian => command[l] = 1.0,
-            }
-        }
-        if kind == ModelKind::Rlpv {
-            for (c, r) in command.iter_mut().zip(&rate) {
-                *c += ts_s * r;
-            }
-        }
-    }
-    let a = if kind == ModelKind::Rlpv { command[m] } else { 0.0 };
-    command.truncate(m);
-    (command, a)
-}
-
-/// Number of rows of the QP for a table set.
-pub fn row_count(t: &ControllerTables, clearance_constraint: bool) -> usize {
-    let clr = if clearance_constraint { t.p } else { 0 };
-    clr + 2 * command_stages(t.model_kind, t.p, t.m).len() + if t.rate_limit_mil_s.is_some() { 2 * t.m } else { 0 } + 1
 }
 
 /// Assemble the QP.
@@ -129,12 +75,13 @@ pub fn assemble(t: &ControllerTables, q: &QpInputs) -> QpData {
     let grad_u = &f.grad_z * q.z + &f.grad_s * q.s + &f.grad_k + &f.grad_ref * &y_ref;
     let mut hessian = DMatrix::zeros(nv, nv);
     hessian.view_mut((0, 0), (m, m)).copy_from(&f.hessian);
-    let sigma = slack_scale(t);
+    let layout = &t.layout;
+    let sigma = layout.slack_scale;
     hessian[(eps, eps)] = 1.0;
     let mut gradient = DVector::zeros(nv);
     gradient.rows_mut(0, m).copy_from(&grad_u);
     gradient[eps] = sigma * t.slack_linear;
-    let nc = row_count(t, q.clearance_constraint);
+    let nc = layout.rows(q.clearance_constraint);
     let mut g = DMatrix::zeros(nc, nv);
     let mut w = DVector::zeros(nc);
     let mut r = 0;
@@ -150,18 +97,14 @@ pub fn assemble(t: &ControllerTables, q: &QpInputs) -> QpData {
         }
     }
     let last_input = q.z[t.nz];
-    let maps: Vec<(Vec<f64>, f64)> = command_stages(t.model_kind, p, m)
-        .into_iter()
-        .map(|i| command_map(t.model_kind, t.sample_time_s, m, i))
-        .collect();
     for (sign, bound) in [(-1.0, t.stroke_min_mil), (1.0, t.stroke_max_mil)] {
-        for (moves, a) in &maps {
+        for s in &layout.stroke {
             // sign·(c_{−1} + a u'_{−1} + g ΔU) − ε ≤ sign·bound
-            for (j, gj) in moves.iter().enumerate() {
+            for (j, gj) in s.moves.iter().enumerate() {
                 g[(r, j)] = sign * gj;
             }
             g[(r, eps)] = -sigma;
-            w[r] = sign * (bound - (q.command_mil + a * last_input));
+            w[r] = sign * (bound - (q.command_mil + s.rate * last_input));
             r += 1;
         }
     }
@@ -273,7 +216,6 @@ fn nnls(a: &DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use proptest::prelude::*;
 
     #[test]
     fn certificate_accepts_the_optimum_and_rejects_other_points() {
@@ -299,78 +241,5 @@ mod tests {
         let wrong = QpData { gradient: DVector::from_row_slice(&[1.0, 1.0]), ..qp.clone() };
         assert!(wrong.optimality_certificate(&DVector::from_row_slice(&[0.5, 0.5]), 1e-9).is_none());
         assert!(wrong.optimality_certificate(&DVector::from_row_slice(&[-1.0, -1.0]), 1e-12).is_some());
-    }
-
-    /// The commands c_0 … c_{p−1} by running the actuator logic step by step.
-    fn simulate_commands(kind: ModelKind, ts_s: f64, p: usize, moves: &[f64], rate_prev: f64, c_prev: f64) -> Vec<f64> {
-        let (mut rate, mut command) = (rate_prev, c_prev);
-        (0..p)
-            .map(|i| {
-                let step = moves.get(i).copied().unwrap_or(0.0);
-                match kind {
-                    ModelKind::Rlpv => {
-                        rate += step;
-                        command += ts_s * rate;
-                    }
-                    ModelKind::Jacobian => command += step,
-                }
-                command
-            })
-            .collect()
-    }
-
-    #[test]
-    fn command_map_is_the_integrated_rate_or_the_summed_steps() {
-        // R-LPV, Ts = 0.5, m = 3, stage 4: c_4 = c + 2.5 u' + 0.5 (5 Δ0 + 4 Δ1 + 3 Δ2)
-        assert_eq!(command_map(ModelKind::Rlpv, 0.5, 3, 4), (vec![2.5, 2.0, 1.5], 2.5));
-        // stage 0 feels only the first move, once
-        assert_eq!(command_map(ModelKind::Rlpv, 0.5, 3, 0), (vec![0.5, 0.0, 0.0], 0.5));
-        // Jacobian: c_1 = c + Δ0 + Δ1, no rate
-        assert_eq!(command_map(ModelKind::Jacobian, 0.5, 3, 1), (vec![1.0, 1.0, 0.0], 0.0));
-    }
-
-    #[test]
-    fn command_stages_of_the_paper_cases() {
-        assert_eq!(command_stages(ModelKind::Rlpv, 20, 2), vec![0, 19]);
-        assert_eq!(command_stages(ModelKind::Rlpv, 50, 5), vec![0, 1, 2, 3, 49]);
-        assert_eq!(command_stages(ModelKind::Rlpv, 10, 1), vec![0, 9]);
-        assert_eq!(command_stages(ModelKind::Rlpv, 1, 1), vec![0]);
-        assert_eq!(command_stages(ModelKind::Jacobian, 15, 3), vec![0, 1, 2]);
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(512))]
-
-        /// The stroke rows at the stages I see the highest and the lowest
-        /// command of the whole horizon, whatever the moves: bounding them
-        /// bounds every step (the feasible set is that of all p rows).
-        #[test]
-        fn stroke_stages_hold_the_extremes_of_the_command_over_the_horizon(
-            rate_based in any::<bool>(),
-            p in 1usize..40,
-            m_frac in 0.0f64..1.0,
-            ts_s in 0.005f64..0.2,
-            moves in proptest::collection::vec(-50.0f64..50.0, 40),
-            rate_prev in -100.0f64..100.0,
-            c_prev in 0.0f64..100.0,
-        ) {
-            let kind = if rate_based { ModelKind::Rlpv } else { ModelKind::Jacobian };
-            let m = 1 + ((p - 1) as f64 * m_frac) as usize;
-            let moves = &moves[..m];
-            let all = simulate_commands(kind, ts_s, p, moves, rate_prev, c_prev);
-            let scale = 1.0 + all.iter().fold(0.0f64, |a, c| a.max(c.abs()));
-            let stages = command_stages(kind, p, m);
-            let mut seen = vec![];
-            for &i in &stages {
-                let (g, a) = command_map(kind, ts_s, m, i);
-                let c = c_prev + a * rate_prev + g.iter().zip(moves).map(|(g, d)| g * d).sum::<f64>();
-                prop_assert!((c - all[i]).abs() <= 1e-12 * scale, "stage {i}: map {c}, simulated {}", all[i]);
-                seen.push(all[i]);
-            }
-            let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
-            prop_assert!(max(&seen) >= max(&all) - 1e-12 * scale, "highest command {} missed, I = {stages:?}", max(&all));
-            prop_assert!(min(&seen) <= min(&all) + 1e-12 * scale, "lowest command {} missed, I = {stages:?}", min(&all));
-        }
     }
 }

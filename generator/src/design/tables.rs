@@ -3,14 +3,15 @@
 //! controller and to the emitters.
 
 use crate::config::{Config, ModelKind, PredictionMode};
-use crate::discretize::DiscretizeError;
+use crate::design::discretize::DiscretizeError;
+use crate::design::interp::{Grid, GridError};
+use crate::design::kalman::{self, RiccatiError};
+use crate::design::linearize::{self, LinearPoint};
+use crate::design::lpv::{self, DiscreteModel};
+use crate::design::predict::{self, PredictError};
+use crate::design::qp_layout::QpLayout;
+use crate::design::trim::{self, TrimError};
 use crate::engine::modelled::{CLR, ModelledEngine, N_OUTPUTS, OUTPUT_NAMES};
-use crate::interp::{Grid, GridError};
-use crate::kalman::{self, RiccatiError};
-use crate::linearize::{self, LinearPoint};
-use crate::lpv::{self, DiscreteModel};
-use crate::predict::{self, PredictError};
-use crate::trim::{self, TrimError};
 use nalgebra::{DMatrix, DVector};
 use serde::{Serialize, Serializer};
 
@@ -135,7 +136,9 @@ pub struct ControllerTables {
     pub kalman_spectral_radius_max: f64,
     pub riccati_residual_max: f64,
     /// The input-fault policy (see `fault_policy`).
-    pub faults: crate::fault_policy::FaultPolicy,
+    pub faults: crate::design::fault_policy::FaultPolicy,
+    /// The structure of every sample's QP.
+    pub layout: QpLayout,
 }
 
 /// Why tables could not be built.
@@ -159,42 +162,6 @@ pub enum TablesError {
     SingularModel { index: usize, pla_pct: f64, fan_rpm: f64 },
     #[error("the interpolated estimator between grid points {index} and {} is unstable (spectral radius {spectral_radius})", index + 1)]
     InterpolatedEstimator { index: usize, spectral_radius: f64 },
-}
-
-/// Weights on the decision moves ΔU. Jacobian LPV: the moves are command
-/// steps, weighted by R. R-LPV: the moves change the command *rate*, and the
-/// command steps Ts·u' are weighted through `add_command_move_cost`; a
-/// vanishing weight (1e-6 R) on the rate changes themselves keeps the maps
-/// well defined.
-pub fn move_weights(kind: ModelKind, m: usize, r: f64) -> DVector<f64> {
-    match kind {
-        ModelKind::Jacobian => DVector::from_element(m, r),
-        ModelKind::Rlpv => DVector::from_element(m, 1e-6 * r),
-    }
-}
-
-/// R-LPV: add the cost of the command steps Σ_{i<p} R (Ts u'_{k+i})² to the
-/// QP maps, with u'_{k+i} = u'_{k−1} + Σ_{j≤min(i,m−1)} Δ_j (the rate is held
-/// beyond the control horizon, so a ramp left running is paid for at every
-/// step). This is eq. 5's control penalty for the rate-based input, and the
-/// same R on the same command steps as the Jacobian controller: both
-/// models are tuned alike. u'_{k−1} is the last entry of the velocity-form state.
-pub fn add_command_move_cost(kind: ModelKind, qp: &mut predict::QpMaps, p: usize, m: usize, ts_s: f64, r: f64) {
-    if kind != ModelKind::Rlpv {
-        return;
-    }
-    let w = 2.0 * r * ts_s * ts_s;
-    let last = qp.grad_z.ncols() - 1;
-    for i in 0..p {
-        let k = i.min(m - 1);
-        // S_i = [1 … 1 (k+1 ones), 0 …]
-        for a in 0..=k {
-            for b in 0..=k {
-                qp.hessian[(a, b)] += w;
-            }
-            qp.grad_z[(a, last)] += w;
-        }
-    }
 }
 
 /// Natural scale of each output (XN2 rpm, WF kg/s, T5 K, CLR, XACT, UACT mil):
@@ -294,7 +261,7 @@ impl ControllerTables {
     /// Build the tables of `kind` for a config (the config's own model kind
     /// is `config.model.kind`; `mpcgen models` builds both).
     pub fn build(config: &Config, kind: ModelKind) -> Result<ControllerTables, TablesError> {
-        let model = ModelledEngine::from(&config.truth_engine());
+        let model = ModelledEngine::from(&crate::plant::truth_engine(config));
         let mc = &config.model;
         let ts = config.timing.sample_time_s;
         let (p, m) = (config.horizon.p, config.horizon.m);
@@ -332,7 +299,8 @@ impl ControllerTables {
         let predicted_outputs = vec![CLR];
         let q_step = [config.weights.clearance];
         let q_diag = DVector::from_iterator(p, (0..p).flat_map(|_| q_step));
-        let r_diag = move_weights(kind, m, config.weights.moves);
+        let (weights, rate_limited) = (&config.weights, config.constraints.rate_limit_mil_s.is_some());
+        let layout = QpLayout::new(kind, (p, m), ts, weights.moves, weights.slack_quadratic, rate_limited);
         let mut points = Vec::with_capacity(linear.len());
         for (index, lp) in linear.into_iter().enumerate() {
             let (pla_pct, fan_rpm) = (lp.pla_pct, rho[index]);
@@ -346,12 +314,9 @@ impl ControllerTables {
                 pla_pct,
                 source,
             })?;
-            let mut qp = predict::qp_maps(&cond, &q_diag, &r_diag).map_err(|source| TablesError::Predict {
-                index,
-                pla_pct,
-                source,
-            })?;
-            add_command_move_cost(kind, &mut qp, p, m, ts, config.weights.moves);
+            let mut qp = predict::qp_maps(&cond, &q_diag, &layout.move_weights)
+                .map_err(|source| TablesError::Predict { index, pla_pct, source })?;
+            layout.add_command_step_cost(&mut qp);
             let lu = lp.a.clone().lu();
             let rest = |b: &DMatrix<f64>| lu.solve(&(-b)).map(|m| m.column(0).into_owned());
             let (rest_per_uact, rest_per_pla) = match (rest(&lp.b1), rest(&lp.b2)) {
@@ -428,7 +393,8 @@ impl ControllerTables {
             riccati_residual_max: points.iter().map(|p| p.kalman.riccati_residual).fold(0.0, f64::max),
             kalman_spectral_radius_max: rho_max,
             points,
-            faults: crate::fault_policy::FaultPolicy::resolve(config, &y0),
+            faults: crate::design::fault_policy::FaultPolicy::resolve(config, &y0),
+            layout,
         })
     }
 

@@ -17,11 +17,11 @@
 //! Every run is independent and seeded, so the sweep runs in parallel and
 //! gives the same numbers whatever the thread count.
 
-use crate::closed_loop;
 use crate::config::{Config, ModelKind};
-use crate::scenarios;
+use crate::design::tables::{ControllerTables, TablesError};
+use crate::sim::closed_loop;
+use crate::sim::scenarios;
 use crate::sim::{Faults, Trajectory};
-use crate::tables::{ControllerTables, TablesError};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::sync::Mutex;

@@ -23,15 +23,15 @@
 //! few near ties.
 
 use crate::config::{Config, ModelKind};
+use crate::design::tables::ControllerTables;
+use crate::emit::files::WorstCase;
 use crate::engine::EngineOutputs;
-use crate::estimator::Estimator;
-use crate::mpc_qp::{self, QpData, QpInputs};
-use crate::reference::prediction_at;
-use crate::rng::Rng;
+use crate::reference::controller::prediction_at;
+use crate::reference::estimator::Estimator;
+use crate::reference::mpc_qp::{self, QpData, QpInputs};
 use crate::sim;
-use crate::tables::ControllerTables;
+use crate::sim::rng::Rng;
 use nalgebra::DVector;
-use serde::Serialize;
 
 /// The solver's `Real`.
 pub type Real = f64;
@@ -43,25 +43,12 @@ pub const NC: usize = 3 * 200 + 2 * 10 + 1;
 /// The emitted QP routine, compiled for the generator (`rustfmt::skip`: the
 /// template is formatted as it is emitted, not by this crate's `cargo fmt`).
 #[rustfmt::skip]
-#[path = "../../templates/qp_core.rs"]
+#[path = "../../../templates/qp_core.rs"]
 #[allow(clippy::all, dead_code, missing_docs)]
 pub mod qp;
 
 /// No cap while estimating.
 const UNCAPPED: u32 = 10_000;
-
-/// What `mpcgen build` writes to the manifest.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-pub struct WorstCase {
-    /// Largest QP iteration count seen over the samples.
-    pub iterations: u32,
-    /// Largest count in the closed loops alone (warm-started, as online).
-    pub closed_loop_iterations: u32,
-    /// QPs solved.
-    pub samples: usize,
-    /// How it was estimated.
-    pub method: String,
-}
 
 /// Solve a QP with the emitted routine from `warm` (updated to the final working set).
 pub fn solve(qp: &QpData, warm: &mut qp::QpActiveSet, ws: &mut qp::QpWorkspace, cap: u32) -> (qp::QpOutcome, Vec<f64>) {
@@ -178,10 +165,10 @@ impl sim::Controller for Sampler<'_> {
 }
 
 /// The closed loops the estimate runs: every built-in scenario, cut to 40 s.
-pub fn scenarios() -> Vec<crate::scenarios::Scenario> {
-    crate::scenarios::BUILT_IN
+pub fn scenarios() -> Vec<crate::sim::scenarios::Scenario> {
+    crate::sim::scenarios::BUILT_IN
         .iter()
-        .filter_map(|name| crate::scenarios::built_in(name))
+        .filter_map(|name| crate::sim::scenarios::built_in(name))
         .map(|mut s| {
             s.duration_s = s.duration_s.min(40.0);
             s
@@ -208,7 +195,7 @@ pub fn estimate(config: &Config, t: &ControllerTables) -> WorstCase {
             step: 0,
         };
         // a scenario whose start cannot be trimmed is skipped
-        let _ = crate::closed_loop::run_with_controller(config, &scenario, sim::Faults::NONE, &mut sampler);
+        let _ = crate::sim::closed_loop::run_with_controller(config, &scenario, sim::Faults::NONE, &mut sampler);
         closed_loop_worst = closed_loop_worst.max(sampler.closed_loop_worst);
         (ws, tally) = (sampler.ws, sampler.tally);
     }

@@ -1,0 +1,5 @@
+//! The design tables as source files: template contexts, the emitted
+//! Rust and C, and the files written with their manifest.
+
+pub mod context;
+pub mod files;
