@@ -80,38 +80,9 @@ typedef struct {
 
 /* All mutable state, owned by the caller. Treat as opaque. */
 typedef struct {
-    bool initialised;
-    {{ c.prefix }}_real prior[{{ c.prefix_upper }}_NZ];      /* z_k|k-1 */
-    {{ c.prefix }}_real posterior[{{ c.prefix_upper }}_NZ];  /* z_k|k of the last good step */
-    {{ c.prefix }}_real last_input;   /* model input over the last sample: u' [mil/s] (R-LPV) or u [mil] */
-    {{ c.prefix }}_real command_mil;  /* command applied over the last sample [mil] */
-    {{ c.prefix }}_real last_pla_pct; /* PLA of the last sample [%] */
-    {{ c.prefix }}_real setpoint_mil; /* default clearance set point [mil] */
-    {{ c.prefix }}_qp_active_set active;
-    {{ c.prefix }}_qp_workspace workspace;
-    {{ c.prefix }}_real y_free[{{ c.prefix_upper }}_NQ];     /* predicted free clearance [mil] */
-{%- if c.scheduled %}
-    {{ c.prefix }}_real theta[{{ c.prefix_upper }}_NQ * {{ c.prefix_upper }}_M]; /* clearance response to the moves, built online */
-{%- endif %}
-    {{ c.prefix }}_real hessian[{{ c.prefix_upper }}_NV * {{ c.prefix_upper }}_NV];
-    {{ c.prefix }}_real gradient[{{ c.prefix_upper }}_NV];
-    {{ c.prefix }}_real rows[{{ c.prefix_upper }}_NC * {{ c.prefix_upper }}_NV];
-    {{ c.prefix }}_real bounds[{{ c.prefix_upper }}_NC];
-    {{ c.prefix }}_real solution[{{ c.prefix_upper }}_NV];
-{%- if c.scheduled %}
-    {{ c.prefix }}_real stage[{{ c.prefix_upper }}_NZ];
-    {{ c.prefix }}_real stage_next[{{ c.prefix_upper }}_NZ];
-    {{ c.prefix }}_real moves[{{ c.prefix_upper }}_M][{{ c.prefix_upper }}_NZ];
-    {{ c.prefix }}_real moves_next[{{ c.prefix_upper }}_M][{{ c.prefix_upper }}_NZ];
-{%- endif %}
-    {{ c.prefix }}_real last_good[{{ c.prefix_upper }}_NY]; /* input screening: last accepted value per channel */
-    {{ c.prefix }}_real last_raw[{{ c.prefix_upper }}_NY];  /* last raw value per channel */
-    unsigned int good_age[{{ c.prefix_upper }}_NY];       /* samples since the channel was last accepted */
-    unsigned int raw_run[{{ c.prefix_upper }}_NY];        /* consecutive bit-identical raw values */
-    unsigned int pla_age;                               /* samples since PLA was last accepted */
-    unsigned int bad_samples;                           /* consecutive samples with a rejected measurement or PLA */
-    unsigned int max_iterations;                        /* QP iteration cap in use */
-    bool h_factored;                                    /* the workspace holds the factor of the constant H */
+{%- for f in c.state_fields %}
+    {{ f.decl }};{% if !f.comment.is_empty() %} /* {{ f.comment }} */{% endif %}
+{%- endfor %}
 } {{ c.prefix }}_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

@@ -482,15 +482,21 @@ static bool {{ c.prefix }}_qp_tol_ok({{ c.prefix }}_qp_real x)
 
 static void {{ c.prefix }}_qp_default_settings({{ c.prefix }}_qp_settings *s)
 {
-    const bool f64 = sizeof({{ c.prefix }}_qp_real) == 8u;
     if (s == NULL) {
         return;
     }
     s->max_iter = 100;
-    s->primal_tol = f64 ? ({{ c.prefix }}_qp_real)1e-9 : ({{ c.prefix }}_qp_real)1e-5;
-    s->dual_tol = f64 ? ({{ c.prefix }}_qp_real)1e-12 : ({{ c.prefix }}_qp_real)1e-6;
-    s->pivot_tol = f64 ? ({{ c.prefix }}_qp_real)1e-10 : ({{ c.prefix }}_qp_real)1e-4;
-    s->pd_tol = f64 ? ({{ c.prefix }}_qp_real)1e-13 : ({{ c.prefix }}_qp_real)1e-6;
+{%- if c.real == "f64" %}
+    s->primal_tol = ({{ c.prefix }}_qp_real)1e-9;
+    s->dual_tol = ({{ c.prefix }}_qp_real)1e-12;
+    s->pivot_tol = ({{ c.prefix }}_qp_real)1e-10;
+    s->pd_tol = ({{ c.prefix }}_qp_real)1e-13;
+{%- else %}
+    s->primal_tol = ({{ c.prefix }}_qp_real)1e-5;
+    s->dual_tol = ({{ c.prefix }}_qp_real)1e-6;
+    s->pivot_tol = ({{ c.prefix }}_qp_real)1e-4;
+    s->pd_tol = ({{ c.prefix }}_qp_real)1e-6;
+{%- endif %}
     s->refine_steps = 1;
 }
 

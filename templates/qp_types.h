@@ -36,9 +36,9 @@ typedef struct {
 } {{ c.prefix }}_qp_problem;
 
 typedef struct {
-    int n;
-    int idx[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real lambda[{{ c.prefix_upper }}_QP_NV_MAX];
+{%- for f in c.active_set_fields %}
+    {{ f.decl }};{% if !f.comment.is_empty() %} /* {{ f.comment }} */{% endif %}
+{%- endfor %}
 } {{ c.prefix }}_qp_active_set;
 
 #define {{ c.prefix_upper }}_QP_NN ({{ c.prefix_upper }}_QP_NV_MAX * {{ c.prefix_upper }}_QP_NV_MAX)
@@ -46,27 +46,8 @@ typedef struct {
 /* Caller-owned scratch memory; contents between calls are irrelevant, except the factor of H
    (lh, dh, dinv) that a call with problem.h_factored set reuses. */
 typedef struct {
-    {{ c.prefix }}_qp_real lh[{{ c.prefix_upper }}_QP_NN];      /* L of H, strict lower part, stride {{ c.prefix_upper }}_QP_NV_MAX */
-    {{ c.prefix }}_qp_real dh[{{ c.prefix_upper }}_QP_NV_MAX];  /* D of H */
-    {{ c.prefix }}_qp_real dinv[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real zu[{{ c.prefix_upper }}_QP_NV_MAX];  /* unconstrained minimiser */
-    {{ c.prefix }}_qp_real m[{{ c.prefix_upper }}_QP_NN];       /* slot k: m_k = L^-1 g_k */
-    {{ c.prefix }}_qp_real s[{{ c.prefix_upper }}_QP_NN];       /* slot k: D^-1 m_k */
-    {{ c.prefix }}_qp_real dw[{{ c.prefix_upper }}_QP_NV_MAX];  /* slot k: w_k - g_k'z_u */
-    {{ c.prefix }}_qp_real lk[{{ c.prefix_upper }}_QP_NN];      /* L of K_W, strict lower part */
-    {{ c.prefix }}_qp_real dk[{{ c.prefix_upper }}_QP_NV_MAX];  /* D of K_W */
-    {{ c.prefix }}_qp_real dkinv[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real lam[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real lam_star[{{ c.prefix_upper }}_QP_NV_MAX];
-    int idx[{{ c.prefix_upper }}_QP_NV_MAX];
-    int nw;
-    bool in_w[{{ c.prefix_upper }}_QP_NC_MAX];
-    {{ c.prefix }}_qp_real cm[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real cs[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real ck[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real cl[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real tv[{{ c.prefix_upper }}_QP_NV_MAX];
-    {{ c.prefix }}_qp_real z[{{ c.prefix_upper }}_QP_NV_MAX];   /* current primal */
-    {{ c.prefix }}_qp_real zr[{{ c.prefix_upper }}_QP_NV_MAX];  /* last relaxed optimum */
+{%- for f in c.workspace_fields %}
+    {{ f.decl }};{% if !f.comment.is_empty() %} /* {{ f.comment }} */{% endif %}
+{%- endfor %}
 } {{ c.prefix }}_qp_workspace;
 

@@ -77,15 +77,15 @@ typedef struct {
 /* Caller-owned scratch memory; contents between calls are irrelevant, except the factor of H
    (lh, dh, dinv) that a call with problem.h_factored set reuses. */
 typedef struct {
-    tcc_flight_hydraulic_f32_qp_real lh[TCC_FLIGHT_HYDRAULIC_F32_QP_NN];      /* L of H, strict lower part, stride TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX */
-    tcc_flight_hydraulic_f32_qp_real dh[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];  /* D of H */
+    tcc_flight_hydraulic_f32_qp_real lh[TCC_FLIGHT_HYDRAULIC_F32_QP_NN]; /* L of H, strict lower part, stride QP_NV_MAX */
+    tcc_flight_hydraulic_f32_qp_real dh[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX]; /* D of H */
     tcc_flight_hydraulic_f32_qp_real dinv[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];
-    tcc_flight_hydraulic_f32_qp_real zu[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];  /* unconstrained minimiser */
-    tcc_flight_hydraulic_f32_qp_real m[TCC_FLIGHT_HYDRAULIC_F32_QP_NN];       /* slot k: m_k = L^-1 g_k */
-    tcc_flight_hydraulic_f32_qp_real s[TCC_FLIGHT_HYDRAULIC_F32_QP_NN];       /* slot k: D^-1 m_k */
-    tcc_flight_hydraulic_f32_qp_real dw[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];  /* slot k: w_k - g_k'z_u */
-    tcc_flight_hydraulic_f32_qp_real lk[TCC_FLIGHT_HYDRAULIC_F32_QP_NN];      /* L of K_W, strict lower part */
-    tcc_flight_hydraulic_f32_qp_real dk[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];  /* D of K_W */
+    tcc_flight_hydraulic_f32_qp_real zu[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX]; /* unconstrained minimiser */
+    tcc_flight_hydraulic_f32_qp_real m[TCC_FLIGHT_HYDRAULIC_F32_QP_NN]; /* slot k: m_k = L^-1 g_k */
+    tcc_flight_hydraulic_f32_qp_real s[TCC_FLIGHT_HYDRAULIC_F32_QP_NN]; /* slot k: D^-1 m_k */
+    tcc_flight_hydraulic_f32_qp_real dw[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX]; /* slot k: w_k - g_k'z_u */
+    tcc_flight_hydraulic_f32_qp_real lk[TCC_FLIGHT_HYDRAULIC_F32_QP_NN]; /* L of K_W, strict lower part */
+    tcc_flight_hydraulic_f32_qp_real dk[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX]; /* D of K_W */
     tcc_flight_hydraulic_f32_qp_real dkinv[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];
     tcc_flight_hydraulic_f32_qp_real lam[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];
     tcc_flight_hydraulic_f32_qp_real lam_star[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];
@@ -97,8 +97,8 @@ typedef struct {
     tcc_flight_hydraulic_f32_qp_real ck[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];
     tcc_flight_hydraulic_f32_qp_real cl[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];
     tcc_flight_hydraulic_f32_qp_real tv[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];
-    tcc_flight_hydraulic_f32_qp_real z[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];   /* current primal */
-    tcc_flight_hydraulic_f32_qp_real zr[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX];  /* last relaxed optimum */
+    tcc_flight_hydraulic_f32_qp_real z[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX]; /* current primal */
+    tcc_flight_hydraulic_f32_qp_real zr[TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX]; /* last relaxed optimum */
 } tcc_flight_hydraulic_f32_qp_workspace;
 
 /* ---- the controller ---- */
@@ -152,28 +152,28 @@ typedef struct {
 /* All mutable state, owned by the caller. Treat as opaque. */
 typedef struct {
     bool initialised;
-    tcc_flight_hydraulic_f32_real prior[TCC_FLIGHT_HYDRAULIC_F32_NZ];      /* z_k|k-1 */
-    tcc_flight_hydraulic_f32_real posterior[TCC_FLIGHT_HYDRAULIC_F32_NZ];  /* z_k|k of the last good step */
-    tcc_flight_hydraulic_f32_real last_input;   /* model input over the last sample: u' [mil/s] (R-LPV) or u [mil] */
-    tcc_flight_hydraulic_f32_real command_mil;  /* command applied over the last sample [mil] */
+    tcc_flight_hydraulic_f32_real prior[TCC_FLIGHT_HYDRAULIC_F32_NZ]; /* z_k|k-1 */
+    tcc_flight_hydraulic_f32_real posterior[TCC_FLIGHT_HYDRAULIC_F32_NZ]; /* z_k|k of the last good step */
+    tcc_flight_hydraulic_f32_real last_input; /* model input over the last sample: u' [mil/s] (R-LPV) or u [mil] */
+    tcc_flight_hydraulic_f32_real command_mil; /* command applied over the last sample [mil] */
     tcc_flight_hydraulic_f32_real last_pla_pct; /* PLA of the last sample [%] */
     tcc_flight_hydraulic_f32_real setpoint_mil; /* default clearance set point [mil] */
     tcc_flight_hydraulic_f32_qp_active_set active;
     tcc_flight_hydraulic_f32_qp_workspace workspace;
-    tcc_flight_hydraulic_f32_real y_free[TCC_FLIGHT_HYDRAULIC_F32_NQ];     /* predicted free clearance [mil] */
+    tcc_flight_hydraulic_f32_real y_free[TCC_FLIGHT_HYDRAULIC_F32_NQ]; /* predicted free clearance [mil] */
     tcc_flight_hydraulic_f32_real hessian[TCC_FLIGHT_HYDRAULIC_F32_NV * TCC_FLIGHT_HYDRAULIC_F32_NV];
     tcc_flight_hydraulic_f32_real gradient[TCC_FLIGHT_HYDRAULIC_F32_NV];
     tcc_flight_hydraulic_f32_real rows[TCC_FLIGHT_HYDRAULIC_F32_NC * TCC_FLIGHT_HYDRAULIC_F32_NV];
     tcc_flight_hydraulic_f32_real bounds[TCC_FLIGHT_HYDRAULIC_F32_NC];
     tcc_flight_hydraulic_f32_real solution[TCC_FLIGHT_HYDRAULIC_F32_NV];
     tcc_flight_hydraulic_f32_real last_good[TCC_FLIGHT_HYDRAULIC_F32_NY]; /* input screening: last accepted value per channel */
-    tcc_flight_hydraulic_f32_real last_raw[TCC_FLIGHT_HYDRAULIC_F32_NY];  /* last raw value per channel */
-    unsigned int good_age[TCC_FLIGHT_HYDRAULIC_F32_NY];       /* samples since the channel was last accepted */
-    unsigned int raw_run[TCC_FLIGHT_HYDRAULIC_F32_NY];        /* consecutive bit-identical raw values */
-    unsigned int pla_age;                               /* samples since PLA was last accepted */
-    unsigned int bad_samples;                           /* consecutive samples with a rejected measurement or PLA */
-    unsigned int max_iterations;                        /* QP iteration cap in use */
-    bool h_factored;                                    /* the workspace holds the factor of the constant H */
+    tcc_flight_hydraulic_f32_real last_raw[TCC_FLIGHT_HYDRAULIC_F32_NY]; /* last raw value per channel */
+    unsigned int good_age[TCC_FLIGHT_HYDRAULIC_F32_NY]; /* samples since the channel was last accepted */
+    unsigned int raw_run[TCC_FLIGHT_HYDRAULIC_F32_NY]; /* consecutive bit-identical raw values */
+    unsigned int pla_age; /* samples since PLA was last accepted */
+    unsigned int bad_samples; /* consecutive samples with a rejected measurement or PLA */
+    unsigned int max_iterations; /* QP iteration cap in use */
+    bool h_factored; /* the workspace holds the factor of the constant H */
 } tcc_flight_hydraulic_f32_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

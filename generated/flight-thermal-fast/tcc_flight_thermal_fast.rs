@@ -46,6 +46,8 @@
 //! The command is always finite and inside the stroke; `Output::faults`
 //! says which inputs were rejected (`FAULT_*` bits).
 //!
+//! Dense tables, for audit: tcc_flight_thermal_fast.tables.json (FNV-1a 4528ba84c6443a39).
+//!
 //! Estimator states, in order: rate_xn2_rpm_per_s, rate_xn25_rpm_per_s, rate_t_hpc_rotor_k_per_s, rate_t_hpc_case_k_per_s, rate_t_combustor_k_per_s, rate_t_hpt_disk_k_per_s, rate_t_hpt_blade_k_per_s, rate_t_hpt_case_k_per_s, rate_t_lpt_k_per_s, rate_comp_lead_per_s, rate_comp_roll_off_per_s, rate_comp_fuel_ratio_kg_s_bar_per_s, rate_xact_mil_per_s, xn2_rpm_plus_disturbance, wf_kg_s_plus_disturbance, t5_k_plus_disturbance, clr_mil_plus_disturbance, xact_mil_plus_disturbance, uact_mil_plus_disturbance, clr_disturbance_rate_mil_per_s.
 #![allow(dead_code)]
 #![allow(clippy::excessive_precision, clippy::unreadable_literal, clippy::approx_constant)]
@@ -84,16 +86,6 @@ pub const N_CLR_ROWS: usize = 50;
 pub const N_STROKE: usize = 5;
 /// QP iteration cap.
 pub const MAX_ITERATIONS: u32 = 50;
-/// Rate-based (R-LPV) model: the decisions change the command rate.
-pub const RATE_BASED: bool = true;
-/// The QP has command rate-limit rows.
-pub const HAS_RATE_LIMIT: bool = false;
-/// The move part of the QP rows changes between steps (scheduled, or a frozen Θ that varies over the grid).
-pub const MOVE_RESPONSE_VARIES: bool = false;
-/// The QP Hessian changes between steps (scheduled, or a frozen H that varies over the grid).
-pub const HESSIAN_VARIES: bool = false;
-/// Whether some channel is checked for a frozen value (else the raw-run tracking is skipped).
-pub const STALE_DETECTION: bool = false;
 const IDX_XN2: usize = 0;
 const IDX_CLR: usize = 3;
 const IDX_UACT: usize = 5;
@@ -1268,10 +1260,9 @@ impl Controller {
         // hold a rejected PLA
         let pla_pct = if screen.pla_ok { pla_pct } else { self.last_pla_pct };
         // first-order PLA filter (off when the weight is 1: the raw PLA, as in the paper)
-        let pla_pct =
-            if PLA_FILTER_ALPHA < 1.0 { self.last_pla_pct + PLA_FILTER_ALPHA * (pla_pct - self.last_pla_pct) } else { pla_pct };
+        let pla_pct = self.last_pla_pct + PLA_FILTER_ALPHA * (pla_pct - self.last_pla_pct);
         // differentiate PLA (R-LPV, Fig. 4) or take it as it is (Jacobian)
-        let s = if RATE_BASED { (pla_pct - self.last_pla_pct) / SAMPLE_TIME_S } else { pla_pct };
+        let s = (pla_pct - self.last_pla_pct) / SAMPLE_TIME_S;
         // x = [z; u; v; 1; set point] (what every matrix table multiplies): the
         // estimate, the last input, the measured disturbance; the measurement
         // update z_k|k = z_k|k-1 + M (y − C z − D_u u_prev − D_v s − f) is
@@ -1306,7 +1297,7 @@ impl Controller {
         if safe_mode {
             // no QP: ramp to the safe position, the estimator coasts with what is applied
             let command = clamp(safe_ramp(self.command_mil), STROKE_MIN_MIL, STROKE_MAX_MIL);
-            let input = if RATE_BASED { (command - self.command_mil) / SAMPLE_TIME_S } else { command };
+            let input = (command - self.command_mil) / SAMPLE_TIME_S;
             self.advance(seg, w, &mut x, input, command, pla_pct);
             return Output {
                 command_mil: command,
@@ -1318,9 +1309,6 @@ impl Controller {
             };
         }
         self.predict(seg, w, &x, rho);
-        if MOVE_RESPONSE_VARIES {
-            self.set_move_response(seg, w);
-        }
         self.assemble_bounds();
         // H and G written once from the constant tables: nothing to check each step
         let problem = qp::QpProblem {
@@ -1330,9 +1318,9 @@ impl Controller {
             f: &self.gradient,
             g: &self.rows,
             w: &self.bounds,
-            matrices_finite: !HESSIAN_VARIES && !MOVE_RESPONSE_VARIES,
+            matrices_finite: true,
             // a constant H is factored once, by the first QP call that gets that far
-            h_factored: !HESSIAN_VARIES && self.h_factored,
+            h_factored: self.h_factored,
         };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = self.max_iterations;
@@ -1356,14 +1344,9 @@ impl Controller {
         let slack_mil = if status == Status::QpFailed { 0.0 } else { SLACK_SCALE * self.solution[M] };
         // integrate the rate (R-LPV) or step the command (Jacobian); the
         // actuator saturates at the stroke and the estimator is told what was applied
-        let (command, input) = if RATE_BASED {
-            let rate = self.last_input + first_move;
-            let command = clamp(self.command_mil + SAMPLE_TIME_S * rate, STROKE_MIN_MIL, STROKE_MAX_MIL);
-            (command, (command - self.command_mil) / SAMPLE_TIME_S)
-        } else {
-            let command = clamp(self.command_mil + first_move, STROKE_MIN_MIL, STROKE_MAX_MIL);
-            (command, command)
-        };
+        let rate = self.last_input + first_move;
+        let command = clamp(self.command_mil + SAMPLE_TIME_S * rate, STROKE_MIN_MIL, STROKE_MAX_MIL);
+        let input = (command - self.command_mil) / SAMPLE_TIME_S;
         self.advance(seg, w, &mut x, input, command, pla_pct);
         Output { command_mil: command, status, qp_iterations: outcome.iterations, slack_mil, faults, clr_estimate_mil }
     }
@@ -1385,24 +1368,16 @@ impl Controller {
     fn screen(&mut self, y: &[Real; NY], pla_pct: Real) -> Screening {
         let mut faults = 0;
         for (i, &v) in y.iter().enumerate() {
-            let (Some(raw), Some(run), Some(good), Some(age)) =
+            let (Some(_), Some(_), Some(good), Some(age)) =
                 (self.last_raw.get_mut(i), self.raw_run.get_mut(i), self.last_good.get_mut(i), self.good_age.get_mut(i))
             else {
                 continue;
             };
-            if STALE_DETECTION {
-                *run = if v == *raw { run.saturating_add(1) } else { 1 };
-                *raw = v;
-            }
             let mut ok = v.is_finite() && v >= get(&PLAUSIBLE_MIN[0], i) && v <= get(&PLAUSIBLE_MAX[0], i);
             if ok && self.initialised {
                 // UACT echoes the command applied over the last sample: compare it with that
                 let last = if i == IDX_UACT { self.command_mil } else { *good };
                 ok = distance(v, last) <= get(&MAX_STEP[0], i) * (*age as Real + 1.0);
-            }
-            let stale = STALE_SAMPLES.get(i).copied().unwrap_or(0);
-            if STALE_DETECTION && ok && stale > 0 && *run >= stale {
-                ok = false;
             }
             if ok {
                 *good = v;
@@ -1463,15 +1438,12 @@ impl Controller {
         for (a, b) in self.gradient.iter_mut().zip(out.iter().skip(NQ)).take(M) {
             *a = *b;
         }
-        if HESSIAN_VARIES {
-            self.set_hessian(seg, w);
-        }
         self.gradient[M] = SLACK_SCALE * SLACK_LINEAR;
     }
 
     /// The QP Hessian: the interpolated HESS over the moves and, the slack
     /// variable being scaled (slack [mil] = SLACK_SCALE x), 1 for the slack.
-    /// Written when the estimator starts, and again each step only if `HESSIAN_VARIES`.
+    /// Written when the estimator starts, and again each step only where it varies (scheduled, or a frozen H that varies over the grid).
     fn set_hessian(&mut self, seg: usize, w: Real) {
         self.hessian = [0.0; NV * NV];
         HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV);
@@ -1494,7 +1466,7 @@ impl Controller {
     /// clearance lower bounds, command stroke lower bounds, command stroke
     /// upper bounds, rate limits (if any), slack ≥ 0. Every limit is softened
     /// by the slack. G is written whole when the estimator starts: only the
-    /// move part of the clearance rows can change, and only if `MOVE_RESPONSE_VARIES`.
+    /// move part of the clearance rows can change, and only where it varies.
     fn assemble_rows(&mut self, seg: usize, w: Real) {
         self.rows = [0.0; NC * NV];
         self.set_move_response(seg, w);
@@ -1514,19 +1486,6 @@ impl Controller {
                 r += 1;
             }
         }
-        if HAS_RATE_LIMIT {
-            // R-LPV: rate_j = u'_prev + Σ_{l≤j} Δ_l; Jacobian: Δ_j is the command step
-            for j in 0..M {
-                for sign in [1.0, -1.0] {
-                    for l in 0..=j {
-                        if RATE_BASED || l == j {
-                            set(&mut self.rows, r * NV + l, sign);
-                        }
-                    }
-                    r += 1;
-                }
-            }
-        }
         set(&mut self.rows, r * NV + M, -1.0);
     }
 
@@ -1544,15 +1503,6 @@ impl Controller {
                 let bound = if sign < 0.0 { command - STROKE_MIN_MIL } else { STROKE_MAX_MIL - command };
                 set(&mut self.bounds, r, bound);
                 r += 1;
-            }
-        }
-        if HAS_RATE_LIMIT {
-            let (offset, bound) = if RATE_BASED { (self.last_input, RATE_LIMIT_MIL_S) } else { (0.0, RATE_LIMIT_MIL_S * SAMPLE_TIME_S) };
-            for _ in 0..M {
-                for sign in [1.0, -1.0] {
-                    set(&mut self.bounds, r, bound - sign * offset);
-                    r += 1;
-                }
             }
         }
         set(&mut self.bounds, r, 0.0);

@@ -77,15 +77,15 @@ typedef struct {
 /* Caller-owned scratch memory; contents between calls are irrelevant, except the factor of H
    (lh, dh, dinv) that a call with problem.h_factored set reuses. */
 typedef struct {
-    tcc_transient_hydraulic_qp_real lh[TCC_TRANSIENT_HYDRAULIC_QP_NN];      /* L of H, strict lower part, stride TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX */
-    tcc_transient_hydraulic_qp_real dh[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];  /* D of H */
+    tcc_transient_hydraulic_qp_real lh[TCC_TRANSIENT_HYDRAULIC_QP_NN]; /* L of H, strict lower part, stride QP_NV_MAX */
+    tcc_transient_hydraulic_qp_real dh[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* D of H */
     tcc_transient_hydraulic_qp_real dinv[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];
-    tcc_transient_hydraulic_qp_real zu[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];  /* unconstrained minimiser */
-    tcc_transient_hydraulic_qp_real m[TCC_TRANSIENT_HYDRAULIC_QP_NN];       /* slot k: m_k = L^-1 g_k */
-    tcc_transient_hydraulic_qp_real s[TCC_TRANSIENT_HYDRAULIC_QP_NN];       /* slot k: D^-1 m_k */
-    tcc_transient_hydraulic_qp_real dw[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];  /* slot k: w_k - g_k'z_u */
-    tcc_transient_hydraulic_qp_real lk[TCC_TRANSIENT_HYDRAULIC_QP_NN];      /* L of K_W, strict lower part */
-    tcc_transient_hydraulic_qp_real dk[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];  /* D of K_W */
+    tcc_transient_hydraulic_qp_real zu[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* unconstrained minimiser */
+    tcc_transient_hydraulic_qp_real m[TCC_TRANSIENT_HYDRAULIC_QP_NN]; /* slot k: m_k = L^-1 g_k */
+    tcc_transient_hydraulic_qp_real s[TCC_TRANSIENT_HYDRAULIC_QP_NN]; /* slot k: D^-1 m_k */
+    tcc_transient_hydraulic_qp_real dw[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* slot k: w_k - g_k'z_u */
+    tcc_transient_hydraulic_qp_real lk[TCC_TRANSIENT_HYDRAULIC_QP_NN]; /* L of K_W, strict lower part */
+    tcc_transient_hydraulic_qp_real dk[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* D of K_W */
     tcc_transient_hydraulic_qp_real dkinv[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];
     tcc_transient_hydraulic_qp_real lam[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];
     tcc_transient_hydraulic_qp_real lam_star[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];
@@ -97,8 +97,8 @@ typedef struct {
     tcc_transient_hydraulic_qp_real ck[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];
     tcc_transient_hydraulic_qp_real cl[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];
     tcc_transient_hydraulic_qp_real tv[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];
-    tcc_transient_hydraulic_qp_real z[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];   /* current primal */
-    tcc_transient_hydraulic_qp_real zr[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];  /* last relaxed optimum */
+    tcc_transient_hydraulic_qp_real z[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* current primal */
+    tcc_transient_hydraulic_qp_real zr[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* last relaxed optimum */
 } tcc_transient_hydraulic_qp_workspace;
 
 /* ---- the controller ---- */
@@ -152,28 +152,28 @@ typedef struct {
 /* All mutable state, owned by the caller. Treat as opaque. */
 typedef struct {
     bool initialised;
-    tcc_transient_hydraulic_real prior[TCC_TRANSIENT_HYDRAULIC_NZ];      /* z_k|k-1 */
-    tcc_transient_hydraulic_real posterior[TCC_TRANSIENT_HYDRAULIC_NZ];  /* z_k|k of the last good step */
-    tcc_transient_hydraulic_real last_input;   /* model input over the last sample: u' [mil/s] (R-LPV) or u [mil] */
-    tcc_transient_hydraulic_real command_mil;  /* command applied over the last sample [mil] */
+    tcc_transient_hydraulic_real prior[TCC_TRANSIENT_HYDRAULIC_NZ]; /* z_k|k-1 */
+    tcc_transient_hydraulic_real posterior[TCC_TRANSIENT_HYDRAULIC_NZ]; /* z_k|k of the last good step */
+    tcc_transient_hydraulic_real last_input; /* model input over the last sample: u' [mil/s] (R-LPV) or u [mil] */
+    tcc_transient_hydraulic_real command_mil; /* command applied over the last sample [mil] */
     tcc_transient_hydraulic_real last_pla_pct; /* PLA of the last sample [%] */
     tcc_transient_hydraulic_real setpoint_mil; /* default clearance set point [mil] */
     tcc_transient_hydraulic_qp_active_set active;
     tcc_transient_hydraulic_qp_workspace workspace;
-    tcc_transient_hydraulic_real y_free[TCC_TRANSIENT_HYDRAULIC_NQ];     /* predicted free clearance [mil] */
+    tcc_transient_hydraulic_real y_free[TCC_TRANSIENT_HYDRAULIC_NQ]; /* predicted free clearance [mil] */
     tcc_transient_hydraulic_real hessian[TCC_TRANSIENT_HYDRAULIC_NV * TCC_TRANSIENT_HYDRAULIC_NV];
     tcc_transient_hydraulic_real gradient[TCC_TRANSIENT_HYDRAULIC_NV];
     tcc_transient_hydraulic_real rows[TCC_TRANSIENT_HYDRAULIC_NC * TCC_TRANSIENT_HYDRAULIC_NV];
     tcc_transient_hydraulic_real bounds[TCC_TRANSIENT_HYDRAULIC_NC];
     tcc_transient_hydraulic_real solution[TCC_TRANSIENT_HYDRAULIC_NV];
     tcc_transient_hydraulic_real last_good[TCC_TRANSIENT_HYDRAULIC_NY]; /* input screening: last accepted value per channel */
-    tcc_transient_hydraulic_real last_raw[TCC_TRANSIENT_HYDRAULIC_NY];  /* last raw value per channel */
-    unsigned int good_age[TCC_TRANSIENT_HYDRAULIC_NY];       /* samples since the channel was last accepted */
-    unsigned int raw_run[TCC_TRANSIENT_HYDRAULIC_NY];        /* consecutive bit-identical raw values */
-    unsigned int pla_age;                               /* samples since PLA was last accepted */
-    unsigned int bad_samples;                           /* consecutive samples with a rejected measurement or PLA */
-    unsigned int max_iterations;                        /* QP iteration cap in use */
-    bool h_factored;                                    /* the workspace holds the factor of the constant H */
+    tcc_transient_hydraulic_real last_raw[TCC_TRANSIENT_HYDRAULIC_NY]; /* last raw value per channel */
+    unsigned int good_age[TCC_TRANSIENT_HYDRAULIC_NY]; /* samples since the channel was last accepted */
+    unsigned int raw_run[TCC_TRANSIENT_HYDRAULIC_NY]; /* consecutive bit-identical raw values */
+    unsigned int pla_age; /* samples since PLA was last accepted */
+    unsigned int bad_samples; /* consecutive samples with a rejected measurement or PLA */
+    unsigned int max_iterations; /* QP iteration cap in use */
+    bool h_factored; /* the workspace holds the factor of the constant H */
 } tcc_transient_hydraulic_state;
 
 /* Reset the state; the controller initialises itself, at rest, on its first sample. */

@@ -82,10 +82,10 @@ fn build_case(dir_name: &str, text: &str) -> (Config, std::path::PathBuf) {
 
 /// A 12 s takeoff in closed loop with the reference controller.
 fn takeoff_record(cfg: &Config) -> mpcgen::sim::Trajectory {
-    let mut sc = mpcgen::scenarios::built_in("takeoff").unwrap();
+    let mut sc = mpcgen::sim::scenarios::built_in("takeoff").unwrap();
     sc.duration_s = 12.0;
-    let kind = mpcgen::closed_loop::ControllerKind::Mpc { model: cfg.model.kind, constrained: true };
-    mpcgen::closed_loop::run(cfg, kind, &sc, mpcgen::sim::Faults::NONE).unwrap()
+    let kind = mpcgen::sim::closed_loop::ControllerKind::Mpc { model: cfg.model.kind, constrained: true };
+    mpcgen::sim::closed_loop::run(cfg, kind, &sc, mpcgen::sim::Faults::NONE).unwrap()
 }
 
 /// One driver input line: the six measurements and PLA.
@@ -113,8 +113,8 @@ fn freshly_written_configs_generate_code_that_matches_the_reference() {
         let (cfg, exe) = build_case(&format!("any-{name}"), text);
         let rec = takeoff_record(&cfg);
         // replay: the reference decides, both see its applied command
-        let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
-        let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
+        let tables = mpcgen::design::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+        let mut reference = mpcgen::reference::controller::ReferenceController::new(tables, true);
         let mut input = String::new();
         let mut expected = vec![];
         let mut applied = rec.samples[0].outputs.uact_mil;
@@ -149,8 +149,8 @@ fn stale_detection_in_the_generated_c_matches_the_reference() {
     let text = "[faults.stale_samples]\nxn2_rpm = 0\nwf_kg_s = 0\nt5_k = 0\nclr_mil = 10\nxact_mil = 0\nuact_mil = 0\n[codegen]\nprefix = \"ecu_stale\"\nout_dir = \"out\"\n";
     let (cfg, exe) = build_case("any-stale", text);
     let rec = takeoff_record(&cfg);
-    let tables = mpcgen::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
-    let mut reference = mpcgen::reference::ReferenceController::new(tables, true);
+    let tables = mpcgen::design::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+    let mut reference = mpcgen::reference::controller::ReferenceController::new(tables, true);
     let (frozen_from, frozen_to) = (400, 450);
     let clr_bit = 1u32 << mpcgen::engine::modelled::CLR;
     let mut input = String::new();
@@ -170,7 +170,7 @@ fn stale_detection_in_the_generated_c_matches_the_reference() {
         }
         input.push_str(&feed_line(&o, s.pla_pct));
         applied = reference.step(&o, s.pla_pct);
-        let bad = reference.last_status == mpcgen::reference::StepStatus::BadMeasurement;
+        let bad = reference.last_status == mpcgen::reference::controller::StepStatus::BadMeasurement;
         expected.push((applied, bad, reference.last_faults));
     }
     let lines = run_driver(&exe, &input);

@@ -7,3 +7,4 @@ mod dump_qp_cli;
 mod misra;
 mod models_cli;
 mod simulate_cli;
+mod tables_audit;

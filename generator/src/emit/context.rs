@@ -6,6 +6,7 @@
 
 use crate::config::{Config, Language, ModelKind, Precision, PredictionMode};
 use crate::design::tables::ControllerTables;
+use crate::emit::c_structs;
 use crate::engine::modelled::{CLR, UACT, XN2};
 use askama::Template;
 use nalgebra::{DMatrix, DVector};
@@ -162,6 +163,8 @@ pub struct Context {
     pub move_response_varies: bool,
     /// The QP Hessian changes between steps: scheduled, or a frozen H that varies over the grid.
     pub hessian_varies: bool,
+    /// PLA goes through the first-order filter (its weight is below 1).
+    pub pla_filtered: bool,
     pub nz: usize,
     pub n: usize,
     pub ny: usize,
@@ -193,6 +196,28 @@ pub struct Context {
     /// Length of the augmented vector x (see `X_EXTRA`).
     pub nx: usize,
     pub state_names: Vec<String>,
+    /// `<prefix>.tables.json`, every table dense, and its FNV-1a hash (printed in the headers).
+    pub tables_json: String,
+    pub tables_json_hash: String,
+    /// The caller-owned C structs, field by field (`c_structs`).
+    pub active_set_fields: Vec<c_structs::Line>,
+    pub workspace_fields: Vec<c_structs::Line>,
+    pub state_fields: Vec<c_structs::Line>,
+}
+
+impl Context {
+    /// The sizes the C struct lists depend on.
+    pub fn struct_dims(&self) -> c_structs::Dims {
+        c_structs::Dims {
+            nz: self.nz,
+            ny: self.ny,
+            nq: self.nq,
+            m: self.m,
+            nv: self.nv,
+            nc: self.nc,
+            scheduled: self.scheduled,
+        }
+    }
 }
 
 #[derive(Template)]
@@ -261,6 +286,15 @@ struct Builder {
     c: bool,
     tables: Vec<Table>,
     matrices: Vec<Matrix>,
+    /// Every table and matrix as the design gave it, dense, for `<prefix>.tables.json`.
+    dense: Vec<Dense>,
+}
+
+/// One table or matrix before it is split and printed: per grid point, its rows.
+struct Dense {
+    name: String,
+    doc: String,
+    per_point: Vec<Vec<Vec<f64>>>,
 }
 
 fn index(k: usize) -> u16 {
@@ -296,6 +330,8 @@ impl Builder {
     }
 
     fn table(&mut self, name: &str, doc: &str, per_point: Vec<Vec<f64>>) {
+        let dense = per_point.iter().map(|v| vec![v.clone()]).collect();
+        self.dense.push(Dense { name: name.into(), doc: doc.into(), per_point: dense });
         let inner = per_point.first().map_or(0, |v| v.len());
         let rows = per_point.iter().map(|v| join(v.iter().map(|x| self.lit(*x)))).collect();
         self.tables.push(Table { name: name.into(), doc: doc.into(), outer: per_point.len(), inner, rows });
@@ -367,6 +403,8 @@ impl Builder {
     /// matrix rows (the state): no block run may then reach past them.
     fn matrix_into(&mut self, name: &str, doc: &str, per_point: &[DMatrix<f64>], pad_rows: bool) {
         let Some(first) = per_point.first() else { return };
+        let dense = per_point.iter().map(|m| m.row_iter().map(|r| r.iter().copied().collect()).collect()).collect();
+        self.dense.push(Dense { name: name.into(), doc: doc.into(), per_point: dense });
         let (rows, cols) = first.shape();
         let points: Vec<&DMatrix<f64>> = per_point.iter().collect();
         let entries = (0..rows).flat_map(|i| (0..cols).map(move |j| (i, j)));
@@ -445,11 +483,83 @@ pub fn config_hash(config: &Config) -> String {
     crate::emit::files::fnv1a64(&config.to_toml())
 }
 
+/// `<prefix>.tables.json`: every table and matrix the emitted arrays hold,
+/// dense, per grid point, in f64 (the f32 arrays hold these rounded), with
+/// the names and units of the vectors they act on. One matrix row per line,
+/// so that it reads and diffs by eye.
+fn tables_json(config: &Config, t: &ControllerTables, dense: &[Dense]) -> String {
+    let moves: Vec<String> = (0..t.m)
+        .map(|j| match t.model_kind {
+            ModelKind::Rlpv => format!("move_{j}_mil_s (change of the command rate)"),
+            ModelKind::Jacobian => format!("move_{j}_mil (command step)"),
+        })
+        .collect();
+    let (u, v) = match t.model_kind {
+        ModelKind::Rlpv => ("u_last: command rate u' [mil/s]", "v: PLA rate [%/s]"),
+        ModelKind::Jacobian => ("u_last: command [mil]", "v: PLA [%]"),
+    };
+    let mut x: Vec<String> = t.estimator_state_names.clone();
+    x.extend([u.to_string(), v.to_string(), "one".into(), "setpoint_mil".into()]);
+    let clr: Vec<String> = (1..=t.p).map(|i| format!("clr_{i}_mil")).collect();
+    let labels = |name: &str| -> (Vec<String>, Vec<String>) {
+        let z = t.estimator_state_names.clone();
+        match name {
+            "MODEL_ADVANCE" => (z, x.clone()),
+            "MODEL_OUTPUT" => (t.output_names.clone(), x.clone()),
+            "KALMAN_M" => (z, t.output_names.clone()),
+            "PREDICTION" => {
+                (clr.iter().cloned().chain(moves.iter().map(|m| format!("gradient over {m}"))).collect(), x.clone())
+            }
+            "THETA" => (clr.clone(), moves.clone()),
+            "HESS" => (moves.clone(), moves.clone()),
+            _ => (vec![], vec![]),
+        }
+    };
+    let mut out = String::from("{\n");
+    out += &format!("  \"generator\": {},\n", json(&format!("mpcgen {}", env!("CARGO_PKG_VERSION"))));
+    out += &format!("  \"config_hash\": {},\n", json(&config_hash(config)));
+    out += &format!("  \"prefix\": {},\n", json(&config.codegen.prefix));
+    out += &format!("  \"model_kind\": {},\n", json(&format!("{:?}", t.model_kind).to_lowercase()));
+    out += &format!("  \"prediction\": {},\n", json(&format!("{:?}", t.prediction).to_lowercase()));
+    out += &format!(
+        "  \"layout\": {},\n",
+        json(
+            "Each entry is one emitted table or matrix, dense: per_point[g][i][j] is row i, column j at \
+               grid point g (one point for a constant). rows and cols name what the rows hold and the vector \
+               the columns multiply (x = [estimator state; last input; measured disturbance; 1; set point]). \
+               The emitted arrays store the same values split by what they do over the grid (see the .c file's \
+               header); values here are f64, an f32 controller holds them rounded to f32."
+        )
+    );
+    out += "  \"tables\": [\n";
+    for (k, d) in dense.iter().enumerate() {
+        let (rows, cols) = labels(&d.name);
+        out += &format!("    {{\"name\": {}, \"doc\": {},\n", json(&d.name), json(&d.doc));
+        out += &format!("     \"rows\": {},\n     \"cols\": {},\n", json(&rows), json(&cols));
+        out += "     \"per_point\": [\n";
+        for (g, point) in d.per_point.iter().enumerate() {
+            out += "      [\n";
+            for (i, row) in point.iter().enumerate() {
+                out += &format!("       {}{}\n", json(row), if i + 1 < point.len() { "," } else { "" });
+            }
+            out += &format!("      ]{}\n", if g + 1 < d.per_point.len() { "," } else { "" });
+        }
+        out += &format!("     ]}}{}\n", if k + 1 < dense.len() { "," } else { "" });
+    }
+    out += "  ]\n}\n";
+    out
+}
+
+/// JSON text of a value (strings, numbers and arrays of them).
+fn json<T: Serialize + ?Sized>(v: &T) -> String {
+    serde_json::to_string(v).unwrap_or_else(|_| "null".into())
+}
+
 /// Build the template context for one language.
 pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Context {
     let precision = config.codegen.precision;
     let lit = |v: f64| literal(v, precision, c_language);
-    let mut b = Builder { precision, c: c_language, tables: vec![], matrices: vec![] };
+    let mut b = Builder { precision, c: c_language, tables: vec![], matrices: vec![], dense: vec![] };
     let (nz, n, ny, ng, p, m) = (t.nz, t.n, t.ny, t.points.len(), t.p, t.m);
     let nzv = nz + 1;
     let nq = p;
@@ -620,7 +730,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         &format!("Largest accepted change per elapsed sample {per_channel}."),
         vec![fp.max_step.to_vec()],
     );
-    Context {
+    let mut context = Context {
         version: env!("CARGO_PKG_VERSION").into(),
         config_hash: config_hash(config),
         prefix: config.codegen.prefix.clone(),
@@ -641,6 +751,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         scheduled,
         has_rate_limit: rate_limit.is_some(),
         move_response_varies: scheduled || b.matrices.iter().any(|t| t.name == "THETA" && t.varying.cols > 0),
+        pla_filtered: t.pla_filter_alpha < 1.0,
         hessian_varies: scheduled || b.matrices.iter().any(|t| t.name == "HESS" && t.varying.cols > 0),
         nz,
         n,
@@ -664,74 +775,22 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         stale_detection: fp.stale_samples.iter().any(|&n| n > 0),
         fault_safe_after_samples: fp.safe_after_samples,
         constants,
-        tables: b.tables,
-        matrices: b.matrices,
+        tables: std::mem::take(&mut b.tables),
+        matrices: std::mem::take(&mut b.matrices),
         state_names: t.estimator_state_names.clone(),
-    }
-}
-
-/// Size of the C state struct with natural alignment (int 4 bytes, bool 1, real 4
-/// or 8, as on x86-64 and ARM EABI), field by field as `controller.h` and
-/// `qp_types.h` declare it.
-pub fn c_state_bytes(c: &Context, real: usize) -> usize {
-    // (element size, count) in declaration order; a struct is laid out the same way
-    fn layout(fields: &[(usize, usize)]) -> (usize, usize) {
-        let (mut offset, mut align) = (0usize, 1usize);
-        for &(size, count) in fields {
-            let a = size;
-            offset = offset.div_ceil(a) * a + size * count;
-            align = align.max(a);
-        }
-        (offset.div_ceil(align) * align, align)
-    }
-    let (nz, nv, nc, nq, m) = (c.nz, c.nv, c.nc, c.nq, c.m);
-    let nn = nv * nv;
-    let active = layout(&[(4, 1), (4, nv), (real, nv)]);
-    let workspace = layout(&[
-        (real, nn),
-        (real, nv),
-        (real, nv),
-        (real, nv),
-        (real, nn),
-        (real, nn),
-        (real, nv),
-        (real, nn),
-        (real, nv),
-        (real, nv),
-        (real, nv),
-        (real, nv),
-        (4, nv),
-        (4, 1),
-        (1, nc),
-        (real, nv),
-        (real, nv),
-        (real, nv),
-        (real, nv),
-        (real, nv),
-        (real, nv),
-        (real, nv),
-    ]);
-    // nested structs are placed at their own alignment, sized as a block
-    let mut fields = vec![(1, 1), (real, nz), (real, nz), (real, 4)];
-    let mut offset = layout(&fields).0;
-    let place = |offset: usize, s: (usize, usize)| offset.div_ceil(s.1) * s.1 + s.0;
-    offset = place(place(offset, active), workspace);
-    // y_free, [theta,] hessian, gradient, rows, bounds, solution, [stage, moves],
-    // then the input screening: last_good, last_raw, good_age, raw_run, pla_age/bad_samples/max_iterations,
-    // and h_factored
-    fields = vec![(real, nq)];
-    if c.scheduled {
-        fields.push((real, nq * m));
-    }
-    fields.extend([(real, nv * nv), (real, nv), (real, nc * nv), (real, nc), (real, nv)]);
-    if c.scheduled {
-        fields.extend([(real, nz), (real, nz), (real, m * nz), (real, m * nz)]);
-    }
-    fields.extend([(real, c.ny), (real, c.ny), (4, c.ny), (4, c.ny), (4, 3), (1, 1)]);
-    for (size, count) in fields {
-        offset = offset.div_ceil(size) * size + size * count;
-    }
-    offset.div_ceil(real.max(4)) * real.max(4)
+        active_set_fields: vec![],
+        workspace_fields: vec![],
+        state_fields: vec![],
+        tables_json: String::new(),
+        tables_json_hash: String::new(),
+    };
+    context.tables_json = tables_json(config, t, &b.dense);
+    context.tables_json_hash = crate::emit::files::fnv1a64(&context.tables_json);
+    let (d, prefix) = (context.struct_dims(), &config.codegen.prefix);
+    context.active_set_fields = c_structs::lines(&c_structs::active_set(d), prefix);
+    context.workspace_fields = c_structs::lines(&c_structs::workspace(d), prefix);
+    context.state_fields = c_structs::lines(&c_structs::state(d), prefix);
+    context
 }
 
 /// A text file as it is written: exactly one final newline (strict C
@@ -758,12 +817,13 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     if config.codegen.languages.contains(&Language::Rust) {
         files.push((format!("{prefix}.rs"), one_final_newline(RustModule { c: &rust_ctx }.render()?)));
     }
+    files.push((format!("{prefix}.tables.json"), rust_ctx.tables_json.clone()));
     let bytes = |real: usize| DataBytes {
         table_bytes: rust_ctx.tables.iter().map(|t| t.bytes(real)).sum::<usize>()
             + rust_ctx.matrices.iter().map(|t| t.bytes(real)).sum::<usize>()
             // STALE_SAMPLES: one 32-bit count per output, whatever the precision
             + rust_ctx.ny * std::mem::size_of::<u32>(),
-        state_bytes: c_state_bytes(&rust_ctx, real),
+        state_bytes: crate::emit::c_structs::state_bytes(rust_ctx.struct_dims(), real),
     };
     let (f32, f64) = (bytes(4), bytes(8));
     let configured = if config.codegen.precision == Precision::F64 { f64 } else { f32 };
@@ -816,7 +876,7 @@ mod tests {
             m
         };
         let points = vec![point(0.0), point(0.5), point(2.0)];
-        let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![] };
+        let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![], dense: vec![] };
         b.matrix("T", "test", &points);
         let t = &b.matrices[0];
         // the varying block spans rows 0..2 and columns 0..1 (the fixed 2.0 rides along)
@@ -848,7 +908,7 @@ mod tests {
             m
         };
         let points = vec![point(0.0), point(1.0)];
-        let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![] };
+        let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![], dense: vec![] };
         b.matrix_into("T", "test", &points, false);
         let t = &b.matrices[0];
         // rows written one by one, the pad rows naming the chunk's first row (written last)
