@@ -37,8 +37,8 @@ use nalgebra::DVector;
 pub type Real = f64;
 /// Largest QP of a valid config: m ≤ 10 moves + the slack.
 pub const NV: usize = 11;
-/// Largest row count: p ≤ 200 (clearance and both stroke rows), 2m rate rows, the slack row.
-pub const NC: usize = 3 * 200 + 2 * 10 + 1;
+/// Largest row count: p ≤ MAX_HORIZON_P (clearance and both stroke rows), 2m rate rows, the slack row.
+pub const NC: usize = 3 * crate::config::MAX_HORIZON_P + 2 * crate::config::MAX_HORIZON_M + 1;
 
 /// The emitted QP routine, compiled for the generator (`rustfmt::skip`: the
 /// template is formatted as it is emitted, not by this crate's `cargo fmt`).

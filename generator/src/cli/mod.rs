@@ -581,11 +581,7 @@ fn init(file: &Path) -> Result<(), Failure> {
         return Err(bad_input(format!("error: {} exists; not overwriting it", file.display())));
     }
     out_file_problem(file).map_err(|e| bad_input(format!("error: {e}")))?;
-    let text = format!(
-        "# mpcgen controller design: the paper's transient hydraulic case (DeCastro 2007, Fig. 5-7).\n\
-         # Every field below is the default; delete any you do not want to change.\n\n{}",
-        Config::default().to_toml()
-    );
+    let text = crate::config::init_toml();
     plots::write_file(file, &text).map_err(bad_input)?;
     println!("wrote {}", file.display());
     Ok(())

@@ -4,7 +4,23 @@
 //! actuator's `tau_s`); unknown keys are rejected; every semantic check names
 //! the file, line and column of the offending field and what is allowed.
 //! `Config::default()` is the paper's transient hydraulic case (Fig. 5–7).
+//!
+//! The schema structs below hold the defaults (their `Default` impls); each
+//! field's range, unit, meaning and condition is in [`FIELDS`], from which
+//! the checks, the type-error hints, `mpcgen init` and the README's
+//! reference are produced.
 
+mod checks;
+mod fields;
+#[cfg(test)]
+mod fields_tests;
+
+pub use fields::{
+    Absent, Bound, FIELDS, Field, Kind, MAX_HORIZON_M, MAX_HORIZON_P, MAX_SAMPLE_TIME_S, MAX_TRUTH_STEP_S, MAX_WEIGHT,
+    MIN_SAMPLE_TIME_S, Relation, When, allowed, init_toml, reference_markdown,
+};
+
+use checks::Checker;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -158,7 +174,7 @@ impl Default for TimingConfig {
 pub struct HorizonConfig {
     /// Prediction horizon [samples].
     pub p: usize,
-    /// Control horizon [samples], 1 ≤ m ≤ p.
+    /// Control horizon [samples].
     pub m: usize,
 }
 
@@ -185,7 +201,7 @@ pub struct WeightsConfig {
     /// softening exact (no violation while one can be avoided), but then the
     /// controller chases tiny violations in the first samples of the horizon,
     /// where the actuator has almost no authority, with large moves: the
-    /// command chatters while riding the limit. Default 0.
+    /// command chatters while riding the limit.
     pub slack_linear: f64,
 }
 
@@ -249,14 +265,14 @@ impl PerOutput {
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EstimatorConfig {
-    /// Sensor noise standard deviation per output (> 0).
+    /// Sensor noise standard deviation per output.
     pub measurement_std: PerOutput,
-    /// Per-sample random walk of the output disturbances (≥ 0); large
+    /// Per-sample random walk of the output disturbances; large
     /// against `measurement_std` makes the estimator near-deadbeat, as tuned
     /// in the paper.
     pub disturbance_std: PerOutput,
     /// Process noise on the engine-model states, as a fraction of their
-    /// natural scale per sample (≥ 0).
+    /// natural scale per sample.
     pub state_std_frac: f64,
     /// Time constant of the first-order filter on PLA before the controller
     /// uses it [s] (0 = raw PLA, as in the paper). R-LPV differentiates PLA:
@@ -264,8 +280,8 @@ pub struct EstimatorConfig {
     /// erratic; 0.5 s removes that and costs the feedforward almost nothing,
     /// because the engine takes ~5 s to follow the lever.
     pub pla_filter_tau_s: f64,
-    /// Per-sample random walk of the clearance disturbance's rate [mil/s]
-    /// (≥ 0). 0 = no such state (a step disturbance model, the paper's);
+    /// Per-sample random walk of the clearance disturbance's rate [mil/s].
+    /// 0 = no such state (a step disturbance model, the paper's);
     /// a positive value adds one estimator state, a ramp disturbance model,
     /// so that an unmeasured flight load still closing the gap is predicted
     /// to go on closing it over the horizon.
@@ -322,7 +338,7 @@ pub struct FaultsConfig {
     /// Widening of the derived plausible ranges, as a fraction of their span on each side.
     pub envelope_margin_frac: f64,
     /// Largest accepted change of a channel from its last accepted value per
-    /// elapsed sample, as a fraction of its plausible range (0 < x ≤ 1).
+    /// elapsed sample, as a fraction of its plausible range.
     pub max_step_frac: f64,
     /// Stale detection: a channel whose value is bit-identical for this many
     /// consecutive samples is rejected (0 = off). Only for channels whose
@@ -525,76 +541,6 @@ fn field_at(text: &str, offset: usize) -> Option<String> {
     best
 }
 
-/// What a field accepts, for messages about values of the wrong type or
-/// kind (the semantic checks in [`Config::check`] state their own ranges).
-pub fn allowed(field: &str) -> Option<&'static str> {
-    let (table, key) = field.rsplit_once('.').unwrap_or(("", field));
-    Some(match (table, key) {
-        ("", "engine" | "actuator" | "model" | "timing" | "horizon" | "weights" | "constraints" | "estimator")
-        | ("", "codegen" | "faults") => "a table",
-        ("engine", "condition") => "one of \"nominal\", \"degraded\"",
-        ("engine", "efficiency_loss_pct") => "a number in [0, 20) % (degraded only)",
-        ("engine", "fuel_flow_sensitivity") => "a number in [0.5, 1.5] (degraded only)",
-        ("actuator", "kind") => "one of \"hydraulic\", \"thermal\"",
-        ("actuator", "tau_s") => "a positive number of seconds (thermal only)",
-        ("model", "kind") => "one of \"rlpv\", \"jacobian\"",
-        ("model", "grid_points") => "an integer in 2..=64",
-        ("model", "pla_min_pct" | "pla_max_pct") => "a number in [0, 100] %, pla_min_pct < pla_max_pct",
-        ("model", "output_leak_per_s") => "a number ≥ 0 1/s",
-        ("model", "prediction") => "one of \"frozen\", \"scheduled\"",
-        ("model", "linearization_uact_mil") => "a number in [0, 100] mil",
-        ("timing", "sample_time_s") => "a number in [0.001, 1] s",
-        ("timing", "engine_substeps") => "an integer in 1..=10000 with sample_time_s / engine_substeps ≤ 0.002 s",
-        ("horizon", "p") => "an integer in 1..=200",
-        ("horizon", "m") => "an integer in 1..=10, at most horizon.p",
-        ("weights", "clearance" | "moves" | "slack_quadratic") => "a number in (0, 1e12]",
-        ("weights", "slack_linear") => "a number in [0, 1e12]",
-        ("constraints", "clearance_limit_mil") => "a number in [0, 100] mil",
-        ("constraints", "clearance_setpoint_mil") => "a number in [clearance_limit_mil, 100] mil",
-        ("constraints", "stroke_min_mil" | "stroke_max_mil") => {
-            "a number in [0, 100] mil, stroke_min_mil < stroke_max_mil"
-        }
-        ("constraints", "rate_limit_mil_s") => "a positive number of mil/s",
-        ("estimator", "measurement_std") => {
-            "a table of all six outputs (xn2_rpm, wf_kg_s, t5_k, clr_mil, xact_mil, uact_mil), each > 0"
-        }
-        ("estimator", "disturbance_std") => {
-            "a table of all six outputs (xn2_rpm, wf_kg_s, t5_k, clr_mil, xact_mil, uact_mil), each ≥ 0"
-        }
-        ("estimator.measurement_std", _) => "a number > 0 (a standard deviation in the output's unit)",
-        ("estimator.disturbance_std", _) => "a number ≥ 0 (a standard deviation in the output's unit)",
-        ("estimator", "state_std_frac") => "a number in [0, 1000]",
-        ("estimator", "pla_filter_tau_s") => "a number of seconds in [0, 10]",
-        ("estimator", "clearance_rate_std_mil_s") => "a number of mil/s in [0, 1000]",
-        ("codegen", "languages") => "a non-empty array of \"rust\", \"c\", each at most once",
-        ("codegen", "precision") => "one of \"f32\", \"f64\"",
-        ("codegen", "prefix") => {
-            "a lower-case identifier [a-z][a-z0-9_]* of at most 40 characters, no \"__\", not a C or Rust keyword"
-        }
-        ("codegen", "out_dir") => "a non-empty path string without NUL, relative to the config file",
-        ("faults", "plausible_min" | "plausible_max") => {
-            "a table of all six outputs (xn2_rpm, wf_kg_s, t5_k, clr_mil, xact_mil, uact_mil), finite, \
-             plausible_min < plausible_max, both or neither"
-        }
-        ("faults.plausible_min" | "faults.plausible_max", _) => "a finite number in the output's unit",
-        ("faults", "envelope_margin_frac") => "a number in [0, 10]",
-        ("faults", "max_step_frac") => "a number in (0, 1]",
-        ("faults", "stale_samples") => {
-            "a table of run lengths per output (xn2_rpm, wf_kg_s, t5_k, clr_mil, xact_mil, uact_mil)"
-        }
-        ("faults.stale_samples", _) => "0 (off) or an integer in 2..=1000000 samples",
-        ("faults", "pla_min_pct") => "a number ≤ 0 %",
-        ("faults", "pla_max_pct") => "a number ≥ 100 %",
-        ("faults", "pla_max_step_pct") => "a number > 0 % per sample",
-        ("faults", "safe_after_samples") => "an integer in 1..=1000000 samples",
-        ("faults", "safe_position_mil") => "a number of mil inside the stroke [stroke_min_mil, stroke_max_mil]",
-        ("faults", "safe_rate_mil_s") => "a number > 0 mil/s",
-        ("faults", "coast_clearance_closure_mil_s") => "a number in [0, 1000] mil/s",
-        ("codegen", "max_iterations") => "an integer in 1..=10000",
-        _ => return None,
-    })
-}
-
 /// A TOML parse or type error as a located [`ConfigError`] that names the
 /// field and, where the field is known, what it accepts.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ConfigError {
@@ -718,43 +664,9 @@ pub(crate) fn locate(text: &str, field: &str) -> Option<(usize, usize)> {
     span.map(|s| line_col(text, s.start))
 }
 
-/// Collects semantic errors with their locations.
-struct Checker<'a> {
-    file: &'a Path,
-    text: &'a str,
-    errors: Vec<ConfigError>,
-}
-
-impl Checker<'_> {
-    fn require(&mut self, ok: bool, field: &str, message: impl FnOnce() -> String) {
-        if ok {
-            return;
-        }
-        self.errors.push(ConfigError {
-            file: self.file.to_path_buf(),
-            location: locate(self.text, field),
-            field: Some(field.to_string()),
-            message: message(),
-        });
-    }
-}
-
-/// Shortest accepted controller sample time [s]: below 1 ms (1 kHz) the
-/// discrete models approach the identity and the Riccati iteration fails.
-pub const MIN_SAMPLE_TIME_S: f64 = 1e-3;
-/// Longest accepted controller sample time [s].
-pub const MAX_SAMPLE_TIME_S: f64 = 1.0;
-
-/// Largest accepted cost weight.
-const MAX_WEIGHT: f64 = 1e12;
-
 /// A number as written in a config: plain, or in exponent form when tiny or huge.
 pub(crate) fn readable(x: f64) -> String {
     if x == 0.0 || !x.is_finite() || (1e-4..1e9).contains(&x.abs()) { format!("{x}") } else { format!("{x:e}") }
-}
-
-fn positive(x: f64) -> bool {
-    x.is_finite() && x > 0.0
 }
 
 fn is_c_identifier(s: &str) -> bool {
@@ -1062,292 +974,6 @@ impl Config {
         if c.errors.is_empty() { Ok(config) } else { Err(c.errors) }
     }
 
-    fn check(&self, c: &mut Checker) {
-        let e = &self.engine;
-        // the degradation fields belong to a degraded engine, as tau_s to a thermal actuator
-        for (field, given) in [
-            ("efficiency_loss_pct", e.efficiency_loss_pct.is_some()),
-            ("fuel_flow_sensitivity", e.fuel_flow_sensitivity.is_some()),
-        ] {
-            c.require(!given || e.condition == Condition::Degraded, &format!("engine.{field}"), || {
-                format!("{field} applies to condition = \"degraded\" only; a nominal engine has no deterioration")
-            });
-        }
-        let loss = e.efficiency_loss_pct();
-        c.require(loss.is_finite() && (0.0..20.0).contains(&loss), "engine.efficiency_loss_pct", || {
-            format!("efficiency_loss_pct = {loss} must be in [0, 20) % of fuel power")
-        });
-        let sensitivity = e.fuel_flow_sensitivity();
-        c.require(
-            sensitivity.is_finite() && (0.5..=1.5).contains(&sensitivity),
-            "engine.fuel_flow_sensitivity",
-            || format!("fuel_flow_sensitivity = {sensitivity} must be in [0.5, 1.5] (actual/metered fuel)"),
-        );
-        match (self.actuator.kind, self.actuator.tau_s) {
-            (ActuatorChoice::Thermal, None) => c.require(false, "actuator.tau_s", || {
-                "a thermal actuator needs its time constant: tau_s = <seconds> (paper: 1.6 or 5.3)".into()
-            }),
-            (ActuatorChoice::Thermal, Some(t)) => {
-                c.require(positive(t), "actuator.tau_s", || format!("tau_s = {t} must be a positive number of seconds"))
-            }
-            (ActuatorChoice::Hydraulic, Some(_)) => c.require(false, "actuator.tau_s", || {
-                "tau_s applies to kind = \"thermal\" only; the hydraulic actuator's dynamics are fixed (paper eq. 8)".into()
-            }),
-            (ActuatorChoice::Hydraulic, None) => {}
-        }
-        let m = &self.model;
-        c.require(m.grid_points >= 2, "model.grid_points", || {
-            format!(
-                "grid_points = {} must be an integer in 2..=64 (a grid needs two points; the paper uses 9)",
-                m.grid_points
-            )
-        });
-        c.require(m.grid_points <= 64, "model.grid_points", || {
-            format!("grid_points = {} must be an integer in 2..=64", m.grid_points)
-        });
-        c.require(m.pla_min_pct.is_finite() && (0.0..=100.0).contains(&m.pla_min_pct), "model.pla_min_pct", || {
-            format!("pla_min_pct = {} must be in [0, 100] %", m.pla_min_pct)
-        });
-        c.require(m.pla_max_pct.is_finite() && (0.0..=100.0).contains(&m.pla_max_pct), "model.pla_max_pct", || {
-            format!("pla_max_pct = {} must be in [0, 100] %", m.pla_max_pct)
-        });
-        c.require(m.pla_min_pct < m.pla_max_pct, "model.pla_max_pct", || {
-            format!("pla_max_pct = {} must exceed pla_min_pct = {}", m.pla_max_pct, m.pla_min_pct)
-        });
-        c.require(m.output_leak_per_s.is_finite() && m.output_leak_per_s >= 0.0, "model.output_leak_per_s", || {
-            format!("output_leak_per_s = {} must be ≥ 0 1/s", m.output_leak_per_s)
-        });
-        c.require(
-            m.linearization_uact_mil.is_finite() && (0.0..=100.0).contains(&m.linearization_uact_mil),
-            "model.linearization_uact_mil",
-            || format!("linearization_uact_mil = {} must be in [0, 100] mil (the stroke)", m.linearization_uact_mil),
-        );
-        let t = &self.timing;
-        c.require(
-            t.sample_time_s.is_finite() && (MIN_SAMPLE_TIME_S..=MAX_SAMPLE_TIME_S).contains(&t.sample_time_s),
-            "timing.sample_time_s",
-            || {
-                format!(
-                    "sample_time_s = {} must be in [0.001, 1] s (1 kHz .. 1 Hz; the paper and the shipped configs \
-                     use 0.02)",
-                    readable(t.sample_time_s)
-                )
-            },
-        );
-        c.require((1..=10_000).contains(&t.engine_substeps), "timing.engine_substeps", || {
-            format!("engine_substeps = {} must be an integer in 1..=10000", t.engine_substeps)
-        });
-        if positive(t.sample_time_s) && t.engine_substeps >= 1 {
-            let h = t.sample_time_s / t.engine_substeps as f64;
-            c.require(h <= 2e-3, "timing.engine_substeps", || {
-                format!(
-                    "engine_substeps = {} gives a {h:.4} s truth step; the servovalve needs ≤ 0.002 s",
-                    t.engine_substeps
-                )
-            });
-        }
-        let h = &self.horizon;
-        c.require(h.p >= 1, "horizon.p", || format!("horizon.p = {} must be an integer in 1..=200", h.p));
-        c.require(h.p <= 200, "horizon.p", || format!("horizon.p = {} must be an integer in 1..=200", h.p));
-        c.require(h.m >= 1, "horizon.m", || format!("horizon.m = {} must be an integer in 1..=10", h.m));
-        c.require(h.m <= h.p, "horizon.m", || format!("horizon.m = {} must not exceed horizon.p = {}", h.m, h.p));
-        c.require(h.m <= 10, "horizon.m", || {
-            format!("horizon.m = {} must be an integer in 1..=10 (the QP is dense in m)", h.m)
-        });
-        // weights beyond 1e12 would square past what the condensed Hessian can hold accurately
-        let w = &self.weights;
-        c.require(positive(w.clearance) && w.clearance <= MAX_WEIGHT, "weights.clearance", || {
-            format!("weights.clearance = {} must be in (0, 1e12] (Q must be positive definite)", w.clearance)
-        });
-        c.require(positive(w.moves) && w.moves <= MAX_WEIGHT, "weights.moves", || {
-            format!("weights.moves = {} must be in (0, 1e12] (it keeps the QP Hessian positive definite)", w.moves)
-        });
-        c.require(positive(w.slack_quadratic) && w.slack_quadratic <= MAX_WEIGHT, "weights.slack_quadratic", || {
-            format!("weights.slack_quadratic = {} must be in (0, 1e12]", w.slack_quadratic)
-        });
-        c.require(
-            w.slack_linear.is_finite() && (0.0..=MAX_WEIGHT).contains(&w.slack_linear),
-            "weights.slack_linear",
-            || format!("weights.slack_linear = {} must be in [0, 1e12]", w.slack_linear),
-        );
-        let k = &self.constraints;
-        c.require(k.stroke_min_mil.is_finite() && k.stroke_min_mil >= 0.0, "constraints.stroke_min_mil", || {
-            format!("stroke_min_mil = {} must be ≥ 0 mil (the actuator's hard stop)", k.stroke_min_mil)
-        });
-        c.require(k.stroke_max_mil.is_finite() && k.stroke_max_mil <= 100.0, "constraints.stroke_max_mil", || {
-            format!("stroke_max_mil = {} must be ≤ 100 mil (the actuator's hard stop)", k.stroke_max_mil)
-        });
-        c.require(k.stroke_min_mil < k.stroke_max_mil, "constraints.stroke_max_mil", || {
-            format!("stroke_max_mil = {} must exceed stroke_min_mil = {}", k.stroke_max_mil, k.stroke_min_mil)
-        });
-        c.require(
-            k.clearance_limit_mil.is_finite() && (0.0..=100.0).contains(&k.clearance_limit_mil),
-            "constraints.clearance_limit_mil",
-            || format!("clearance_limit_mil = {} must be in [0, 100] mil", k.clearance_limit_mil),
-        );
-        c.require(
-            k.clearance_setpoint_mil.is_finite()
-                && k.clearance_setpoint_mil >= k.clearance_limit_mil
-                && k.clearance_setpoint_mil <= 100.0,
-            "constraints.clearance_setpoint_mil",
-            || {
-                format!(
-                    "clearance_setpoint_mil = {} must be in [clearance_limit_mil = {}, 100] mil",
-                    k.clearance_setpoint_mil, k.clearance_limit_mil
-                )
-            },
-        );
-        if let Some(r) = k.rate_limit_mil_s {
-            c.require(positive(r), "constraints.rate_limit_mil_s", || {
-                format!("rate_limit_mil_s = {r} must be > 0 mil/s")
-            });
-        }
-        let est = &self.estimator;
-        // the covariances are the squares: V = diag(std²) must be positive
-        // definite and W positive semidefinite in floating point too, so a
-        // square that underflows to 0 or overflows to inf is as bad as std ≤ 0
-        for (name, v) in PerOutput::NAMES.iter().zip(est.measurement_std.to_array()) {
-            c.require(positive(v) && (v * v).is_normal(), &format!("estimator.measurement_std.{name}"), || {
-                format!(
-                    "measurement_std.{name} = {} must be > 0 with a finite, nonzero square \
-                     (V = diag(std²) must be positive definite)",
-                    readable(v)
-                )
-            });
-        }
-        for (name, v) in PerOutput::NAMES.iter().zip(est.disturbance_std.to_array()) {
-            c.require(v >= 0.0 && (v * v).is_finite(), &format!("estimator.disturbance_std.{name}"), || {
-                format!(
-                    "disturbance_std.{name} = {} must be ≥ 0 with a finite square \
-                     (W = diag(std²) must be positive semidefinite)",
-                    readable(v)
-                )
-            });
-        }
-        c.require(
-            est.state_std_frac.is_finite() && (0.0..=1000.0).contains(&est.state_std_frac),
-            "estimator.state_std_frac",
-            || {
-                format!(
-                    "state_std_frac = {} must be in [0, 1000] (a fraction of each state's scale)",
-                    est.state_std_frac
-                )
-            },
-        );
-        c.require(
-            est.pla_filter_tau_s.is_finite() && (0.0..=10.0).contains(&est.pla_filter_tau_s),
-            "estimator.pla_filter_tau_s",
-            || format!("pla_filter_tau_s = {} must be in [0, 10] s (0 = raw PLA)", est.pla_filter_tau_s),
-        );
-        c.require(
-            est.clearance_rate_std_mil_s.is_finite() && (0.0..=1000.0).contains(&est.clearance_rate_std_mil_s),
-            "estimator.clearance_rate_std_mil_s",
-            || {
-                format!(
-                    "clearance_rate_std_mil_s = {} must be in [0, 1000] mil/s (0 = no disturbance-rate state)",
-                    est.clearance_rate_std_mil_s
-                )
-            },
-        );
-        self.check_faults(c);
-        let g = &self.codegen;
-        c.require(!g.languages.is_empty(), "codegen.languages", || {
-            "languages must name at least one of \"rust\", \"c\"".into()
-        });
-        if let Some(why) = prefix_problem(&g.prefix) {
-            c.require(false, "codegen.prefix", || why);
-        }
-        for (k, lang) in g.languages.iter().enumerate() {
-            c.require(!g.languages[..k].contains(lang), "codegen.languages", || {
-                format!("languages names {lang:?} twice; give each of \"rust\", \"c\" at most once")
-            });
-        }
-        c.require(g.max_iterations >= 1 && g.max_iterations <= 10_000, "codegen.max_iterations", || {
-            format!("max_iterations = {} must be in [1, 10000]", g.max_iterations)
-        });
-        c.require(!g.out_dir.as_os_str().is_empty(), "codegen.out_dir", || "out_dir must not be empty".into());
-        c.require(!g.out_dir.as_os_str().as_encoded_bytes().contains(&0), "codegen.out_dir", || {
-            "out_dir must not contain a NUL character (no file system accepts one in a path)".into()
-        });
-    }
-
-    fn check_faults(&self, c: &mut Checker) {
-        let f = &self.faults;
-        if let (Some(lo), Some(hi)) = (&f.plausible_min, &f.plausible_max) {
-            for ((name, a), b) in PerOutput::NAMES.iter().zip(lo.to_array()).zip(hi.to_array()) {
-                c.require(a.is_finite() && b.is_finite() && a < b, &format!("faults.plausible_max.{name}"), || {
-                    format!("plausible_max.{name} = {b} must be finite and exceed plausible_min.{name} = {a}")
-                });
-            }
-            // a probe reading at the limit or the set point must not be screened out as implausible
-            let k = &self.constraints;
-            let clr_ordered = lo.clr_mil < hi.clr_mil;
-            c.require(!clr_ordered || lo.clr_mil <= k.clearance_limit_mil, "faults.plausible_min.clr_mil", || {
-                format!(
-                    "plausible_min.clr_mil = {} must be ≤ clearance_limit_mil = {} (the limit must be a plausible reading)",
-                    lo.clr_mil, k.clearance_limit_mil
-                )
-            });
-            c.require(!clr_ordered || hi.clr_mil >= k.clearance_setpoint_mil, "faults.plausible_max.clr_mil", || {
-                format!(
-                    "plausible_max.clr_mil = {} must be ≥ clearance_setpoint_mil = {} (the set point must be a plausible reading)",
-                    hi.clr_mil, k.clearance_setpoint_mil
-                )
-            });
-        } else {
-            c.require(f.plausible_min.is_none() && f.plausible_max.is_none(), "faults.plausible_min", || {
-                "give both plausible_min and plausible_max, or neither (derived from the trim envelope)".into()
-            });
-        }
-        c.require(
-            f.envelope_margin_frac.is_finite() && (0.0..=10.0).contains(&f.envelope_margin_frac),
-            "faults.envelope_margin_frac",
-            || format!("envelope_margin_frac = {} must be in [0, 10]", f.envelope_margin_frac),
-        );
-        c.require(positive(f.max_step_frac) && f.max_step_frac <= 1.0, "faults.max_step_frac", || {
-            format!("max_step_frac = {} must be in (0, 1] of the plausible range per sample", f.max_step_frac)
-        });
-        for (name, k) in PerOutput::NAMES.iter().zip(f.stale_samples.to_array()) {
-            c.require(k == 0 || (2..=1_000_000).contains(&k), &format!("faults.stale_samples.{name}"), || {
-                format!("stale_samples.{name} = {k} must be 0 (off) or in [2, 1000000] samples")
-            });
-        }
-        c.require(f.pla_min_pct.is_finite() && f.pla_min_pct <= 0.0, "faults.pla_min_pct", || {
-            format!("pla_min_pct = {} must be finite and ≤ 0 % (ground idle must be plausible)", f.pla_min_pct)
-        });
-        c.require(f.pla_max_pct.is_finite() && f.pla_max_pct >= 100.0, "faults.pla_max_pct", || {
-            format!("pla_max_pct = {} must be finite and ≥ 100 % (max power must be plausible)", f.pla_max_pct)
-        });
-        c.require(positive(f.pla_max_step_pct), "faults.pla_max_step_pct", || {
-            format!("pla_max_step_pct = {} must be > 0 % per sample", f.pla_max_step_pct)
-        });
-        c.require((1..=1_000_000).contains(&f.safe_after_samples), "faults.safe_after_samples", || {
-            format!("safe_after_samples = {} must be in [1, 1000000] samples", f.safe_after_samples)
-        });
-        if let Some(x) = f.safe_position_mil {
-            let k = &self.constraints;
-            c.require(
-                x.is_finite() && x >= k.stroke_min_mil && x <= k.stroke_max_mil,
-                "faults.safe_position_mil",
-                || {
-                    format!(
-                        "safe_position_mil = {x} must be inside the stroke [{}, {}] mil",
-                        k.stroke_min_mil, k.stroke_max_mil
-                    )
-                },
-            );
-        }
-        c.require(positive(f.safe_rate_mil_s), "faults.safe_rate_mil_s", || {
-            format!("safe_rate_mil_s = {} must be > 0 mil/s", f.safe_rate_mil_s)
-        });
-        let closure = f.coast_clearance_closure_mil_s;
-        c.require(
-            closure.is_finite() && (0.0..=1000.0).contains(&closure),
-            "faults.coast_clearance_closure_mil_s",
-            || format!("coast_clearance_closure_mil_s = {closure} must be in [0, 1000] mil/s"),
-        );
-    }
-
     /// The same design in `precision` (`mpcgen build --precision`): where
     /// that differs from the config's, the prefix gets `_<precision>` and the
     /// out_dir `-<precision>`, so the variant can sit, and be compiled, next
@@ -1442,7 +1068,7 @@ mod tests {
         let e = errors("[actuator]\nkind = \"hydraulic\"\ntau_s = 1.6\n");
         assert_eq!(e[0].location, Some((3, 9)));
         let e = errors("[actuator]\nkind = \"thermal\"\ntau_s = -1.0\n");
-        assert!(e[0].message.contains("positive"));
+        assert!(e[0].message.contains("must be a number > 0 s"), "{}", e[0]);
     }
 
     #[test]
@@ -1460,7 +1086,7 @@ mod tests {
         let e = errors("[horizon]\nm = 2\np = \"twenty\"\n");
         assert_eq!(e[0].field.as_deref(), Some("horizon.p"));
         assert_eq!(e[0].location, Some((3, 5)));
-        assert!(e[0].message.ends_with("; allowed: an integer in 1..=200"), "{}", e[0]);
+        assert!(e[0].message.ends_with("; allowed: an integer in 1..=200 samples"), "{}", e[0]);
         let e = errors("[estimator.measurement_std]\nxn2_rpm = 1.0\n");
         assert_eq!(e[0].field.as_deref(), Some("estimator.measurement_std"));
         assert!(e[0].message.contains("all six outputs"), "{}", e[0]);
@@ -1488,7 +1114,7 @@ mod tests {
         assert_eq!(e.len(), 2, "{e:?}");
         assert_eq!(
             e[0].to_string(),
-            "c.toml:2:22: [faults.safe_after_samples] safe_after_samples = 0 must be in [1, 1000000] samples"
+            "c.toml:2:22: [faults.safe_after_samples] faults.safe_after_samples = 0 must be an integer in 1..=1000000 samples"
         );
         assert_eq!(e[1].location, Some((3, 21)));
         let e = errors("[faults.stale_samples]\nclr_mil = 1\n");

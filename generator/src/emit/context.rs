@@ -264,7 +264,7 @@ struct Builder {
 }
 
 fn index(k: usize) -> u16 {
-    u16::try_from(k).expect("p <= 200 and the model size bound every table below 65 536 entries")
+    u16::try_from(k).expect("config::MAX_HORIZON_P and the model size bound every table below 65 536 entries")
 }
 
 fn join<T: ToString>(v: impl IntoIterator<Item = T>) -> String {
