@@ -18,8 +18,6 @@
 //! which, unlike the textbook `Bd = A⁻¹(Ad − I)B`, needs no inverse of `A`, so it
 //! is exact for singular `A` (the rate-based models carry output integrators).
 
-use std::fmt;
-
 use nalgebra::DMatrix;
 
 /// Largest accepted induced 1-norm of the augmented matrix `[[A, B], [0, 0]]·Ts`.
@@ -32,11 +30,13 @@ use nalgebra::DMatrix;
 pub const MAX_STEP_NORM: f64 = 1.0e6;
 
 /// Why a zero-order-hold discretisation was refused.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DiscretizeError {
     /// `A` has no rows: a model needs at least one state.
+    #[error("zero-order hold: A has no states")]
     EmptyState,
     /// `A` is not square.
+    #[error("zero-order hold: A must be square, got {rows}x{cols}")]
     NotSquare {
         /// Rows of `A`.
         rows: usize,
@@ -44,6 +44,7 @@ pub enum DiscretizeError {
         cols: usize,
     },
     /// `B` does not have one row per state.
+    #[error("zero-order hold: B must have one row per state ({states}), got {b_rows} rows")]
     InputRowMismatch {
         /// Number of states (rows of `A`).
         states: usize,
@@ -51,6 +52,7 @@ pub enum DiscretizeError {
         b_rows: usize,
     },
     /// An entry of `A` or `B` is NaN or infinite.
+    #[error("zero-order hold: {matrix}[{row},{col}] = {value} is not finite")]
     NonFiniteEntry {
         /// `"A"` or `"B"`.
         matrix: &'static str,
@@ -62,11 +64,16 @@ pub enum DiscretizeError {
         value: f64,
     },
     /// The sample time is not a finite positive number of seconds.
+    #[error("zero-order hold: sample time must be finite and > 0 s, got {ts_s} s")]
     InvalidSampleTime {
         /// The sample time that was given, in seconds.
         ts_s: f64,
     },
     /// `‖[[A, B], [0, 0]]·Ts‖₁` exceeds [`MAX_STEP_NORM`].
+    #[error(
+        "zero-order hold: ‖[A B; 0 0]·Ts‖₁ = {norm:e} exceeds {limit:e}; \
+         the sample time is far longer than the model's fastest dynamics"
+    )]
     StepTooLarge {
         /// The induced 1-norm of the scaled augmented matrix.
         norm: f64,
@@ -74,38 +81,9 @@ pub enum DiscretizeError {
         limit: f64,
     },
     /// The exponential overflowed (an unstable mode grows past `f64::MAX` in one sample).
+    #[error("zero-order hold: exp(A·Ts) overflowed (a mode grows beyond f64 range in one sample)")]
     NonFiniteResult,
 }
-
-impl fmt::Display for DiscretizeError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::EmptyState => write!(f, "zero-order hold: A has no states"),
-            Self::NotSquare { rows, cols } => {
-                write!(f, "zero-order hold: A must be square, got {rows}x{cols}")
-            }
-            Self::InputRowMismatch { states, b_rows } => {
-                write!(f, "zero-order hold: B must have one row per state ({states}), got {b_rows} rows")
-            }
-            Self::NonFiniteEntry { matrix, row, col, value } => {
-                write!(f, "zero-order hold: {matrix}[{row},{col}] = {value} is not finite")
-            }
-            Self::InvalidSampleTime { ts_s } => {
-                write!(f, "zero-order hold: sample time must be finite and > 0 s, got {ts_s} s")
-            }
-            Self::StepTooLarge { norm, limit } => write!(
-                f,
-                "zero-order hold: ‖[A B; 0 0]·Ts‖₁ = {norm:e} exceeds {limit:e}; \
-                 the sample time is far longer than the model's fastest dynamics"
-            ),
-            Self::NonFiniteResult => {
-                write!(f, "zero-order hold: exp(A·Ts) overflowed (a mode grows beyond f64 range in one sample)")
-            }
-        }
-    }
-}
-
-impl std::error::Error for DiscretizeError {}
 
 /// Returns `(Ad, Bd)`, the zero-order-hold discretisation of `ẋ = A x + B u` with sample time `ts_s` seconds.
 ///

@@ -15,19 +15,19 @@
 //! the interpolation still returns finite tables; detecting the fault is the
 //! caller's business.
 
-use std::fmt;
-
 use nalgebra::{DMatrix, DVector};
 
 /// Why a scheduling grid was refused.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GridError {
     /// Fewer than two points: nothing to interpolate between.
+    #[error("scheduling grid needs at least 2 points, got {count}")]
     TooFewPoints {
         /// Number of points given.
         count: usize,
     },
     /// A point is NaN or infinite.
+    #[error("scheduling grid point rho[{index}] = {value} is not finite")]
     NonFinite {
         /// Index of the point.
         index: usize,
@@ -35,6 +35,7 @@ pub enum GridError {
         value: f64,
     },
     /// A point is not greater than its predecessor.
+    #[error("scheduling grid must be strictly increasing, but rho[{index}] = {value} <= rho[{}] = {previous}", index - 1)]
     NotStrictlyIncreasing {
         /// Index of the offending point.
         index: usize,
@@ -44,6 +45,7 @@ pub enum GridError {
         value: f64,
     },
     /// The gap to the previous point overflows `f64` (weights would become NaN).
+    #[error("scheduling grid gap rho[{index}] − rho[{}] = {value} − {previous} overflows f64", index - 1)]
     SpacingNotFinite {
         /// Index of the point after the gap.
         index: usize,
@@ -53,29 +55,6 @@ pub enum GridError {
         value: f64,
     },
 }
-
-impl fmt::Display for GridError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::TooFewPoints { count } => {
-                write!(f, "scheduling grid needs at least 2 points, got {count}")
-            }
-            Self::NonFinite { index, value } => {
-                write!(f, "scheduling grid point rho[{index}] = {value} is not finite")
-            }
-            Self::NotStrictlyIncreasing { index, previous, value } => write!(
-                f,
-                "scheduling grid must be strictly increasing, but rho[{index}] = {value} <= rho[{}] = {previous}",
-                index - 1
-            ),
-            Self::SpacingNotFinite { index, previous, value } => {
-                write!(f, "scheduling grid gap rho[{index}] − rho[{}] = {value} − {previous} overflows f64", index - 1)
-            }
-        }
-    }
-}
-
-impl std::error::Error for GridError {}
 
 /// A validated scheduling grid: at least two finite, strictly increasing points.
 #[derive(Debug, Clone, PartialEq)]

@@ -40,8 +40,6 @@
 //! stabilising whenever `(A, C)` is detectable, and refines it with Newton's
 //! method (Hewer 1971) on the original equation.
 
-use std::fmt;
-
 use nalgebra::{DMatrix, Schur, SymmetricEigen};
 
 /// Maximum number of SDA doubling steps (step `k` stands for `2^k` Riccati recursion steps).
@@ -77,9 +75,10 @@ const SYMMETRY_TOLERANCE: f64 = 1.0e-10;
 const EIGEN_MAX_ITERATIONS: usize = 10_000;
 
 /// Why a Riccati equation or Kalman gain could not be computed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RiccatiError {
     /// A matrix has the wrong shape.
+    #[error("Riccati: {matrix} must be {}x{}, got {}x{}", expected.0, expected.1, found.0, found.1)]
     Shape {
         /// Which matrix (`"A"`, `"C"`, `"W"`, `"V"`).
         matrix: &'static str,
@@ -89,11 +88,13 @@ pub enum RiccatiError {
         found: (usize, usize),
     },
     /// The model has no states or no outputs.
+    #[error("Riccati: the model has no {what}")]
     Empty {
         /// `"states"` or `"outputs"`.
         what: &'static str,
     },
     /// A matrix entry is NaN or infinite.
+    #[error("Riccati: {matrix}[{row},{col}] is not finite")]
     NonFinite {
         /// Which matrix.
         matrix: &'static str,
@@ -103,6 +104,7 @@ pub enum RiccatiError {
         col: usize,
     },
     /// A covariance matrix is not symmetric.
+    #[error("Riccati: covariance {matrix} is not symmetric (relative asymmetry {asymmetry:e})")]
     NotSymmetric {
         /// `"W"` or `"V"`.
         matrix: &'static str,
@@ -110,6 +112,7 @@ pub enum RiccatiError {
         asymmetry: f64,
     },
     /// `W` has a negative eigenvalue.
+    #[error("Riccati: covariance {matrix} is not positive semidefinite (smallest eigenvalue {min_eigenvalue:e})")]
     NotPositiveSemidefinite {
         /// Always `"W"`.
         matrix: &'static str,
@@ -117,16 +120,19 @@ pub enum RiccatiError {
         min_eigenvalue: f64,
     },
     /// `V` is not positive definite (its Cholesky factorisation failed).
+    #[error("Riccati: measurement covariance {matrix} is not positive definite")]
     NotPositiveDefinite {
         /// Always `"V"`.
         matrix: &'static str,
     },
     /// An eigenvalue computation did not converge.
+    #[error("Riccati: eigenvalues of {matrix} did not converge")]
     EigenFailed {
         /// Which matrix.
         matrix: &'static str,
     },
     /// An iteration did not converge within its cap.
+    #[error("Riccati: {method} did not converge in {iterations} steps (last relative change {relative_change:e})")]
     NotConverged {
         /// Which iteration (`"structured doubling"` or `"Newton-Hewer"`).
         method: &'static str,
@@ -136,6 +142,7 @@ pub enum RiccatiError {
         relative_change: f64,
     },
     /// An iteration became singular or overflowed (no bounded solution, e.g. an undetectable unstable mode).
+    #[error("Riccati: {method} diverged at step {iteration} (no bounded solution; is (A, C) detectable?)")]
     Diverged {
         /// Which iteration (`"structured doubling"` or `"Newton-Hewer"`).
         method: &'static str,
@@ -143,60 +150,21 @@ pub enum RiccatiError {
         iteration: usize,
     },
     /// The converged matrix does not satisfy the Riccati equation closely enough.
+    #[error("Riccati: solution residual {relative_residual:e} exceeds {MAX_RELATIVE_RESIDUAL:e}")]
     InaccurateSolution {
         /// `‖P − RHS(P)‖_F / ‖P‖_F`.
         relative_residual: f64,
     },
     /// The solution does not make `A − L C` Schur stable (`(A, C)` not detectable, or a unit-circle mode not excited by `W`).
+    #[error(
+        "Riccati: solution is not stabilising, spectral radius of A − L·C is {spectral_radius} \
+         (is (A, C) detectable and is every unit-circle mode excited by W?)"
+    )]
     NotStabilizing {
         /// `ρ(A − L C)`; `f64::INFINITY` if it could not be computed.
         spectral_radius: f64,
     },
 }
-
-impl fmt::Display for RiccatiError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::Shape { matrix, expected, found } => {
-                write!(f, "Riccati: {matrix} must be {}x{}, got {}x{}", expected.0, expected.1, found.0, found.1)
-            }
-            Self::Empty { what } => write!(f, "Riccati: the model has no {what}"),
-            Self::NonFinite { matrix, row, col } => {
-                write!(f, "Riccati: {matrix}[{row},{col}] is not finite")
-            }
-            Self::NotSymmetric { matrix, asymmetry } => {
-                write!(f, "Riccati: covariance {matrix} is not symmetric (relative asymmetry {asymmetry:e})")
-            }
-            Self::NotPositiveSemidefinite { matrix, min_eigenvalue } => write!(
-                f,
-                "Riccati: covariance {matrix} is not positive semidefinite (smallest eigenvalue {min_eigenvalue:e})"
-            ),
-            Self::NotPositiveDefinite { matrix } => {
-                write!(f, "Riccati: measurement covariance {matrix} is not positive definite")
-            }
-            Self::EigenFailed { matrix } => {
-                write!(f, "Riccati: eigenvalues of {matrix} did not converge")
-            }
-            Self::NotConverged { method, iterations, relative_change } => write!(
-                f,
-                "Riccati: {method} did not converge in {iterations} steps (last relative change {relative_change:e})"
-            ),
-            Self::Diverged { method, iteration } => {
-                write!(f, "Riccati: {method} diverged at step {iteration} (no bounded solution; is (A, C) detectable?)")
-            }
-            Self::InaccurateSolution { relative_residual } => {
-                write!(f, "Riccati: solution residual {relative_residual:e} exceeds {MAX_RELATIVE_RESIDUAL:e}")
-            }
-            Self::NotStabilizing { spectral_radius } => write!(
-                f,
-                "Riccati: solution is not stabilising, spectral radius of A − L·C is {spectral_radius} \
-                 (is (A, C) detectable and is every unit-circle mode excited by W?)"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for RiccatiError {}
 
 /// Steady-state Kalman filter: covariance, gains and the checks that were made on them.
 #[derive(Debug, Clone, PartialEq)]

@@ -29,8 +29,6 @@
 //! matrix and `p` products with `C_{i+1}`: `O(p·(m+1))` block products, instead
 //! of forming every `A_i ⋯ A_{j+1}` from scratch.
 
-use std::fmt;
-
 use nalgebra::{DMatrix, DVector};
 
 /// One step of the horizon: `z+ = a z + b Δ + e s + c_aff`, output `y(z+) = c_out z+ + d_out s + g_out`.
@@ -93,11 +91,13 @@ pub struct QpMaps {
 }
 
 /// Why a prediction could not be condensed or weighted.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PredictError {
     /// No stages: the prediction horizon is zero.
+    #[error("prediction: no stages (prediction horizon p = 0)")]
     EmptyHorizon,
     /// The control horizon is not in `1 ..= p`.
+    #[error("prediction: control horizon m = {m} must satisfy 1 <= m <= p = {p}")]
     ControlHorizon {
         /// Requested control horizon.
         m: usize,
@@ -105,11 +105,13 @@ pub enum PredictError {
         p: usize,
     },
     /// The model has no states, moves or outputs.
+    #[error("prediction: the model has no {what}")]
     EmptyDimension {
         /// `"states"`, `"inputs"` or `"outputs"`.
         what: &'static str,
     },
     /// A stage matrix has a shape inconsistent with stage 0's dimensions.
+    #[error("prediction: stage {stage} field `{field}` must be {}x{}, got {}x{}", expected.0, expected.1, found.0, found.1)]
     Dimension {
         /// Stage index.
         stage: usize,
@@ -121,6 +123,7 @@ pub enum PredictError {
         found: (usize, usize),
     },
     /// A stage entry is NaN or infinite.
+    #[error("prediction: stage {stage} field `{field}` has a NaN or infinite entry")]
     NonFinite {
         /// Stage index.
         stage: usize,
@@ -128,6 +131,7 @@ pub enum PredictError {
         field: &'static str,
     },
     /// A weight vector has the wrong length.
+    #[error("prediction: {weights} must have {expected} entries, got {found}")]
     WeightLength {
         /// `"q_diag"` or `"r_diag"`.
         weights: &'static str,
@@ -137,6 +141,7 @@ pub enum PredictError {
         found: usize,
     },
     /// A weight is out of range (`q ≥ 0`, `r > 0`, both finite).
+    #[error("prediction: {weights}[{index}] = {value} must be {}", weight_rule(weights))]
     InvalidWeight {
         /// `"q_diag"` or `"r_diag"`.
         weights: &'static str,
@@ -147,34 +152,10 @@ pub enum PredictError {
     },
 }
 
-impl fmt::Display for PredictError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::EmptyHorizon => write!(f, "prediction: no stages (prediction horizon p = 0)"),
-            Self::ControlHorizon { m, p } => {
-                write!(f, "prediction: control horizon m = {m} must satisfy 1 <= m <= p = {p}")
-            }
-            Self::EmptyDimension { what } => write!(f, "prediction: the model has no {what}"),
-            Self::Dimension { stage, field, expected, found } => write!(
-                f,
-                "prediction: stage {stage} field `{field}` must be {}x{}, got {}x{}",
-                expected.0, expected.1, found.0, found.1
-            ),
-            Self::NonFinite { stage, field } => {
-                write!(f, "prediction: stage {stage} field `{field}` has a NaN or infinite entry")
-            }
-            Self::WeightLength { weights, expected, found } => {
-                write!(f, "prediction: {weights} must have {expected} entries, got {found}")
-            }
-            Self::InvalidWeight { weights, index, value } => {
-                let rule = if *weights == "r_diag" { "finite and > 0" } else { "finite and >= 0" };
-                write!(f, "prediction: {weights}[{index}] = {value} must be {rule}")
-            }
-        }
-    }
+/// What a weight of `weights` must be: moves are penalised (`r > 0`), outputs may be free (`q ≥ 0`).
+fn weight_rule(weights: &str) -> &'static str {
+    if weights == "r_diag" { "finite and > 0" } else { "finite and >= 0" }
 }
-
-impl std::error::Error for PredictError {}
 
 /// Condenses `stages` (the prediction horizon `p = stages.len()`) with `m` moves into `Y = Ψ z_0 + Θ ΔU + Φ s + K`.
 pub fn condense(stages: &[Stage], m: usize) -> Result<Condensed, PredictError> {
