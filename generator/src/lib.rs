@@ -28,3 +28,6 @@ pub mod sim;
 pub mod analysis;
 /// The command line: one thin file per command.
 pub mod cli;
+
+/// The one error type every command returns, with its exit code.
+pub use cli::Error;

@@ -51,7 +51,7 @@ fn main() -> ExitCode {
     };
     let scenario = match mpcgen::sim::scenarios::load(&scenario) {
         Ok(s) => s,
-        Err(e) => return usage(&e),
+        Err(e) => return usage(&e.to_string()),
     };
     let precision = match precision.as_deref() {
         None => cfg.codegen.precision,

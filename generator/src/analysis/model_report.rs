@@ -2,7 +2,7 @@
 //! snap acceleration (paper Fig. 5–6) and the figures of merit in one report.
 
 use crate::analysis::model_validation::{self, ModelValidation, TruthTrace};
-use crate::analysis::plots::{Panel, Series, panels_svg};
+use crate::analysis::plots::{Panel, PlotError, Series, panels_svg};
 use crate::config::{Config, ModelKind};
 use crate::design::predict;
 use crate::design::tables::{ControllerTables, TablesError};
@@ -140,7 +140,7 @@ fn line(name: &str, pts: Vec<(f64, f64)>) -> Series {
 }
 
 /// Fig. 5 analogue: actual and estimated fan speed and unactuated clearance.
-pub fn estimator_svg(out: &ModelsOutput) -> Result<String, String> {
+pub fn estimator_svg(out: &ModelsOutput) -> Result<String, PlotError> {
     let t = &out.truth;
     let (r, j) = (&out.report.rlpv.validation.traces, &out.report.jacobian.validation.traces);
     let panels = [
@@ -173,7 +173,7 @@ pub fn estimator_svg(out: &ModelsOutput) -> Result<String, String> {
 }
 
 /// Fig. 6 analogue: actual fan acceleration with prediction snapshots.
-pub fn predictions_svg(out: &ModelsOutput) -> Result<String, String> {
+pub fn predictions_svg(out: &ModelsOutput) -> Result<String, PlotError> {
     let truth: Vec<(f64, f64)> = out.truth.iter().map(|s| (s[0], s[2])).collect();
     let panel = |name: &str, v: &ModelValidation| {
         let mut series = vec![line("actual", truth.clone())];

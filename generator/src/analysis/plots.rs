@@ -1,9 +1,15 @@
 //! Output files: trajectory CSV, summary JSON and SVG plots.
 
+use crate::emit::files::WriteError;
 use crate::sim::{Summary, Trajectory};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// A figure that could not be drawn (the SVG backend's error).
+#[derive(Debug, thiserror::Error)]
+#[error(transparent)]
+pub struct PlotError(#[from] plotters::drawing::DrawingAreaErrorKind<std::io::Error>);
 
 /// CSV header of `trajectory.csv` (units in the README).
 pub const CSV_HEADER: &str =
@@ -92,11 +98,11 @@ pub fn prediction_snapshots(traj: &Trajectory, sample_time_s: f64, every: usize)
 }
 
 /// Write a file, creating its directory; the error names the path.
-pub fn write_file(path: &Path, contents: &str) -> Result<(), String> {
+pub fn write_file(path: &Path, contents: &str) -> Result<(), WriteError> {
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|source| WriteError::CreateDir { dir: dir.to_path_buf(), source })?;
     }
-    std::fs::write(path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    std::fs::write(path, contents).map_err(|source| WriteError::Write { path: path.to_path_buf(), source })
 }
 
 /// Summary as pretty JSON.
@@ -128,13 +134,13 @@ const COLOURS: [RGBColor; 6] = [
 ];
 
 /// Stacked time-series panels sharing the time axis, as SVG text.
-pub fn panels_svg(title: &str, x_label: &str, panels: &[Panel]) -> Result<String, String> {
+pub fn panels_svg(title: &str, x_label: &str, panels: &[Panel]) -> Result<String, PlotError> {
     let height = 60 + 230 * panels.len() as u32;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let root = root.titled(title, ("sans-serif", 20)).map_err(|e| e.to_string())?;
+        root.fill(&WHITE)?;
+        let root = root.titled(title, ("sans-serif", 20))?;
         let areas = root.split_evenly((panels.len(), 1));
         for (panel, area) in panels.iter().zip(areas.iter()) {
             let all = panel.series.iter().flat_map(|s| s.points.iter());
@@ -153,20 +159,17 @@ pub fn panels_svg(title: &str, x_label: &str, panels: &[Panel]) -> Result<String
                 .margin(8)
                 .x_label_area_size(35)
                 .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
-                .map_err(|e| e.to_string())?;
+                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))?;
             chart
                 .configure_mesh()
                 .x_desc(x_label)
                 .y_desc(panel.y_label.as_str())
                 .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(|e| e.to_string())?;
+                .draw()?;
             for (k, s) in panel.series.iter().enumerate() {
                 let colour = if s.reference { RGBColor(90, 90, 90) } else { COLOURS[k % COLOURS.len()] };
                 let style = if s.reference { colour.stroke_width(1) } else { colour.stroke_width(2) };
-                let drawn =
-                    chart.draw_series(LineSeries::new(s.points.iter().copied(), style)).map_err(|e| e.to_string())?;
+                let drawn = chart.draw_series(LineSeries::new(s.points.iter().copied(), style))?;
                 // unnamed series (prediction snapshots after the first) stay out of the legend
                 if !s.name.is_empty() {
                     drawn
@@ -179,10 +182,9 @@ pub fn panels_svg(title: &str, x_label: &str, panels: &[Panel]) -> Result<String
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(|e| e.to_string())?;
+                .draw()?;
         }
-        root.present().map_err(|e| e.to_string())?;
+        root.present()?;
     }
     Ok(svg)
 }
@@ -198,7 +200,7 @@ pub fn trajectory_svg(
     clearance_limit_mil: f64,
     title: &str,
     snapshots: &[(f64, Vec<(f64, f64)>)],
-) -> Result<String, String> {
+) -> Result<String, PlotError> {
     let t_end = traj.samples.last().map_or(1.0, |s| s.t_s);
     let limit = Series {
         name: "limit".into(),

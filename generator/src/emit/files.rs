@@ -8,6 +8,39 @@ use crate::emit::context::{DataBytes, Emitted};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// Why files cannot be written into an output directory, found before any work.
+#[derive(Debug, thiserror::Error)]
+pub enum OutDirError {
+    /// The nearest existing ancestor of the directory is a file.
+    #[error(
+        "output directory {} cannot be created: {} is a file, not a directory (give a directory path)",
+        dir.display(),
+        existing.display()
+    )]
+    NotADirectory { dir: PathBuf, existing: PathBuf },
+    /// No entry can be created in the nearest existing ancestor.
+    #[error(
+        "output directory {} is not writable: cannot create entries in {}: {source} (give a writable directory)",
+        dir.display(),
+        existing.display()
+    )]
+    NotWritable { dir: PathBuf, existing: PathBuf, source: std::io::Error },
+}
+
+/// A write that failed; the message names the path.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// A directory could not be created.
+    #[error("cannot create {}: {source}", dir.display())]
+    CreateDir { dir: PathBuf, source: std::io::Error },
+    /// A file could not be written.
+    #[error("cannot write {}: {source}", path.display())]
+    Write { path: PathBuf, source: std::io::Error },
+    /// A written temporary file could not be renamed into place.
+    #[error("cannot move {} into place: {source}", path.display())]
+    Move { path: PathBuf, source: std::io::Error },
+}
+
 /// One file in the manifest.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct FileEntry {
@@ -122,15 +155,11 @@ fn missing_dirs(dir: &Path) -> Vec<PathBuf> {
 /// its nearest existing ancestor must be a directory in which an entry can
 /// be created (probed with a directory that is removed at once, so nothing
 /// is left behind). The message says what is wrong and what is needed.
-pub fn check_writable(dir: &Path) -> Result<(), String> {
+pub fn check_writable(dir: &Path) -> Result<(), OutDirError> {
     let existing = dir.ancestors().find(|a| a.as_os_str().is_empty() || a.exists()).unwrap_or(Path::new(""));
     let existing = if existing.as_os_str().is_empty() { Path::new(".") } else { existing };
     if !existing.is_dir() {
-        return Err(format!(
-            "output directory {} cannot be created: {} is a file, not a directory (give a directory path)",
-            dir.display(),
-            existing.display()
-        ));
+        return Err(OutDirError::NotADirectory { dir: dir.to_path_buf(), existing: existing.to_path_buf() });
     }
     // unique per process and call: builds may run concurrently (threads of one test binary)
     static PROBES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -141,11 +170,9 @@ pub fn check_writable(dir: &Path) -> Result<(), String> {
             let _ = std::fs::remove_dir(&probe);
             Ok(())
         }
-        Err(e) => Err(format!(
-            "output directory {} is not writable: cannot create entries in {}: {e} (give a writable directory)",
-            dir.display(),
-            existing.display()
-        )),
+        Err(source) => {
+            Err(OutDirError::NotWritable { dir: dir.to_path_buf(), existing: existing.to_path_buf(), source })
+        }
     }
 }
 
@@ -163,23 +190,23 @@ fn discard(staged: &[PathBuf], created: &[PathBuf]) {
 /// Write the files into `dir` (created if needed), each via a temporary file
 /// and a rename. If any write fails, the temporary files and the directories
 /// this call created are removed again.
-pub fn write_all(dir: &Path, files: &[(String, String)]) -> Result<(), String> {
+pub fn write_all(dir: &Path, files: &[(String, String)]) -> Result<(), WriteError> {
     let created = missing_dirs(dir);
-    if let Err(e) = std::fs::create_dir_all(dir) {
+    if let Err(source) = std::fs::create_dir_all(dir) {
         discard(&[], &created);
-        return Err(format!("cannot create {}: {e}", dir.display()));
+        return Err(WriteError::CreateDir { dir: dir.to_path_buf(), source });
     }
     let mut staged = vec![];
     for (name, text) in files {
         let tmp = dir.join(format!(".{name}.mpcgen-tmp"));
         staged.push(tmp.clone());
-        if let Err(e) = std::fs::write(&tmp, text) {
+        if let Err(source) = std::fs::write(&tmp, text) {
             discard(&staged, &created);
-            return Err(format!("cannot write {}: {e}", tmp.display()));
+            return Err(WriteError::Write { path: tmp, source });
         }
     }
     for ((name, _), tmp) in files.iter().zip(&staged) {
-        std::fs::rename(tmp, dir.join(name)).map_err(|e| format!("cannot move {} into place: {e}", tmp.display()))?;
+        std::fs::rename(tmp, dir.join(name)).map_err(|source| WriteError::Move { path: tmp.clone(), source })?;
     }
     Ok(())
 }
@@ -211,7 +238,7 @@ mod tests {
         // the second name points into a directory that does not exist, so its write fails
         let files = vec![("a.txt".to_string(), "a\n".to_string()), ("missing/b.txt".to_string(), "b\n".to_string())];
         let e = write_all(&dir, &files).unwrap_err();
-        assert!(e.contains("cannot write"), "{e}");
+        assert!(matches!(e, WriteError::Write { .. }) && e.to_string().contains("cannot write"), "{e}");
         assert_eq!(
             std::fs::read_dir(&root).unwrap().count(),
             0,
@@ -229,14 +256,15 @@ mod tests {
     #[test]
     fn writability_is_checked_without_leaving_anything_behind() {
         let root = scratch("writable");
-        assert_eq!(check_writable(&root.join("a").join("b")), Ok(()));
-        assert_eq!(check_writable(&root), Ok(()));
+        check_writable(&root.join("a").join("b")).unwrap();
+        check_writable(&root).unwrap();
         assert_eq!(std::fs::read_dir(&root).unwrap().count(), 0, "the probe was not removed");
         let file = root.join("f");
         std::fs::write(&file, "").unwrap();
-        assert!(check_writable(&file.join("out")).unwrap_err().contains("is a file, not a directory"));
-        assert!(check_writable(&file).unwrap_err().contains("is a file, not a directory"));
-        assert!(check_writable(Path::new("/proc/mpcgen-no/out")).unwrap_err().contains("is not writable"));
+        let text = |dir: &Path| check_writable(dir).unwrap_err().to_string();
+        assert!(text(&file.join("out")).contains("is a file, not a directory"));
+        assert!(text(&file).contains("is a file, not a directory"));
+        assert!(text(Path::new("/proc/mpcgen-no/out")).contains("is not writable"));
         let _ = std::fs::remove_dir_all(&root);
     }
 }

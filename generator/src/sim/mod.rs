@@ -157,22 +157,57 @@ impl SensorFault {
     }
 }
 
+/// Why a `--sensor-fault` or `--pla-fault` text was refused; each message
+/// quotes the text and says what is accepted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FaultError {
+    /// A sensor fault not of the form `<channel>:<reading>@<start_s>+<duration_s>`.
+    #[error(
+        "--sensor-fault '{text}': expected <channel>:<nan|inf|-inf|stale|value>@<start_s>+<duration_s>, \
+         e.g. clr:nan@2.0+0.5"
+    )]
+    SensorForm { text: String },
+    /// A sensor fault on a channel the engine does not have.
+    #[error("--sensor-fault '{text}': unknown channel '{channel}', expected xn2, wf, t5, clr, xact, uact or pla")]
+    SensorChannel { text: String, channel: String },
+    /// A sensor fault reading that is neither a keyword nor a number.
+    #[error("--sensor-fault '{text}': reading '{reading}' is not nan, inf, -inf, stale or a number")]
+    SensorReading { text: String, reading: String },
+    /// A sensor fault start or duration that is not a time.
+    #[error("--sensor-fault '{text}': {what} '{value}' must be a finite number of seconds ≥ 0")]
+    SensorTime { text: String, what: &'static str, value: String },
+    /// A PLA fault not of the form `<kind>:<number>`.
+    #[error("--pla-fault '{text}': expected gain:<factor> or noise:<variance fraction>")]
+    PlaForm { text: String },
+    /// A PLA fault whose value is not a number.
+    #[error("--pla-fault '{text}': '{value}' is not a number")]
+    PlaNumber { text: String, value: String },
+    /// A PLA sensitivity factor outside (0, 2).
+    #[error("--pla-fault gain:{factor}: the factor must be in (0, 2)")]
+    PlaGain { factor: f64 },
+    /// A PLA noise variance fraction outside [0, 1].
+    #[error("--pla-fault noise:{variance_fraction}: the variance fraction must be in [0, 1]")]
+    PlaNoise { variance_fraction: f64 },
+    /// A PLA fault kind other than gain and noise.
+    #[error("--pla-fault '{text}': unknown fault '{kind}', expected gain or noise")]
+    PlaKind { text: String, kind: String },
+}
+
 /// Parse a sensor fault `<channel>:<reading>@<start_s>+<duration_s>`: channel
 /// `xn2|wf|t5|clr|xact|uact|pla`, reading `nan|inf|-inf|stale|<number>`,
 /// e.g. `clr:nan@2.0+0.5` (probe dropout for 0.5 s from t = 2 s).
-pub fn parse_sensor_fault(text: &str) -> Result<SensorFault, String> {
-    let form = "expected <channel>:<nan|inf|-inf|stale|value>@<start_s>+<duration_s>, e.g. clr:nan@2.0+0.5";
-    let bad = |why: String| format!("--sensor-fault '{text}': {why}");
-    let (channel, rest) = text.split_once(':').ok_or_else(|| bad(form.into()))?;
-    let (reading, window) = rest.split_once('@').ok_or_else(|| bad(form.into()))?;
-    let (start, duration) = window.split_once('+').ok_or_else(|| bad(form.into()))?;
+pub fn parse_sensor_fault(text: &str) -> Result<SensorFault, FaultError> {
+    let form = || FaultError::SensorForm { text: text.to_string() };
+    let (channel, rest) = text.split_once(':').ok_or_else(form)?;
+    let (reading, window) = rest.split_once('@').ok_or_else(form)?;
+    let (start, duration) = window.split_once('+').ok_or_else(form)?;
     let channel = match channel {
         "pla" => FaultChannel::Pla,
         c => FaultChannel::Output(
             ["xn2", "wf", "t5", "clr", "xact", "uact"]
                 .iter()
                 .position(|n| *n == c)
-                .ok_or_else(|| bad(format!("unknown channel '{c}', expected xn2, wf, t5, clr, xact, uact or pla")))?,
+                .ok_or_else(|| FaultError::SensorChannel { text: text.to_string(), channel: c.to_string() })?,
         ),
     };
     let reading = match reading {
@@ -181,13 +216,13 @@ pub fn parse_sensor_fault(text: &str) -> Result<SensorFault, String> {
         "-inf" => FaultReading::Value(f64::NEG_INFINITY),
         "stale" => FaultReading::Stale,
         v => FaultReading::Value(
-            v.parse().map_err(|_| bad(format!("reading '{v}' is not nan, inf, -inf, stale or a number")))?,
+            v.parse().map_err(|_| FaultError::SensorReading { text: text.to_string(), reading: v.to_string() })?,
         ),
     };
-    let time = |v: &str, what: &str| -> Result<f64, String> {
+    let time = |v: &str, what: &'static str| -> Result<f64, FaultError> {
         match v.trim().parse::<f64>() {
             Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
-            _ => Err(bad(format!("{what} '{v}' must be a finite number of seconds ≥ 0"))),
+            _ => Err(FaultError::SensorTime { text: text.to_string(), what, value: v.to_string() }),
         }
     };
     Ok(SensorFault { channel, reading, start_s: time(start, "start")?, duration_s: time(duration, "duration")? })
@@ -229,17 +264,16 @@ fn corrupt(
 
 /// Parse a PLA fault `gain:X` (sensitivity factor) or `noise:X` (white noise of
 /// variance X × full scale, i.e. σ = √(X·100²) %) into (gain, noise σ [%]).
-pub fn parse_pla_fault(text: &str) -> Result<(f64, f64), String> {
-    let (kind, value) = text
-        .split_once(':')
-        .ok_or_else(|| format!("--pla-fault '{text}': expected gain:<factor> or noise:<variance fraction>"))?;
-    let v: f64 = value.trim().parse().map_err(|_| format!("--pla-fault '{text}': '{value}' is not a number"))?;
+pub fn parse_pla_fault(text: &str) -> Result<(f64, f64), FaultError> {
+    let (kind, value) = text.split_once(':').ok_or_else(|| FaultError::PlaForm { text: text.to_string() })?;
+    let v: f64 =
+        value.trim().parse().map_err(|_| FaultError::PlaNumber { text: text.to_string(), value: value.to_string() })?;
     match kind {
         "gain" if v.is_finite() && v > 0.0 && v < 2.0 => Ok((v, 0.0)),
         "noise" if v.is_finite() && (0.0..=1.0).contains(&v) => Ok((1.0, (v * 100.0 * 100.0).sqrt())),
-        "gain" => Err(format!("--pla-fault gain:{v}: the factor must be in (0, 2)")),
-        "noise" => Err(format!("--pla-fault noise:{v}: the variance fraction must be in [0, 1]")),
-        _ => Err(format!("--pla-fault '{text}': unknown fault '{kind}', expected gain or noise")),
+        "gain" => Err(FaultError::PlaGain { factor: v }),
+        "noise" => Err(FaultError::PlaNoise { variance_fraction: v }),
+        _ => Err(FaultError::PlaKind { text: text.to_string(), kind: kind.to_string() }),
     }
 }
 
@@ -430,7 +464,7 @@ mod tests {
         assert_eq!(parse_sensor_fault("xn2:-1e30@0+1").unwrap().reading, FaultReading::Value(-1e30));
         assert_eq!(parse_sensor_fault("t5:-inf@0+1").unwrap().reading, FaultReading::Value(f64::NEG_INFINITY));
         for bad in ["clr:nan", "clr:nan@2", "fan:nan@1+1", "clr:zero@1+1", "clr:nan@-1+1", "clr:nan@1+inf"] {
-            let e = parse_sensor_fault(bad).unwrap_err();
+            let e = parse_sensor_fault(bad).unwrap_err().to_string();
             assert!(e.contains(bad), "{e}");
         }
     }

@@ -19,8 +19,39 @@
 //! ~1 Hz, the flight-load bandwidth of the paper's Table 2, where a linear
 //! ramp has a corner at each end.
 
+use crate::config::ConfigError;
 use serde::Deserialize;
 use std::path::Path;
+
+/// Why profile points were refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProfileError {
+    /// No points at all.
+    #[error("needs at least one [t_s, value] point")]
+    Empty,
+    /// A time or value is NaN or infinite.
+    #[error("point {index} = [{t_s}, {value}] is not finite")]
+    NonFinite { index: usize, t_s: f64, value: f64 },
+    /// A time before its predecessor's.
+    #[error("times must not decrease: point {index} has t_s = {t_s} after t_s = {previous_t_s}")]
+    Decreasing { index: usize, t_s: f64, previous_t_s: f64 },
+}
+
+/// Why a scenario was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    /// Neither a built-in name nor a file.
+    #[error(
+        "scenario '{}' is neither a built-in ({}) nor an existing file",
+        crate::config::clip(name),
+        BUILT_IN.join(", ")
+    )]
+    Unknown { name: String },
+    /// A scenario file that cannot be read or says something wrong, located
+    /// like a config's problems (`file:line:col: [field] message`).
+    #[error(transparent)]
+    File(#[from] ConfigError),
+}
 
 /// How a profile goes from one point to the next.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
@@ -42,19 +73,16 @@ pub struct Profile {
 
 impl Profile {
     /// Build from (t_s, value) points with non-decreasing times.
-    pub fn new(points: Vec<(f64, f64)>) -> Result<Profile, String> {
+    pub fn new(points: Vec<(f64, f64)>) -> Result<Profile, ProfileError> {
         if points.is_empty() {
-            return Err("needs at least one [t_s, value] point".into());
+            return Err(ProfileError::Empty);
         }
-        for (k, &(t, v)) in points.iter().enumerate() {
-            if !t.is_finite() || !v.is_finite() {
-                return Err(format!("point {k} = [{t}, {v}] is not finite"));
+        for (index, &(t_s, value)) in points.iter().enumerate() {
+            if !t_s.is_finite() || !value.is_finite() {
+                return Err(ProfileError::NonFinite { index, t_s, value });
             }
-            if k > 0 && t < points[k - 1].0 {
-                return Err(format!(
-                    "times must not decrease: point {k} has t_s = {t} after t_s = {}",
-                    points[k - 1].0
-                ));
+            if index > 0 && t_s < points[index - 1].0 {
+                return Err(ProfileError::Decreasing { index, t_s, previous_t_s: points[index - 1].0 });
             }
         }
         Ok(Profile { points, shape: Shape::Linear })
@@ -215,20 +243,26 @@ pub fn allowed(field: &str) -> Option<&'static str> {
 }
 
 /// Load a scenario: a built-in name, or a path to a TOML scenario file.
-pub fn load(name_or_path: &str) -> Result<Scenario, String> {
+pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
     if let Some(s) = built_in(name_or_path) {
         return Ok(s);
     }
     let path = Path::new(name_or_path);
     if !path.exists() {
-        return Err(format!(
-            "scenario '{}' is neither a built-in ({}) nor an existing file",
-            crate::config::clip(name_or_path),
-            BUILT_IN.join(", ")
-        ));
+        return Err(ScenarioError::Unknown { name: name_or_path.to_string() });
     }
-    let text = crate::config::read_input(path).map_err(|e| format!("{}:1:1: {e}", path.display()))?;
+    let text = crate::config::read_input(path).map_err(|message| ConfigError {
+        file: path.to_path_buf(),
+        location: Some((1, 1)),
+        field: None,
+        message,
+    })?;
     parse(&text, path)
+}
+
+/// A problem with `field` of the scenario file `path`, at `location`.
+fn problem(path: &Path, location: Option<(usize, usize)>, field: &str, message: String) -> ScenarioError {
+    ScenarioError::File(ConfigError { file: path.to_path_buf(), location, field: Some(field.to_string()), message })
 }
 
 /// The points of a profile field, checked: one or more (at most
@@ -241,46 +275,46 @@ fn checked_points(
     points: &[toml::Spanned<Vec<f64>>],
     range: (f64, f64),
     unit: &str,
-) -> Result<Vec<(f64, f64)>, String> {
-    let at = |offset: Option<usize>| {
-        let (l, c) = match offset {
+) -> Result<Vec<(f64, f64)>, ScenarioError> {
+    let at = |offset: Option<usize>, message: String| {
+        let location = match offset {
             Some(o) => crate::config::line_col(text, o),
             None => crate::config::locate(text, field).unwrap_or((1, 1)),
         };
-        format!("{}:{l}:{c}: [{field}]", path.display())
+        problem(path, Some(location), field, message)
     };
     if points.is_empty() {
-        return Err(format!("{} {field} needs at least one [t_s, value] point", at(None)));
+        return Err(at(None, format!("{field} needs at least one [t_s, value] point")));
     }
     if points.len() > MAX_POINTS {
-        return Err(format!("{} {field} has {} points; at most {MAX_POINTS} are read", at(None), points.len()));
+        return Err(at(None, format!("{field} has {} points; at most {MAX_POINTS} are read", points.len())));
     }
     let mut out = Vec::with_capacity(points.len());
     for (k, p) in points.iter().enumerate() {
-        let here = at(Some(p.span().start));
+        let here = |message: String| at(Some(p.span().start), message);
         let &[t, v] = p.get_ref().as_slice() else {
             let n = p.get_ref().len();
-            return Err(format!(
-                "{here} {field} point {k} has {n} number{}; a point is [t_s, value], two numbers",
+            return Err(here(format!(
+                "{field} point {k} has {n} number{}; a point is [t_s, value], two numbers",
                 if n == 1 { "" } else { "s" }
-            ));
+            )));
         };
         let shown = |x: f64| crate::config::readable(x);
         if !(t.is_finite() && (0.0..=MAX_DURATION_S).contains(&t)) {
-            return Err(format!(
-                "{here} {field} point {k} = [{}, {}]: t_s must be a finite number of seconds in [0, {MAX_DURATION_S}]",
+            return Err(here(format!(
+                "{field} point {k} = [{}, {}]: t_s must be a finite number of seconds in [0, {MAX_DURATION_S}]",
                 shown(t),
                 shown(v)
-            ));
+            )));
         }
         if !(v.is_finite() && (range.0..=range.1).contains(&v)) {
-            return Err(format!(
-                "{here} {field} point {k} = [{}, {}]: the value must be in [{}, {}] {unit}",
+            return Err(here(format!(
+                "{field} point {k} = [{}, {}]: the value must be in [{}, {}] {unit}",
                 shown(t),
                 shown(v),
                 range.0,
                 range.1
-            ));
+            )));
         }
         out.push((t, v));
     }
@@ -288,23 +322,22 @@ fn checked_points(
 }
 
 /// Parse scenario TOML text (`path` is used for names and messages).
-pub fn parse(text: &str, path: &Path) -> Result<Scenario, String> {
+pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
     let file: ScenarioFile =
-        toml::from_str(text).map_err(|e| crate::config::located_toml_error(path, text, &e, allowed).to_string())?;
-    // `file:line:col: [field]`, pointing at the field where the text spells it out
-    let at = |field: &str| match crate::config::locate(text, field) {
-        Some((l, c)) => format!("{}:{l}:{c}: [{field}]", path.display()),
-        None => format!("{}: [{field}]", path.display()),
-    };
+        toml::from_str(text).map_err(|e| crate::config::located_toml_error(path, text, &e, allowed))?;
+    // pointing at the field where the text spells it out
+    let at = |field: &str, message: String| problem(path, crate::config::locate(text, field), field, message);
     if !(file.duration_s.is_finite() && file.duration_s > 0.0 && file.duration_s <= MAX_DURATION_S) {
-        return Err(format!(
-            "{} duration_s = {} must be a number of seconds in (0, {MAX_DURATION_S}]",
-            at("duration_s"),
-            crate::config::readable(file.duration_s)
+        return Err(at(
+            "duration_s",
+            format!(
+                "duration_s = {} must be a number of seconds in (0, {MAX_DURATION_S}]",
+                crate::config::readable(file.duration_s)
+            ),
         ));
     }
     let pla = checked_points(text, path, "pla", &file.pla, PLA_RANGE_PCT, "% (the lever's travel)")?;
-    let pla = Profile::new(pla).map_err(|e| format!("{} pla {e}", at("pla")))?.with_shape(file.pla_shape);
+    let pla = Profile::new(pla).map_err(|e| at("pla", format!("pla {e}")))?.with_shape(file.pla_shape);
     let load = match &file.flight_load {
         Some(points) => checked_points(
             text,
@@ -317,7 +350,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario, String> {
         None => vec![(0.0, 0.0)],
     };
     let flight_load_mil = Profile::new(load)
-        .map_err(|e| format!("{} flight_load {e}", at("flight_load")))?
+        .map_err(|e| at("flight_load", format!("flight_load {e}")))?
         .with_shape(file.flight_load_shape);
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into());
     Ok(Scenario { name, duration_s: file.duration_s, pla_pct: pla, flight_load_mil })
@@ -372,7 +405,7 @@ mod tests {
 
     #[test]
     fn decreasing_times_are_rejected_with_the_point() {
-        let e = Profile::new(vec![(1.0, 0.0), (0.5, 1.0)]).unwrap_err();
+        let e = Profile::new(vec![(1.0, 0.0), (0.5, 1.0)]).unwrap_err().to_string();
         assert!(e.contains("point 1"), "{e}");
     }
 
@@ -400,13 +433,13 @@ mod tests {
             ("pla = [[0, 0]]\nflight_load = [[3601, 0]]", "[0, 3600]"),
             ("pla = [[0, \"a\"]]", "[pla] invalid type"),
         ] {
-            let e = p(body).unwrap_err();
+            let e = p(body).unwrap_err().to_string();
             assert!(e.contains(fragment), "{body}: {e}");
         }
         let edge = p("pla = [[0, 0], [3600, 100]]\nflight_load = [[0, -50], [1, 50]]").unwrap();
         assert_eq!((edge.pla_pct.at(1800.0), edge.flight_load_mil.at(0.5)), (50.0, 0.0));
         let many = format!("pla = [{}]", vec!["[0, 0]"; MAX_POINTS + 1].join(", "));
-        assert!(p(&many).unwrap_err().contains("at most 10000"));
+        assert!(p(&many).unwrap_err().to_string().contains("at most 10000"));
     }
 
     #[test]
@@ -428,9 +461,11 @@ mod tests {
         .unwrap();
         assert!((smooth.flight_load_mil.at(1.25) - 2.0 * (1.0 - std::f64::consts::FRAC_1_SQRT_2)).abs() < 1e-12);
         let e = parse("duration_s = 5.0\npla = [[0.0, 10.0]]\nflight_load_shape = \"cubic\"\n", Path::new("x.toml"))
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("flight_load_shape") || e.contains("cubic"), "{e}");
-        let e = parse("duration_s = 5.0\npla = [[0.0, 10.0]]\nplaa = 1\n", Path::new("x.toml")).unwrap_err();
+        let e =
+            parse("duration_s = 5.0\npla = [[0.0, 10.0]]\nplaa = 1\n", Path::new("x.toml")).unwrap_err().to_string();
         assert!(e.contains("plaa"), "{e}");
     }
 }

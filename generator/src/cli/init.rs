@@ -1,0 +1,23 @@
+//! `mpcgen init`: the built-in default config, written to a new file.
+
+use super::checks::out_file_problem;
+use super::error::Error;
+use crate::analysis::plots;
+use crate::config::Config;
+use std::path::Path;
+
+pub(super) fn run(file: &Path) -> Result<(), Error> {
+    // a symbolic link, dangling or not, is not followed
+    if file.symlink_metadata().is_ok() {
+        return Err(Error::Exists(file.to_path_buf()));
+    }
+    out_file_problem(file).map_err(Error::File)?;
+    let text = format!(
+        "# mpcgen controller design: the paper's transient hydraulic case (DeCastro 2007, Fig. 5-7).\n\
+         # Every field below is the default; delete any you do not want to change.\n\n{}",
+        Config::default().to_toml()
+    );
+    plots::write_file(file, &text)?;
+    println!("wrote {}", file.display());
+    Ok(())
+}
