@@ -18,5 +18,5 @@ mapfile -t CONFIGS < <(configs_or_shipped "$@")
 names=""
 for config in "${CONFIGS[@]}"; do names="${names:+$names,}$(config_name "$config")"; done
 cd "$ROOT"
-BENCH_CONFIGS="$names" cargo bench -p runtime --bench step 2>&1 | tee "$OUT/criterion.txt"
+BENCH_CONFIGS="$names" CARGO_TARGET_DIR="$ROOT/target" cargo bench --manifest-path bench/criterion/Cargo.toml 2>&1 | tee "$OUT/criterion.txt"
 echo "criterion report: $OUT/criterion.txt (HTML off; raw data under target/criterion/)"

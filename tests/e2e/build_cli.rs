@@ -31,27 +31,30 @@ fn read_dir_sorted(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn generated_folder_is_what_the_generator_emits_and_builds_are_reproducible() {
+    // one fresh build per folder: equal to the checked-in files, which an earlier
+    // process wrote, so the build is reproducible across processes and time as
+    // well as up to date (`check_names_stale_files_and_exits_1` tests `--check`)
     for cfg in shipped_configs() {
         let name = cfg.file_stem().unwrap().to_string_lossy().to_string();
         // the config's own precision, and the f32 variant every shipped config has beside it
         for (variant, extra) in [("", vec![]), ("-f32", vec!["--precision", "f32"])] {
             let label = format!("{name}{variant}");
-            let (a, b) = (scratch_dir(&format!("build-a-{label}")), scratch_dir(&format!("build-b-{label}")));
-            for dir in [&a, &b] {
-                let mut args = vec!["build", cfg.to_str().unwrap(), "--out", dir.to_str().unwrap()];
-                args.extend(&extra);
-                assert_eq!(mpcgen(&args), 0, "{label}");
-            }
-            let (fa, fb) = (read_dir_sorted(&a), read_dir_sorted(&b));
-            assert_eq!(fa, fb, "{label}: two builds differ");
-            let checked_in = read_dir_sorted(&workspace_root().join("generated").join(&label));
-            assert_eq!(fa, checked_in, "{label}: generated/ is stale; run mpcgen build {} {extra:?}", cfg.display());
-            // and the CLI's own check agrees, writing to the default out_dir
-            let mut args = vec!["build", cfg.to_str().unwrap(), "--check"];
+            let dir = scratch_dir(&format!("build-{label}"));
+            let mut args = vec!["build", cfg.to_str().unwrap(), "--out", dir.to_str().unwrap()];
             args.extend(&extra);
             assert_eq!(mpcgen(&args), 0, "{label}");
+            let checked_in = read_dir_sorted(&workspace_root().join("generated").join(&label));
+            assert_eq!(
+                read_dir_sorted(&dir),
+                checked_in,
+                "{label}: generated/ is stale; run mpcgen build {} {extra:?}",
+                cfg.display()
+            );
         }
     }
+    // and the CLI's own check agrees, on the config's default out_dir
+    let paper = workspace_root().join("configs/transient-hydraulic.toml");
+    assert_eq!(mpcgen(&["build", paper.to_str().unwrap(), "--check"]), 0);
 }
 
 #[test]

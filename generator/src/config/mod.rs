@@ -323,7 +323,7 @@ impl Default for EstimatorConfig {
 
 /// `[faults]`: how the emitted controller screens its inputs and what it
 /// does when they are bad (the policy is documented in the generated module
-/// and the README; `fault_policy.rs` is its specification).
+/// and the README; `design/fault_policy.rs` is its specification).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FaultsConfig {

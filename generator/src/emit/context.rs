@@ -713,7 +713,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         "Scale of the slack variable: slack [mil] = SLACK_SCALE * x_slack, 1/sqrt(2 SLACK_QUADRATIC).",
         lit(t.layout.slack_scale),
     );
-    // the input-fault policy (fault_policy.rs)
+    // the input-fault policy (design::fault_policy)
     let fp = &t.faults;
     k("PLA_MIN_PCT", "Plausible PLA, lower end [%].", lit(fp.pla_min_pct));
     k("PLA_MAX_PCT", "Plausible PLA, upper end [%].", lit(fp.pla_max_pct));

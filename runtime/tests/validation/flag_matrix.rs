@@ -4,7 +4,9 @@
 //! {-ffp-contract=off, fast} (x86-64 with `-mfma`, so that contraction can
 //! happen at all), loaded as a shared object, and run in closed loop on the
 //! truth engine through every built-in scenario:
-//! - contraction off: every step bitwise equal to the generated Rust module;
+//! - contraction off: every step bitwise equal to the generated Rust module
+//!   (an object without fused multiply-adds is stepped on the Rust loop's own
+//!   measurements: equal at every step, its closed loop is that loop);
 //! - contraction fast: clearance within 1e-6 mil and commands within 1e-4 mil
 //!   of the generated Rust module's closed loop (the validated f64 code), and,
 //!   optimised, the object really holds fused multiply-adds (else the check
@@ -156,6 +158,19 @@ fn compare(rust: &[(Trajectory, Vec<StepReport>)], c: &[(Trajectory, Vec<StepRep
     (bitwise, clr, cmd)
 }
 
+/// The generated controller, keeping what it was given at each step (measurements, PLA).
+struct Feed {
+    controller: Box<dyn OnlineController>,
+    inputs: Vec<([f64; 6], f64)>,
+}
+
+impl OnlineController for Feed {
+    fn step(&mut self, y: &[f64; 6], pla_pct: f64, setpoint_mil: Option<f64>) -> StepReport {
+        self.inputs.push((*y, pla_pct));
+        self.controller.step(y, pla_pct, setpoint_mil)
+    }
+}
+
 /// The generated controller with its clearance measurement offset by a constant.
 struct Offset(Box<dyn OnlineController>, f64);
 
@@ -206,9 +221,15 @@ fn every_shipped_controller_under_the_ecus_flags_in_closed_loop() {
     let mut outcomes = vec![];
     for &(name, prefix, has_rust, has_c) in runtime::generated::GENERATED {
         assert!(has_rust && has_c, "{name}");
+        let mut feeds = vec![];
         let rust: Vec<_> = scenarios
             .iter()
-            .map(|s| run_controller(name, common::controller(name, prefix, Impl::Rust).as_mut(), s, Faults::default()))
+            .map(|s| {
+                let mut feed = Feed { controller: common::controller(name, prefix, Impl::Rust), inputs: vec![] };
+                let run = run_controller(name, &mut feed, s, Faults::default());
+                feeds.push(feed.inputs);
+                run
+            })
             .collect();
         let sensitivity = loop_sensitivity(name, prefix, &scenarios, &rust);
         let mut jobs = vec![];
@@ -232,11 +253,23 @@ fn every_shipped_controller_under_the_ecus_flags_in_closed_loop() {
                         let Some((cc, flags)) = jobs.get(k) else { break };
                         let so = compile(&dir, name, prefix, cc, flags);
                         let fmas = fma_count("objdump", &so);
-                        let c: Vec<_> = scenarios
-                            .iter()
-                            .map(|s| run_controller(name, &mut Loaded::new(&so, prefix), s, Faults::default()))
-                            .collect();
-                        let (bitwise, clr_mil, command_mil) = compare(&rust, &c);
+                        // no fused multiply-add: the object should step bitwise like the Rust module
+                        // on the Rust loop's own measurements, and then, by induction over the
+                        // steps, its closed loop is the Rust loop itself; otherwise close the loop
+                        let replays_bitwise = fmas == 0
+                            && feeds.iter().zip(&rust).all(|(feed, (_, reports))| {
+                                let mut c = Loaded::new(&so, prefix);
+                                feed.iter().zip(reports).all(|((y, pla), r)| c.step(y, *pla, None).bits() == r.bits())
+                            });
+                        let (bitwise, clr_mil, command_mil) = if replays_bitwise {
+                            (true, 0.0, 0.0)
+                        } else {
+                            let c: Vec<_> = scenarios
+                                .iter()
+                                .map(|s| run_controller(name, &mut Loaded::new(&so, prefix), s, Faults::default()))
+                                .collect();
+                            compare(&rust, &c)
+                        };
                         let _ = std::fs::remove_file(&so);
                         results.lock().unwrap().push(Outcome {
                             label: format!("{name} {cc} {}", flags.join(" ")),

@@ -5,7 +5,7 @@
 //! through the same states. One iteration is the whole scenario; criterion's
 //! throughput is steps per second (time per step = 1 / throughput).
 //!
-//!     cargo bench -p runtime --bench step     # generated/ (f64 and f32): Rust, C, reference
+//!     cargo bench --manifest-path bench/criterion/Cargo.toml   # generated/ (f64 and f32): Rust, C, reference
 //!     bench/criterion.sh [config.toml ...]    # the same for some configs
 //!
 //! Environment: `BENCH_CONFIGS` (comma-separated config names; default all),
@@ -28,7 +28,7 @@ use std::time::Duration;
 type Feed = Vec<([f64; 6], f64)>;
 
 fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// A shipped config by name.
