@@ -49,5 +49,20 @@ fn models_writes_tables_and_report_with_the_documented_keys() {
         for svg in ["estimators.svg", "predictions.svg"] {
             assert!(std::fs::read_to_string(out.join(svg)).unwrap().starts_with("<svg"), "{name} {svg}");
         }
+        // time constants per state and grid point: the thermal actuator's state is the config's
+        // own first-order lag, whose time constant is tau_s at every grid point
+        let csv = std::fs::read_to_string(out.join("time_constants.csv")).unwrap();
+        let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows[0].len(), 1 + 9 + 2, "{name}: state, 9 grid points, fastest, slowest");
+        assert!(rows[0][1].starts_with("tau_s_at_pla_"), "{name}: {:?}", rows[0]);
+        assert_eq!(rows.len() - 1, if hydraulic { 15 } else { 13 }, "{name}: one row per model state");
+        let config = mpcgen::config::Config::load(&cfg).unwrap();
+        if let Some(tau) = config.actuator.tau_s {
+            let xact = rows.iter().find(|r| r[0] == "xact_mil").expect("the actuator state");
+            for v in &xact[1..10] {
+                let t: f64 = v.parse().unwrap();
+                assert!((t - tau).abs() <= 1e-6 * tau, "{name}: xact_mil time constant {t} s, actuator tau_s {tau}");
+            }
+        }
     }
 }

@@ -18,6 +18,9 @@ pub(super) fn run(config: &Path, out: &Path, allow_long: bool) -> Result<(), Err
     let pred = crate::analysis::model_report::predictions_svg(&built)?;
     plots::write_file(&out.join("tables.json"), &pretty_json(&tables))?;
     plots::write_file(&out.join("model_report.json"), &pretty_json(&built.report))?;
+    // which states could be quasi-steady in the design model: each one's time constant per grid point
+    let tau = crate::analysis::time_constants::of_tables(&built.rlpv);
+    plots::write_file(&out.join("time_constants.csv"), &tau.csv())?;
     plots::write_file(&out.join("estimators.svg"), &est)?;
     plots::write_file(&out.join("predictions.svg"), &pred)?;
     let r = &built.report.ratios;
