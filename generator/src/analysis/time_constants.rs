@@ -154,9 +154,9 @@ mod tests {
         let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, -w * w, -2.0 * z * w, 0.0, 0.0, 0.0, 0.0]);
         let m = state_modes(&a);
         let wd = w * (1.0f64 - z * z).sqrt();
-        for k in 0..2 {
-            assert!((m[k].tau_s - 1.0 / (z * w)).abs() < 1e-9, "{:?}", m[k]);
-            assert!((m[k].period_s - 2.0 * std::f64::consts::PI / wd).abs() < 1e-9, "{:?}", m[k]);
+        for mode in &m[..2] {
+            assert!((mode.tau_s - 1.0 / (z * w)).abs() < 1e-9, "{mode:?}");
+            assert!((mode.period_s - 2.0 * std::f64::consts::PI / wd).abs() < 1e-9, "{mode:?}");
         }
         assert!(m[2].tau_s.is_infinite());
     }
