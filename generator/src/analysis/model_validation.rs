@@ -7,9 +7,9 @@
 
 use crate::config::ModelKind;
 use crate::design::tables::ControllerTables;
-use crate::design::trim::TrimError;
 use crate::engine::TruthEngine;
 use crate::engine::modelled::{CLR, XACT, XN2};
+use crate::plant::trim::TrimError;
 use crate::reference::estimator::Estimator;
 use crate::sim::scenarios::Scenario;
 use crate::sim::{self, Timing};

@@ -17,8 +17,8 @@
 use crate::analysis::plots::PlotError;
 use crate::config::ConfigError;
 use crate::design::tables::TablesError;
-use crate::design::trim::TrimError;
 use crate::emit::files::{OutDirError, WriteError};
+use crate::plant::trim::TrimError;
 use crate::sim::FaultError;
 use crate::sim::scenarios::ScenarioError;
 use std::path::PathBuf;

@@ -1,10 +1,9 @@
-//! Jacobian linearisation of the modelled engine at a trim (paper eq. 2):
+//! Jacobian linearisation of the design model at an equilibrium (paper eq. 2):
 //! A = ∂f/∂x, B1 = ∂f/∂u, B2 = ∂f/∂v, C = ∂g/∂x, D1 = ∂g/∂u, D2 = ∂g/∂v by
 //! central differences, each variable stepped by 1e-6 of its magnitude (or
 //! of its natural scale when it is near zero).
 
-use crate::design::trim::{self, CoreTrim};
-use crate::engine::modelled::{ModelledEngine, N_OUTPUTS};
+use crate::plant::{DesignModel, Equilibrium};
 use nalgebra::{DMatrix, DVector};
 
 /// A linearisation point and its Jacobians.
@@ -35,28 +34,22 @@ pub struct LinearPoint {
     pub trim_residual: f64,
 }
 
-/// Natural scale of each modelled state (for steps near zero).
-pub fn state_scales(model: &ModelledEngine) -> Vec<f64> {
-    let mut s = trim::state_scales().to_vec();
-    s.extend(std::iter::repeat_n(100.0, model.n_actuator()));
-    s
-}
-
 /// Jacobians with a relative step `rel` (1e-6 for the tables; other values
 /// are used to estimate the truncation error).
-pub fn jacobians(model: &ModelledEngine, x0: &[f64], u0: f64, v0: f64, rel: f64) -> [DMatrix<f64>; 6] {
+pub fn jacobians(model: &dyn DesignModel, x0: &[f64], u0: f64, v0: f64, rel: f64) -> [DMatrix<f64>; 6] {
     let n = x0.len();
-    let scales = state_scales(model);
+    let ny = model.outputs(x0, u0, v0).len();
+    let scales = model.state_scales();
     let step = |value: f64, scale: f64| rel * value.abs().max(1e-3 * scale);
     let fx = |x: &[f64], u: f64, v: f64| (model.derivatives(x, u, v), model.outputs(x, u, v));
-    let column = |dx: &dyn Fn(f64) -> (Vec<f64>, [f64; N_OUTPUTS]), h: f64| {
+    let column = |dx: &dyn Fn(f64) -> (Vec<f64>, Vec<f64>), h: f64| {
         let ((fp, gp), (fm, gm)) = (dx(h), dx(-h));
         let df: Vec<f64> = fp.iter().zip(&fm).map(|(p, m)| (p - m) / (2.0 * h)).collect();
         let dg: Vec<f64> = gp.iter().zip(&gm).map(|(p, m)| (p - m) / (2.0 * h)).collect();
         (df, dg)
     };
     let mut a = DMatrix::zeros(n, n);
-    let mut c = DMatrix::zeros(N_OUTPUTS, n);
+    let mut c = DMatrix::zeros(ny, n);
     for j in 0..n {
         let h = step(x0[j], scales[j]);
         let (df, dg) = column(
@@ -71,19 +64,19 @@ pub fn jacobians(model: &ModelledEngine, x0: &[f64], u0: f64, v0: f64, rel: f64)
         c.set_column(j, &DVector::from_vec(dg));
     }
     let (df, dg) = column(&|h| fx(x0, u0 + h, v0), step(u0, 100.0));
-    let (b1, d1) = (DMatrix::from_vec(n, 1, df), DMatrix::from_vec(N_OUTPUTS, 1, dg));
+    let (b1, d1) = (DMatrix::from_vec(n, 1, df), DMatrix::from_vec(ny, 1, dg));
     let (df, dg) = column(&|h| fx(x0, u0, v0 + h), step(v0, 100.0));
-    let (b2, d2) = (DMatrix::from_vec(n, 1, df), DMatrix::from_vec(N_OUTPUTS, 1, dg));
+    let (b2, d2) = (DMatrix::from_vec(n, 1, df), DMatrix::from_vec(ny, 1, dg));
     [a, b1, b2, c, d1, d2]
 }
 
-/// Linearise the modelled engine at a core trim, with the actuator held at `u0` [mil].
-pub fn linearize(model: &ModelledEngine, trim: &CoreTrim, u0: f64) -> LinearPoint {
-    let x0 = model.equilibrium(&trim.state, u0);
-    let y0 = model.outputs(&x0, u0, trim.pla_pct);
-    let [a, b1, b2, c, d1, d2] = jacobians(model, &x0, u0, trim.pla_pct, 1e-6);
+/// Linearise the design model at its equilibrium at `pla_pct`, with the actuator held at `u0` [mil].
+pub fn linearize(model: &dyn DesignModel, equilibrium: &Equilibrium, pla_pct: f64, u0: f64) -> LinearPoint {
+    let x0 = equilibrium.state.clone();
+    let y0 = model.outputs(&x0, u0, pla_pct);
+    let [a, b1, b2, c, d1, d2] = jacobians(model, &x0, u0, pla_pct, 1e-6);
     LinearPoint {
-        pla_pct: trim.pla_pct,
+        pla_pct,
         x0: DVector::from_vec(x0),
         u0,
         y0: DVector::from_row_slice(&y0),
@@ -93,7 +86,7 @@ pub fn linearize(model: &ModelledEngine, trim: &CoreTrim, u0: f64) -> LinearPoin
         c,
         d1,
         d2,
-        trim_residual: trim.residual,
+        trim_residual: equilibrium.residual,
     }
 }
 
@@ -102,6 +95,7 @@ mod tests {
     use super::*;
     use crate::engine::ActuatorKind;
     use crate::engine::core::Degradation;
+    use crate::engine::modelled::ModelledEngine;
 
     fn model() -> ModelledEngine {
         ModelledEngine { actuator: ActuatorKind::Hydraulic, degradation: Degradation::NOMINAL }
@@ -112,8 +106,7 @@ mod tests {
         // Richardson-style check: halving the step changes nothing beyond round-off
         let m = model();
         for pla in [0.0, 50.0, 100.0] {
-            let t = trim::trim_core(pla, &m.degradation).unwrap();
-            let x0 = m.equilibrium(&t.state, 50.0);
+            let x0 = DesignModel::equilibrium(&m, pla, 50.0).unwrap().state;
             let j1 = jacobians(&m, &x0, 50.0, pla, 1e-5);
             let j2 = jacobians(&m, &x0, 50.0, pla, 1e-6);
             for (p, q) in j1.iter().zip(&j2) {
@@ -126,8 +119,7 @@ mod tests {
     #[test]
     fn actuator_block_is_the_paper_reduced_model() {
         let m = model();
-        let t = trim::trim_core(50.0, &m.degradation).unwrap();
-        let lp = linearize(&m, &t, 50.0);
+        let lp = linearize(&m, &DesignModel::equilibrium(&m, 50.0, 50.0).unwrap(), 50.0, 50.0);
         let n = lp.a.nrows();
         let act = lp.a.view((n - 3, n - 3), (3, 3)).clone_owned();
         // characteristic polynomial of the actuator block: poles 1.424, 4.035, 223.2
@@ -148,8 +140,7 @@ mod tests {
         // independent check: integrate the nonlinear modelled engine for a
         // small PLA step and compare with the linear model's response
         let m = model();
-        let t = trim::trim_core(50.0, &m.degradation).unwrap();
-        let lp = linearize(&m, &t, 50.0);
+        let lp = linearize(&m, &DesignModel::equilibrium(&m, 50.0, 50.0).unwrap(), 50.0, 50.0);
         let dv = 0.05; // % PLA
         let (h, steps) = (1e-3, 2000);
         let mut x = lp.x0.as_slice().to_vec();

@@ -12,4 +12,3 @@ pub mod lpv;
 pub mod predict;
 pub mod qp_layout;
 pub mod tables;
-pub mod trim;

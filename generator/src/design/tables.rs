@@ -10,8 +10,9 @@ use crate::design::linearize::{self, LinearPoint};
 use crate::design::lpv::{self, DiscreteModel};
 use crate::design::predict::{self, PredictError};
 use crate::design::qp_layout::QpLayout;
-use crate::design::trim::{self, TrimError};
-use crate::engine::modelled::{CLR, ModelledEngine, N_OUTPUTS, OUTPUT_NAMES};
+use crate::engine::modelled::{CLR, N_OUTPUTS, OUTPUT_NAMES};
+use crate::plant::DesignModel;
+use crate::plant::trim::TrimError;
 use nalgebra::{DMatrix, DVector};
 use serde::{Serialize, Serializer};
 
@@ -191,9 +192,9 @@ pub fn scaled_kalman_gain(
 }
 
 /// Estimator covariances W (nz × nz) and V (ny × ny) from the config.
-pub fn covariances(config: &Config, model: &ModelledEngine) -> (DMatrix<f64>, DMatrix<f64>) {
+pub fn covariances(config: &Config, model: &dyn DesignModel) -> (DMatrix<f64>, DMatrix<f64>) {
     let est = &config.estimator;
-    let scales = linearize::state_scales(model);
+    let scales = model.state_scales();
     let n = scales.len();
     let nr = usize::from(est.has_clearance_rate_state());
     let mut w = DMatrix::zeros(n + N_OUTPUTS + nr, n + N_OUTPUTS + nr);
@@ -261,7 +262,8 @@ impl ControllerTables {
     /// Build the tables of `kind` for a config (the config's own model kind
     /// is `config.model.kind`; `mpcgen models` builds both).
     pub fn build(config: &Config, kind: ModelKind) -> Result<ControllerTables, TablesError> {
-        let model = ModelledEngine::from(&crate::plant::truth_engine(config));
+        let plant = crate::plant::design_model(config);
+        let model = plant.as_ref();
         let mc = &config.model;
         let ts = config.timing.sample_time_s;
         let (p, m) = (config.horizon.p, config.horizon.m);
@@ -272,24 +274,27 @@ impl ControllerTables {
             .iter()
             .enumerate()
             .map(|(index, &pla_pct)| {
-                let t = trim::trim_core(pla_pct, &model.degradation).map_err(|source| TablesError::GridTrim {
+                let u0 = mc.linearization_uact_mil;
+                let eq = model.equilibrium(pla_pct, u0).map_err(|source| TablesError::GridTrim {
                     index,
                     pla_pct,
                     fan_rpm: crate::engine::compensator::requested_fan_rpm(pla_pct),
                     source,
                 })?;
-                Ok(linearize::linearize(&model, &t, mc.linearization_uact_mil))
+                Ok(linearize::linearize(model, &eq, pla_pct, u0))
             })
             .collect::<Result<_, TablesError>>()?;
         let rho: Vec<f64> = linear.iter().map(|lp| lp.y0[crate::engine::modelled::XN2]).collect();
         let grid = Grid::new(rho.clone())?;
         let y0: Vec<[f64; 6]> = linear.iter().map(|lp| std::array::from_fn(|i| lp.y0[i])).collect();
-        let (w, v) = covariances(config, &model);
+        let (w, v) = covariances(config, model);
         let output_scale = DVector::from_row_slice(&OUTPUT_SCALES);
+        let n_states = model.state_names().len();
         let rate_state = config.estimator.has_clearance_rate_state();
         let state_scale = DVector::from_iterator(
-            model.n_states() + N_OUTPUTS + usize::from(rate_state),
-            linearize::state_scales(&model)
+            n_states + N_OUTPUTS + usize::from(rate_state),
+            model
+                .state_scales()
                 .into_iter()
                 .chain(OUTPUT_SCALES)
                 .chain(rate_state.then_some(CLEARANCE_RATE_SCALE_MIL_S)),
@@ -365,8 +370,8 @@ impl ControllerTables {
             sample_time_s: ts,
             p,
             m,
-            n: model.n_states(),
-            nz: model.n_states() + N_OUTPUTS + usize::from(rate_state),
+            n: n_states,
+            nz: n_states + N_OUTPUTS + usize::from(rate_state),
             ny: N_OUTPUTS,
             estimator_state_names: estimator_state_names(kind, &state_names, rate_state),
             state_names,

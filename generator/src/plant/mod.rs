@@ -2,10 +2,75 @@
 //! simulation integrates. Today that is the built-in truth engine, built
 //! here from the config's `[engine]` and `[actuator]` sections, so that no
 //! layer above has to know how a config maps onto an engine.
+//!
+//! The design sees its model through [`DesignModel`]: states with names and
+//! scales, derivatives and outputs at a state, command and lever position,
+//! and the equilibrium at a lever position. The built-in engine's modelled
+//! engine is one implementation; an FMU plant is to be another.
+
+pub mod trim;
 
 use crate::config::{ActuatorChoice, Condition, Config};
 use crate::engine::core::Degradation;
+use crate::engine::modelled::ModelledEngine;
 use crate::engine::{ActuatorKind, TruthEngine};
+use trim::TrimError;
+
+/// An equilibrium of the design model: the state and how well it is one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Equilibrium {
+    pub state: Vec<f64>,
+    /// Scaled residual of the trim, max_i |f_i| / scale_i [1/s].
+    pub residual: f64,
+}
+
+/// The continuous design model dx/dt = f(x, u, v), y = g(x, u, v), with u the
+/// actuator command [mil] and v the lever position PLA [%].
+pub trait DesignModel {
+    /// State names with units, in order.
+    fn state_names(&self) -> Vec<String>;
+    /// Natural scale of each state: finite-difference steps near zero, and
+    /// the Riccati equation's scaling.
+    fn state_scales(&self) -> Vec<f64>;
+    /// dx/dt.
+    fn derivatives(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64>;
+    /// Outputs y, in the plant's output order.
+    fn outputs(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64>;
+    /// The equilibrium at a lever position with the command held at `uact_mil`.
+    fn equilibrium(&self, pla_pct: f64, uact_mil: f64) -> Result<Equilibrium, TrimError>;
+}
+
+impl DesignModel for ModelledEngine {
+    fn state_names(&self) -> Vec<String> {
+        ModelledEngine::state_names(self)
+    }
+
+    fn state_scales(&self) -> Vec<f64> {
+        let mut s = trim::state_scales().to_vec();
+        s.extend(std::iter::repeat_n(100.0, self.n_actuator()));
+        s
+    }
+
+    fn derivatives(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64> {
+        ModelledEngine::derivatives(self, x, uact_mil, pla_pct)
+    }
+
+    fn outputs(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64> {
+        ModelledEngine::outputs(self, x, uact_mil, pla_pct).to_vec()
+    }
+
+    /// The core by Newton's method; the actuator model and the turbine
+    /// deflections have closed-form equilibria around it.
+    fn equilibrium(&self, pla_pct: f64, uact_mil: f64) -> Result<Equilibrium, TrimError> {
+        let t = trim::trim_core(pla_pct, &self.degradation)?;
+        Ok(Equilibrium { state: ModelledEngine::equilibrium(self, &t.state, uact_mil), residual: t.residual })
+    }
+}
+
+/// The design model of a config's plant.
+pub fn design_model(config: &Config) -> Box<dyn DesignModel> {
+    Box::new(ModelledEngine::from(&truth_engine(config)))
+}
 
 /// The actuator of the config's engine.
 pub fn actuator_kind(config: &Config) -> ActuatorKind {

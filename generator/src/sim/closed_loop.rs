@@ -23,7 +23,7 @@ pub enum ControllerKind {
 pub fn initial_state_at_setpoint(
     config: &Config,
     scenario: &Scenario,
-) -> Result<TruthState, crate::design::trim::TrimError> {
+) -> Result<TruthState, crate::plant::trim::TrimError> {
     let engine = crate::plant::truth_engine(config);
     let x = sim::initial_state(&engine, scenario, 0.0)?;
     let y = engine.outputs(
@@ -45,7 +45,7 @@ pub fn run_with_controller(
     scenario: &Scenario,
     faults: Faults,
     controller: &mut dyn sim::Controller,
-) -> Result<Trajectory, crate::design::trim::TrimError> {
+) -> Result<Trajectory, crate::plant::trim::TrimError> {
     let engine = crate::plant::truth_engine(config);
     let timing = timing(config);
     let x0 = initial_state_at_setpoint(config, scenario)?;

@@ -9,8 +9,8 @@ pub mod closed_loop;
 pub mod rng;
 pub mod scenarios;
 
-use crate::design::trim::{self, TrimError};
 use crate::engine::{EngineInputs, EngineOutputs, TruthEngine, TruthState};
+use crate::plant::trim::{self, TrimError};
 use crate::sim::scenarios::Scenario;
 use serde::Serialize;
 

@@ -1,8 +1,8 @@
 //! Physical sanity of the truth engine against public figures and the paper.
 
-use mpcgen::design::trim;
 use mpcgen::engine::core::Degradation;
 use mpcgen::engine::{ActuatorKind, EngineInputs, TruthEngine, TruthState};
+use mpcgen::plant::trim;
 use mpcgen::sim::scenarios::{self, Scenario};
 use mpcgen::sim::{self, OpenLoop, Timing, Trajectory};
 

@@ -8,8 +8,8 @@
 use mpcgen::design::discretize;
 use mpcgen::design::kalman;
 use mpcgen::design::tables::TablesError;
-use mpcgen::design::trim::{self, TrimError};
 use mpcgen::engine::core::{Degradation, N_CORE};
+use mpcgen::plant::trim::{self, TrimError};
 use nalgebra::DMatrix;
 use std::path::Path;
 use std::process::Command;
