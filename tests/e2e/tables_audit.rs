@@ -86,7 +86,12 @@ fn the_emitted_c_tables_rebuild_the_dense_companion_entry_by_entry() {
         for b in json_text.bytes() {
             hash = (hash ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
         }
-        assert!(c.contains(&format!("{prefix}.tables.json (FNV-1a {hash:016x})")), "{prefix}: hash in the header");
+        for (file, text) in [("c", &c), ("h", &h)] {
+            assert!(
+                text.contains(&format!("{prefix}.tables.json (FNV-1a {hash:016x})")),
+                "{prefix}.{file}: companion hash"
+            );
+        }
         let json: serde_json::Value = serde_json::from_str(&json_text).unwrap();
         let round = |v: f64| if f32 { v as f32 as f64 } else { v };
         for entry in json["tables"].as_array().unwrap() {
@@ -107,7 +112,6 @@ fn the_emitted_c_tables_rebuild_the_dense_companion_entry_by_entry() {
                 checked += 1;
             }
         }
-        assert!(h.contains(&format!("{prefix}_state")), "{prefix}: header present");
     }
     assert!(checked > 100, "only {checked} tables checked");
 }
