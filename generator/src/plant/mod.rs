@@ -3,6 +3,8 @@
 //! here from the config's `[engine]` and `[actuator]` sections, so that no
 //! layer above has to know how a config maps onto an engine.
 
+pub mod fmu;
+
 use crate::config::{ActuatorChoice, Condition, Config};
 use crate::engine::core::Degradation;
 use crate::engine::{ActuatorKind, TruthEngine};
