@@ -10,6 +10,8 @@
 
 pub mod trim;
 
+pub mod fmu;
+
 use crate::config::{ActuatorChoice, Condition, Config};
 use crate::engine::core::Degradation;
 use crate::engine::modelled::ModelledEngine;
