@@ -6,11 +6,11 @@
 //! The design sees its model through [`DesignModel`]: states with names and
 //! scales, derivatives and outputs at a state, command and lever position,
 //! and the equilibrium at a lever position. The built-in engine's modelled
-//! engine is one implementation; an FMU plant is to be another.
-
-pub mod trim;
+//! engine is one implementation; an FMU plant is to be another (`fmu`
+//! imports FMI 2.0 / 3.0 Model Exchange FMUs; it is not wired in yet).
 
 pub mod fmu;
+pub mod trim;
 
 use crate::config::{ActuatorChoice, Condition, Config};
 use crate::engine::core::Degradation;
