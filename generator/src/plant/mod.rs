@@ -111,4 +111,23 @@ mod tests {
         assert_eq!(degradation(&c.unwrap()).efficiency_loss, 0.01);
         assert_eq!(degradation(&Config::default()), Degradation::NOMINAL);
     }
+
+    #[test]
+    fn newton_on_every_state_finds_the_built_in_trim_from_a_neighbouring_equilibrium() {
+        // the generic trim an FMU plant will use, against the built-in engine's own core
+        // trim (which solves a reduced system and places the actuator in closed form)
+        for actuator in [ActuatorKind::Hydraulic, ActuatorKind::Thermal { tau_s: 1.6 }] {
+            let model = ModelledEngine { actuator, degradation: Degradation::NOMINAL };
+            let scales = DesignModel::state_scales(&model);
+            for (pla, from) in [(0.0, 5.0), (30.0, 25.0), (70.0, 75.0), (100.0, 95.0)] {
+                let want = DesignModel::equilibrium(&model, pla, 50.0).unwrap();
+                let start = DesignModel::equilibrium(&model, from, 40.0).unwrap().state;
+                let got = trim::equilibrium_newton(&model, pla, 50.0, &start).unwrap();
+                assert!(got.residual <= trim::RESIDUAL_TOL, "{actuator:?} PLA {pla}: residual {}", got.residual);
+                for (k, ((g, w), s)) in got.state.iter().zip(&want.state).zip(&scales).enumerate() {
+                    assert!((g - w).abs() <= 1e-8 * s, "{actuator:?} PLA {pla}: state {k} {g} vs {w}");
+                }
+            }
+        }
+    }
 }

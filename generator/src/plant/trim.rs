@@ -7,7 +7,6 @@
 use crate::engine::compensator::{self, FUEL_RATIO, RATIO_MIN};
 use crate::engine::core::{self, COMP, Degradation, N_CORE};
 use crate::engine::spools::{CORE_MAX_RPM, FAN_MAX_RPM};
-use nalgebra::{SMatrix, SVector};
 
 /// Convergence target on the scaled residual (each derivative divided by its
 /// state's scale, so the number is "fraction of full scale per second").
@@ -93,59 +92,17 @@ pub fn trim_core_from(pla_pct: f64, deg: &Degradation, start: [f64; N_CORE]) -> 
         r[COMP] = (request_rpm - z[core::FAN]) / FAN_MAX_RPM;
         r
     };
-    let norm =
-        |r: &[f64; N_UNKNOWN]| r.iter().fold(0.0, |a: f64, b| if b.is_nan() { f64::NAN } else { a.max(b.abs()) });
     let mut z = [0.0; N_UNKNOWN];
     z[..COMP].copy_from_slice(&start[..COMP]);
     z[COMP] = start[COMP + FUEL_RATIO];
-    let mut r = residual_of(&z);
-    let mut res = norm(&r);
-    let mut iterations = 0;
-    // iterate to well below the tolerance: the final check is on all 12 derivatives
-    while !(res <= 1e-3 * RESIDUAL_TOL) {
-        if iterations == MAX_ITERATIONS || !res.is_finite() {
-            if res <= RESIDUAL_TOL {
-                break;
-            }
-            return Err(TrimError::NoConvergence { pla_pct, residual: res, iterations });
-        }
-        iterations += 1;
-        let mut jac = SMatrix::<f64, N_UNKNOWN, N_UNKNOWN>::zeros();
-        for j in 0..N_UNKNOWN {
-            let scale = if j < COMP { scales[j] } else { scales[COMP + FUEL_RATIO] };
-            let h = 1e-6 * z[j].abs().max(1e-3 * scale);
-            let (mut zp, mut zm) = (z, z);
-            zp[j] += h;
-            zm[j] -= h;
-            let (rp, rm) = (residual_of(&zp), residual_of(&zm));
-            for i in 0..N_UNKNOWN {
-                jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
-            }
-        }
-        let step = jac.lu().solve(&(-SVector::<f64, N_UNKNOWN>::from(r))).ok_or(TrimError::Singular { pla_pct })?;
-        if step.iter().any(|v| !v.is_finite()) {
-            return Err(TrimError::Singular { pla_pct });
-        }
-        // damped Newton: halve the step until the residual decreases
-        let mut alpha = 1.0;
-        loop {
-            let mut zn = z;
-            for i in 0..N_UNKNOWN {
-                zn[i] += alpha * step[i];
-            }
-            let rn = residual_of(&zn);
-            if norm(&rn) < res || alpha < 1e-4 {
-                z = zn;
-                r = rn;
-                res = norm(&rn);
-                break;
-            }
-            alpha *= 0.5;
-        }
-        if res < 1e-3 * RESIDUAL_TOL {
-            break;
-        }
-    }
+    let step_scales: Vec<f64> =
+        (0..N_UNKNOWN).map(|j| if j < COMP { scales[j] } else { scales[COMP + FUEL_RATIO] }).collect();
+    let (solution, _, iterations) = newton(pla_pct, &z, &step_scales, &|z: &[f64]| {
+        let mut fixed = [0.0; N_UNKNOWN];
+        fixed.copy_from_slice(z);
+        residual_of(&fixed).to_vec()
+    })?;
+    z.copy_from_slice(&solution);
     let x = expand(&z);
     let res = scaled_residual(&core::evaluate(&x, pla_pct, deg).0, &scales);
     if !(res <= RESIDUAL_TOL) {
@@ -157,4 +114,82 @@ pub fn trim_core_from(pla_pct: f64, deg: &Degradation, start: [f64; N_CORE]) -> 
         return Err(TrimError::OutsideFuelSchedule { pla_pct, ratio, max });
     }
     Ok(CoreTrim { pla_pct, state: x, residual: res, iterations })
+}
+
+/// The equilibrium of any design model at a lever position and a held
+/// command, by Newton's method on every state: dx/dt = 0 from `start` (a
+/// neighbouring equilibrium, or the plant's own initial values), with central
+/// finite differences stepped by 1e-6 of each state (or of its scale near
+/// zero) and a backtracking line search on the scaled residual
+/// max_i |f_i| / scale_i. This is the trim of a plant that has no closed form
+/// for part of its equilibrium, such as an imported FMU.
+pub fn equilibrium_newton(
+    model: &dyn crate::plant::DesignModel,
+    pla_pct: f64,
+    uact_mil: f64,
+    start: &[f64],
+) -> Result<crate::plant::Equilibrium, TrimError> {
+    let scales = model.state_scales();
+    let residual_of = |x: &[f64]| -> Vec<f64> {
+        model.derivatives(x, uact_mil, pla_pct).iter().zip(&scales).map(|(f, s)| f / s).collect()
+    };
+    let (x, res, _) = newton(pla_pct, start, &scales, &residual_of)?;
+    Ok(crate::plant::Equilibrium { state: x, residual: res })
+}
+
+/// Newton's method on a scaled residual r(z) = 0 from `start`: central finite
+/// differences stepped by 1e-6 of each unknown (or 1e-3 of its scale near
+/// zero), a backtracking line search on max_i |r_i|, stopping 1e3 below
+/// `RESIDUAL_TOL` (or at `RESIDUAL_TOL` after `MAX_ITERATIONS`). Returns the
+/// solution, its residual and the iterations used.
+fn newton(
+    pla_pct: f64,
+    start: &[f64],
+    step_scales: &[f64],
+    residual_of: &dyn Fn(&[f64]) -> Vec<f64>,
+) -> Result<(Vec<f64>, f64, usize), TrimError> {
+    let n = start.len();
+    let norm = |r: &[f64]| r.iter().fold(0.0, |a: f64, b| if b.is_nan() { f64::NAN } else { a.max(b.abs()) });
+    let mut z = start.to_vec();
+    let mut r = residual_of(&z);
+    let mut res = norm(&r);
+    let mut iterations = 0;
+    while !(res <= 1e-3 * RESIDUAL_TOL) {
+        if iterations == MAX_ITERATIONS || !res.is_finite() {
+            if res <= RESIDUAL_TOL {
+                break;
+            }
+            return Err(TrimError::NoConvergence { pla_pct, residual: res, iterations });
+        }
+        iterations += 1;
+        let mut jac = nalgebra::DMatrix::zeros(n, n);
+        for j in 0..n {
+            let h = 1e-6 * z[j].abs().max(1e-3 * step_scales[j]);
+            let (mut zp, mut zm) = (z.clone(), z.clone());
+            zp[j] += h;
+            zm[j] -= h;
+            let (rp, rm) = (residual_of(&zp), residual_of(&zm));
+            for i in 0..n {
+                jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
+            }
+        }
+        let step =
+            jac.lu().solve(&(-nalgebra::DVector::from_column_slice(&r))).ok_or(TrimError::Singular { pla_pct })?;
+        if step.iter().any(|v| !v.is_finite()) {
+            return Err(TrimError::Singular { pla_pct });
+        }
+        let mut alpha = 1.0;
+        loop {
+            let zn: Vec<f64> = z.iter().zip(step.iter()).map(|(a, s)| a + alpha * s).collect();
+            let rn = residual_of(&zn);
+            if norm(&rn) < res || alpha < 1e-4 {
+                z = zn;
+                r = rn;
+                res = norm(&r);
+                break;
+            }
+            alpha *= 0.5;
+        }
+    }
+    Ok((z, res, iterations))
 }
