@@ -10,6 +10,7 @@
 //! imports FMI 2.0 / 3.0 Model Exchange FMUs; it is not wired in yet).
 
 pub mod fmu;
+pub mod fmu_model;
 pub mod trim;
 
 use crate::config::{ActuatorChoice, Condition, Config};

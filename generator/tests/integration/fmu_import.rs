@@ -465,3 +465,46 @@ fn a_wrong_token_fails_instantiation_with_the_fmus_log() {
         assert!(e.to_string().contains("Instantiate") && e.to_string().contains("wrong"), "{e}");
     }
 }
+
+#[test]
+fn the_fmu_as_a_design_model_trims_and_linearises_to_the_analytic_model() {
+    use mpcgen::plant::DesignModel;
+    use mpcgen::plant::fmu_model::{FmuDesignModel, Roles};
+    let Some(libs) = libraries() else { return };
+    for fmi in [2u8, 3] {
+        let (dir, scratch) = test_dir(&format!("design{fmi}"));
+        let fmu = Fmu::open_in(good_fmu(libs, &dir, fmi), &scratch).unwrap();
+        // the spring's gain parameter stands in for the lever (it has one input)
+        let roles = Roles { command: "u_cmd_mm", lever: "gain", outputs: &["y_pos_mm", "y_lead_mm"] };
+        let model = FmuDesignModel::new(&fmu, &roles).unwrap();
+        assert_eq!(model.state_names(), ["x_pos_mm", "x_vel_mm_per_s"]);
+        let (tau, u0) = (0.5, 1.5);
+        for gain in [2.0, -0.7] {
+            // equilibrium: x_vel = 0, x_pos = gain u
+            let eq = model.equilibrium(gain, u0).unwrap();
+            assert!(
+                (eq.state[0] - gain * u0).abs() <= 1e-12 && eq.state[1].abs() <= 1e-12,
+                "FMI {fmi}: {:?}",
+                eq.state
+            );
+            let [a, b1, b2, c, d1, d2] = mpcgen::design::linearize::jacobians(&model, &eq.state, u0, gain, 1e-6);
+            let want_a = [[0.0, 1.0], [-1.0 / (tau * tau), -1.0 / tau]];
+            let want_b1 = [0.0, gain / (tau * tau)];
+            let want_b2 = [0.0, u0 / (tau * tau)];
+            let want_c = [[1.0, 0.0], [1.0, tau]];
+            let close = |got: f64, want: f64| (got - want).abs() <= 1e-7 * want.abs().max(1.0);
+            for i in 0..2 {
+                assert!(close(b1[(i, 0)], want_b1[i]) && close(b2[(i, 0)], want_b2[i]), "FMI {fmi} B row {i}");
+                assert!(close(d1[(i, 0)], 0.0) && close(d2[(i, 0)], 0.0), "FMI {fmi} D row {i}");
+                for j in 0..2 {
+                    assert!(close(a[(i, j)], want_a[i][j]), "FMI {fmi} A[{i}][{j}] = {}", a[(i, j)]);
+                    assert!(close(c[(i, j)], want_c[i][j]), "FMI {fmi} C[{i}][{j}] = {}", c[(i, j)]);
+                }
+            }
+        }
+        assert!(model.take_error().is_none());
+        // a failing FMU call surfaces as NaN and is kept for the report (u > 1e6 makes it return Error)
+        assert!(model.derivatives(&[0.0, 0.0], 2e6, 2.0).iter().all(|v| v.is_nan()));
+        assert!(model.take_error().is_some_and(|e| e.to_string().contains("erivatives")), "FMI {fmi}");
+    }
+}
