@@ -5,12 +5,12 @@
 //!
 //! At each grid point the continuous linear model dx/dt = A x + … has modes
 //! λ_i (eigenvalues of A). A state is assigned the mode it participates in
-//! most: the participation factor of state k in mode i is |l_ik r_ki|, with
-//! r_i and l_i the right and left eigenvectors of λ_i normalised so that
-//! l_iᵀ r_i = 1 (Pérez-Arriaga, Verghese and Schweppe, 1982). The state's
-//! time constant is that mode's −1/Re λ_i [s] (infinite for a mode on or
-//! right of the imaginary axis), and its period 2π/|Im λ_i| [s] when the mode
-//! oscillates.
+//! most: the participation factor of state k in mode i is |l_ik r_ki| / Σ_j
+//! |l_ij r_ji|, with r_i and l_i the right and left eigenvectors of λ_i (A r =
+//! λ r, Aᵀ l = λ l; Pérez-Arriaga, Verghese and Schweppe, 1982; the usual
+//! normalisation lᵀ r = 1 cancels in the ratio). The state's time constant
+//! is that mode's −1/Re λ_i [s] (infinite for a mode on or right of the
+//! imaginary axis), and its period 2π/|Im λ_i| [s] when the mode oscillates.
 //!
 //! nalgebra has no eigenvectors for general real matrices, so each one is
 //! found by inverse iteration on A − μ I (and Aᵀ − μ̄ I for the left one),
@@ -70,11 +70,8 @@ pub fn state_modes(a: &DMatrix<f64>) -> Vec<StateMode> {
     // participation[k][i] of state k in mode i
     let mut participation = vec![vec![0.0; n]; n];
     for (i, &lambda) in lambdas.iter().enumerate() {
-        let r = eigenvector(&ac, lambda);
-        let l = eigenvector(&at, lambda.conj());
-        // scale so that lᵀ r = 1 (no conjugation: the left eigenvector of A is an eigenvector of Aᵀ)
-        let dot: C = l.iter().zip(r.iter()).map(|(x, y)| x * y).sum();
-        let p: Vec<f64> = (0..n).map(|k| (l[k] * r[k] / dot).norm()).collect();
+        let (r, l) = (eigenvector(&ac, lambda), eigenvector(&at, lambda));
+        let p: Vec<f64> = (0..n).map(|k| l[k].norm() * r[k].norm()).collect();
         let total: f64 = p.iter().sum();
         for k in 0..n {
             participation[k][i] = if total > 0.0 { p[k] / total } else { 0.0 };
