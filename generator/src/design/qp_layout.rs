@@ -22,7 +22,7 @@
 
 use crate::config::ModelKind;
 use crate::design::predict::QpMaps;
-use crate::design::tables::{ser_matrix, ser_vector};
+use crate::design::tables::ser_vector;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -54,12 +54,6 @@ pub struct QpLayout {
     /// Weights R on the moves in the condensed QP maps (see `move_weights`).
     #[serde(serialize_with = "ser_vector")]
     pub move_weights: DVector<f64>,
-    /// The part of the Hessian the config alone fixes: 2R plus the R-LPV command-step cost (m × m).
-    #[serde(serialize_with = "ser_matrix")]
-    pub move_cost_hessian: DMatrix<f64>,
-    /// The part of the gradient it fixes, per unit last rate u'_{−1} (m; zero for Jacobian LPV).
-    #[serde(serialize_with = "ser_vector")]
-    pub move_cost_rate: DVector<f64>,
     /// Sample time [s] and move weight R of the command-step cost.
     pub sample_time_s: f64,
     pub r_move: f64,
@@ -113,32 +107,34 @@ impl QpLayout {
                 rate: if model_kind == ModelKind::Rlpv { ts * (i + 1) as f64 } else { 0.0 },
             })
             .collect();
-        let move_weights = move_weights(model_kind, m, r_move);
-        let mut layout = QpLayout {
+        QpLayout {
             model_kind,
             p,
             m,
             stroke,
             rate_limited,
             slack_scale: 1.0 / (2.0 * slack_quadratic).sqrt(),
-            move_cost_hessian: DMatrix::from_diagonal(&(&move_weights * 2.0)),
-            move_weights,
-            move_cost_rate: DVector::zeros(m),
+            move_weights: move_weights(model_kind, m, r_move),
             sample_time_s,
             r_move,
-        };
-        // the config-only part: the command-step cost added to 2R and to a zero gradient
+        }
+    }
+
+    /// The part of the QP the config alone fixes (what the scheduled mode adds
+    /// to its online condensing): the Hessian 2R plus the R-LPV command-step
+    /// cost (m × m), and the gradient per unit last rate u'_{−1} (m; zero for
+    /// Jacobian LPV).
+    pub fn move_cost(&self) -> (DMatrix<f64>, DVector<f64>) {
+        let m = self.m;
         let mut cost = QpMaps {
-            hessian: layout.move_cost_hessian.clone(),
+            hessian: DMatrix::from_diagonal(&(&self.move_weights * 2.0)),
             grad_z: DMatrix::zeros(m, 1),
             grad_s: DMatrix::zeros(m, 1),
             grad_k: DVector::zeros(m),
             grad_ref: DMatrix::zeros(m, 1),
         };
-        layout.add_command_step_cost(&mut cost);
-        layout.move_cost_hessian = cost.hessian;
-        layout.move_cost_rate = cost.grad_z.column(0).into_owned();
-        layout
+        self.add_command_step_cost(&mut cost);
+        (cost.hessian, cost.grad_z.column(0).into_owned())
     }
 
     /// QP variables: the m moves and the scaled slack.
@@ -265,19 +261,18 @@ mod tests {
         let (r, ts) = (0.1, 0.02);
         let layout = QpLayout::new(ModelKind::Rlpv, (3, 2), ts, r, 1e4, false);
         let w = 2.0 * r * ts * ts;
-        let h = &layout.move_cost_hessian;
+        let (h, rate) = layout.move_cost();
         let expected = [[2e-6 * r + 3.0 * w, 2.0 * w], [2.0 * w, 2e-6 * r + 2.0 * w]];
         for (a, row) in expected.iter().enumerate() {
             for (b, v) in row.iter().enumerate() {
                 assert!((h[(a, b)] - v).abs() <= 1e-15, "H[{a}][{b}] = {} vs {v}", h[(a, b)]);
             }
         }
-        assert!((layout.move_cost_rate[0] - 3.0 * w).abs() <= 1e-15);
-        assert!((layout.move_cost_rate[1] - 2.0 * w).abs() <= 1e-15);
+        assert!((rate[0] - 3.0 * w).abs() <= 1e-15);
+        assert!((rate[1] - 2.0 * w).abs() <= 1e-15);
         // Jacobian: the moves are the command steps, 2R alone
         let j = QpLayout::new(ModelKind::Jacobian, (3, 2), ts, r, 1e4, false);
-        assert_eq!(j.move_cost_hessian, DMatrix::from_diagonal(&DVector::from_element(2, 2.0 * r)));
-        assert_eq!(j.move_cost_rate, DVector::zeros(2));
+        assert_eq!(j.move_cost(), (DMatrix::from_diagonal(&DVector::from_element(2, 2.0 * r)), DVector::zeros(2)));
         assert_eq!(layout.rows(true), 3 + 2 * 2 + 1);
         assert_eq!(QpLayout::new(ModelKind::Jacobian, (3, 2), ts, r, 1e4, true).rows(false), 2 * 2 + 4 + 1);
     }

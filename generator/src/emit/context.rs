@@ -196,8 +196,10 @@ pub struct Context {
     /// Length of the augmented vector x (see `X_EXTRA`).
     pub nx: usize,
     pub state_names: Vec<String>,
-    /// `<prefix>.tables.json`, every table dense, and its FNV-1a hash (printed in the headers).
-    pub tables_json: String,
+    /// Every table and matrix dense (what `<prefix>.tables.json` prints), and
+    /// that file's FNV-1a hash, printed in the headers (set by `emit`, which
+    /// writes the file once for both languages).
+    pub dense: Vec<Dense>,
     pub tables_json_hash: String,
     /// The caller-owned C structs, field by field (`c_structs`).
     pub active_set_fields: Vec<c_structs::Line>,
@@ -291,10 +293,10 @@ struct Builder {
 }
 
 /// One table or matrix before it is split and printed: per grid point, its rows.
-struct Dense {
-    name: String,
-    doc: String,
-    per_point: Vec<Vec<Vec<f64>>>,
+pub struct Dense {
+    pub name: String,
+    pub doc: String,
+    pub per_point: Vec<Vec<Vec<f64>>>,
 }
 
 fn index(k: usize) -> u16 {
@@ -625,16 +627,16 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     let scheduled = t.prediction == PredictionMode::Scheduled;
     if scheduled {
         // config-only QP terms: 2R on the moves plus the R-LPV command-step cost
-        let layout = &t.layout;
+        let (move_cost_hessian, move_cost_rate) = t.layout.move_cost();
         b.table(
             "MOVE_COST_H",
             "Move cost added to the Hessian, 2R plus the R-LPV command-step cost (M x M, row-major).",
-            vec![flat_rows(&layout.move_cost_hessian)],
+            vec![flat_rows(&move_cost_hessian)],
         );
         b.table(
             "MOVE_COST_F",
             "Move cost gradient per unit last rate u'_{k-1} (M; zero for Jacobian).",
-            vec![layout.move_cost_rate.iter().copied().collect()],
+            vec![move_cost_rate.iter().copied().collect()],
         );
     } else {
         // the free clearance and the QP gradient both act on z = [estimate; last input]: one table
@@ -781,11 +783,9 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         active_set_fields: vec![],
         workspace_fields: vec![],
         state_fields: vec![],
-        tables_json: String::new(),
+        dense: std::mem::take(&mut b.dense),
         tables_json_hash: String::new(),
     };
-    context.tables_json = tables_json(config, t, &b.dense);
-    context.tables_json_hash = crate::emit::files::fnv1a64(&context.tables_json);
     let (d, prefix) = (context.struct_dims(), &config.codegen.prefix);
     context.active_set_fields = c_structs::lines(&c_structs::active_set(d), prefix);
     context.workspace_fields = c_structs::lines(&c_structs::workspace(d), prefix);
@@ -806,8 +806,11 @@ pub fn one_final_newline(text: String) -> String {
 pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Error> {
     let prefix = &config.codegen.prefix;
     let mut files = vec![];
-    let rust_ctx = context(config, t, false);
-    let c_ctx = context(config, t, true);
+    let (mut rust_ctx, mut c_ctx) = (context(config, t, false), context(config, t, true));
+    // one companion for both languages, its hash in both headers
+    let json = tables_json(config, t, &rust_ctx.dense);
+    rust_ctx.tables_json_hash = crate::emit::files::fnv1a64(&json);
+    c_ctx.tables_json_hash = rust_ctx.tables_json_hash.clone();
     if config.codegen.languages.contains(&Language::C) {
         let h = CHeader { c: &c_ctx }.render()?;
         let c = CSource { c: &c_ctx }.render()?;
@@ -817,7 +820,7 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
     if config.codegen.languages.contains(&Language::Rust) {
         files.push((format!("{prefix}.rs"), one_final_newline(RustModule { c: &rust_ctx }.render()?)));
     }
-    files.push((format!("{prefix}.tables.json"), rust_ctx.tables_json.clone()));
+    files.push((format!("{prefix}.tables.json"), json));
     let bytes = |real: usize| DataBytes {
         table_bytes: rust_ctx.tables.iter().map(|t| t.bytes(real)).sum::<usize>()
             + rust_ctx.matrices.iter().map(|t| t.bytes(real)).sum::<usize>()
