@@ -103,8 +103,7 @@ impl DesignModel for FmuDesignModel<'_> {
     }
 
     fn outputs(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64> {
-        let vrs = self.output_vrs.clone();
-        self.at(x, uact_mil, pla_pct, vrs.len(), move |i| i.get_reals(&vrs))
+        self.at(x, uact_mil, pla_pct, self.output_vrs.len(), |i| i.get_reals(&self.output_vrs))
     }
 
     /// Newton on every state from the FMU's own start values.

@@ -66,7 +66,7 @@ pub fn trim_core(pla_pct: f64, deg: &Degradation) -> Result<CoreTrim, TrimError>
 const N_UNKNOWN: usize = N_CORE - 2;
 
 /// Expand Newton unknowns [fan, core, metals, fuel ratio] to a core state.
-fn expand(z: &[f64; N_UNKNOWN]) -> [f64; N_CORE] {
+fn expand(z: &[f64]) -> [f64; N_CORE] {
     let mut x = [0.0; N_CORE];
     x[..COMP].copy_from_slice(&z[..COMP]);
     x[COMP + FUEL_RATIO] = z[COMP];
@@ -83,9 +83,9 @@ fn expand(z: &[f64; N_UNKNOWN]) -> [f64; N_CORE] {
 pub fn trim_core_from(pla_pct: f64, deg: &Degradation, start: [f64; N_CORE]) -> Result<CoreTrim, TrimError> {
     let scales = state_scales();
     let request_rpm = compensator::requested_fan_rpm(pla_pct);
-    let residual_of = |z: &[f64; N_UNKNOWN]| {
+    let residual_of = |z: &[f64]| {
         let f = core::evaluate(&expand(z), pla_pct, deg).0;
-        let mut r = [0.0; N_UNKNOWN];
+        let mut r = vec![0.0; N_UNKNOWN];
         for i in 0..COMP {
             r[i] = f[i] / scales[i];
         }
@@ -97,12 +97,7 @@ pub fn trim_core_from(pla_pct: f64, deg: &Degradation, start: [f64; N_CORE]) -> 
     z[COMP] = start[COMP + FUEL_RATIO];
     let step_scales: Vec<f64> =
         (0..N_UNKNOWN).map(|j| if j < COMP { scales[j] } else { scales[COMP + FUEL_RATIO] }).collect();
-    let (solution, _, iterations) = newton(pla_pct, &z, &step_scales, &|z: &[f64]| {
-        let mut fixed = [0.0; N_UNKNOWN];
-        fixed.copy_from_slice(z);
-        residual_of(&fixed).to_vec()
-    })?;
-    z.copy_from_slice(&solution);
+    let (z, _, iterations) = newton(pla_pct, &z, &step_scales, &residual_of)?;
     let x = expand(&z);
     let res = scaled_residual(&core::evaluate(&x, pla_pct, deg).0, &scales);
     if !(res <= RESIDUAL_TOL) {
