@@ -758,14 +758,19 @@ impl Controller {
     fn screen(&mut self, y: &[Real; NY], pla_pct: Real) -> Screening {
         let mut faults = 0;
         for (i, &v) in y.iter().enumerate() {
-            let ({% if c.stale_detection %}Some(raw), Some(run){% else %}Some(_), Some(_){% endif %}, Some(good), Some(age)) =
+{%- if c.stale_detection %}
+            let (Some(raw), Some(run), Some(good), Some(age)) =
                 (self.last_raw.get_mut(i), self.raw_run.get_mut(i), self.last_good.get_mut(i), self.good_age.get_mut(i))
             else {
                 continue;
             };
-{%- if c.stale_detection %}
             *run = if v == *raw { run.saturating_add(1) } else { 1 };
             *raw = v;
+{%- else %}
+            // no channel is checked for a frozen value: the raw-run tracking is left out
+            let (Some(good), Some(age)) = (self.last_good.get_mut(i), self.good_age.get_mut(i)) else {
+                continue;
+            };
 {%- endif %}
             let mut ok = v.is_finite() && v >= get(&PLAUSIBLE_MIN[0], i) && v <= get(&PLAUSIBLE_MAX[0], i);
             if ok && self.initialised {

@@ -1371,9 +1371,8 @@ impl Controller {
     fn screen(&mut self, y: &[Real; NY], pla_pct: Real) -> Screening {
         let mut faults = 0;
         for (i, &v) in y.iter().enumerate() {
-            let (Some(_), Some(_), Some(good), Some(age)) =
-                (self.last_raw.get_mut(i), self.raw_run.get_mut(i), self.last_good.get_mut(i), self.good_age.get_mut(i))
-            else {
+            // no channel is checked for a frozen value: the raw-run tracking is left out
+            let (Some(good), Some(age)) = (self.last_good.get_mut(i), self.good_age.get_mut(i)) else {
                 continue;
             };
             let mut ok = v.is_finite() && v >= get(&PLAUSIBLE_MIN[0], i) && v <= get(&PLAUSIBLE_MAX[0], i);
