@@ -171,6 +171,33 @@ impl OnlineController for Feed {
     }
 }
 
+/// A compiled object against the generated Rust loop: (bitwise, worst clearance
+/// and command differences [mil]). Without fused multiply-adds it should step
+/// bitwise like the Rust module on the Rust loop's own measurements (`feeds`),
+/// and then, by induction over the steps, its closed loop is the Rust loop
+/// itself; otherwise the loop is closed with it.
+fn against_rust(
+    name: &str,
+    prefix: &str,
+    so: &Path,
+    fmas: usize,
+    scenarios: &[Scenario],
+    feeds: &[Vec<([f64; 6], f64)>],
+    rust: &[(Trajectory, Vec<StepReport>)],
+) -> (bool, f64, f64) {
+    let replays_bitwise = fmas == 0
+        && feeds.iter().zip(rust).all(|(feed, (_, reports))| {
+            let mut c = Loaded::new(so, prefix);
+            feed.iter().zip(reports).all(|((y, pla), r)| c.step(y, *pla, None).bits() == r.bits())
+        });
+    if replays_bitwise {
+        return (true, 0.0, 0.0);
+    }
+    let c: Vec<_> =
+        scenarios.iter().map(|s| run_controller(name, &mut Loaded::new(so, prefix), s, Faults::default())).collect();
+    compare(rust, &c)
+}
+
 /// The generated controller with its clearance measurement offset by a constant.
 struct Offset(Box<dyn OnlineController>, f64);
 
@@ -253,23 +280,8 @@ fn every_shipped_controller_under_the_ecus_flags_in_closed_loop() {
                         let Some((cc, flags)) = jobs.get(k) else { break };
                         let so = compile(&dir, name, prefix, cc, flags);
                         let fmas = fma_count("objdump", &so);
-                        // no fused multiply-add: the object should step bitwise like the Rust module
-                        // on the Rust loop's own measurements, and then, by induction over the
-                        // steps, its closed loop is the Rust loop itself; otherwise close the loop
-                        let replays_bitwise = fmas == 0
-                            && feeds.iter().zip(&rust).all(|(feed, (_, reports))| {
-                                let mut c = Loaded::new(&so, prefix);
-                                feed.iter().zip(reports).all(|((y, pla), r)| c.step(y, *pla, None).bits() == r.bits())
-                            });
-                        let (bitwise, clr_mil, command_mil) = if replays_bitwise {
-                            (true, 0.0, 0.0)
-                        } else {
-                            let c: Vec<_> = scenarios
-                                .iter()
-                                .map(|s| run_controller(name, &mut Loaded::new(&so, prefix), s, Faults::default()))
-                                .collect();
-                            compare(&rust, &c)
-                        };
+                        let (bitwise, clr_mil, command_mil) =
+                            against_rust(name, prefix, &so, fmas, &scenarios, &feeds, &rust);
                         let _ = std::fs::remove_file(&so);
                         results.lock().unwrap().push(Outcome {
                             label: format!("{name} {cc} {}", flags.join(" ")),
