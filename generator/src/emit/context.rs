@@ -292,12 +292,18 @@ struct Builder {
     dense: Vec<Dense>,
 }
 
-/// One table or matrix before it is split and printed: per grid point, its rows.
+/// One table or matrix before it is split and printed: per grid point, its
+/// rows, and (for a matrix) the names of its rows and of the vector its columns multiply.
 pub struct Dense {
     pub name: String,
     pub doc: String,
+    pub rows: Vec<String>,
+    pub cols: Vec<String>,
     pub per_point: Vec<Vec<Vec<f64>>>,
 }
+
+/// Row and column names of a matrix table.
+type Labels = (Vec<String>, Vec<String>);
 
 fn index(k: usize) -> u16 {
     u16::try_from(k).expect("config::MAX_HORIZON_P and the model size bound every table below 65 536 entries")
@@ -333,7 +339,7 @@ impl Builder {
 
     fn table(&mut self, name: &str, doc: &str, per_point: Vec<Vec<f64>>) {
         let dense = per_point.iter().map(|v| vec![v.clone()]).collect();
-        self.dense.push(Dense { name: name.into(), doc: doc.into(), per_point: dense });
+        self.dense.push(Dense { name: name.into(), doc: doc.into(), rows: vec![], cols: vec![], per_point: dense });
         let inner = per_point.first().map_or(0, |v| v.len());
         let rows = per_point.iter().map(|v| join(v.iter().map(|x| self.lit(*x)))).collect();
         self.tables.push(Table { name: name.into(), doc: doc.into(), outer: per_point.len(), inner, rows });
@@ -397,16 +403,17 @@ impl Builder {
     /// fullest form the fixed block if they fill it at least half, the others
     /// are listed one by one. Entries zero at every grid point cost neither
     /// flash nor a multiply.
-    fn matrix(&mut self, name: &str, doc: &str, per_point: &[DMatrix<f64>]) {
-        self.matrix_into(name, doc, per_point, true);
+    fn matrix(&mut self, name: &str, doc: &str, labels: Labels, per_point: &[DMatrix<f64>]) {
+        self.matrix_into(name, doc, labels, per_point, true);
     }
 
     /// `matrix`, with `pad_rows` false when the product's output is exactly the
     /// matrix rows (the state): no block run may then reach past them.
-    fn matrix_into(&mut self, name: &str, doc: &str, per_point: &[DMatrix<f64>], pad_rows: bool) {
+    fn matrix_into(&mut self, name: &str, doc: &str, labels: Labels, per_point: &[DMatrix<f64>], pad_rows: bool) {
         let Some(first) = per_point.first() else { return };
         let dense = per_point.iter().map(|m| m.row_iter().map(|r| r.iter().copied().collect()).collect()).collect();
-        self.dense.push(Dense { name: name.into(), doc: doc.into(), per_point: dense });
+        let (rows, cols) = labels;
+        self.dense.push(Dense { name: name.into(), doc: doc.into(), rows, cols, per_point: dense });
         let (rows, cols) = first.shape();
         let points: Vec<&DMatrix<f64>> = per_point.iter().collect();
         let entries = (0..rows).flat_map(|i| (0..cols).map(move |j| (i, j)));
@@ -490,33 +497,6 @@ pub fn config_hash(config: &Config) -> String {
 /// the names and units of the vectors they act on. One matrix row per line,
 /// so that it reads and diffs by eye.
 fn tables_json(config: &Config, t: &ControllerTables, dense: &[Dense]) -> String {
-    let moves: Vec<String> = (0..t.m)
-        .map(|j| match t.model_kind {
-            ModelKind::Rlpv => format!("move_{j}_mil_s (change of the command rate)"),
-            ModelKind::Jacobian => format!("move_{j}_mil (command step)"),
-        })
-        .collect();
-    let (u, v) = match t.model_kind {
-        ModelKind::Rlpv => ("u_last: command rate u' [mil/s]", "v: PLA rate [%/s]"),
-        ModelKind::Jacobian => ("u_last: command [mil]", "v: PLA [%]"),
-    };
-    let mut x: Vec<String> = t.estimator_state_names.clone();
-    x.extend([u.to_string(), v.to_string(), "one".into(), "setpoint_mil".into()]);
-    let clr: Vec<String> = (1..=t.p).map(|i| format!("clr_{i}_mil")).collect();
-    let labels = |name: &str| -> (Vec<String>, Vec<String>) {
-        let z = t.estimator_state_names.clone();
-        match name {
-            "MODEL_ADVANCE" => (z, x.clone()),
-            "MODEL_OUTPUT" => (t.output_names.clone(), x.clone()),
-            "KALMAN_M" => (z, t.output_names.clone()),
-            "PREDICTION" => {
-                (clr.iter().cloned().chain(moves.iter().map(|m| format!("gradient over {m}"))).collect(), x.clone())
-            }
-            "THETA" => (clr.clone(), moves.clone()),
-            "HESS" => (moves.clone(), moves.clone()),
-            _ => (vec![], vec![]),
-        }
-    };
     let mut out = String::from("{\n");
     out += &format!("  \"generator\": {},\n", json(&format!("mpcgen {}", env!("CARGO_PKG_VERSION"))));
     out += &format!("  \"config_hash\": {},\n", json(&config_hash(config)));
@@ -535,9 +515,8 @@ fn tables_json(config: &Config, t: &ControllerTables, dense: &[Dense]) -> String
     );
     out += "  \"tables\": [\n";
     for (k, d) in dense.iter().enumerate() {
-        let (rows, cols) = labels(&d.name);
         out += &format!("    {{\"name\": {}, \"doc\": {},\n", json(&d.name), json(&d.doc));
-        out += &format!("     \"rows\": {},\n     \"cols\": {},\n", json(&rows), json(&cols));
+        out += &format!("     \"rows\": {},\n     \"cols\": {},\n", json(&d.rows), json(&d.cols));
         out += "     \"per_point\": [\n";
         for (g, point) in d.per_point.iter().enumerate() {
             out += "      [\n";
@@ -575,10 +554,26 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     let nx = nz + X_EXTRA;
     let (x_u, x_v, x_one, x_sp) = (nz, nz + 1, nz + 2, nz + 3);
     let column = |v: &DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
+    // the names (with units) of what the matrices' rows hold and their columns multiply
+    let moves: Vec<String> = (0..m)
+        .map(|j| match t.model_kind {
+            ModelKind::Rlpv => format!("move_{j}_mil_s (change of the command rate)"),
+            ModelKind::Jacobian => format!("move_{j}_mil (command step)"),
+        })
+        .collect();
+    let (u_name, v_name) = match t.model_kind {
+        ModelKind::Rlpv => ("u_last: command rate u' [mil/s]", "v: PLA rate [%/s]"),
+        ModelKind::Jacobian => ("u_last: command [mil]", "v: PLA [%]"),
+    };
+    let z_names = t.estimator_state_names.clone();
+    let x_names: Vec<String> =
+        z_names.iter().cloned().chain([u_name.into(), v_name.into(), "one".into(), "setpoint_mil".into()]).collect();
+    let clr: Vec<String> = (1..=p).map(|i| format!("clr_{i}_mil")).collect();
     b.matrix_into(
         "MODEL_ADVANCE",
         "Time update [A B_u B_v e] (NZ x NX) per grid point: z+ = A z + B_u u + B_v v + e, x = [z; u; v; 1; -] \
          (u = command rate u' [mil/s] for R-LPV, command [mil] for Jacobian; v = PLA rate [%/s] for R-LPV, PLA [%] for Jacobian).",
+        (z_names.clone(), x_names.clone()),
         &pts.iter()
             .map(|g| {
                 let d = &g.discrete;
@@ -590,6 +585,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     b.matrix(
         "MODEL_OUTPUT",
         "Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].",
+        (t.output_names.clone(), x_names.clone()),
         &pts.iter()
             .map(|g| {
                 let d = &g.discrete;
@@ -600,6 +596,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     b.matrix(
         "KALMAN_M",
         "Steady-state Kalman measurement-update gain M (NZ x NY) per grid point: z_k|k = z_k|k-1 + M (y - y_predicted).",
+        (z_names.clone(), t.output_names.clone()),
         &pts.iter().map(|g| g.kalman.gain.clone()).collect::<Vec<_>>(),
     );
     if t.model_kind == ModelKind::Jacobian {
@@ -646,6 +643,7 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             "Frozen prediction and QP gradient ((NQ + M) x NX) per grid point, x = [z; u_prev; v; 1; set point]: \
              rows 0 .. NQ-1 the free clearance CLR_1 .. CLR_P = Psi [z; u_prev] + Phi v + K, \
              rows NQ .. NQ+M-1 the QP gradient over the moves G_z [z; u_prev] + G_s v + g_k + G_r set point.",
+            (clr.iter().cloned().chain(moves.iter().map(|m| format!("gradient over {m}"))).collect(), x_names.clone()),
             &pts.iter()
                 .map(|g| {
                     let f = &g.frozen;
@@ -666,11 +664,13 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         b.matrix(
             "THETA",
             "Frozen prediction: clearance response to the moves Theta (NQ x M) per grid point.",
+            (clr.clone(), moves.clone()),
             &pts.iter().map(|g| g.frozen.theta.clone()).collect::<Vec<_>>(),
         );
         b.matrix(
             "HESS",
             "QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.",
+            (moves.clone(), moves.clone()),
             &pts.iter().map(|g| g.frozen.hessian.clone()).collect::<Vec<_>>(),
         );
     }
@@ -880,7 +880,7 @@ mod tests {
         };
         let points = vec![point(0.0), point(0.5), point(2.0)];
         let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![], dense: vec![] };
-        b.matrix("T", "test", &points);
+        b.matrix("T", "test", (vec![], vec![]), &points);
         let t = &b.matrices[0];
         // the varying block spans rows 0..2 and columns 0..1 (the fixed 2.0 rides along)
         assert_eq!((t.varying.rows, t.varying.cols, t.varying.padded, t.varying.values.len()), (3, 2, 8, 3));
@@ -912,7 +912,7 @@ mod tests {
         };
         let points = vec![point(0.0), point(1.0)];
         let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![], dense: vec![] };
-        b.matrix_into("T", "test", &points, false);
+        b.matrix_into("T", "test", (vec![], vec![]), &points, false);
         let t = &b.matrices[0];
         // rows written one by one, the pad rows naming the chunk's first row (written last)
         assert!(!t.varying.contiguous);
