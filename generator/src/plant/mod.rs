@@ -11,6 +11,7 @@
 
 pub mod fmu;
 pub mod fmu_model;
+pub mod quasi_steady;
 pub mod trim;
 
 use crate::config::{ActuatorChoice, Condition, Config};

@@ -137,7 +137,7 @@ pub fn equilibrium_newton(
 /// zero), a backtracking line search on max_i |r_i|, stopping 1e3 below
 /// `RESIDUAL_TOL` (or at `RESIDUAL_TOL` after `MAX_ITERATIONS`). Returns the
 /// solution, its residual and the iterations used.
-fn newton(
+pub(crate) fn newton(
     pla_pct: f64,
     start: &[f64],
     step_scales: &[f64],
