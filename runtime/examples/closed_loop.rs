@@ -86,17 +86,16 @@ fn main() -> ExitCode {
         },
         other => return usage(&format!("--impl {other}: expected rust, c or reference")),
     };
-    let engine = mpcgen::plant::truth_engine(&cfg);
-    let x0 = match mpcgen::sim::closed_loop::initial_state_at_setpoint(&cfg, &scenario) {
-        Ok(x) => x,
+    let timing = mpcgen::sim::closed_loop::timing(&cfg);
+    let mut l = InLoop { controller: controller.as_mut(), last: None };
+    let faults = mpcgen::sim::Faults::NONE;
+    let traj = match mpcgen::sim::closed_loop::run_with_controller(&cfg, &scenario, faults, &mut l) {
+        Ok(t) => t,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }
     };
-    let timing = mpcgen::sim::Timing { sample_time_s: cfg.timing.sample_time_s, substeps: cfg.timing.engine_substeps };
-    let mut l = InLoop { controller: controller.as_mut(), last: None };
-    let traj = mpcgen::sim::run(&engine, &scenario, timing, x0, &mut l);
     let limit = cfg.constraints.clearance_limit_mil;
     let summary = traj.summary(limit, timing.sample_time_s);
     let csv = mpcgen::analysis::plots::trajectory_csv(&traj);

@@ -6,7 +6,6 @@
 //! implement [`OnlineController`], so tests and the closed loop treat them
 //! alike.
 
-use mpcgen::engine::EngineOutputs;
 use mpcgen::sim::{ControlRecord, Controller};
 
 /// What one controller step reports, whatever the implementation.
@@ -166,19 +165,6 @@ pub mod generated {
     include!(concat!(env!("OUT_DIR"), "/generated_modules.rs"));
 }
 
-/// Engine outputs holding a measured vector (the other fields default).
-pub fn outputs_of(y: &[f64; 6]) -> EngineOutputs {
-    EngineOutputs {
-        xn2_rpm: y[0],
-        wf_kg_s: y[1],
-        t5_k: y[2],
-        clr_mil: y[3],
-        xact_mil: y[4],
-        uact_mil: y[5],
-        ..Default::default()
-    }
-}
-
 /// The reference controller (Clarabel) as an online controller.
 pub struct Reference(pub mpcgen::reference::controller::ReferenceController);
 
@@ -187,7 +173,7 @@ impl OnlineController for Reference {
         if let Some(sp) = setpoint_mil {
             self.0.set_setpoint(sp);
         }
-        let command_mil = self.0.step(&outputs_of(y), pla_pct);
+        let command_mil = self.0.step(y, pla_pct);
         let status = status_code(self.0.last_status);
         let (iterations, slack_mil) = match &self.0.last {
             None => (0, 0.0),
@@ -216,8 +202,9 @@ pub struct InLoop<'a> {
 }
 
 impl Controller for InLoop<'_> {
-    fn command_mil(&mut self, _t_s: f64, m: &EngineOutputs, pla_pct: f64) -> f64 {
-        let y = m.measured();
+    fn command_mil(&mut self, _t_s: f64, m: &[f64], pla_pct: f64) -> f64 {
+        let mut y = [0.0; 6];
+        y.copy_from_slice(m);
         let r = self.controller.step(&y, pla_pct, None);
         self.last = Some(r);
         r.command_mil

@@ -4,6 +4,7 @@
 //! record through it and through the reference controller → same commands.
 
 use mpcgen::config::Config;
+use mpcgen::engine::modelled::{CLR, UACT};
 use mpcgen_e2e::{mpcgen, scratch_dir};
 use std::io::Write as _;
 use std::path::Path;
@@ -89,11 +90,10 @@ fn takeoff_record(cfg: &Config) -> mpcgen::sim::Trajectory {
 }
 
 /// One driver input line: the six measurements and PLA.
-fn feed_line(o: &mpcgen::engine::EngineOutputs, pla_pct: f64) -> String {
-    format!(
-        "{:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}\n",
-        o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, pla_pct
-    )
+fn feed_line(y: &[f64], pla_pct: f64) -> String {
+    let mut line: String = y.iter().map(|v| format!("{v:.17e} ")).collect();
+    line.push_str(&format!("{pla_pct:.17e}\n"));
+    line
 }
 
 /// Run the driver on `input`: one row (command, status, fault bits, clearance estimate) per step.
@@ -117,13 +117,13 @@ fn freshly_written_configs_generate_code_that_matches_the_reference() {
         let mut reference = mpcgen::reference::controller::ReferenceController::new(tables, true);
         let mut input = String::new();
         let mut expected = vec![];
-        let mut applied = rec.samples[0].outputs.uact_mil;
+        let mut applied = rec.samples[0].command_mil;
         for s in &rec.samples {
-            let mut o = s.outputs;
-            o.uact_mil = applied;
+            let mut o = s.measured.clone();
+            o[UACT] = applied;
             input.push_str(&feed_line(&o, s.pla_pct));
             applied = reference.step(&o, s.pla_pct);
-            expected.push((applied, reference.last.as_ref().unwrap().estimate[mpcgen::engine::modelled::CLR]));
+            expected.push((applied, reference.last.as_ref().unwrap().estimate[CLR]));
         }
         let lines = run_driver(&exe, &input);
         assert_eq!(lines.len(), expected.len(), "{name}");
@@ -152,21 +152,21 @@ fn stale_detection_in_the_generated_c_matches_the_reference() {
     let tables = mpcgen::design::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
     let mut reference = mpcgen::reference::controller::ReferenceController::new(tables, true);
     let (frozen_from, frozen_to) = (400, 450);
-    let clr_bit = 1u32 << mpcgen::engine::modelled::CLR;
+    let clr_bit = 1u32 << CLR;
     let mut input = String::new();
     let mut expected = vec![];
-    let mut applied = rec.samples[0].outputs.uact_mil;
+    let mut applied = rec.samples[0].command_mil;
     let mut frozen_clr = 0.0;
     for (k, s) in rec.samples.iter().enumerate() {
-        let mut o = s.outputs;
-        o.uact_mil = applied;
+        let mut o = s.measured.clone();
+        o[UACT] = applied;
         // a probe with a few µin of deterministic noise, frozen for 50 samples
-        o.clr_mil += 0.002 * ((k as f64) * 1.7).sin();
+        o[CLR] += 0.002 * ((k as f64) * 1.7).sin();
         if k == frozen_from {
-            frozen_clr = o.clr_mil;
+            frozen_clr = o[CLR];
         }
         if (frozen_from..frozen_to).contains(&k) {
-            o.clr_mil = frozen_clr;
+            o[CLR] = frozen_clr;
         }
         input.push_str(&feed_line(&o, s.pla_pct));
         applied = reference.step(&o, s.pla_pct);

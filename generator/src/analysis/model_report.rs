@@ -5,7 +5,9 @@ use crate::analysis::model_validation::{self, ModelValidation, TruthTrace};
 use crate::analysis::plots::{Panel, PlotError, Series, panels_svg};
 use crate::config::{Config, ModelKind};
 use crate::design::predict;
-use crate::design::tables::{ControllerTables, TablesError};
+use crate::design::tables::ControllerTables;
+use crate::plant::Plant;
+use crate::sim::closed_loop::RunError;
 use crate::sim::scenarios;
 use serde::Serialize;
 
@@ -87,15 +89,16 @@ fn interpolation_gap(t: &ControllerTables) -> f64 {
 }
 
 /// Build both kinds and validate them on the snap acceleration.
-pub fn build(config: &Config) -> Result<ModelsOutput, TablesError> {
-    let rlpv = ControllerTables::build(config, ModelKind::Rlpv)?;
-    let jacobian = ControllerTables::build(config, ModelKind::Jacobian)?;
+pub fn build(config: &Config) -> Result<ModelsOutput, RunError> {
+    let plant = &Plant::load(config)?;
+    let rlpv = ControllerTables::build_for(config, plant, ModelKind::Rlpv)?;
+    let jacobian = ControllerTables::build_for(config, plant, ModelKind::Jacobian)?;
     let mut scenario = scenarios::built_in("snap-accel").expect("built in");
     scenario.duration_s = 8.0;
     let window = (1.0, 6.0);
     let uact = config.model.linearization_uact_mil;
     let timing = crate::sim::closed_loop::timing(config);
-    let run = model_validation::truth_run(&crate::plant::truth_engine(config), &scenario, timing, uact)?;
+    let run = model_validation::truth_run(plant, &scenario, timing, uact)?;
     let snap = (0.1 / config.timing.sample_time_s).round().max(1.0) as usize;
     let vr = model_validation::validate(&rlpv, &run, uact, window, snap);
     let vj = model_validation::validate(&jacobian, &run, uact, window, snap);

@@ -7,10 +7,10 @@
 
 use crate::config::ModelKind;
 use crate::design::tables::ControllerTables;
-use crate::engine::TruthEngine;
-use crate::engine::modelled::{CLR, XACT, XN2};
-use crate::plant::trim::TrimError;
+use crate::plant::Plant;
+use crate::plant::outputs::Authority;
 use crate::reference::estimator::Estimator;
+use crate::sim::closed_loop::RunError;
 use crate::sim::scenarios::Scenario;
 use crate::sim::{self, Timing};
 use nalgebra::DVector;
@@ -79,33 +79,73 @@ impl Accumulator {
 
 /// What the estimators see of an open-loop truth run, and the truth itself.
 pub struct TruthRun {
-    /// Measured outputs per sample (Table 1 order).
+    /// Measured outputs per sample (the plant's output order).
     pub measured: Vec<DVector<f64>>,
     /// PLA per sample [%].
     pub pla_pct: Vec<f64>,
     /// Truth trace for the comparison.
     pub trace: TruthTrace,
+    /// The scheduling output and the clearance, and the actuator position
+    /// (unactuated clearance = CLR + position) when the plant has one.
+    schedule: usize,
+    clearance: usize,
+    position: Option<usize>,
+    /// Whether the design model's first state is the scheduling output (its
+    /// rate is then an R-LPV state, read directly rather than differenced).
+    rate_is_state: bool,
 }
 
-/// Run the truth open loop and record what the estimators see.
-pub fn truth_run(
-    engine: &TruthEngine,
-    scenario: &Scenario,
-    timing: Timing,
-    uact_mil: f64,
-) -> Result<TruthRun, TrimError> {
-    let x0 = sim::initial_state(engine, scenario, uact_mil)?;
-    let traj = sim::run(engine, scenario, timing, x0, &mut sim::OpenLoop { uact_mil });
-    let mut truth = Vec::with_capacity(traj.samples.len());
-    let mut ys = Vec::with_capacity(traj.samples.len());
-    let mut plas = Vec::with_capacity(traj.samples.len());
-    for s in &traj.samples {
-        let o = &s.outputs;
-        ys.push(DVector::from_row_slice(&o.measured()));
-        plas.push(s.pla_pct);
-        truth.push([s.t_s, o.xn2_rpm, o.xn2_rate_rpm_s, o.clr_mil, o.clr_unactuated_mil]);
-    }
-    Ok(TruthRun { measured: ys, pla_pct: plas, trace: truth })
+/// Run the truth open loop and record what the estimators see. The
+/// scheduling output's rate is the truth's own when it records one
+/// (`<name>_rate_<unit>_s`), else a central difference of the samples.
+pub fn truth_run(plant: &Plant, scenario: &Scenario, timing: Timing, uact_mil: f64) -> Result<TruthRun, RunError> {
+    let mut truth_plant = plant.truth()?;
+    let x0 = truth_plant.equilibrium(scenario.pla_pct.at(0.0), uact_mil)?;
+    let o = &plant.outputs;
+    let mut open_loop = sim::OpenLoop { uact_mil };
+    let traj = sim::run_with_faults(
+        truth_plant.as_mut(),
+        o,
+        scenario,
+        timing,
+        x0,
+        uact_mil,
+        &mut open_loop,
+        sim::Faults::NONE,
+    )?;
+    let position = match o.authority {
+        Authority::BuiltIn { position } => Some(position),
+        Authority::StrokeEndTrims => None,
+    };
+    let schedule = &o.channels[o.schedule];
+    let rate_name = format!("{}_rate_{}_s", schedule.short_name(), schedule.unit.to_lowercase().replace('/', "_"));
+    let y: Vec<f64> = traj.samples.iter().map(|s| s.measured[o.schedule]).collect();
+    let rates = traj.series(&rate_name).unwrap_or_else(|| {
+        let ts = timing.sample_time_s;
+        let last = y.len().saturating_sub(1);
+        (0..y.len())
+            .map(|k| {
+                (y[(k + 1).min(last)] - y[k.saturating_sub(1)])
+                    / (ts * ((k + 1).min(last) - k.saturating_sub(1)).max(1) as f64)
+            })
+            .collect()
+    });
+    let unactuated = traj.series("clr_unactuated_mil");
+    let trace = traj
+        .samples
+        .iter()
+        .enumerate()
+        .map(|(k, s)| [s.t_s, y[k], rates[k], s.clr_mil, unactuated.as_ref().map_or(f64::NAN, |u| u[k])])
+        .collect();
+    Ok(TruthRun {
+        measured: traj.samples.iter().map(|s| DVector::from_row_slice(&s.measured)).collect(),
+        pla_pct: traj.samples.iter().map(|s| s.pla_pct).collect(),
+        trace,
+        schedule: o.schedule,
+        clearance: o.clearance,
+        position,
+        rate_is_state: position.is_some(),
+    })
 }
 
 /// Validate one model against a recorded truth run, errors over `window_s`.
@@ -117,6 +157,8 @@ pub fn validate(
     snapshot_every: usize,
 ) -> ModelValidation {
     let (ys, plas, truth) = (&run.measured, &run.pla_pct, &run.trace);
+    let (sched, clr) = (run.schedule, run.clearance);
+    let unactuated = |y: &DVector<f64>| run.position.map_or(f64::NAN, |x| y[clr] + y[x]);
     let ts = tables.sample_time_s;
     let p = tables.p;
     let mut est = Estimator::new(tables, &ys[0], uact_mil, plas[0]);
@@ -127,10 +169,15 @@ pub fn validate(
         ModelKind::Rlpv => 0.0,
         ModelKind::Jacobian => uact_mil,
     };
-    // dXN2/dt of the model: a state for R-LPV; the model's step for Jacobian
+    // rate of the scheduling output: a state for R-LPV (when it is the first
+    // state's output); else the model's step
     let rate_of = |kind: ModelKind, z: &DVector<f64>, next: &DVector<f64>| match kind {
-        ModelKind::Rlpv => z[0],
-        ModelKind::Jacobian => (next[0] - z[0]) / ts,
+        ModelKind::Rlpv if run.rate_is_state => z[0],
+        ModelKind::Jacobian if run.rate_is_state => (next[0] - z[0]) / ts,
+        _ => {
+            let (m, s) = (tables.model_at(z[tables.n + sched]), 0.0);
+            (m.output(next, input, s)[sched] - m.output(z, input, s)[sched]) / ts
+        }
     };
     for k in 0..ys.len() {
         let up = est.update(tables, &ys[k], plas[k]);
@@ -138,17 +185,17 @@ pub fn validate(
         let next = up.model.advance(&up.posterior, input, up.disturbance_input);
         let y_hat = &up.outputs;
         let est_rate = rate_of(tables.model_kind, &up.posterior, &next);
-        let unact_hat = y_hat[CLR] + y_hat[XACT];
+        let unact_hat = unactuated(y_hat);
         let t = truth[k][0];
-        traces.push([t, y_hat[XN2], est_rate, unact_hat]);
+        traces.push([t, y_hat[sched], est_rate, unact_hat]);
         let in_window = t >= window_s.0 && t <= window_s.1;
         if in_window {
             let r = &prior - &ys[k];
-            r_acc.add([r[XN2], 0.0, r[CLR], r[CLR] + r[XACT]]);
+            r_acc.add([r[sched], 0.0, r[clr], unactuated(&r)]);
             e_acc.add([
-                y_hat[XN2] - truth[k][1],
+                y_hat[sched] - truth[k][1],
                 est_rate - truth[k][2],
-                y_hat[CLR] - truth[k][3],
+                y_hat[clr] - truth[k][3],
                 unact_hat - truth[k][4],
             ]);
         }
@@ -162,7 +209,7 @@ pub fn validate(
                 let y = up.model.output(&z_next, input, up.disturbance_input);
                 let rate = rate_of(tables.model_kind, &z_next, &z_after);
                 let tr = truth[k + i];
-                p_acc.add([y[XN2] - tr[1], rate - tr[2], y[CLR] - tr[3], y[CLR] + y[XACT] - tr[4]]);
+                p_acc.add([y[sched] - tr[1], rate - tr[2], y[clr] - tr[3], unactuated(&y) - tr[4]]);
                 snap.push((tr[0], rate));
                 z = z_next;
             }

@@ -11,42 +11,29 @@ use std::path::Path;
 #[error(transparent)]
 pub struct PlotError(#[from] plotters::drawing::DrawingAreaErrorKind<std::io::Error>);
 
-/// CSV header of `trajectory.csv` (units in the README).
-pub const CSV_HEADER: &str =
-    "t_s,pla_pct,xn2,wf,t5_k,clr_mil,clr_unactuated_mil,xact_mil,uact_mil,xn25,t4_k,flight_load_mil,heat_soak_w";
-
 /// Extra CSV columns written when a controller closed the loop.
 pub const CSV_CONTROL_HEADER: &str = "pla_seen_pct,clr_estimate_mil,qp_status,qp_iterations,slack_mil";
 
-/// The trajectory as CSV text (controller columns when a controller ran).
+/// The trajectory as CSV text: time, PLA and the plant's recorded columns
+/// (each named with its unit), then the controller's columns when one ran.
 pub fn trajectory_csv(traj: &Trajectory) -> String {
     let controlled = traj.samples.iter().any(|s| s.control.is_some());
     let mut s = String::with_capacity(traj.samples.len() * 200);
-    s.push_str(CSV_HEADER);
+    s.push_str("t_s,pla_pct");
+    for c in &traj.columns {
+        s.push(',');
+        s.push_str(&c.name);
+    }
     if controlled {
         s.push(',');
         s.push_str(CSV_CONTROL_HEADER);
     }
     s.push('\n');
     for x in &traj.samples {
-        let o = &x.outputs;
-        let _ = write!(
-            s,
-            "{:.3},{:.4},{:.4},{:.6},{:.4},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.5},{:.1}",
-            x.t_s,
-            x.pla_pct,
-            o.xn2_rpm,
-            o.wf_kg_s,
-            o.t5_k,
-            o.clr_mil,
-            o.clr_unactuated_mil,
-            o.xact_mil,
-            o.uact_mil,
-            o.xn25_rpm,
-            o.t4_k,
-            x.flight_load_mil,
-            o.heat_soak_w
-        );
+        let _ = write!(s, "{:.3},{:.4}", x.t_s, x.pla_pct);
+        for (v, c) in x.recorded.iter().zip(&traj.columns) {
+            let _ = write!(s, ",{v:.*}", c.decimals);
+        }
         if controlled {
             match &x.control {
                 Some(c) => {
@@ -207,7 +194,7 @@ pub fn trajectory_svg(
         points: vec![(0.0, clearance_limit_mil), (t_end, clearance_limit_mil)],
         reference: true,
     };
-    let mut clearance = vec![series(traj, "CLR", |s| s.outputs.clr_mil), limit];
+    let mut clearance = vec![series(traj, "clearance", |s| s.clr_mil), limit];
     for (k, (_, pts)) in snapshots.iter().enumerate() {
         clearance.push(Series {
             name: if k == 0 { "predictions".into() } else { String::new() },
@@ -215,27 +202,19 @@ pub fn trajectory_svg(
             reference: false,
         });
     }
-    let panels = [
+    let mut panels = vec![
         Panel { y_label: "clearance [mil]".into(), series: clearance },
-        Panel {
-            y_label: "unactuated clearance [mil]".into(),
-            series: vec![series(traj, "unactuated", |s| s.outputs.clr_unactuated_mil)],
-        },
-        Panel {
-            y_label: "actuator [mil]".into(),
-            series: vec![series(traj, "UACT", |s| s.outputs.uact_mil), series(traj, "XACT", |s| s.outputs.xact_mil)],
-        },
-        Panel {
-            y_label: "speed [rpm]".into(),
-            series: vec![
-                series(traj, "XN2 fan", |s| s.outputs.xn2_rpm),
-                series(traj, "XN25 core", |s| s.outputs.xn25_rpm),
-            ],
-        },
-        Panel {
-            y_label: "T5 [K] / PLA [%]".into(),
-            series: vec![series(traj, "T5", |s| s.outputs.t5_k), series(traj, "PLA x10", |s| 10.0 * s.pla_pct)],
-        },
+        Panel { y_label: "command [mil]".into(), series: vec![series(traj, "command", |s| s.command_mil)] },
     ];
+    // the other recorded columns, one panel per unit
+    for (j, c) in traj.columns.iter().enumerate() {
+        let line = series(traj, &c.name, |s| s.recorded[j]);
+        let label = format!("[{}]", c.unit);
+        match panels.iter_mut().skip(2).find(|p| p.y_label == label) {
+            Some(p) => p.series.push(line),
+            None => panels.push(Panel { y_label: label, series: vec![line] }),
+        }
+    }
+    panels.push(Panel { y_label: "PLA [%]".into(), series: vec![series(traj, "PLA", |s| s.pla_pct)] });
     panels_svg(title, "time [s]", &panels)
 }

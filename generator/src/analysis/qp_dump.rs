@@ -17,7 +17,6 @@
 //! controller.
 
 use crate::config::ModelKind;
-use crate::engine::EngineOutputs;
 use crate::reference::controller::{ReferenceController, StepData};
 use crate::sim::{ControlRecord, Controller};
 use nalgebra::DMatrix;
@@ -55,8 +54,8 @@ pub struct DumpHeader {
 pub struct DumpStep {
     pub step: usize,
     pub t_s: f64,
-    /// `[XN2 rpm, WF kg/s, T5 K, CLR mil, XACT mil, UACT mil]` the controller measured.
-    pub measured: [f64; 6],
+    /// The measured outputs the controller read (the header's output order).
+    pub measured: Vec<f64>,
     /// PLA the controller saw [%].
     pub pla_pct: f64,
     /// Reference status (`Optimal`, `ReducedAccuracy`, `SolverFailed`, `BadMeasurement`, `SafeMode`).
@@ -165,14 +164,13 @@ impl QpRecorder {
 }
 
 impl Controller for QpRecorder {
-    fn command_mil(&mut self, t_s: f64, measured: &EngineOutputs, pla_pct: f64) -> f64 {
+    fn command_mil(&mut self, t_s: f64, measured: &[f64], pla_pct: f64) -> f64 {
         let command_mil = self.controller.step(measured, pla_pct);
-        let m = measured;
         let last = self.controller.last.as_ref();
         self.steps.push(DumpStep {
             step: self.steps.len(),
             t_s,
-            measured: m.measured(),
+            measured: measured.to_vec(),
             pla_pct,
             status: format!("{:?}", self.controller.last_status),
             iterations: last.map_or(0, |d| d.iterations),

@@ -18,8 +18,9 @@
 //! gives the same numbers whatever the thread count.
 
 use crate::config::{Config, ModelKind};
-use crate::design::tables::{ControllerTables, TablesError};
+use crate::design::tables::ControllerTables;
 use crate::sim::closed_loop;
+use crate::sim::closed_loop::RunError;
 use crate::sim::scenarios;
 use crate::sim::{Faults, Trajectory};
 use serde::Serialize;
@@ -149,7 +150,7 @@ fn with_step_disturbance_model(cfg: &Config) -> Config {
     c
 }
 
-fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, TablesError> {
+fn run_job(job: &Job, tables: &ControllerTables) -> Result<Outcome, RunError> {
     let mut scenario = scenarios::built_in(&job.scenario).expect("study scenarios are built in");
     if job.scenario == "snap-accel" {
         scenario.duration_s = 15.0;
@@ -185,7 +186,7 @@ pub fn run(
     cases: &[(String, Config)],
     threads: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<Study, TablesError> {
+) -> Result<Study, RunError> {
     let start = std::time::Instant::now();
     // tables once per (case, model kind, disturbance model)
     let mut tables = vec![];
@@ -201,7 +202,7 @@ pub fn run(
     let jobs = jobs(cases);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Outcome, TablesError>>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<Outcome, RunError>>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
     std::thread::scope(|s| {
         for _ in 0..threads.max(1) {
             s.spawn(|| {

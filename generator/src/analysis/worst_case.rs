@@ -25,7 +25,6 @@
 use crate::config::{Config, ModelKind};
 use crate::design::tables::ControllerTables;
 use crate::emit::files::WorstCase;
-use crate::engine::EngineOutputs;
 use crate::reference::controller::prediction_at;
 use crate::reference::estimator::Estimator;
 use crate::reference::mpc_qp::{self, QpData, QpInputs};
@@ -113,27 +112,27 @@ struct Sampler<'a> {
 }
 
 impl sim::Controller for Sampler<'_> {
-    fn command_mil(&mut self, _t_s: f64, m: &EngineOutputs, pla_pct: f64) -> f64 {
+    fn command_mil(&mut self, _t_s: f64, m: &[f64], pla_pct: f64) -> f64 {
         let t = self.t;
-        let y = DVector::from_row_slice(&m.measured());
+        let y = DVector::from_row_slice(m);
         if self.est.is_none() {
             // start at rest, holding the command found there
-            self.command_mil = m.uact_mil;
+            self.command_mil = m[t.command_echo];
         }
-        let est = self.est.get_or_insert_with(|| Estimator::new(t, &y, m.uact_mil, pla_pct));
+        let est = self.est.get_or_insert_with(|| Estimator::new(t, &y, m[t.command_echo], pla_pct));
         let pla_pct = t.filter_pla(est.last_pla_pct, pla_pct);
         let update = est.update(t, &y, pla_pct);
         let last_input = if t.model_kind == ModelKind::Rlpv { self.rate_mil_s } else { self.command_mil };
         let mut z = DVector::zeros(t.nz + 1);
         z.rows_mut(0, t.nz).copy_from(&update.posterior);
         z[t.nz] = last_input;
-        let (s, rho) = (update.disturbance_input, m.xn2_rpm);
+        let (s, rho) = (update.disturbance_input, m[t.schedule]);
         let qp = qp_at(t, &z, s, rho, self.command_mil, t.clearance_setpoint_mil);
         let (x, warm_iterations) = self.tally.solve(&qp, &mut self.warm, &mut self.ws);
         self.closed_loop_worst = self.closed_loop_worst.max(warm_iterations);
         if self.step % 4 == 0 {
             let mut zp = z.clone();
-            zp[t.n + crate::engine::modelled::CLR] += 8.0 * (2.0 * self.rng.uniform() - 1.0);
+            zp[t.n + t.clearance] += 8.0 * (2.0 * self.rng.uniform() - 1.0);
             zp[t.nz] += if t.model_kind == ModelKind::Rlpv { 200.0 * (2.0 * self.rng.uniform() - 1.0) } else { 0.0 };
             let sp = t.clearance_setpoint_mil + 5.0 * self.rng.uniform();
             let sp_s = s + 100.0 * (2.0 * self.rng.uniform() - 1.0);
@@ -206,17 +205,17 @@ pub fn estimate(config: &Config, t: &ControllerTables) -> WorstCase {
         let (a, b) = (&t.points[k / 2], &t.points[k.div_ceil(2).min(ng - 1)]);
         let y0 = (&a.linear.y0 + &b.linear.y0) * 0.5;
         let pla = 0.5 * (a.pla_pct + b.pla_pct);
-        let uact = y0[crate::engine::modelled::UACT];
+        let uact = y0[t.command_echo];
         for clr_offset_mil in [-10.0, -3.0, 0.0, 3.0, 10.0, 30.0] {
             let mut y = y0.clone();
-            y[crate::engine::modelled::CLR] = limit + clr_offset_mil;
+            y[t.clearance] = limit + clr_offset_mil;
             let est = Estimator::new(t, &y, uact, pla);
             for s in [-200.0, 0.0, 200.0] {
                 for rate in [-500.0, 0.0, 500.0] {
                     let mut z = DVector::zeros(t.nz + 1);
                     z.rows_mut(0, t.nz).copy_from(&est.prior);
                     z[t.nz] = if t.model_kind == ModelKind::Rlpv { rate } else { uact };
-                    let qp = qp_at(t, &z, s, y[crate::engine::modelled::XN2], uact, t.clearance_setpoint_mil);
+                    let qp = qp_at(t, &z, s, y[t.schedule], uact, t.clearance_setpoint_mil);
                     tally.solve(&qp, &mut qp::QpActiveSet::new(), &mut ws);
                 }
             }

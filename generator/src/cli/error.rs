@@ -18,8 +18,11 @@ use crate::analysis::plots::PlotError;
 use crate::config::ConfigError;
 use crate::design::tables::TablesError;
 use crate::emit::files::{OutDirError, WriteError};
+use crate::plant::PlantError;
 use crate::plant::trim::TrimError;
+use crate::plant::truth::TruthError;
 use crate::sim::FaultError;
+use crate::sim::closed_loop::RunError;
 use crate::sim::scenarios::ScenarioError;
 use std::path::PathBuf;
 
@@ -71,9 +74,15 @@ pub enum Error {
     /// Bad input: a design the generator cannot realise; `name` is the config.
     #[error("{name}: {source}")]
     Design { name: String, source: TablesError },
+    /// Bad input: the config's plant cannot be loaded (the FMU, its roles); `name` is the config.
+    #[error("{name}: {source}")]
+    Plant { name: String, source: PlantError },
+    /// Bad input: the plant failed in a simulation (an FMU's error status or a non-finite value).
+    #[error("{name}: {source}")]
+    Truth { name: String, source: TruthError },
     /// Bad input: a design of the study that the generator cannot realise.
     #[error(transparent)]
-    Study(TablesError),
+    Study(RunError),
     /// Failed: the trim an open-loop run starts from.
     #[error(transparent)]
     Trim(#[from] TrimError),
@@ -93,6 +102,17 @@ pub enum Error {
 }
 
 impl Error {
+    /// A closed-loop or open-loop run's failure, for the config `name`.
+    pub fn run(name: &str, e: RunError) -> Error {
+        let name = name.to_string();
+        match e {
+            RunError::Plant(source) => Error::Plant { name, source },
+            RunError::Tables(source) => Error::Design { name, source },
+            RunError::Truth(TruthError::Trim(e)) => Error::Trim(e),
+            RunError::Truth(source) => Error::Truth { name, source },
+        }
+    }
+
     /// The process exit code: 2 for bad input, 1 for a failure of the work.
     pub fn exit_code(&self) -> u8 {
         match self {
@@ -109,6 +129,8 @@ impl Error {
             | Error::Exists(_)
             | Error::File(_)
             | Error::Design { .. }
+            | Error::Plant { .. }
+            | Error::Truth { .. }
             | Error::Study(_) => 2,
             Error::Trim(_) | Error::Render { .. } | Error::Plot(_) | Error::Write(_) | Error::Stale { .. } => 1,
         }
@@ -184,6 +206,10 @@ mod tests {
         }
     }
 
+    fn fmu_error() -> crate::plant::fmu::FmuError {
+        crate::plant::fmu::FmuError { fmu: "e.fmu".into(), reason: crate::plant::fmu::Reason::NoDescription }
+    }
+
     /// One error of every variant.
     fn one_of_each() -> Vec<Error> {
         let io = || std::io::Error::from(std::io::ErrorKind::PermissionDenied);
@@ -205,7 +231,12 @@ mod tests {
             Error::Exists("f".into()),
             Error::File(path()),
             Error::Design { name: "c.toml".into(), source: tables() },
-            Error::Study(tables()),
+            Error::Plant { name: "c.toml".into(), source: PlantError::Fmu(fmu_error()) },
+            Error::Truth {
+                name: "c.toml".into(),
+                source: TruthError::NotFinite { call: "fmi2GetDerivatives", t_s: 1.0, what: "x".into(), state: vec![] },
+            },
+            Error::Study(RunError::Tables(tables())),
             Error::Trim(TrimError::Singular { pla_pct: 50.0 }),
             Error::Render { name: "c.toml".into(), source: render },
             Error::Plot(plot),

@@ -11,8 +11,7 @@ pub(super) fn run(config: &Path, out: &Path, allow_long: bool) -> Result<(), Err
     writable_out(out)?;
     // the models are validated on the first 8 s of snap-accel, open loop
     check_work(config, &cfg, &[(8.0, false)], allow_long)?;
-    let built = crate::analysis::model_report::build(&cfg)
-        .map_err(|source| Error::Design { name: config.display().to_string(), source })?;
+    let built = crate::analysis::model_report::build(&cfg).map_err(|e| Error::run(&config.display().to_string(), e))?;
     let tables = serde_json::json!({ "rlpv": built.rlpv, "jacobian": built.jacobian });
     let est = crate::analysis::model_report::estimator_svg(&built)?;
     let pred = crate::analysis::model_report::predictions_svg(&built)?;

@@ -63,17 +63,12 @@ pub(super) fn run(configs: &[PathBuf], out: &Path, threads: Option<usize>, allow
                 series: vec![
                     plots::Series {
                         name: "CLR".into(),
-                        points: o.trajectory.samples.iter().map(|s| (s.t_s, s.outputs.clr_mil)).collect(),
+                        points: o.trajectory.samples.iter().map(|s| (s.t_s, s.clr_mil)).collect(),
                         reference: false,
                     },
                     plots::Series {
                         name: "UACT/10".into(),
-                        points: o
-                            .trajectory
-                            .samples
-                            .iter()
-                            .map(|s| (s.t_s, limit + s.outputs.uact_mil / 10.0))
-                            .collect(),
+                        points: o.trajectory.samples.iter().map(|s| (s.t_s, limit + s.command_mil / 10.0)).collect(),
                         reference: false,
                     },
                     plots::Series {

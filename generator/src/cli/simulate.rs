@@ -41,17 +41,25 @@ pub(super) fn run(
     if sensor_fault.len() > sim::MAX_SENSOR_FAULTS {
         return Err(Error::TooManySensorFaults { max: sim::MAX_SENSOR_FAULTS });
     }
+    let name = config.display().to_string();
+    let plant = crate::plant::Plant::load(&cfg).map_err(|source| Error::Plant { name: name.clone(), source })?;
     let mut sensor_faults = [None; sim::MAX_SENSOR_FAULTS];
     for (slot, text) in sensor_faults.iter_mut().zip(sensor_fault) {
-        *slot = Some(sim::parse_sensor_fault(text)?);
+        *slot = Some(sim::parse_sensor_fault(text, &plant.outputs)?);
     }
     let faults = sim::Faults {
         sensor_faults,
         pla_gain,
         pla_noise_std_pct,
         sensor_noise_std: sensor_noise.then(|| {
-            let m = cfg.estimator.measurement_std.to_array();
-            [m[0], m[1], m[2], m[3], m[4]]
+            // every channel but the command read-back, in order
+            let o = &plant.outputs;
+            let mut std = [0.0; sim::MAX_CHANNELS];
+            let noisy = o.channels.iter().enumerate().filter(|(i, _)| *i != o.command_echo);
+            for (s, (_, c)) in std.iter_mut().zip(noisy) {
+                *s = c.measurement_std;
+            }
+            std
         }),
         seed,
     };
@@ -65,26 +73,22 @@ pub(super) fn run(
     };
     check_work(config, &cfg, &[(scenario.duration_s, kind != ControllerKind::None)], allow_long)?;
     let timing = crate::sim::closed_loop::timing(&cfg);
-    let design = |source| Error::Design { name: config.display().to_string(), source };
+    let design = |source| Error::Design { name: name.clone(), source };
+    let run = |e| Error::run(&name, e);
     let mut dump = None;
     let traj = match kind {
         ControllerKind::Mpc { model, constrained } if dump_qp.is_some() => {
-            let tables = crate::design::tables::ControllerTables::build(&cfg, model).map_err(design)?;
+            let tables = crate::design::tables::ControllerTables::build_for(&cfg, &plant, model).map_err(design)?;
             let mut recorder = crate::analysis::qp_dump::QpRecorder::new(
                 crate::reference::controller::ReferenceController::new(tables, constrained),
                 constrained,
             );
-            let traj = closed_loop::run_with_controller(&cfg, &scenario, faults, &mut recorder)
-                .map_err(|e| design(e.into()))?;
+            let traj = closed_loop::run_on(&cfg, &plant, &scenario, faults, &mut recorder).map_err(run)?;
             dump = Some(recorder.to_jsonl(&config.display().to_string(), &scenario.name));
             traj
         }
-        ControllerKind::None => {
-            let engine = crate::plant::truth_engine(&cfg);
-            let x0 = sim::initial_state(&engine, &scenario, uact)?;
-            sim::run_with_faults(&engine, &scenario, timing, x0, &mut sim::OpenLoop { uact_mil: uact }, faults)
-        }
-        _ => closed_loop::run(&cfg, kind, &scenario, faults).map_err(design)?,
+        ControllerKind::None => closed_loop::open_loop(&cfg, &plant, &scenario, uact, faults).map_err(run)?,
+        _ => closed_loop::run(&cfg, kind, &scenario, faults).map_err(run)?,
     };
     let limit = cfg.constraints.clearance_limit_mil;
     let summary = crate::sim::RunSummary::new(&traj, limit, timing.sample_time_s, &kind, pla_fault, seed);

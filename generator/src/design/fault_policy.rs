@@ -41,8 +41,11 @@
 //! bitmask of what happened (bits below); the status is the most severe of
 //! SafeMode > QpFailed > BadInput > IterationLimit > Optimal.
 
-use crate::config::{Config, PerOutput};
+use crate::config::Config;
+use crate::plant::outputs::{Authority, Outputs};
 
+/// Most measured channels a plant may have: the fault word's bits 0–5.
+pub const MAX_CHANNELS: usize = 6;
 /// Bit of measured channel i (0..6, output order) in the fault mask.
 pub const FAULT_CHANNEL_BITS: u32 = 0x3f;
 /// PLA rejected and held.
@@ -57,13 +60,17 @@ pub const FAULT_REINITIALISED: u32 = 1 << 9;
 /// The resolved policy parameters (config fields with the derived defaults filled in).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct FaultPolicy {
+    /// Measured channel names, output order.
+    pub channels: Vec<String>,
+    /// The channel that reads back the applied command (step-tested against it).
+    pub command_echo: usize,
     /// Plausible range per measured channel, output order.
-    pub plausible_min: [f64; 6],
-    pub plausible_max: [f64; 6],
+    pub plausible_min: Vec<f64>,
+    pub plausible_max: Vec<f64>,
     /// Largest accepted change per elapsed sample, per channel.
-    pub max_step: [f64; 6],
+    pub max_step: Vec<f64>,
     /// Stale run length per channel [samples] (0 = off).
-    pub stale_samples: [u32; 6],
+    pub stale_samples: Vec<u32>,
     pub pla_min_pct: f64,
     pub pla_max_pct: f64,
     pub pla_max_step_pct: f64,
@@ -74,22 +81,37 @@ pub struct FaultPolicy {
 }
 
 impl FaultPolicy {
-    /// Resolve the `[faults]` section; `y0` are the trim outputs at the grid
-    /// points (linearised at `linearization_uact_mil`).
-    pub fn resolve(config: &Config, y0: &[[f64; 6]]) -> FaultPolicy {
+    /// Resolve the `[faults]` section for a plant's outputs; `envelope` are
+    /// the trim outputs the derived ranges span: at the grid points
+    /// (linearised at `linearization_uact_mil`), and for a plant whose
+    /// actuator authority is not known in closed form also at both stroke ends.
+    pub fn resolve(config: &Config, outputs: &Outputs, envelope: &[Vec<f64>]) -> FaultPolicy {
         let f = &config.faults;
         let k = &config.constraints;
         let (smin, smax) = (k.stroke_min_mil, k.stroke_max_mil);
-        let (plausible_min, plausible_max) = match (&f.plausible_min, &f.plausible_max) {
-            (Some(lo), Some(hi)) => (lo.to_array(), hi.to_array()),
-            _ => derived_ranges(y0, smin, smax, config.model.linearization_uact_mil, f.envelope_margin_frac),
-        };
-        let max_step = std::array::from_fn(|i| f.max_step_frac * (plausible_max[i] - plausible_min[i]));
+        let ny = outputs.len();
+        let (mut lo, mut hi) = envelope_of(envelope, ny);
+        if let Authority::BuiltIn { position } = outputs.authority {
+            // CLR = unactuated − XACT, XACT anywhere in the stroke; XACT and UACT the stroke
+            let uact_lin = config.model.linearization_uact_mil;
+            lo[outputs.clearance] -= smax - uact_lin;
+            hi[outputs.clearance] += uact_lin - smin;
+            for i in [position, outputs.command_echo] {
+                lo[i] = smin;
+                hi[i] = smax;
+            }
+        }
+        widen(&mut lo, &mut hi, f.envelope_margin_frac);
+        let (plausible_min, plausible_max): (Vec<f64>, Vec<f64>) =
+            outputs.channels.iter().zip(lo.iter().zip(&hi)).map(|(c, (&l, &h))| c.plausible.unwrap_or((l, h))).unzip();
+        let max_step = (0..ny).map(|i| f.max_step_frac * (plausible_max[i] - plausible_min[i])).collect();
         FaultPolicy {
+            channels: outputs.names(),
+            command_echo: outputs.command_echo,
             plausible_min,
             plausible_max,
             max_step,
-            stale_samples: f.stale_samples.to_array(),
+            stale_samples: outputs.channels.iter().map(|c| c.stale_samples).collect(),
             pla_min_pct: f.pla_min_pct,
             pla_max_pct: f.pla_max_pct,
             pla_max_step_pct: f.pla_max_step_pct,
@@ -114,31 +136,26 @@ impl FaultPolicy {
     }
 }
 
-/// Trim envelope over the grid; CLR shifted by the actuator's authority
-/// (CLR = unactuated − XACT, XACT anywhere in the stroke), XACT and UACT the
-/// stroke; each widened by `margin` of its span on both sides.
-fn derived_ranges(y0: &[[f64; 6]], smin: f64, smax: f64, uact_lin: f64, margin: f64) -> ([f64; 6], [f64; 6]) {
-    use crate::engine::modelled::{CLR, UACT, XACT};
-    let mut lo = [f64::INFINITY; 6];
-    let mut hi = [f64::NEG_INFINITY; 6];
-    for y in y0 {
+/// Smallest and largest value of each output over the trims.
+fn envelope_of(trims: &[Vec<f64>], ny: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut lo = vec![f64::INFINITY; ny];
+    let mut hi = vec![f64::NEG_INFINITY; ny];
+    for y in trims {
         for ((l, h), v) in lo.iter_mut().zip(hi.iter_mut()).zip(y) {
             *l = l.min(*v);
             *h = h.max(*v);
         }
     }
-    lo[CLR] -= smax - uact_lin;
-    hi[CLR] += uact_lin - smin;
-    for i in [XACT, UACT] {
-        lo[i] = smin;
-        hi[i] = smax;
-    }
-    for i in 0..6 {
-        let span = if hi[i] > lo[i] { hi[i] - lo[i] } else { hi[i].abs().max(1.0) };
-        lo[i] -= margin * span;
-        hi[i] += margin * span;
-    }
     (lo, hi)
+}
+
+/// Widen each range by `margin` of its span on both sides.
+fn widen(lo: &mut [f64], hi: &mut [f64], margin: f64) {
+    for (l, h) in lo.iter_mut().zip(hi.iter_mut()) {
+        let span = if *h > *l { *h - *l } else { h.abs().max(1.0) };
+        *l -= margin * span;
+        *h += margin * span;
+    }
 }
 
 /// What the screening of one sample found.
@@ -160,23 +177,29 @@ pub struct Screening {
 #[derive(Clone, Debug, PartialEq)]
 pub struct InputMonitor {
     /// Last accepted value per channel.
-    pub last_good: [f64; 6],
+    pub last_good: Vec<f64>,
     /// Samples since the channel was last accepted (0: at the previous sample).
-    age: [u32; 6],
-    last_raw: [f64; 6],
+    age: Vec<u32>,
+    last_raw: Vec<f64>,
     /// Consecutive bit-identical raw values, this sample included.
-    run: [u32; 6],
+    run: Vec<u32>,
     pla_age: u32,
     bad_samples: u32,
 }
 
-impl Default for InputMonitor {
-    fn default() -> Self {
-        InputMonitor { last_good: [0.0; 6], age: [0; 6], last_raw: [0.0; 6], run: [0; 6], pla_age: 0, bad_samples: 0 }
-    }
-}
-
 impl InputMonitor {
+    /// A monitor of `ny` channels that has seen nothing.
+    pub fn new(ny: usize) -> Self {
+        InputMonitor {
+            last_good: vec![0.0; ny],
+            age: vec![0; ny],
+            last_raw: vec![0.0; ny],
+            run: vec![0; ny],
+            pla_age: 0,
+            bad_samples: 0,
+        }
+    }
+
     /// Screen one sample. `last_pla_pct` is the last accepted PLA, `None`
     /// before the controller is initialised (no step test then);
     /// `command_mil` the command applied over the last sample (UACT's step reference). Indexed
@@ -185,20 +208,20 @@ impl InputMonitor {
     pub fn screen(
         &mut self,
         p: &FaultPolicy,
-        y: &[f64; 6],
+        y: &[f64],
         pla_pct: f64,
         last_pla_pct: Option<f64>,
         command_mil: f64,
     ) -> Screening {
         let initialised = last_pla_pct.is_some();
         let mut faults = 0;
-        for i in 0..6 {
+        for i in 0..p.channels.len() {
             let v = y[i];
             self.run[i] = if v == self.last_raw[i] { self.run[i].saturating_add(1) } else { 1 };
             self.last_raw[i] = v;
             let mut ok = v.is_finite() && v >= p.plausible_min[i] && v <= p.plausible_max[i];
             if ok && initialised {
-                let last = if i == crate::engine::modelled::UACT { command_mil } else { self.last_good[i] };
+                let last = if i == p.command_echo { command_mil } else { self.last_good[i] };
                 ok = (v - last).abs() <= p.max_step[i] * (f64::from(self.age[i]) + 1.0);
             }
             if ok && p.stale_samples[i] > 0 && self.run[i] >= p.stale_samples[i] {
@@ -236,9 +259,9 @@ impl InputMonitor {
 }
 
 /// Names of the fault bits, for reports.
-pub fn describe(faults: u32) -> String {
+pub fn describe(faults: u32, channels: &[String]) -> String {
     let mut parts: Vec<String> =
-        (0..6).filter(|i| faults & (1 << i) != 0).map(|i| PerOutput::NAMES[i].to_string()).collect();
+        channels.iter().enumerate().filter(|(i, _)| faults & (1 << i) != 0).map(|(_, c)| c.clone()).collect();
     for (bit, name) in [
         (FAULT_PLA, "pla"),
         (FAULT_SETPOINT, "setpoint"),
@@ -257,10 +280,10 @@ mod tests {
     use super::*;
 
     fn policy(stale: u32) -> FaultPolicy {
-        let y0 = [[1000.0, 0.1, 700.0, 40.0, 50.0, 50.0], [4000.0, 1.0, 1200.0, 20.0, 50.0, 50.0]];
+        let y0 = [vec![1000.0, 0.1, 700.0, 40.0, 50.0, 50.0], vec![4000.0, 1.0, 1200.0, 20.0, 50.0, 50.0]];
         let mut cfg = Config::default();
         cfg.faults.stale_samples.clr_mil = stale;
-        FaultPolicy::resolve(&cfg, &y0)
+        FaultPolicy::resolve(&cfg, &Outputs::built_in(&cfg), &y0)
     }
 
     #[test]
@@ -278,7 +301,7 @@ mod tests {
     #[test]
     fn a_jump_is_rejected_then_accepted_as_the_allowance_grows() {
         let p = policy(0);
-        let mut m = InputMonitor::default();
+        let mut m = InputMonitor::new(6);
         let good = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
         assert!(m.screen(&p, &good, 50.0, None, 50.0).measured_ok);
         let mut jumped = good;
@@ -296,7 +319,7 @@ mod tests {
         let good = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e30, -1e30] {
             for i in 0..6 {
-                let mut m = InputMonitor::default();
+                let mut m = InputMonitor::new(6);
                 m.screen(&p, &good, 50.0, None, 50.0);
                 let mut y = good;
                 y[i] = bad;
@@ -311,7 +334,7 @@ mod tests {
     #[test]
     fn uact_is_step_tested_against_the_command_applied() {
         let p = policy(0);
-        let mut m = InputMonitor::default();
+        let mut m = InputMonitor::new(6);
         let good = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
         m.screen(&p, &good, 50.0, None, 50.0);
         // the controller moved the command by more than a step: its echo is accepted
@@ -325,7 +348,7 @@ mod tests {
     #[test]
     fn a_stale_channel_is_rejected_after_its_run_length() {
         let p = policy(4);
-        let mut m = InputMonitor::default();
+        let mut m = InputMonitor::new(6);
         let mut y = [2000.0, 0.5, 900.0, 30.0, 50.0, 50.0];
         let mut last = None;
         let flags: Vec<u32> = (0..6)
@@ -352,6 +375,6 @@ mod tests {
             u = next;
         }
         assert_eq!(u, 0.0);
-        assert_eq!(describe(FAULT_PLA | 1 << 3 | FAULT_REINITIALISED), "clr_mil+pla+reinitialised");
+        assert_eq!(describe(FAULT_PLA | 1 << 3 | FAULT_REINITIALISED, &p.channels), "clr_mil+pla+reinitialised");
     }
 }

@@ -29,7 +29,7 @@ use crate::design::discretize::{self, DiscretizeError};
 use crate::design::interp::Grid;
 use crate::design::linearize::LinearPoint;
 use crate::design::predict::Stage;
-use crate::engine::modelled::N_OUTPUTS;
+use crate::plant::outputs::Outputs;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -77,8 +77,7 @@ fn block(rows: &[&[&DMatrix<f64>]]) -> DMatrix<f64> {
 
 /// Continuous R-LPV matrices (eq. 4): (Ā, [B̄1 B̄2]).
 pub fn rlpv_continuous(lp: &LinearPoint, leak_per_s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
-    let n = lp.a.nrows();
-    let ny = N_OUTPUTS;
+    let (n, ny) = (lp.a.nrows(), lp.c.nrows());
     let lambda = DMatrix::from_diagonal_element(ny, ny, -leak_per_s);
     let a = block(&[&[&lp.a, &DMatrix::zeros(n, ny)], &[&lp.c, &lambda]]);
     let b = block(&[&[&lp.b1, &lp.b2], &[&lp.d1, &lp.d2]]);
@@ -94,19 +93,19 @@ pub fn rlpv_continuous(lp: &LinearPoint, leak_per_s: f64) -> (DMatrix<f64>, DMat
 pub fn discretize_point(
     kind: ModelKind,
     lp: &LinearPoint,
+    outputs: &Outputs,
     ts_s: f64,
     leak_per_s: f64,
     clearance_rate_state: bool,
 ) -> Result<DiscreteModel, DiscretizeError> {
-    let n = lp.a.nrows();
-    let ny = N_OUTPUTS;
+    let (n, ny) = (lp.a.nrows(), outputs.len());
     let nr = usize::from(clearance_rate_state);
     let nz = n + ny + nr;
-    let rho_rpm = lp.y0[crate::engine::modelled::XN2];
+    let rho_rpm = lp.y0[outputs.schedule];
     // the disturbance-rate column: r drives the clearance (disturbance) state
     let rate_column = |a: &mut DMatrix<f64>, gain: f64| {
         if nr == 1 {
-            a[(n + crate::engine::modelled::CLR, n + ny)] = gain;
+            a[(n + outputs.clearance, n + ny)] = gain;
         }
     };
     match kind {
@@ -236,9 +235,10 @@ impl DiscreteModel {
 /// the moves beyond the current one taken as zero for the schedule (the
 /// clearance actuator hardly moves the fan, which keeps the QP convex — paper
 /// p. 7). `z0` is the velocity-form state [estimator state; last input] and
-/// `rho0_rpm` the measured fan speed that schedules the first stage.
+/// `rho0_rpm` the measured scheduling output (index `schedule`) of the first stage.
 pub fn scheduled_stages(
     model_at: &dyn Fn(f64) -> DiscreteModel,
+    schedule: usize,
     rho0_rpm: f64,
     z0: &DVector<f64>,
     s: f64,
@@ -254,7 +254,7 @@ pub fn scheduled_stages(
         let model = model_at(rho);
         stages.push(model.stage(rows));
         z = model.advance(&z, u_prev, s);
-        rho = model.output(&z, u_prev, s)[crate::engine::modelled::XN2];
+        rho = model.output(&z, u_prev, s)[schedule];
     }
     stages
 }

@@ -10,9 +10,9 @@ use crate::design::linearize::{self, LinearPoint};
 use crate::design::lpv::{self, DiscreteModel};
 use crate::design::predict::{self, PredictError};
 use crate::design::qp_layout::QpLayout;
-use crate::engine::modelled::{CLR, N_OUTPUTS, OUTPUT_NAMES};
-use crate::plant::DesignModel;
+use crate::plant::outputs::{Authority, Outputs};
 use crate::plant::trim::TrimError;
+use crate::plant::{DesignModel, Plant, PlantError};
 use nalgebra::{DMatrix, DVector};
 use serde::{Serialize, Serializer};
 
@@ -109,6 +109,11 @@ pub struct ControllerTables {
     /// The extra velocity-form state of the prediction.
     pub last_input_name: String,
     pub output_names: Vec<String>,
+    /// The measured outputs that are the constrained clearance, the scheduling
+    /// variable and the applied command's read-back.
+    pub clearance: usize,
+    pub schedule: usize,
+    pub command_echo: usize,
     /// Output indices the prediction keeps (CLR: the only weighted or constrained output).
     pub predicted_outputs: Vec<usize>,
     /// Output weights of the predicted rows per step, and the move weight.
@@ -147,30 +152,28 @@ pub struct ControllerTables {
 pub enum TablesError {
     #[error(transparent)]
     Trim(#[from] TrimError),
-    #[error("grid point {index} (PLA {pla_pct} %, requested fan speed {fan_rpm:.0} rpm): {source}")]
-    GridTrim { index: usize, pla_pct: f64, fan_rpm: f64, source: TrimError },
-    #[error("the scheduling variable (equilibrium fan speed) must increase strictly along the PLA grid: {0}")]
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    #[error("grid point {index} (PLA {pla_pct} %): {source}")]
+    GridTrim { index: usize, pla_pct: f64, source: TrimError },
+    #[error("the scheduling variable (its equilibrium value) must increase strictly along the PLA grid: {0}")]
     Grid(#[from] GridError),
-    #[error("grid point {index} (PLA {pla_pct} %, fan speed {fan_rpm:.0} rpm): discretisation failed: {source}")]
-    Discretize { index: usize, pla_pct: f64, fan_rpm: f64, source: DiscretizeError },
-    #[error("grid point {index} (PLA {pla_pct} %, fan speed {fan_rpm:.0} rpm): no stabilising Kalman gain: {source}")]
-    Riccati { index: usize, pla_pct: f64, fan_rpm: f64, source: RiccatiError },
+    #[error("grid point {index} (PLA {pla_pct} %, {schedule}): discretisation failed: {source}")]
+    Discretize { index: usize, pla_pct: f64, schedule: String, source: DiscretizeError },
+    #[error("grid point {index} (PLA {pla_pct} %, {schedule}): no stabilising Kalman gain: {source}")]
+    Riccati { index: usize, pla_pct: f64, schedule: String, source: RiccatiError },
     #[error("grid point {index} (PLA {pla_pct} %): condensed prediction failed: {source}")]
     Predict { index: usize, pla_pct: f64, source: PredictError },
     #[error(
-        "grid point {index} (PLA {pla_pct} %, fan speed {fan_rpm:.0} rpm): the linear model is singular (A has an eigenvalue at 0), so it has no rest state"
+        "grid point {index} (PLA {pla_pct} %, {schedule}): the linear model is singular (A has an eigenvalue at 0), so it has no rest state"
     )]
-    SingularModel { index: usize, pla_pct: f64, fan_rpm: f64 },
+    SingularModel { index: usize, pla_pct: f64, schedule: String },
     #[error("the interpolated estimator between grid points {index} and {} is unstable (spectral radius {spectral_radius})", index + 1)]
     InterpolatedEstimator { index: usize, spectral_radius: f64 },
 }
 
-/// Natural scale of each output (XN2 rpm, WF kg/s, T5 K, CLR, XACT, UACT mil):
-/// the Riccati equation is solved in these units, where every variable is
-/// of order one, and the gain scaled back.
-pub const OUTPUT_SCALES: [f64; N_OUTPUTS] = [3750.0, 2.27, 1000.0, 100.0, 100.0, 100.0];
-
-/// Steady-state Kalman gain solved in scaled coordinates z = S z̃, y = S_y ỹ
+/// Steady-state Kalman gain solved in scaled coordinates (each output by its
+/// channel's natural scale, where every variable is of order one) z = S z̃, y = S_y ỹ
 /// (the engine mixes rpm, K and mil; unscaled, the doubling iteration loses
 /// accuracy), returned in physical units: M = S M̃ S_y⁻¹.
 pub fn scaled_kalman_gain(
@@ -191,42 +194,69 @@ pub fn scaled_kalman_gain(
     Ok(kalman::KalmanGain { p: &s * &g.p * &s, m: &s * &g.m * &sy_inv, l: &s * &g.l * &sy_inv, ..g })
 }
 
+/// The grid's lever positions, equispaced over the config's PLA range [%].
+pub fn grid_plas(config: &Config) -> Vec<f64> {
+    let mc = &config.model;
+    (0..mc.grid_points)
+        .map(|i| mc.pla_min_pct + (mc.pla_max_pct - mc.pla_min_pct) * i as f64 / (mc.grid_points - 1) as f64)
+        .collect()
+}
+
+/// A value to six significant digits, for messages.
+pub fn significant(v: f64) -> String {
+    let digits = if v == 0.0 || !v.is_finite() { 0 } else { (5 - v.abs().log10().floor() as i32).max(0) as usize };
+    format!("{v:.digits$}")
+}
+
+/// A channel's natural scale: its own, else the largest magnitude of its trims (1 if all are 0).
+fn output_scale(outputs: &Outputs, y0: &[Vec<f64>], i: usize) -> f64 {
+    outputs.channels[i].scale.unwrap_or_else(|| {
+        let m = y0.iter().map(|y| y[i].abs()).fold(0.0, f64::max);
+        if m > 0.0 { m } else { 1.0 }
+    })
+}
+
 /// Estimator covariances W (nz × nz) and V (ny × ny) from the config.
-pub fn covariances(config: &Config, model: &dyn DesignModel) -> (DMatrix<f64>, DMatrix<f64>) {
+pub fn covariances(config: &Config, outputs: &Outputs, model: &dyn DesignModel) -> (DMatrix<f64>, DMatrix<f64>) {
     let est = &config.estimator;
     let scales = model.state_scales();
-    let n = scales.len();
+    let (n, ny) = (scales.len(), outputs.len());
     let nr = usize::from(est.has_clearance_rate_state());
-    let mut w = DMatrix::zeros(n + N_OUTPUTS + nr, n + N_OUTPUTS + nr);
+    let mut w = DMatrix::zeros(n + ny + nr, n + ny + nr);
     for (i, s) in scales.iter().enumerate() {
         // engine-model states (or their rates, per second) scaled to their size
         w[(i, i)] = (est.state_std_frac * s).powi(2);
     }
-    for (i, d) in est.disturbance_std.to_array().iter().enumerate() {
-        w[(n + i, n + i)] = d * d;
+    for (i, c) in outputs.channels.iter().enumerate() {
+        w[(n + i, n + i)] = c.disturbance_std * c.disturbance_std;
     }
     if nr == 1 {
-        w[(n + N_OUTPUTS, n + N_OUTPUTS)] = est.clearance_rate_std_mil_s.powi(2);
+        w[(n + ny, n + ny)] = est.clearance_rate_std_mil_s.powi(2);
     }
     let v = DMatrix::from_diagonal(&DVector::from_iterator(
-        N_OUTPUTS,
-        est.measurement_std.to_array().iter().map(|s| s * s),
+        ny,
+        outputs.channels.iter().map(|c| c.measurement_std * c.measurement_std),
     ));
     (w, v)
 }
 
 /// Names of the estimator states of a model kind (and the clearance
 /// disturbance's rate, when the config asks for that state).
-pub fn estimator_state_names(kind: ModelKind, state_names: &[String], clearance_rate_state: bool) -> Vec<String> {
+pub fn estimator_state_names(
+    kind: ModelKind,
+    state_names: &[String],
+    output_names: &[String],
+    clearance_rate_state: bool,
+) -> Vec<String> {
     let rate = clearance_rate_state.then(|| CLEARANCE_RATE_STATE_NAME.to_string());
     let names: Vec<String> = match kind {
         ModelKind::Rlpv => state_names
             .iter()
             .map(|s| format!("rate_{s}_per_s"))
-            .chain(OUTPUT_NAMES.iter().map(|y| format!("{y}_plus_disturbance")))
+            .chain(output_names.iter().map(|y| format!("{y}_plus_disturbance")))
             .collect(),
         ModelKind::Jacobian => {
-            state_names.iter().cloned().chain(OUTPUT_NAMES.iter().map(|y| format!("disturbance_{y}"))).collect()
+            state_names.iter().cloned().chain(output_names.iter().map(|y| format!("disturbance_{y}"))).collect()
         }
     };
     names.into_iter().chain(rate).collect()
@@ -262,57 +292,72 @@ impl ControllerTables {
     /// Build the tables of `kind` for a config (the config's own model kind
     /// is `config.model.kind`; `mpcgen models` builds both).
     pub fn build(config: &Config, kind: ModelKind) -> Result<ControllerTables, TablesError> {
-        let plant = crate::plant::design_model(config);
-        let model = plant.as_ref();
+        ControllerTables::build_for(config, &Plant::load(config)?, kind)
+    }
+
+    /// Build the tables of `kind` for a config's plant, already loaded.
+    pub fn build_for(config: &Config, plant: &Plant, kind: ModelKind) -> Result<ControllerTables, TablesError> {
+        let design = plant.design_model()?;
+        let model = design.as_ref();
+        let outputs = &plant.outputs;
+        let ny = outputs.len();
         let mc = &config.model;
         let ts = config.timing.sample_time_s;
         let (p, m) = (config.horizon.p, config.horizon.m);
-        let plas: Vec<f64> = (0..mc.grid_points)
-            .map(|i| mc.pla_min_pct + (mc.pla_max_pct - mc.pla_min_pct) * i as f64 / (mc.grid_points - 1) as f64)
-            .collect();
+        let plas = grid_plas(config);
+        let trim_at = |index: usize, pla_pct: f64, u0: f64| {
+            model.equilibrium(pla_pct, u0).map_err(|source| TablesError::GridTrim { index, pla_pct, source })
+        };
+        let u0 = mc.linearization_uact_mil;
         let linear: Vec<LinearPoint> = plas
             .iter()
             .enumerate()
-            .map(|(index, &pla_pct)| {
-                let u0 = mc.linearization_uact_mil;
-                let eq = model.equilibrium(pla_pct, u0).map_err(|source| TablesError::GridTrim {
-                    index,
-                    pla_pct,
-                    fan_rpm: crate::engine::compensator::requested_fan_rpm(pla_pct),
-                    source,
-                })?;
-                Ok(linearize::linearize(model, &eq, pla_pct, u0))
-            })
+            .map(|(index, &pla_pct)| Ok(linearize::linearize(model, &trim_at(index, pla_pct, u0)?, pla_pct, u0)))
             .collect::<Result<_, TablesError>>()?;
-        let rho: Vec<f64> = linear.iter().map(|lp| lp.y0[crate::engine::modelled::XN2]).collect();
+        let rho: Vec<f64> = linear.iter().map(|lp| lp.y0[outputs.schedule]).collect();
         let grid = Grid::new(rho.clone())?;
-        let y0: Vec<[f64; 6]> = linear.iter().map(|lp| std::array::from_fn(|i| lp.y0[i])).collect();
-        let (w, v) = covariances(config, model);
-        let output_scale = DVector::from_row_slice(&OUTPUT_SCALES);
+        let y0: Vec<Vec<f64>> = linear.iter().map(|lp| lp.y0.iter().copied().collect()).collect();
+        let envelope = match outputs.authority {
+            Authority::BuiltIn { .. } => y0.clone(),
+            // the trims at both stroke ends bound what the actuator can do to each output
+            Authority::StrokeEndTrims => {
+                let mut all = y0.clone();
+                let k = &config.constraints;
+                for (index, &pla_pct) in plas.iter().enumerate() {
+                    for u in [k.stroke_min_mil, k.stroke_max_mil] {
+                        all.push(model.outputs(&trim_at(index, pla_pct, u)?.state, u, pla_pct));
+                    }
+                }
+                all
+            }
+        };
+        let (w, v) = covariances(config, outputs, model);
+        let output_scale = DVector::from_iterator(ny, (0..ny).map(|i| output_scale(outputs, &y0, i)));
         let n_states = model.state_names().len();
         let rate_state = config.estimator.has_clearance_rate_state();
         let state_scale = DVector::from_iterator(
-            n_states + N_OUTPUTS + usize::from(rate_state),
+            n_states + ny + usize::from(rate_state),
             model
                 .state_scales()
                 .into_iter()
-                .chain(OUTPUT_SCALES)
+                .chain(output_scale.iter().copied())
                 .chain(rate_state.then_some(CLEARANCE_RATE_SCALE_MIL_S)),
         );
         // only the clearance is weighted or constrained; the stroke rows bound
         // the command itself (see `mpc_qp`), so the actuator output is not predicted
-        let predicted_outputs = vec![CLR];
+        let predicted_outputs = vec![outputs.clearance];
         let q_step = [config.weights.clearance];
         let q_diag = DVector::from_iterator(p, (0..p).flat_map(|_| q_step));
         let (weights, rate_limited) = (&config.weights, config.constraints.rate_limit_mil_s.is_some());
         let layout = QpLayout::new(kind, (p, m), ts, weights.moves, weights.slack_quadratic, rate_limited);
         let mut points = Vec::with_capacity(linear.len());
+        let schedule_name = &outputs.channels[outputs.schedule].name;
         for (index, lp) in linear.into_iter().enumerate() {
-            let (pla_pct, fan_rpm) = (lp.pla_pct, rho[index]);
-            let discrete = lpv::discretize_point(kind, &lp, ts, mc.output_leak_per_s, rate_state)
-                .map_err(|source| TablesError::Discretize { index, pla_pct, fan_rpm, source })?;
+            let (pla_pct, schedule) = (lp.pla_pct, format!("{schedule_name} {}", significant(rho[index])));
+            let discrete = lpv::discretize_point(kind, &lp, outputs, ts, mc.output_leak_per_s, rate_state)
+                .map_err(|source| TablesError::Discretize { index, pla_pct, schedule: schedule.clone(), source })?;
             let gain = scaled_kalman_gain(&discrete, &w, &v, &state_scale, &output_scale)
-                .map_err(|source| TablesError::Riccati { index, pla_pct, fan_rpm, source })?;
+                .map_err(|source| TablesError::Riccati { index, pla_pct, schedule: schedule.clone(), source })?;
             let stage = discrete.stage(&predicted_outputs);
             let cond = predict::condense(&vec![stage; p], m).map_err(|source| TablesError::Predict {
                 index,
@@ -326,7 +371,7 @@ impl ControllerTables {
             let rest = |b: &DMatrix<f64>| lu.solve(&(-b)).map(|m| m.column(0).into_owned());
             let (rest_per_uact, rest_per_pla) = match (rest(&lp.b1), rest(&lp.b2)) {
                 (Some(su), Some(sv)) => (su, sv),
-                _ => return Err(TablesError::SingularModel { index, pla_pct, fan_rpm }),
+                _ => return Err(TablesError::SingularModel { index, pla_pct, schedule }),
             };
             points.push(GridPoint {
                 pla_pct,
@@ -371,15 +416,18 @@ impl ControllerTables {
             p,
             m,
             n: n_states,
-            nz: n_states + N_OUTPUTS + usize::from(rate_state),
-            ny: N_OUTPUTS,
-            estimator_state_names: estimator_state_names(kind, &state_names, rate_state),
+            nz: n_states + ny + usize::from(rate_state),
+            ny,
+            estimator_state_names: estimator_state_names(kind, &state_names, &outputs.names(), rate_state),
             state_names,
             last_input_name: match kind {
                 ModelKind::Rlpv => "uact_rate_prev_mil_s".into(),
                 ModelKind::Jacobian => "uact_prev_mil".into(),
             },
-            output_names: OUTPUT_NAMES.iter().map(|s| s.to_string()).collect(),
+            output_names: outputs.names(),
+            clearance: outputs.clearance,
+            schedule: outputs.schedule,
+            command_echo: outputs.command_echo,
             predicted_outputs,
             q_predicted: q_step.to_vec(),
             r_move: config.weights.moves,
@@ -398,7 +446,7 @@ impl ControllerTables {
             riccati_residual_max: points.iter().map(|p| p.kalman.riccati_residual).fold(0.0, f64::max),
             kalman_spectral_radius_max: rho_max,
             points,
-            faults: crate::design::fault_policy::FaultPolicy::resolve(config, &y0),
+            faults: crate::design::fault_policy::FaultPolicy::resolve(config, outputs, &envelope),
             layout,
         })
     }

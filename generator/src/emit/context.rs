@@ -7,7 +7,6 @@
 use crate::config::{Config, Language, ModelKind, Precision, PredictionMode};
 use crate::design::tables::ControllerTables;
 use crate::emit::c_structs;
-use crate::engine::modelled::{CLR, UACT, XN2};
 use askama::Template;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -768,12 +767,12 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         nc,
         n_clr_rows,
         n_stroke: stroke.len(),
-        idx_xn2: XN2,
-        idx_clr: CLR,
-        idx_uact: UACT,
-        clr_estimate_state: t.output_state(CLR),
+        idx_xn2: t.schedule,
+        idx_clr: t.clearance,
+        idx_uact: t.command_echo,
+        clr_estimate_state: t.output_state(t.clearance),
         max_iterations: config.codegen.max_iterations,
-        fault_stale_samples: fp.stale_samples.map(|x| x.to_string()).join(", "),
+        fault_stale_samples: fp.stale_samples.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "),
         stale_detection: fp.stale_samples.iter().any(|&n| n > 0),
         fault_safe_after_samples: fp.safe_after_samples,
         constants,

@@ -11,14 +11,18 @@
 
 pub mod fmu;
 pub mod fmu_model;
+pub mod outputs;
 pub mod quasi_steady;
 pub mod trim;
+pub mod truth;
 
 use crate::config::{ActuatorChoice, Condition, Config};
 use crate::engine::core::Degradation;
 use crate::engine::modelled::ModelledEngine;
 use crate::engine::{ActuatorKind, TruthEngine};
+use outputs::Outputs;
 use trim::TrimError;
+use truth::{BuiltInTruth, TruthPlant};
 
 /// An equilibrium of the design model: the state and how well it is one.
 #[derive(Clone, Debug, PartialEq)]
@@ -71,9 +75,43 @@ impl DesignModel for ModelledEngine {
     }
 }
 
-/// The design model of a config's plant.
-pub fn design_model(config: &Config) -> Box<dyn DesignModel> {
-    Box::new(ModelledEngine::from(&truth_engine(config)))
+/// A config's plant: where its models come from, its measured outputs and its lever.
+pub struct Plant {
+    source: Source,
+    /// The measured outputs and their roles.
+    pub outputs: Outputs,
+}
+
+enum Source {
+    BuiltIn(TruthEngine),
+}
+
+/// Why a config's plant could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    #[error(transparent)]
+    Fmu(#[from] fmu::FmuError),
+}
+
+impl Plant {
+    /// The plant a config describes (an FMU is opened and its roles resolved).
+    pub fn load(config: &Config) -> Result<Plant, PlantError> {
+        Ok(Plant { source: Source::BuiltIn(truth_engine(config)), outputs: Outputs::built_in(config) })
+    }
+
+    /// The model the design trims and linearises.
+    pub fn design_model(&self) -> Result<Box<dyn DesignModel + '_>, PlantError> {
+        match &self.source {
+            Source::BuiltIn(engine) => Ok(Box::new(ModelledEngine::from(engine))),
+        }
+    }
+
+    /// A fresh truth plant for one simulation.
+    pub fn truth(&self) -> Result<Box<dyn TruthPlant + '_>, PlantError> {
+        match &self.source {
+            Source::BuiltIn(engine) => Ok(Box::new(BuiltInTruth(*engine))),
+        }
+    }
 }
 
 /// The actuator of the config's engine.

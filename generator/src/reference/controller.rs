@@ -12,7 +12,6 @@ use crate::design::fault_policy::{
 use crate::design::lpv;
 use crate::design::predict;
 use crate::design::tables::{ControllerTables, FrozenTable};
-use crate::engine::EngineOutputs;
 use crate::reference::estimator::Estimator;
 use crate::reference::mpc_qp::{self, QpData, QpInputs};
 use clarabel::algebra::CscMatrix;
@@ -110,7 +109,7 @@ pub fn interpolate_frozen(t: &ControllerTables, rho_rpm: f64) -> FrozenTable {
 
 /// Condense online along the predicted fan speed (the `scheduled` mode).
 pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>, s: f64) -> FrozenTable {
-    let stages = lpv::scheduled_stages(&|r| t.model_at(r), rho_rpm, z, s, t.p, &t.predicted_outputs);
+    let stages = lpv::scheduled_stages(&|r| t.model_at(r), t.schedule, rho_rpm, z, s, t.p, &t.predicted_outputs);
     let c = predict::condense(&stages, t.m).expect("stage dimensions come from validated tables");
     let q = DVector::from_iterator(t.p * t.q_predicted.len(), (0..t.p).flat_map(|_| t.q_predicted.iter().copied()));
     let mut qp = predict::qp_maps(&c, &q, &t.layout.move_weights).expect("weights come from a validated config");
@@ -229,6 +228,7 @@ impl ReferenceController {
     pub fn new(tables: ControllerTables, clearance_constraint: bool) -> ReferenceController {
         let setpoint_mil = tables.clearance_setpoint_mil;
         let command_mil = tables.faults.safe_position_mil;
+        let ny = tables.ny;
         ReferenceController {
             tables,
             clearance_constraint,
@@ -236,7 +236,7 @@ impl ReferenceController {
             command_mil,
             rate_mil_s: 0.0,
             setpoint_mil,
-            monitor: InputMonitor::default(),
+            monitor: InputMonitor::new(ny),
             last: None,
             last_status: StepStatus::BadMeasurement,
             last_faults: 0,
@@ -248,7 +248,7 @@ impl ReferenceController {
         self.estimator = None;
         self.command_mil = self.tables.faults.safe_position_mil;
         self.rate_mil_s = 0.0;
-        self.monitor = InputMonitor::default();
+        self.monitor = InputMonitor::new(self.tables.ny);
         self.last = None;
     }
 
@@ -263,7 +263,7 @@ impl ReferenceController {
     }
 
     /// One sample: measured outputs and PLA in, command [mil] out.
-    pub fn step(&mut self, measured: &EngineOutputs, pla_pct: f64) -> f64 {
+    pub fn step(&mut self, measured: &[f64], pla_pct: f64) -> f64 {
         self.step_applying(measured, pla_pct, None)
     }
 
@@ -271,12 +271,11 @@ impl ReferenceController {
     /// applied instead of the controller's own (clamped to the stroke), and
     /// the estimator is told so. Used to keep the reference's state in step
     /// with another implementation while comparing their QPs.
-    pub fn step_applying(&mut self, measured: &EngineOutputs, pla_pct: f64, applied_mil: Option<f64>) -> f64 {
-        let ya = measured.measured();
-        let y = DVector::from_row_slice(&ya);
+    pub fn step_applying(&mut self, measured: &[f64], pla_pct: f64, applied_mil: Option<f64>) -> f64 {
+        let y = DVector::from_row_slice(measured);
         let policy = &self.tables.faults;
         let last_pla = self.estimator.as_ref().map(|e| e.last_pla_pct);
-        let sc = self.monitor.screen(policy, &ya, pla_pct, last_pla, self.command_mil);
+        let sc = self.monitor.screen(policy, measured, pla_pct, last_pla, self.command_mil);
         let mut faults = sc.faults;
         let all_ok = sc.measured_ok && sc.pla_ok;
         let safe_mode = sc.bad_samples >= policy.safe_after_samples;
@@ -293,13 +292,14 @@ impl ReferenceController {
                 faults |= FAULT_REINITIALISED;
             }
             // start at rest, holding the command found there
-            self.command_mil = measured.uact_mil.clamp(lo, hi);
+            let echo = measured[t.command_echo];
+            self.command_mil = echo.clamp(lo, hi);
             self.rate_mil_s = 0.0;
-            self.estimator = Some(Estimator::new(t, &y, measured.uact_mil, pla_pct));
+            self.estimator = Some(Estimator::new(t, &y, echo, pla_pct));
         }
         let Some(est) = self.estimator.as_mut() else { return self.command_mil };
         // schedule on the last accepted fan speed, hold a rejected PLA
-        let rho = self.monitor.last_good[crate::engine::modelled::XN2];
+        let rho = self.monitor.last_good[t.schedule];
         if !(rho >= t.grid_rho_rpm[0] && rho <= t.grid_rho_rpm[t.grid_rho_rpm.len() - 1]) {
             faults |= FAULT_RHO_OUTSIDE_GRID;
         }
@@ -307,9 +307,9 @@ impl ReferenceController {
         let pla_pct = if sc.pla_ok { pla_pct } else { est.last_pla_pct };
         let pla_pct = t.filter_pla(est.last_pla_pct, pla_pct);
         let mut update = if sc.measured_ok { est.update(t, &y, pla_pct) } else { est.coast(t, rho, pla_pct) };
-        if faults & (1 << crate::engine::modelled::CLR) != 0 {
+        if faults & (1 << t.clearance) != 0 {
             // pessimistic coast: the unmeasured clearance is assumed to close
-            let i = t.n + crate::engine::modelled::CLR;
+            let i = t.n + t.clearance;
             update.posterior[i] -= t.faults.coast_clearance_closure_mil_s * t.sample_time_s;
         }
         if safe_mode {

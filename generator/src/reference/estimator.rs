@@ -11,7 +11,6 @@
 use crate::config::ModelKind;
 use crate::design::lpv::DiscreteModel;
 use crate::design::tables::ControllerTables;
-use crate::engine::modelled::XN2;
 use nalgebra::{DMatrix, DVector};
 
 /// Estimator state between samples.
@@ -52,7 +51,7 @@ impl Estimator {
                 // at rest for the held command and PLA: x = x0 + S_u (u − u0) + S_v (v − v0),
                 // every map interpolated at the measured fan speed; d takes up the rest
                 let grid = tables.grid();
-                let rho = y[XN2];
+                let rho = y[tables.schedule];
                 let vec_of = |f: &dyn Fn(&crate::design::tables::GridPoint) -> DVector<f64>| {
                     grid.interp_vector(&tables.points.iter().map(f).collect::<Vec<_>>(), rho)
                 };
@@ -64,7 +63,7 @@ impl Estimator {
                 let sv = vec_of(&|p| p.rest_per_pla.clone());
                 let (u0, v0) = (scalar_of(&|p| p.linear.u0), scalar_of(&|p| p.pla_pct));
                 z.rows_mut(0, n).copy_from(&(x0 + su * (uact_mil - u0) + sv * (pla_pct - v0)));
-                let m = tables.model_at(y[XN2]);
+                let m = tables.model_at(y[tables.schedule]);
                 let bias = y - m.output(&z, uact_mil, pla_pct);
                 z.rows_mut(n, tables.ny).copy_from(&bias);
             }
@@ -81,8 +80,8 @@ impl Estimator {
 
     /// Measurement update with outputs `y` and PLA [%] at sample k.
     pub fn update(&self, tables: &ControllerTables, y: &DVector<f64>, pla_pct: f64) -> Update {
-        let model = tables.model_at(y[XN2]);
-        let gain: DMatrix<f64> = tables.kalman_gain(y[XN2]);
+        let model = tables.model_at(y[tables.schedule]);
+        let gain: DMatrix<f64> = tables.kalman_gain(y[tables.schedule]);
         let disturbance_input = match self.kind {
             ModelKind::Rlpv => (pla_pct - self.last_pla_pct) / self.sample_time_s,
             ModelKind::Jacobian => pla_pct,

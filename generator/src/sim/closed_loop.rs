@@ -3,8 +3,8 @@
 
 use crate::config::{Config, ModelKind};
 use crate::design::tables::{ControllerTables, TablesError};
-use crate::engine::EngineOutputs;
-use crate::engine::{EngineInputs, TruthState};
+use crate::plant::truth::{Inputs, TruthError, TruthPlant};
+use crate::plant::{Plant, PlantError};
 use crate::reference::controller::ReferenceController;
 use crate::sim::scenarios::Scenario;
 use crate::sim::{self, ControlRecord, Controller, Faults, Timing, Trajectory};
@@ -19,24 +19,28 @@ pub enum ControllerKind {
 }
 
 /// Truth equilibrium at the scenario's initial PLA with the actuator
-/// extended so that the clearance sits at the set point.
+/// commanded so that the clearance sits at the set point: (state, command [mil]).
 pub fn initial_state_at_setpoint(
     config: &Config,
+    truth: &mut dyn TruthPlant,
     scenario: &Scenario,
-) -> Result<TruthState, crate::plant::trim::TrimError> {
-    let engine = crate::plant::truth_engine(config);
-    let x = sim::initial_state(&engine, scenario, 0.0)?;
-    let y = engine.outputs(
-        &x,
-        &EngineInputs {
-            pla_pct: scenario.pla_pct.at(0.0),
-            uact_mil: 0.0,
-            flight_load_mil: scenario.flight_load_mil.at(0.0),
-        },
-    );
-    let uact = (y.clr_unactuated_mil - config.constraints.clearance_setpoint_mil)
-        .clamp(config.constraints.stroke_min_mil, config.constraints.stroke_max_mil);
-    sim::initial_state(&engine, scenario, uact)
+) -> Result<(Vec<f64>, f64), TruthError> {
+    let k = &config.constraints;
+    let inputs =
+        Inputs { pla_pct: scenario.pla_pct.at(0.0), uact_mil: 0.0, flight_load_mil: scenario.flight_load_mil.at(0.0) };
+    let uact = truth.command_for_clearance(&inputs, k.clearance_setpoint_mil, (k.stroke_min_mil, k.stroke_max_mil))?;
+    Ok((truth.equilibrium(inputs.pla_pct, uact)?, uact))
+}
+
+/// Why a closed-loop run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    #[error(transparent)]
+    Truth(#[from] TruthError),
+    #[error(transparent)]
+    Tables(#[from] TablesError),
 }
 
 /// Run a scenario from equilibrium at the set point with any controller.
@@ -45,11 +49,36 @@ pub fn run_with_controller(
     scenario: &Scenario,
     faults: Faults,
     controller: &mut dyn sim::Controller,
-) -> Result<Trajectory, crate::plant::trim::TrimError> {
-    let engine = crate::plant::truth_engine(config);
-    let timing = timing(config);
-    let x0 = initial_state_at_setpoint(config, scenario)?;
-    Ok(sim::run_with_faults(&engine, scenario, timing, x0, controller, faults))
+) -> Result<Trajectory, RunError> {
+    run_on(config, &Plant::load(config)?, scenario, faults, controller)
+}
+
+/// Run a scenario on a loaded plant from equilibrium at the set point.
+pub fn run_on(
+    config: &Config,
+    plant: &Plant,
+    scenario: &Scenario,
+    faults: Faults,
+    controller: &mut dyn sim::Controller,
+) -> Result<Trajectory, RunError> {
+    let mut truth = plant.truth()?;
+    let (x0, uact) = initial_state_at_setpoint(config, truth.as_mut(), scenario)?;
+    let t = timing(config);
+    Ok(sim::run_with_faults(truth.as_mut(), &plant.outputs, scenario, t, x0, uact, controller, faults)?)
+}
+
+/// Run a scenario open loop from the equilibrium holding `uact_mil`.
+pub fn open_loop(
+    config: &Config,
+    plant: &Plant,
+    scenario: &Scenario,
+    uact_mil: f64,
+    faults: Faults,
+) -> Result<Trajectory, RunError> {
+    let mut truth = plant.truth()?;
+    let x0 = truth.equilibrium(scenario.pla_pct.at(0.0), uact_mil)?;
+    let mut hold = sim::OpenLoop { uact_mil };
+    Ok(sim::run_with_faults(truth.as_mut(), &plant.outputs, scenario, timing(config), x0, uact_mil, &mut hold, faults)?)
 }
 
 /// The simulator's timing of a config.
@@ -58,26 +87,26 @@ pub fn timing(config: &Config) -> Timing {
 }
 
 /// Run a scenario with tables already built for the model kind (saves
-/// rebuilding them across a sweep).
+/// rebuilding them across a sweep); without tables the actuator holds the
+/// command of the starting equilibrium.
 pub fn run_with_tables(
     config: &Config,
     tables: Option<&ControllerTables>,
     constrained: bool,
     scenario: &Scenario,
     faults: Faults,
-) -> Result<Trajectory, TablesError> {
-    Ok(match tables {
+) -> Result<Trajectory, RunError> {
+    let plant = Plant::load(config)?;
+    match tables {
         None => {
-            // the actuator holds the command of the starting equilibrium (one trim)
-            let x0 = initial_state_at_setpoint(config, scenario)?;
-            let timing = timing(config);
-            let mut open_loop = sim::OpenLoop { uact_mil: x0[crate::engine::ACTUATOR] };
-            sim::run_with_faults(&crate::plant::truth_engine(config), scenario, timing, x0, &mut open_loop, faults)
+            let mut truth = plant.truth()?;
+            let (x0, uact) = initial_state_at_setpoint(config, truth.as_mut(), scenario)?;
+            let mut open_loop = sim::OpenLoop { uact_mil: uact };
+            let t = timing(config);
+            Ok(sim::run_with_faults(truth.as_mut(), &plant.outputs, scenario, t, x0, uact, &mut open_loop, faults)?)
         }
-        Some(t) => {
-            run_with_controller(config, scenario, faults, &mut ReferenceController::new(t.clone(), constrained))?
-        }
-    })
+        Some(t) => run_on(config, &plant, scenario, faults, &mut ReferenceController::new(t.clone(), constrained)),
+    }
 }
 
 /// Run a scenario with a controller kind.
@@ -86,7 +115,7 @@ pub fn run(
     controller: ControllerKind,
     scenario: &Scenario,
     faults: Faults,
-) -> Result<Trajectory, TablesError> {
+) -> Result<Trajectory, RunError> {
     match controller {
         ControllerKind::None => run_with_tables(config, None, true, scenario, faults),
         ControllerKind::Mpc { model, constrained } => {
@@ -98,13 +127,13 @@ pub fn run(
 
 /// The reference controller closes the loop like any other.
 impl Controller for ReferenceController {
-    fn command_mil(&mut self, _t_s: f64, measured: &EngineOutputs, pla_pct: f64) -> f64 {
+    fn command_mil(&mut self, _t_s: f64, measured: &[f64], pla_pct: f64) -> f64 {
         self.step(measured, pla_pct)
     }
 
     fn record(&self) -> Option<ControlRecord> {
         self.last.as_ref().map(|d| ControlRecord {
-            clr_estimate_mil: d.estimate[crate::engine::modelled::CLR],
+            clr_estimate_mil: d.estimate[self.tables().clearance],
             qp_status: format!("{:?}", d.status),
             qp_iterations: d.iterations,
             slack_mil: self.tables().layout.slack_scale * d.solution[self.tables().m],

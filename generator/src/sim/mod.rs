@@ -9,15 +9,16 @@ pub mod closed_loop;
 pub mod rng;
 pub mod scenarios;
 
-use crate::engine::{EngineInputs, EngineOutputs, TruthEngine, TruthState};
-use crate::plant::trim::{self, TrimError};
+use crate::plant::outputs::Outputs;
+use crate::plant::truth::{Column, Inputs, TruthError, TruthPlant};
 use crate::sim::scenarios::Scenario;
 use serde::Serialize;
 
 /// Something that commands the clearance actuator once per sample.
 pub trait Controller {
-    /// New actuator command UACT [mil] from the measured outputs and PLA [%].
-    fn command_mil(&mut self, t_s: f64, measured: &EngineOutputs, pla_pct: f64) -> f64;
+    /// New actuator command [mil] from the measured outputs (the plant's
+    /// measured channels, in order) and PLA [%].
+    fn command_mil(&mut self, t_s: f64, measured: &[f64], pla_pct: f64) -> f64;
 
     /// What the controller did in its last step, for the trajectory.
     fn record(&self) -> Option<ControlRecord> {
@@ -48,7 +49,7 @@ pub struct OpenLoop {
 }
 
 impl Controller for OpenLoop {
-    fn command_mil(&mut self, _t_s: f64, _measured: &EngineOutputs, _pla_pct: f64) -> f64 {
+    fn command_mil(&mut self, _t_s: f64, _measured: &[f64], _pla_pct: f64) -> f64 {
         self.uact_mil
     }
 }
@@ -62,8 +63,15 @@ pub struct Sample {
     pub pla_pct: f64,
     /// Flight-load closure [mil].
     pub flight_load_mil: f64,
-    /// Engine outputs at t_s, with the command applied from t_s.
-    pub outputs: EngineOutputs,
+    /// The plant's recorded columns at t_s (named in [`Trajectory::columns`]),
+    /// with the command applied from t_s.
+    pub recorded: Vec<f64>,
+    /// The measured outputs at t_s, with the command applied from t_s (no noise or faults).
+    pub measured: Vec<f64>,
+    /// The clearance at t_s [mil].
+    pub clr_mil: f64,
+    /// The command applied from t_s [mil].
+    pub command_mil: f64,
     /// PLA the controller saw [%] (differs from `pla_pct` under a PLA fault).
     pub pla_seen_pct: f64,
     /// The controller's record of this sample, if it keeps one.
@@ -75,6 +83,8 @@ pub struct Sample {
 pub struct Trajectory {
     /// Scenario name.
     pub scenario: String,
+    /// The recorded columns of every sample.
+    pub columns: Vec<Column>,
     /// Samples at the controller rate.
     pub samples: Vec<Sample>,
 }
@@ -88,14 +98,6 @@ pub struct Timing {
     pub substeps: usize,
 }
 
-/// The truth state in equilibrium at the scenario's initial PLA with the
-/// actuator holding `uact_mil`.
-pub fn initial_state(engine: &TruthEngine, scenario: &Scenario, uact_mil: f64) -> Result<TruthState, TrimError> {
-    let core = trim::trim_core(scenario.pla_pct.at(0.0), &engine.degradation)?;
-    Ok(engine.assemble_equilibrium(&core.state, uact_mil))
-}
-
-/// Run a scenario from `x0` with a controller.
 /// How the controller's view of the engine is corrupted.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Faults {
@@ -103,8 +105,9 @@ pub struct Faults {
     pub pla_gain: f64,
     /// Additive white noise on the PLA seen, standard deviation [%].
     pub pla_noise_std_pct: f64,
-    /// Sensor noise on XN2, WF, T5, CLR, XACT (Table 1 order), standard deviations.
-    pub sensor_noise_std: Option<[f64; 5]>,
+    /// Sensor noise per measured channel (output order; 0 for the command
+    /// read-back), standard deviations.
+    pub sensor_noise_std: Option<[f64; MAX_CHANNELS]>,
     /// Seed of the noise.
     pub seed: u64,
     /// Sensor faults (dropouts, stuck or absurd readings), applied after the noise.
@@ -121,6 +124,9 @@ impl Faults {
         sensor_faults: [None; MAX_SENSOR_FAULTS],
     };
 }
+
+/// Most measured channels a plant may have (the controller's fault word).
+pub const MAX_CHANNELS: usize = crate::design::fault_policy::MAX_CHANNELS;
 
 /// Sensor faults one run can carry.
 pub const MAX_SENSOR_FAULTS: usize = 4;
@@ -168,8 +174,8 @@ pub enum FaultError {
     )]
     SensorForm { text: String },
     /// A sensor fault on a channel the engine does not have.
-    #[error("--sensor-fault '{text}': unknown channel '{channel}', expected xn2, wf, t5, clr, xact, uact or pla")]
-    SensorChannel { text: String, channel: String },
+    #[error("--sensor-fault '{text}': unknown channel '{channel}', expected {expected} or pla")]
+    SensorChannel { text: String, channel: String, expected: String },
     /// A sensor fault reading that is neither a keyword nor a number.
     #[error("--sensor-fault '{text}': reading '{reading}' is not nan, inf, -inf, stale or a number")]
     SensorReading { text: String, reading: String },
@@ -194,21 +200,25 @@ pub enum FaultError {
 }
 
 /// Parse a sensor fault `<channel>:<reading>@<start_s>+<duration_s>`: channel
-/// `xn2|wf|t5|clr|xact|uact|pla`, reading `nan|inf|-inf|stale|<number>`,
-/// e.g. `clr:nan@2.0+0.5` (probe dropout for 0.5 s from t = 2 s).
-pub fn parse_sensor_fault(text: &str) -> Result<SensorFault, FaultError> {
+/// a measured output's name with or without its unit (`clr_mil`, `clr`) or
+/// `pla`, reading `nan|inf|-inf|stale|<number>`, e.g. `clr:nan@2.0+0.5`
+/// (probe dropout for 0.5 s from t = 2 s).
+pub fn parse_sensor_fault(text: &str, outputs: &Outputs) -> Result<SensorFault, FaultError> {
     let form = || FaultError::SensorForm { text: text.to_string() };
     let (channel, rest) = text.split_once(':').ok_or_else(form)?;
     let (reading, window) = rest.split_once('@').ok_or_else(form)?;
     let (start, duration) = window.split_once('+').ok_or_else(form)?;
     let channel = match channel {
         "pla" => FaultChannel::Pla,
-        c => FaultChannel::Output(
-            ["xn2", "wf", "t5", "clr", "xact", "uact"]
-                .iter()
-                .position(|n| *n == c)
-                .ok_or_else(|| FaultError::SensorChannel { text: text.to_string(), channel: c.to_string() })?,
-        ),
+        c => {
+            FaultChannel::Output(outputs.channels.iter().position(|n| n.name == c || n.short_name() == c).ok_or_else(
+                || FaultError::SensorChannel {
+                    text: text.to_string(),
+                    channel: c.to_string(),
+                    expected: outputs.channels.iter().map(|n| n.short_name()).collect::<Vec<_>>().join(", "),
+                },
+            )?)
+        }
     };
     let reading = match reading {
         "nan" => FaultReading::Value(f64::NAN),
@@ -235,7 +245,7 @@ fn corrupt(
     frozen: &mut [Option<f64>; MAX_SENSOR_FAULTS],
     t_s: f64,
     sample_time_s: f64,
-    measured: &mut EngineOutputs,
+    measured: &mut [f64],
     pla_seen: &mut f64,
 ) {
     for (f, hold) in faults.iter().zip(frozen.iter_mut()) {
@@ -246,13 +256,9 @@ fn corrupt(
         }
         let target = match f.channel {
             FaultChannel::Pla => &mut *pla_seen,
-            FaultChannel::Output(i) => match i {
-                0 => &mut measured.xn2_rpm,
-                1 => &mut measured.wf_kg_s,
-                2 => &mut measured.t5_k,
-                3 => &mut measured.clr_mil,
-                4 => &mut measured.xact_mil,
-                _ => &mut measured.uact_mil,
+            FaultChannel::Output(i) => match measured.get_mut(i) {
+                Some(v) => v,
+                None => continue,
             },
         };
         *target = match f.reading {
@@ -277,52 +283,38 @@ pub fn parse_pla_fault(text: &str) -> Result<(f64, f64), FaultError> {
     }
 }
 
-/// Run a scenario from `x0` with a controller and no faults.
-pub fn run(
-    engine: &TruthEngine,
-    scenario: &Scenario,
-    timing: Timing,
-    x: TruthState,
-    controller: &mut dyn Controller,
-) -> Trajectory {
-    run_with_faults(engine, scenario, timing, x, controller, Faults::NONE)
-}
-
-/// Run a scenario from `x0` with a controller whose view is corrupted by `faults`.
+/// Run a scenario from `x` with a controller whose view is corrupted by
+/// `faults`. `x` must be an equilibrium holding `command_mil`.
+#[allow(clippy::too_many_arguments)]
 pub fn run_with_faults(
-    engine: &TruthEngine,
+    plant: &mut dyn TruthPlant,
+    outputs: &Outputs,
     scenario: &Scenario,
     timing: Timing,
-    mut x: TruthState,
+    mut x: Vec<f64>,
+    command_mil: f64,
     controller: &mut dyn Controller,
     faults: Faults,
-) -> Trajectory {
+) -> Result<Trajectory, TruthError> {
     let mut rng = crate::sim::rng::Rng::new(faults.seed);
     let ts = timing.sample_time_s;
     let n = (scenario.duration_s / ts).round() as usize;
     let mut samples = Vec::with_capacity(n + 1);
-    // at equilibrium the first actuator state is the held command (the
-    // hydraulic command filter, or the thermal position)
-    let mut applied_mil = x[crate::engine::ACTUATOR];
+    let mut applied_mil = command_mil;
     let mut frozen = [None; MAX_SENSOR_FAULTS];
     for k in 0..=n {
         let t = k as f64 * ts;
-        let inputs_at = |t: f64, uact_mil: f64| EngineInputs {
+        let inputs_at = |t: f64, uact_mil: f64| Inputs {
             pla_pct: scenario.pla_pct.at(t),
             uact_mil,
             flight_load_mil: scenario.flight_load_mil.at(t),
         };
-        let mut measured = engine.outputs(&x, &inputs_at(t, applied_mil));
+        let mut measured = plant.read(&x, &inputs_at(t, applied_mil))?.measured;
         if let Some(std) = faults.sensor_noise_std {
-            let noisy = [
-                &mut measured.xn2_rpm,
-                &mut measured.wf_kg_s,
-                &mut measured.t5_k,
-                &mut measured.clr_mil,
-                &mut measured.xact_mil,
-            ];
-            for (v, s) in noisy.into_iter().zip(std) {
-                *v += s * rng.normal();
+            // every channel but the command read-back, in order
+            let noisy = (0..measured.len()).filter(|&i| i != outputs.command_echo);
+            for (i, s) in noisy.zip(std) {
+                measured[i] += s * rng.normal();
             }
         }
         let pla = scenario.pla_pct.at(t);
@@ -330,20 +322,24 @@ pub fn run_with_faults(
         corrupt(&faults.sensor_faults, &mut frozen, t, ts, &mut measured, &mut pla_seen);
         applied_mil = controller.command_mil(t, &measured, pla_seen);
         let now = inputs_at(t, applied_mil);
+        let reading = plant.read(&x, &now)?;
         samples.push(Sample {
             t_s: t,
             pla_pct: pla,
             flight_load_mil: now.flight_load_mil,
-            outputs: engine.outputs(&x, &now),
+            clr_mil: reading.measured[outputs.clearance],
+            command_mil: applied_mil,
+            recorded: reading.recorded,
+            measured: reading.measured,
             pla_seen_pct: pla_seen,
             control: controller.record(),
         });
         if k < n {
             let u = applied_mil;
-            engine.advance(&mut x, t, ts, timing.substeps, |t| inputs_at(t, u));
+            plant.advance(&mut x, t, ts, timing.substeps, &|t| inputs_at(t, u))?;
         }
     }
-    Trajectory { scenario: scenario.name.clone(), samples }
+    Ok(Trajectory { scenario: scenario.name.clone(), columns: plant.columns(), samples })
 }
 
 /// Headline numbers of a run.
@@ -358,22 +354,38 @@ pub struct Summary {
     pub max_violation_mil: f64,
     /// Time spent below the limit [s].
     pub time_below_limit_s: f64,
-    pub min_unactuated_clearance_mil: f64,
-    pub t_min_unactuated_clearance_s: f64,
-    pub max_t5_k: f64,
-    pub max_xn2_rpm: f64,
+    /// These four when the plant records the column (`clr_unactuated_mil`, `t5_k`, `xn2_rpm`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_unactuated_clearance_mil: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_min_unactuated_clearance_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_t5_k: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_xn2_rpm: Option<f64>,
 }
 
 impl Trajectory {
+    /// The index of a recorded column.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c.name == name)
+    }
+
+    /// A recorded column over the run, if the plant records it.
+    pub fn series(&self, name: &str) -> Option<Vec<f64>> {
+        self.column(name).map(|j| self.samples.iter().map(|s| s.recorded[j]).collect())
+    }
+
     /// Summary against a clearance limit [mil].
     pub fn summary(&self, clearance_limit_mil: f64, sample_time_s: f64) -> Summary {
         let s = &self.samples;
         let argmin = |f: &dyn Fn(&Sample) -> f64| {
             s.iter().fold((f64::INFINITY, 0.0), |(m, t), x| if f(x) < m { (f(x), x.t_s) } else { (m, t) })
         };
-        let (min_clr, t_min) = argmin(&|x| x.outputs.clr_mil);
-        let (min_un, t_un) = argmin(&|x| x.outputs.clr_unactuated_mil);
-        let below = s.iter().filter(|x| x.outputs.clr_mil < clearance_limit_mil).count();
+        let (min_clr, t_min) = argmin(&|x| x.clr_mil);
+        let unactuated = self.column("clr_unactuated_mil").map(|j| argmin(&|x| x.recorded[j]));
+        let max_of = |name: &str| self.series(name).map(|v| v.into_iter().fold(f64::NEG_INFINITY, f64::max));
+        let below = s.iter().filter(|x| x.clr_mil < clearance_limit_mil).count();
         Summary {
             scenario: self.scenario.clone(),
             duration_s: s.last().map_or(0.0, |x| x.t_s),
@@ -382,10 +394,10 @@ impl Trajectory {
             clearance_limit_mil,
             max_violation_mil: (clearance_limit_mil - min_clr).max(0.0),
             time_below_limit_s: below as f64 * sample_time_s,
-            min_unactuated_clearance_mil: min_un,
-            t_min_unactuated_clearance_s: t_un,
-            max_t5_k: s.iter().map(|x| x.outputs.t5_k).fold(f64::NEG_INFINITY, f64::max),
-            max_xn2_rpm: s.iter().map(|x| x.outputs.xn2_rpm).fold(f64::NEG_INFINITY, f64::max),
+            min_unactuated_clearance_mil: unactuated.map(|u| u.0),
+            t_min_unactuated_clearance_s: unactuated.map(|u| u.1),
+            max_t5_k: max_of("t5_k"),
+            max_xn2_rpm: max_of("xn2_rpm"),
         }
     }
 }
@@ -444,6 +456,10 @@ impl RunSummary {
 mod tests {
     use super::*;
 
+    fn built_in() -> Outputs {
+        Outputs::built_in(&crate::config::Config::default())
+    }
+
     #[test]
     fn pla_faults_parse_and_bad_ones_explain_themselves() {
         assert_eq!(parse_pla_fault("gain:1.05"), Ok((1.05, 0.0)));
@@ -457,14 +473,17 @@ mod tests {
 
     #[test]
     fn sensor_faults_parse_and_bad_ones_explain_themselves() {
-        let f = parse_sensor_fault("clr:nan@2.0+0.5").unwrap();
+        let f = parse_sensor_fault("clr:nan@2.0+0.5", &built_in()).unwrap();
         assert_eq!((f.channel, f.start_s, f.duration_s), (FaultChannel::Output(3), 2.0, 0.5));
         assert!(matches!(f.reading, FaultReading::Value(v) if v.is_nan()));
-        assert_eq!(parse_sensor_fault("pla:stale@1+3").unwrap().reading, FaultReading::Stale);
-        assert_eq!(parse_sensor_fault("xn2:-1e30@0+1").unwrap().reading, FaultReading::Value(-1e30));
-        assert_eq!(parse_sensor_fault("t5:-inf@0+1").unwrap().reading, FaultReading::Value(f64::NEG_INFINITY));
+        assert_eq!(parse_sensor_fault("pla:stale@1+3", &built_in()).unwrap().reading, FaultReading::Stale);
+        assert_eq!(parse_sensor_fault("xn2_rpm:-1e30@0+1", &built_in()).unwrap().reading, FaultReading::Value(-1e30));
+        assert_eq!(
+            parse_sensor_fault("t5:-inf@0+1", &built_in()).unwrap().reading,
+            FaultReading::Value(f64::NEG_INFINITY)
+        );
         for bad in ["clr:nan", "clr:nan@2", "fan:nan@1+1", "clr:zero@1+1", "clr:nan@-1+1", "clr:nan@1+inf"] {
-            let e = parse_sensor_fault(bad).unwrap_err().to_string();
+            let e = parse_sensor_fault(bad, &built_in()).unwrap_err().to_string();
             assert!(e.contains(bad), "{e}");
         }
     }
@@ -472,14 +491,14 @@ mod tests {
     #[test]
     fn a_stale_fault_freezes_the_value_it_starts_at_and_releases_it() {
         let ts = 0.02;
-        let faults = [Some(parse_sensor_fault("clr:stale@0.1+0.1").unwrap()), None, None, None];
+        let faults = [Some(parse_sensor_fault("clr:stale@0.1+0.1", &built_in()).unwrap()), None, None, None];
         let mut frozen = [None; MAX_SENSOR_FAULTS];
         let seen: Vec<f64> = (0..12)
             .map(|k| {
-                let mut m = EngineOutputs { clr_mil: k as f64, ..Default::default() };
+                let mut m = [0.0, 0.0, 0.0, k as f64, 0.0, 0.0];
                 let mut pla = 0.0;
                 corrupt(&faults, &mut frozen, k as f64 * ts, ts, &mut m, &mut pla);
-                m.clr_mil
+                m[3]
             })
             .collect();
         assert_eq!(seen, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 5.0, 5.0, 5.0, 5.0, 10.0, 11.0]);

@@ -128,16 +128,16 @@ fn the_same_seed_gives_the_same_run_and_threads_do_not_change_the_study() {
     let f = Faults {
         pla_gain: 1.0,
         pla_noise_std_pct: 2.0,
-        sensor_noise_std: Some([1.0, 1e-3, 0.5, 0.05, 0.05]),
+        sensor_noise_std: Some([1.0, 1e-3, 0.5, 0.05, 0.05, 0.0]),
         seed: 11,
         ..Faults::NONE
     };
     let s = scenarios::built_in("aircraft-stall").unwrap();
     let a = closed_loop::run(&cfg, kind, &s, f).unwrap();
     let b = closed_loop::run(&cfg, kind, &s, f).unwrap();
-    assert!(a.samples.iter().zip(&b.samples).all(|(x, y)| x.outputs == y.outputs && x.control == y.control));
+    assert!(a.samples.iter().zip(&b.samples).all(|(x, y)| x.recorded == y.recorded && x.control == y.control));
     let c = closed_loop::run(&cfg, kind, &s, Faults { seed: 12, ..f }).unwrap();
-    assert!(a.samples.iter().zip(&c.samples).any(|(x, y)| x.outputs != y.outputs), "another seed, another run");
+    assert!(a.samples.iter().zip(&c.samples).any(|(x, y)| x.recorded != y.recorded), "another seed, another run");
     let cases = vec![("transient".to_string(), config("transient-hydraulic"))];
     let one = study::run(&cases, 1, &|_, _| {}).unwrap();
     let two = study::run(&cases, 2, &|_, _| {}).unwrap();
@@ -155,12 +155,10 @@ fn reference_qp_solutions_are_feasible_and_locally_optimal_in_both_modes() {
             cfg.model.prediction = prediction;
             let tables = ControllerTables::build(&cfg, model).unwrap();
             let mut c = ReferenceController::new(tables.clone(), true);
-            let engine = mpcgen::plant::truth_engine(&cfg);
             let mut s = scenarios::built_in("takeoff").unwrap();
             s.duration_s = 9.0;
-            let x0 = closed_loop::initial_state_at_setpoint(&cfg, &s).unwrap();
-            let timing = sim::Timing { sample_time_s: 0.02, substeps: 20 };
-            let _ = sim::run(&engine, &s, timing, x0, &mut c);
+            let plant = mpcgen::plant::Plant::load(&cfg).unwrap();
+            let _ = closed_loop::run_on(&cfg, &plant, &s, sim::Faults::NONE, &mut c).unwrap();
             let d = c.last.as_ref().unwrap();
             let qp = &d.qp;
             let x = &d.solution;
@@ -218,13 +216,8 @@ fn riding_the_limit_the_closed_loop_is_contractive() {
         s.duration_s = s.duration_s.min(20.0);
         let a = closed_loop::run_with_tables(&cfg, Some(&t), true, &s, Faults::NONE).unwrap();
         let b = closed_loop::run_with_tables(&cfg, Some(&nudged), true, &s, Faults::NONE).unwrap();
-        let grown = a
-            .samples
-            .iter()
-            .zip(&b.samples)
-            .map(|(x, y)| (x.outputs.clr_mil - y.outputs.clr_mil).abs())
-            .fold(0.0, f64::max);
-        let variation: f64 = a.samples.windows(2).map(|w| (w[1].outputs.uact_mil - w[0].outputs.uact_mil).abs()).sum();
+        let grown = a.samples.iter().zip(&b.samples).map(|(x, y)| (x.clr_mil - y.clr_mil).abs()).fold(0.0, f64::max);
+        let variation: f64 = a.samples.windows(2).map(|w| (w[1].command_mil - w[0].command_mil).abs()).sum();
         eprintln!(
             "{name} {event}: 1e-9 mil set-point change grows to {grown:.1e} mil; command total variation {variation:.0} mil"
         );

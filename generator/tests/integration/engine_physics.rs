@@ -2,7 +2,9 @@
 
 use mpcgen::engine::core::Degradation;
 use mpcgen::engine::{ActuatorKind, EngineInputs, TruthEngine, TruthState};
+use mpcgen::plant::outputs::Outputs;
 use mpcgen::plant::trim;
+use mpcgen::plant::truth::{BuiltInTruth, TruthPlant};
 use mpcgen::sim::scenarios::{self, Scenario};
 use mpcgen::sim::{self, OpenLoop, Timing, Trajectory};
 
@@ -13,8 +15,17 @@ fn engine(actuator: ActuatorKind) -> TruthEngine {
 }
 
 fn run(e: &TruthEngine, s: &Scenario, uact_mil: f64) -> Trajectory {
-    let x0 = sim::initial_state(e, s, uact_mil).unwrap();
-    sim::run(e, s, TIMING, x0, &mut OpenLoop { uact_mil })
+    let mut truth = BuiltInTruth(*e);
+    let x0 = truth.equilibrium(s.pla_pct.at(0.0), uact_mil).unwrap();
+    let outputs = Outputs::built_in(&mpcgen::config::Config::default());
+    let hold = &mut OpenLoop { uact_mil };
+    sim::run_with_faults(&mut truth, &outputs, s, TIMING, x0, uact_mil, hold, sim::Faults::NONE).unwrap()
+}
+
+/// A recorded column of the built-in engine at a sample.
+fn col(s: &sim::Sample, name: &str) -> f64 {
+    let columns = BuiltInTruth(engine(ActuatorKind::Hydraulic)).columns();
+    s.recorded[columns.iter().position(|c| c.name == name).unwrap()]
 }
 
 fn first_time(t: &Trajectory, pred: impl Fn(&sim::Sample) -> bool) -> f64 {
@@ -24,22 +35,22 @@ fn first_time(t: &Trajectory, pred: impl Fn(&sim::Sample) -> bool) -> f64 {
 #[test]
 fn snap_acceleration_reaches_95_percent_fan_speed_in_about_5_s() {
     let t = run(&engine(ActuatorKind::Hydraulic), &scenarios::built_in("snap-accel").unwrap(), 0.0);
-    let idle = t.samples[0].outputs.xn2_rpm;
-    let max = t.samples.last().unwrap().outputs.xn2_rpm;
-    let t95 = first_time(&t, |s| s.outputs.xn2_rpm >= idle + 0.95 * (max - idle)) - 1.0;
+    let idle = col(&t.samples[0], "xn2_rpm");
+    let max = col(t.samples.last().unwrap(), "xn2_rpm");
+    let t95 = first_time(&t, |s| col(s, "xn2_rpm") >= idle + 0.95 * (max - idle)) - 1.0;
     assert!((3.5..=6.5).contains(&t95), "95 % of the fan-speed change after {t95:.2} s");
     // no overshoot beyond 1 % of max speed (the compensator is overdamped)
-    let peak = t.samples.iter().map(|s| s.outputs.xn2_rpm).fold(0.0, f64::max);
+    let peak = t.samples.iter().map(|s| col(s, "xn2_rpm")).fold(0.0, f64::max);
     assert!(peak < 1.01 * max, "fan overshoot {peak} vs {max}");
 }
 
 #[test]
 fn t5_rises_a_few_hundred_kelvin_from_idle_to_max() {
     let t = run(&engine(ActuatorKind::Hydraulic), &scenarios::built_in("snap-accel").unwrap(), 0.0);
-    let rise = t.samples.last().unwrap().outputs.t5_k - t.samples[0].outputs.t5_k;
+    let rise = col(t.samples.last().unwrap(), "t5_k") - col(&t.samples[0], "t5_k");
     assert!((200.0..=450.0).contains(&rise), "steady T5 rise {rise:.0} K");
-    let peak = t.samples.iter().map(|s| s.outputs.t5_k).fold(0.0, f64::max);
-    assert!(peak > t.samples.last().unwrap().outputs.t5_k + 10.0, "acceleration shows an EGT overshoot");
+    let peak = t.samples.iter().map(|s| col(s, "t5_k")).fold(0.0, f64::max);
+    assert!(peak > col(t.samples.last().unwrap(), "t5_k") + 10.0, "acceleration shows an EGT overshoot");
 }
 
 #[test]
@@ -47,11 +58,11 @@ fn snap_acceleration_pinches_the_unactuated_clearance_then_evolves_thermally() {
     let mut s = scenarios::built_in("snap-accel").unwrap();
     s.duration_s = 900.0;
     let t = run(&engine(ActuatorKind::Thermal { tau_s: 1.6 }), &s, 0.0);
-    let clr = |time: f64| t.samples[(time / TIMING.sample_time_s).round() as usize].outputs.clr_unactuated_mil;
+    let clr = |time: f64| col(&t.samples[(time / TIMING.sample_time_s).round() as usize], "clr_unactuated_mil");
     let start = clr(0.0);
     let (pinch, t_pinch) = t.samples[..(30.0 / 0.02) as usize]
         .iter()
-        .map(|s| (s.outputs.clr_unactuated_mil, s.t_s))
+        .map(|s| (col(s, "clr_unactuated_mil"), s.t_s))
         .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
     let closure_10s = start - clr(11.0);
     assert!((15.0..=30.0).contains(&closure_10s), "closure 10 s after the snap: {closure_10s:.1} mil");
@@ -68,11 +79,11 @@ fn reburst_pinches_tighter_than_a_cold_acceleration() {
     let cold = run(&e, &scenarios::built_in("snap-accel").unwrap(), 0.0).summary(15.0, 0.02);
     let hot = run(&e, &scenarios::built_in("reburst").unwrap(), 0.0);
     let reaccel_min =
-        hot.samples.iter().filter(|s| s.t_s > 92.0).map(|s| s.outputs.clr_unactuated_mil).fold(f64::INFINITY, f64::min);
+        hot.samples.iter().filter(|s| s.t_s > 92.0).map(|s| col(s, "clr_unactuated_mil")).fold(f64::INFINITY, f64::min);
     assert!(
-        reaccel_min < cold.min_unactuated_clearance_mil - 5.0,
+        reaccel_min < cold.min_unactuated_clearance_mil.unwrap() - 5.0,
         "reburst pinch {reaccel_min:.1} mil vs cold {:.1} mil",
-        cold.min_unactuated_clearance_mil
+        cold.min_unactuated_clearance_mil.unwrap()
     );
 }
 

@@ -61,7 +61,7 @@ fn a_trim_outside_the_fuel_schedule_names_the_grid_point_and_exits_2() {
     assert_generator_fault(
         "trim-outside-schedule",
         "[engine]\ncondition = \"degraded\"\nfuel_flow_sensitivity = 0.5\n",
-        &["grid point 0 (PLA 0 %, requested fan speed", "rpm)", "outside the compensator's schedule"],
+        &["grid point 0 (PLA 0 %): trim at PLA 0 %", "outside the compensator's schedule"],
     );
 }
 
@@ -74,7 +74,7 @@ fn zero_process_noise_leaves_the_disturbance_integrators_unexcited_no_stabilisin
     assert_generator_fault(
         "zero-process-noise",
         config,
-        &["grid point 0 (PLA 0 %, fan speed", "rpm): no stabilising Kalman gain", "Riccati"],
+        &["grid point 0 (PLA 0 %, xn2_rpm ", "): no stabilising Kalman gain", "Riccati"],
     );
 }
 
@@ -84,13 +84,8 @@ fn a_trim_that_does_not_converge_is_an_error_naming_its_pla() {
     // a start at NaN cannot converge from any PLA
     let e = trim::trim_core_from(37.5, &Degradation::NOMINAL, [f64::NAN; N_CORE]).unwrap_err();
     assert!(matches!(e, TrimError::NoConvergence { pla_pct, .. } if pla_pct == 37.5), "{e:?}");
-    let shown = TablesError::GridTrim { index: 3, pla_pct: 37.5, fan_rpm: 2710.0, source: e }.to_string();
-    assert!(
-        shown.starts_with(
-            "grid point 3 (PLA 37.5 %, requested fan speed 2710 rpm): trim at PLA 37.5 % did not converge"
-        ),
-        "{shown}"
-    );
+    let shown = TablesError::GridTrim { index: 3, pla_pct: 37.5, source: e }.to_string();
+    assert!(shown.starts_with("grid point 3 (PLA 37.5 %): trim at PLA 37.5 % did not converge"), "{shown}");
     // and the analytic guess does converge there, so the failure is the start's
     assert!(trim::trim_core(37.5, &Degradation::NOMINAL).is_ok());
 }
@@ -100,11 +95,14 @@ fn a_dare_with_an_undetectable_unstable_mode_has_no_stabilising_solution_and_nam
     // A = 2, C = 0: the mode at 2 is invisible, no gain can stabilise A − L C
     let m = |x: f64| DMatrix::from_element(1, 1, x);
     let e = kalman::steady_state_gain(&m(2.0), &m(0.0), &m(1.0), &m(1.0)).unwrap_err();
-    let shown = TablesError::Riccati { index: 5, pla_pct: 62.5, fan_rpm: 3100.0, source: e }.to_string();
-    assert!(
-        shown.starts_with("grid point 5 (PLA 62.5 %, fan speed 3100 rpm): no stabilising Kalman gain: Riccati"),
-        "{shown}"
-    );
+    let shown = TablesError::Riccati {
+        index: 5,
+        pla_pct: 62.5,
+        schedule: mpcgen::design::tables::significant(3100.0),
+        source: e,
+    }
+    .to_string();
+    assert!(shown.starts_with("grid point 5 (PLA 62.5 %, 3100.00): no stabilising Kalman gain: Riccati"), "{shown}");
     // a detectable neighbour (C = 1) has one: the error is the detectability's
     assert!(kalman::steady_state_gain(&m(2.0), &m(1.0), &m(1.0), &m(1.0)).is_ok());
 }
@@ -114,14 +112,15 @@ fn a_discretisation_that_overflows_names_the_point() {
     // ‖A·Ts‖ beyond what the matrix exponential is computed for
     let a = DMatrix::from_element(1, 1, -1e300);
     let e = discretize::zoh(&a, &DMatrix::from_element(1, 1, 1.0), 1.0).unwrap_err();
-    let shown = TablesError::Discretize { index: 0, pla_pct: 0.0, fan_rpm: 1500.0, source: e }.to_string();
-    assert!(shown.starts_with("grid point 0 (PLA 0 %, fan speed 1500 rpm): discretisation failed"), "{shown}");
+    let shown =
+        TablesError::Discretize { index: 0, pla_pct: 0.0, schedule: "xn2_rpm 1500".into(), source: e }.to_string();
+    assert!(shown.starts_with("grid point 0 (PLA 0 %, xn2_rpm 1500): discretisation failed"), "{shown}");
 }
 
 #[test]
 fn a_singular_model_names_the_point() {
     // the engine's A always has its integrators removed by the rest-state
     // solve; an eigenvalue at 0 is reported with the point it occurs at
-    let shown = TablesError::SingularModel { index: 8, pla_pct: 100.0, fan_rpm: 3900.0 }.to_string();
-    assert!(shown.starts_with("grid point 8 (PLA 100 %, fan speed 3900 rpm): the linear model is singular"), "{shown}");
+    let shown = TablesError::SingularModel { index: 8, pla_pct: 100.0, schedule: "xn2_rpm 3900".into() }.to_string();
+    assert!(shown.starts_with("grid point 8 (PLA 100 %, xn2_rpm 3900): the linear model is singular"), "{shown}");
 }

@@ -10,6 +10,7 @@ mod generator_faults;
 mod layers;
 mod models;
 mod qp_degenerate;
+mod quasi_steady;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -120,7 +120,8 @@ fn scheduled_stages_at_a_steady_grid_point_reduce_to_the_frozen_tables() {
                 point.pla_pct
             }
         };
-        let stages = lpv::scheduled_stages(&|r| t.model_at(r), point.rho_rpm, &z, s, t.p, &t.predicted_outputs);
+        let stages =
+            lpv::scheduled_stages(&|r| t.model_at(r), t.schedule, point.rho_rpm, &z, s, t.p, &t.predicted_outputs);
         let c = predict::condense(&stages, t.m).unwrap();
         let scale = point.frozen.theta.amax();
         assert!((&c.theta - &point.frozen.theta).amax() <= 1e-9 * scale, "{kind:?}");
@@ -137,7 +138,7 @@ fn scheduled_stages_follow_the_predicted_fan_speed() {
     let mut z = DVector::zeros(t.nz + 1);
     z.rows_mut(t.n, t.ny).copy_from(&p.linear.y0);
     z[0] = 800.0; // rpm/s fan acceleration
-    let stages = lpv::scheduled_stages(&|r| t.model_at(r), p.rho_rpm, &z, 0.0, t.p, &[CLR, UACT]);
+    let stages = lpv::scheduled_stages(&|r| t.model_at(r), t.schedule, p.rho_rpm, &z, 0.0, t.p, &[CLR, UACT]);
     let models = t.discrete_models();
     let at = |rho: f64| DiscreteModel::interpolate(&t.grid(), &models, rho).stage(&[CLR, UACT]).a;
     let first: &DMatrix<f64> = &stages[0].a;
@@ -160,7 +161,7 @@ fn rlpv_estimator_and_predictor_beat_the_jacobian_ones_on_a_snap_acceleration() 
     let mut s = mpcgen::sim::scenarios::built_in("snap-accel").unwrap();
     s.duration_s = 8.0;
     let timing = mpcgen::sim::closed_loop::timing(&c);
-    let truth = model_validation::truth_run(&mpcgen::plant::truth_engine(&c), &s, timing, 50.0).unwrap();
+    let truth = model_validation::truth_run(&mpcgen::plant::Plant::load(&c).unwrap(), &s, timing, 50.0).unwrap();
     let run = |kind| model_validation::validate(&tables(kind), &truth, 50.0, (1.0, 6.0), 0);
     let (r, j) = (run(ModelKind::Rlpv), run(ModelKind::Jacobian));
     let ratio = |a: f64, b: f64| a / b;

@@ -98,8 +98,8 @@ fn fault_feed(name: &str, prefix: &str) -> Vec<[f64; 7]> {
     let mut rows = vec![];
     let mut injected = std::collections::BTreeSet::new();
     for (k, smp) in t.samples.iter().enumerate() {
-        let o = smp.outputs;
-        let mut v = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, smp.pla_pct];
+        let o = &smp.measured;
+        let mut v = [o[0], o[1], o[2], o[3], o[4], o[5], smp.pla_pct];
         let block = k / 20;
         match k {
             // every channel and PLA in turn, each fault kind, 10 samples each

@@ -17,17 +17,13 @@ fn generated_controllers_track_the_reference_in_closed_loop() {
                 }
                 let g = run(name, prefix, which, &s);
                 assert_eq!(r.samples.len(), g.samples.len(), "{name} {sc} {which:?}: runs of different length");
-                let worst = r
-                    .samples
-                    .iter()
-                    .zip(&g.samples)
-                    .map(|(a, b)| (a.outputs.clr_mil - b.outputs.clr_mil).abs())
-                    .fold(0.0, f64::max);
+                let worst =
+                    r.samples.iter().zip(&g.samples).map(|(a, b)| (a.clr_mil - b.clr_mil).abs()).fold(0.0, f64::max);
                 let worst_u = r
                     .samples
                     .iter()
                     .zip(&g.samples)
-                    .map(|(a, b)| (a.outputs.uact_mil - b.outputs.uact_mil).abs())
+                    .map(|(a, b)| (a.command_mil - b.command_mil).abs())
                     .fold(0.0, f64::max);
                 eprintln!(
                     "{name} {sc} {which:?}: worst clearance difference {worst:.2e} mil, command {worst_u:.2e} mil"

@@ -3,7 +3,6 @@
 
 use mpcgen::config::Config;
 use mpcgen::design::tables::ControllerTables;
-use mpcgen::engine::EngineOutputs;
 use mpcgen::sim::closed_loop;
 use mpcgen::sim::scenarios::Scenario;
 use mpcgen::sim::{self, Trajectory};
@@ -43,12 +42,9 @@ pub fn controller(name: &str, prefix: &str, which: Impl) -> Box<dyn OnlineContro
 /// Closed loop of a scenario from equilibrium at the set point.
 pub fn run(name: &str, prefix: &str, which: Impl, scenario: &Scenario) -> Trajectory {
     let cfg = config(name);
-    let engine = mpcgen::plant::truth_engine(&cfg);
-    let x0 = closed_loop::initial_state_at_setpoint(&cfg, scenario).unwrap();
-    let timing = closed_loop::timing(&cfg);
     let mut c = controller(name, prefix, which);
     let mut l = InLoop { controller: c.as_mut(), last: None };
-    sim::run(&engine, scenario, timing, x0, &mut l)
+    closed_loop::run_with_controller(&cfg, scenario, sim::Faults::NONE, &mut l).unwrap()
 }
 
 /// Closes the loop and keeps every step's report.
@@ -58,8 +54,9 @@ pub struct Recorder<'a> {
 }
 
 impl sim::Controller for Recorder<'_> {
-    fn command_mil(&mut self, _t_s: f64, m: &EngineOutputs, pla_pct: f64) -> f64 {
-        let y = m.measured();
+    fn command_mil(&mut self, _t_s: f64, m: &[f64], pla_pct: f64) -> f64 {
+        let mut y = [0.0; 6];
+        y.copy_from_slice(m);
         let r = self.controller.step(&y, pla_pct, None);
         self.reports.push(r);
         r.command_mil
@@ -90,10 +87,7 @@ pub fn run_controller(
     faults: sim::Faults,
 ) -> (Trajectory, Vec<StepReport>) {
     let cfg = config(name);
-    let engine = mpcgen::plant::truth_engine(&cfg);
-    let x0 = closed_loop::initial_state_at_setpoint(&cfg, scenario).unwrap();
-    let timing = closed_loop::timing(&cfg);
     let mut l = Recorder { controller, reports: vec![] };
-    let t = sim::run_with_faults(&engine, scenario, timing, x0, &mut l, faults);
+    let t = closed_loop::run_with_controller(&cfg, scenario, faults, &mut l).unwrap();
     (t, l.reports)
 }

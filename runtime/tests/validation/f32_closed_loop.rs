@@ -36,15 +36,14 @@ fn f32_controllers_close_the_loop_like_f64_on_every_config_and_scenario() {
                 let (t64, r64) = run_faulted(name, &prefix64, which, &s, Faults::default(), |_| {});
                 let (t32, r32) = run_faulted(name, prefix32, which, &s, Faults::default(), |_| {});
                 assert_eq!(t64.samples.len(), t32.samples.len(), "{name} {sc} {which:?}");
-                let min = |t: &mpcgen::sim::Trajectory| {
-                    t.samples.iter().map(|x| x.outputs.clr_mil).fold(f64::INFINITY, f64::min)
-                };
+                let min =
+                    |t: &mpcgen::sim::Trajectory| t.samples.iter().map(|x| x.clr_mil).fold(f64::INFINITY, f64::min);
                 let d_min = (min(&t32) - min(&t64)).abs();
                 let d_sample = t64
                     .samples
                     .iter()
                     .zip(&t32.samples)
-                    .map(|(a, b)| (a.outputs.clr_mil - b.outputs.clr_mil).abs())
+                    .map(|(a, b)| (a.clr_mil - b.clr_mil).abs())
                     .fold(0.0, f64::max);
                 assert!(d_min <= 0.02, "{name} {sc} {which:?}: f32 minimum clearance {d_min:.4} mil from f64's");
                 assert!(d_sample <= 0.05, "{name} {sc} {which:?}: f32 clearance up to {d_sample:.4} mil from f64's");

@@ -151,8 +151,8 @@ fn compare(rust: &[(Trajectory, Vec<StepReport>)], c: &[(Trajectory, Vec<StepRep
         assert_eq!(tr.samples.len(), tc.samples.len());
         bitwise &= rr.len() == rc.len() && rr.iter().zip(rc).all(|(a, b)| a.bits() == b.bits());
         for (a, b) in tr.samples.iter().zip(&tc.samples) {
-            clr = clr.max((a.outputs.clr_mil - b.outputs.clr_mil).abs());
-            cmd = cmd.max((a.outputs.uact_mil - b.outputs.uact_mil).abs());
+            clr = clr.max((a.clr_mil - b.clr_mil).abs());
+            cmd = cmd.max((a.command_mil - b.command_mil).abs());
         }
     }
     (bitwise, clr, cmd)

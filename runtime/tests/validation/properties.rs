@@ -11,7 +11,6 @@
 
 use crate::common;
 use mpcgen::design::tables::ControllerTables;
-use mpcgen::engine::EngineOutputs;
 use mpcgen::reference::controller::ReferenceController;
 use mpcgen::reference::mpc_qp::QpData;
 use nalgebra::{DMatrix, DVector};
@@ -88,7 +87,8 @@ macro_rules! property_for {
                 mpcgen::plant::trim::trim_core(pla0, &engine.degradation).map_err(|e| TestCaseError::reject(e.to_string()))?;
             let x = engine.assemble_equilibrium(&core.state, 40.0);
             let base = engine
-                .outputs(&x, &mpcgen::engine::EngineInputs { pla_pct: pla0, uact_mil: 40.0, flight_load_mil: 0.0 });
+                .outputs(&x, &mpcgen::engine::EngineInputs { pla_pct: pla0, uact_mil: 40.0, flight_load_mil: 0.0 })
+                .measured();
             let mut reference = reference.borrow_mut();
             let mut worst = worst.borrow_mut();
             reference.reset();
@@ -98,16 +98,7 @@ macro_rules! property_for {
             let mut pla = case.pla_pct;
             for &(dclr, dxn2, dt5, dpla) in &case.steps {
                 pla += dpla;
-                let o = EngineOutputs {
-                    xn2_rpm: base.xn2_rpm + case.xn2_offset_rpm + dxn2,
-                    wf_kg_s: base.wf_kg_s,
-                    t5_k: base.t5_k + dt5,
-                    clr_mil: base.clr_mil + dclr,
-                    xact_mil: base.xact_mil,
-                    uact_mil: applied,
-                    ..base
-                };
-                let y = o.measured();
+                let y = [base[0] + case.xn2_offset_rpm + dxn2, base[1], base[2] + dt5, base[3] + dclr, base[4], applied];
                 let yr: [g::Real; 6] = y.map(|v| v as g::Real);
                 let gr = rust.step(&yr, pla as g::Real, case.setpoint_mil.map(|s| s as g::Real));
                 let gc = c.step(&y, pla, case.setpoint_mil);
@@ -119,7 +110,7 @@ macro_rules! property_for {
                 } else {
                     reference.set_setpoint(cfg.constraints.clearance_setpoint_mil);
                 }
-                let _ = reference.step_applying(&o, pla, Some(gr.command_mil as f64));
+                let _ = reference.step_applying(&y, pla, Some(gr.command_mil as f64));
                 let d = reference.last.as_ref().unwrap();
                 let v = rust.last_qp();
                 let qp = QpData {

@@ -19,16 +19,16 @@ macro_rules! check_module {
         let rec = run(name, "", Impl::Reference, &s);
         let mut reference = mpcgen::reference::controller::ReferenceController::new(tables, true);
         let mut g = Box::new($m::Controller::new());
-        let mut applied = rec.samples[0].outputs.uact_mil;
+        let mut applied = rec.samples[0].command_mil;
         let (mut worst_data, mut worst_obj, mut worst_viol) = (0.0f64, 0.0f64, 0.0f64);
         for smp in &rec.samples {
-            let mut o = smp.outputs;
-            o.uact_mil = applied;
-            let y = o.measured();
+            let mut y = [0.0; 6];
+            y.copy_from_slice(&smp.measured);
+            y[5] = applied;
             // the generated controller decides; the reference applies the same
             // command so that both estimators see the same inputs
             let out = g.step(&y, smp.pla_pct, None);
-            applied = reference.step_applying(&o, smp.pla_pct, Some(out.command_mil as f64));
+            applied = reference.step_applying(&y, smp.pla_pct, Some(out.command_mil as f64));
             let d = reference.last.as_ref().unwrap();
             let v = g.last_qp();
             let (h, f, rows, w, x) = (v.hessian, v.gradient, v.rows, v.bounds, v.solution);

@@ -54,10 +54,10 @@ fn a_run_time_cap_bounds_every_step() {
     for cap in 1u32..=6 {
         let mut c = common::controller(name, &prefix, Impl::Rust);
         c.set_max_iterations(cap);
-        let mut applied = feed.samples[0].outputs.uact_mil;
+        let mut applied = feed.samples[0].command_mil;
         for smp in &feed.samples {
-            let o = smp.outputs;
-            let r = c.step(&[o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, applied], smp.pla_pct, None);
+            let o = &smp.measured;
+            let r = c.step(&[o[0], o[1], o[2], o[3], o[4], applied], smp.pla_pct, None);
             assert!(r.iterations <= cap, "{} iterations above the run-time cap {}", r.iterations, cap);
             assert!(r.command_mil.is_finite() && r.command_mil >= lo && r.command_mil <= hi, "cap {cap}: stroke");
             applied = r.command_mil;
@@ -80,8 +80,7 @@ fn a_cap_of_one_iteration_keeps_the_loop_safe() {
             let capped = reports.iter().filter(|r| r.status == 1).count();
             assert!(reports.iter().all(|r| r.iterations <= 1 && r.command_mil.is_finite()));
             assert!(reports.iter().all(|r| r.command_mil >= lo && r.command_mil <= hi), "{name} {sc}: stroke");
-            let worst =
-                |t: &mpcgen::sim::Trajectory| t.samples.iter().map(|x| x.outputs.clr_mil).fold(f64::INFINITY, f64::min);
+            let worst = |t: &mpcgen::sim::Trajectory| t.samples.iter().map(|x| x.clr_mil).fold(f64::INFINITY, f64::min);
             let (w1, w) = (worst(&t), worst(&free));
             eprintln!(
                 "{name} {sc}: cap 1: worst clearance {w1:.3} mil (uncapped {w:.3}, limit {limit}), {capped} of {} steps at the cap",

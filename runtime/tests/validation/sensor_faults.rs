@@ -45,7 +45,7 @@ fn a_clearance_probe_dropout_during_takeoff_stays_near_the_limit_and_recovers() 
         s.duration_s = s.duration_s.min(30.0);
         // the dropout is centred on the pinch of the fault-free run: the worst place to lose the probe
         let (clean, _) = run_faulted(name, prefix, Impl::Rust, &s, sim::Faults::NONE, |_| {});
-        let pinch = clean.samples.iter().min_by(|a, b| a.outputs.clr_mil.total_cmp(&b.outputs.clr_mil)).unwrap();
+        let pinch = clean.samples.iter().min_by(|a, b| a.clr_mil.total_cmp(&b.clr_mil)).unwrap();
         // on the sample grid (a start between two samples would leave the count of
         // 25 samples to the rounding of the pinch time)
         let start_s = ((pinch.t_s - 0.25) / ts).round().max(0.0) * ts;
@@ -59,7 +59,7 @@ fn a_clearance_probe_dropout_during_takeoff_stays_near_the_limit_and_recovers() 
         let (rust, rr) = run_faulted(name, prefix, Impl::Rust, &s, faults, |_| {});
         let (_, cr) = run_faulted(name, prefix, Impl::C, &s, faults, |_| {});
         assert!(rr.iter().zip(&cr).all(|(a, b)| same_bits(a, b)), "{name}: Rust and C differ under the dropout");
-        let worst = rust.samples.iter().map(|x| x.outputs.clr_mil).fold(f64::INFINITY, f64::min);
+        let worst = rust.samples.iter().map(|x| x.clr_mil).fold(f64::INFINITY, f64::min);
         let in_window: Vec<usize> = (0..rr.len()).filter(|&k| dropout.active(rust.samples[k].t_s, ts)).collect();
         assert_eq!(in_window.len(), 25, "{name}: 0.5 s at 50 Hz");
         for &k in &in_window {
@@ -72,11 +72,11 @@ fn a_clearance_probe_dropout_during_takeoff_stays_near_the_limit_and_recovers() 
         eprintln!(
             "{name}: takeoff, CLR probe NaN for 0.5 s from t = {start_s:.2} s: worst clearance {worst:.3} mil \
              (fault-free {:.3} mil, limit {limit} mil)",
-            pinch.outputs.clr_mil
+            pinch.clr_mil
         );
         // the slow thermal actuator cannot hold the limit even without faults (paper,
         // Fig. 9): there the dropout must not cost more than 0.5 mil over the fault-free run
-        let floor = (limit - 0.5).min(pinch.outputs.clr_mil - 0.5);
+        let floor = (limit - 0.5).min(pinch.clr_mil - 0.5);
         assert!(worst >= floor, "{name}: clearance {worst} mil below {floor} mil (limit {limit})");
     }
 }
@@ -155,14 +155,13 @@ fn fault_patterns_give_commands_in_the_stroke_documented_statuses_and_equal_impl
             reference.reset();
             let mut rust = common::controller(name, prefix, Impl::Rust);
             let mut c = common::controller(name, prefix, Impl::C);
-            let mut applied = feed.samples[0].outputs.uact_mil;
+            let mut applied = feed.samples[0].command_mil;
             let mut frozen = [None::<f64>; 7];
             let mut bad_run = 0u32;
             let mut prev_command = policy.safe_position_mil;
             for (k, smp) in feed.samples.iter().enumerate() {
-                let mut o = smp.outputs;
-                o.uact_mil = applied;
-                let mut v = [o.xn2_rpm, o.wf_kg_s, o.t5_k, o.clr_mil, o.xact_mil, o.uact_mil, smp.pla_pct];
+                let o = &smp.measured;
+                let mut v = [o[0], o[1], o[2], o[3], o[4], applied, smp.pla_pct];
                 let mut absurd_in = [false; 7];
                 for inj in &injections {
                     let on = k >= inj.start && k < inj.start + inj.len;
@@ -225,8 +224,7 @@ fn fault_patterns_give_commands_in_the_stroke_documented_statuses_and_equal_impl
                     prop_assert_eq!(gr.command_mil.to_bits(), ramp.to_bits(), "sample {}: safe-mode ramp", k);
                 }
                 // the reference runs the same policy
-                let ro = runtime::outputs_of(&y);
-                let _ = reference.step_applying(&ro, pla, Some(gr.command_mil));
+                let _ = reference.step_applying(&y, pla, Some(gr.command_mil));
                 let rs = runtime::status_code(reference.last_status);
                 prop_assert_eq!(reference.last_faults, gr.faults, "sample {}: fault bits vs the reference", k);
                 if [OPTIMAL, BAD_INPUT, SAFE_MODE].contains(&gr.status) && rs != QP_FAILED {

@@ -19,18 +19,18 @@ fn same_measurements_give_the_same_commands() {
         let mut reference = mpcgen::reference::controller::ReferenceController::new(tables, true);
         let mut rust = has_rust.then(|| common::controller(name, prefix, Impl::Rust));
         let mut c = has_c.then(|| common::controller(name, prefix, Impl::C));
-        let mut applied = rec.samples[0].outputs.uact_mil;
+        let mut applied = rec.samples[0].command_mil;
         let (mut worst_ref, mut worst_rc, mut worst_estimate) = (0.0f64, 0.0f64, 0.0f64);
         for smp in &rec.samples {
-            let mut o = smp.outputs;
-            o.uact_mil = applied;
-            let y = o.measured();
+            let mut y = [0.0; 6];
+            y.copy_from_slice(&smp.measured);
+            y[5] = applied;
             let g = rust.as_mut().map(|x| x.step(&y, smp.pla_pct, None));
             let h = c.as_mut().map(|x| x.step(&y, smp.pla_pct, None));
             let decided = g.or(h).expect("a generated implementation").command_mil;
             // the reference applies the generated command, so all estimators see the
             // same inputs; compare the decisions taken from the same state
-            let _ = reference.step_applying(&o, smp.pla_pct, Some(decided));
+            let _ = reference.step_applying(&y, smp.pla_pct, Some(decided));
             let own = reference.last.as_ref().unwrap().own_command_mil;
             let estimate = reference.last.as_ref().unwrap().estimate[mpcgen::engine::modelled::CLR];
             for x in [g, h].into_iter().flatten() {
