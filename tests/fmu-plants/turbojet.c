@@ -18,7 +18,8 @@
  *   shroud_pos_mil             thermal actuator position a
  * Inputs: pla_pct (lever, range 20..100 %), act_cmd_mil (actuator command c),
  *         load_mil (flight load L, positive closes the gap; default 0).
- * Outputs, in order: egt_k, clr_mil, n_rpm, fuel_kg_s, act_pos_mil.
+ * Outputs, in order: egt_k, clr_mil, n_rpm, fuel_kg_s, act_pos_mil. The independent
+ * variable is time (value reference after the derivatives).
  *
  * Equations (all smooth, C-infinity in the states and inputs, no events;
  * T_a = 288.15 K ambient, n_max = 16000 rpm, n_idle = 9600 rpm):
@@ -103,6 +104,7 @@ enum {
 #define X_ACT (X_FIRST + 2 + N_CASE)
 #define DX_FIRST (X_FIRST + NX)
 #define N_VARS (DX_FIRST + NX)
+#define VR_TIME N_VARS /* the independent variable, time [s] */
 
 #define T_AMB_K 288.15
 #define N_MAX_RPM 16000.0
@@ -223,11 +225,11 @@ static int get_reals(Model *m, const unsigned *vr, size_t n, double *value) {
     size_t i;
     evaluate(m);
     for (i = 0; i < n; i++) {
-        if (vr[i] >= N_VARS) {
+        if (vr[i] > VR_TIME) {
             log_error(m, "unknown value reference");
             return ERROR;
         }
-        value[i] = m->v[vr[i]];
+        value[i] = vr[i] == VR_TIME ? m->time_s : m->v[vr[i]];
     }
     return OK;
 }

@@ -133,7 +133,7 @@ struct FmuVariable {
 }
 
 /// The turbojet's variables in `turbojet.c`'s value-reference order:
-/// parameters, inputs, outputs, states, state derivatives.
+/// parameters, inputs, outputs, states, state derivatives, time.
 fn turbojet_variables(n_case: usize) -> Vec<FmuVariable> {
     let var = |name: &str, causality, variability, unit, start, description| FmuVariable {
         name: name.to_string(),
@@ -191,6 +191,7 @@ fn turbojet_variables(n_case: usize) -> Vec<FmuVariable> {
         .collect();
     v.extend(states);
     v.extend(derivatives);
+    v.push(var("time", "independent", "continuous", "s", None, "simulation time"));
     v
 }
 
@@ -253,7 +254,8 @@ fn turbojet_description(fmi_version: u8, n_case: usize) -> String {
             + &unknowns("InitialUnknown", &initial_unknowns)
     };
     let (version, token) = if fmi_version == 2 {
-        ("2.0", r#"guid="{turbojet-fmi2}""#)
+        // FMI 3 has no event-indicator count in the description (fmi3GetNumberOfEventIndicators says 0)
+        ("2.0", r#"guid="{turbojet-fmi2}" numberOfEventIndicators="0""#)
     } else {
         ("3.0", r#"instantiationToken="{turbojet-fmi3}""#)
     };
@@ -261,7 +263,7 @@ fn turbojet_description(fmi_version: u8, n_case: usize) -> String {
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
          <fmiModelDescription fmiVersion=\"{version}\" modelName=\"Turbojet\" {token} \
          description=\"single-spool turbojet, {n_case} casing nodes, thermal clearance actuator\" \
-         generationTool=\"mpcgen tests (tests/support/lib.rs)\" numberOfEventIndicators=\"0\">\n\
+         generationTool=\"mpcgen tests (tests/support/lib.rs)\">\n\
          \x20 <ModelExchange modelIdentifier=\"turbojet\"/>\n\
          \x20 <UnitDefinitions>\n{units}  </UnitDefinitions>\n\
          \x20 <DefaultExperiment startTime=\"0\" stopTime=\"300\"/>\n\
