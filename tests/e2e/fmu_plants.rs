@@ -133,8 +133,21 @@ fn close(got: f64, want: f64, rel: f64) -> bool {
     (got - want).abs() <= rel * want.abs().max(1.0)
 }
 
-/// Roles for the design model: the lever, the actuator command and the measured outputs.
-const ROLES: Roles = Roles { command: "act_cmd_mil", lever: "pla_pct", outputs: &OUTPUTS };
+/// Roles for the design model: the lever (driven in the FMU's own unit), the
+/// actuator command and the measured outputs.
+fn roles() -> Roles<'static> {
+    static NAMES: OnceLock<Vec<String>> = OnceLock::new();
+    Roles {
+        command: "act_cmd_mil",
+        lever: "pla_pct",
+        lever_range: (0.0, 100.0),
+        flight_load: None,
+        outputs: NAMES.get_or_init(|| OUTPUTS.iter().map(|s| s.to_string()).collect()),
+        append_command: false,
+        parameters: &[],
+        actuator: None,
+    }
+}
 
 /// An instance in Continuous-Time Mode at its defaults.
 fn running(fmu: &Fmu) -> Instance<'_> {
@@ -159,7 +172,7 @@ fn for_each_design_model(test: &str, check: impl Fn(u8, &FmuDesignModel)) {
     let Some(fx) = fixtures() else { return };
     for (fmi, path) in [2, 3].into_iter().zip(&fx.small) {
         let fmu = open(path, &format!("{test}{fmi}"));
-        check(fmi, &FmuDesignModel::new(&fmu, &ROLES).unwrap());
+        check(fmi, &FmuDesignModel::new(&fmu, &roles()).unwrap());
     }
 }
 
@@ -394,7 +407,7 @@ fn the_100_state_variant_opens_with_100_states_trims_and_keeps_its_time_constant
             (names[0], names[1], names[97], names[98], names[99]),
             ("spool_speed_rpm", "casing1_temp_k", "casing97_temp_k", "disk_temp_k", "shroud_pos_mil")
         );
-        let model = FmuDesignModel::new(&fmu, &ROLES).unwrap();
+        let model = FmuDesignModel::new(&fmu, &roles()).unwrap();
         let (pla, cmd) = (62.5, 35.0);
         let eq = model.equilibrium(pla, cmd).unwrap();
         let want = equilibrium(LARGE_CASE, pla, cmd);
@@ -440,7 +453,7 @@ fn the_example_config_names_variables_the_fmu_has() {
         assert_eq!(fmu.variable_by_name(name, Causality::Output).unwrap().unit.as_deref(), Some(*unit), "{name}");
     }
     assert_eq!(outputs.iter().map(|o| o.0).collect::<Vec<_>>(), OUTPUTS);
-    assert_eq!((plant["lever_min_pct"].as_float(), plant["lever_max_pct"].as_float()), (Some(20.0), Some(100.0)));
+    assert_eq!((plant["lever_min"].as_float(), plant["lever_max"].as_float()), (Some(20.0), Some(100.0)));
     // the pinch at the config's cold clearance and the 50 mil command crosses its limit from above its set point
     let constraints = config["constraints"].as_table().unwrap();
     let (limit, setpoint) = (

@@ -145,10 +145,11 @@ fn line(name: &str, pts: Vec<(f64, f64)>) -> Series {
 /// Fig. 5 analogue: actual and estimated fan speed and unactuated clearance.
 pub fn estimator_svg(out: &ModelsOutput) -> Result<String, PlotError> {
     let t = &out.truth;
+    let schedule = out.rlpv.output_names[out.rlpv.schedule].clone();
     let (r, j) = (&out.report.rlpv.validation.traces, &out.report.jacobian.validation.traces);
-    let panels = [
+    let mut panels = vec![
         Panel {
-            y_label: "XN2 [rpm]".into(),
+            y_label: schedule.clone(),
             series: vec![
                 line("actual", t.iter().map(|s| (s[0], s[1])).collect()),
                 line("R-LPV estimate", r.iter().map(|s| (s[0], s[1])).collect()),
@@ -156,7 +157,7 @@ pub fn estimator_svg(out: &ModelsOutput) -> Result<String, PlotError> {
             ],
         },
         Panel {
-            y_label: "dXN2/dt [rpm/s]".into(),
+            y_label: format!("rate of {schedule} per s"),
             series: vec![
                 line("actual", t.iter().map(|s| (s[0], s[2])).collect()),
                 line("R-LPV estimate", r.iter().map(|s| (s[0], s[2])).collect()),
@@ -172,12 +173,17 @@ pub fn estimator_svg(out: &ModelsOutput) -> Result<String, PlotError> {
             ],
         },
     ];
+    if t.iter().all(|s| s[4].is_nan()) {
+        // a plant without an actuator position has no unactuated clearance to show
+        panels.pop();
+    }
     panels_svg("Estimators on snap-accel (cf. paper Fig. 5)", "time [s]", &panels)
 }
 
 /// Fig. 6 analogue: actual fan acceleration with prediction snapshots.
 pub fn predictions_svg(out: &ModelsOutput) -> Result<String, PlotError> {
     let truth: Vec<(f64, f64)> = out.truth.iter().map(|s| (s[0], s[2])).collect();
+    let schedule = &out.rlpv.output_names[out.rlpv.schedule];
     let panel = |name: &str, v: &ModelValidation| {
         let mut series = vec![line("actual", truth.clone())];
         for (k, (_, snap)) in v.rate_snapshots.iter().enumerate() {
@@ -187,7 +193,7 @@ pub fn predictions_svg(out: &ModelsOutput) -> Result<String, PlotError> {
                 reference: false,
             });
         }
-        Panel { y_label: format!("{name}: dXN2/dt [rpm/s]"), series }
+        Panel { y_label: format!("{name}: rate of {schedule} per s"), series }
     };
     let panels = [panel("Jacobian LPV", &out.report.jacobian.validation), panel("R-LPV", &out.report.rlpv.validation)];
     panels_svg("Fan acceleration with p-step prediction snapshots (cf. paper Fig. 6)", "time [s]", &panels)

@@ -138,6 +138,10 @@ pub fn panels_svg(title: &str, x_label: &str, panels: &[Panel]) -> Result<String
                 y0 = y0.min(y);
                 y1 = y1.max(y);
             }
+            if !(x0 <= x1) {
+                // nothing finite to draw: an empty unit frame
+                (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+            }
             if !(x0 < x1) {
                 x1 = x0 + 1.0;
             }

@@ -76,10 +76,10 @@ pub enum Error {
     Design { name: String, source: TablesError },
     /// Bad input: the config's plant cannot be loaded (the FMU, its roles); `name` is the config.
     #[error("{name}: {source}")]
-    Plant { name: String, source: PlantError },
+    Plant { name: String, source: Box<PlantError> },
     /// Bad input: the plant failed in a simulation (an FMU's error status or a non-finite value).
     #[error("{name}: {source}")]
-    Truth { name: String, source: TruthError },
+    Truth { name: String, source: Box<TruthError> },
     /// Bad input: a design of the study that the generator cannot realise.
     #[error(transparent)]
     Study(RunError),
@@ -108,8 +108,10 @@ impl Error {
         match e {
             RunError::Plant(source) => Error::Plant { name, source },
             RunError::Tables(source) => Error::Design { name, source },
-            RunError::Truth(TruthError::Trim(e)) => Error::Trim(e),
-            RunError::Truth(source) => Error::Truth { name, source },
+            RunError::Truth(source) => match *source {
+                TruthError::Trim(e) => Error::Trim(e),
+                other => Error::Truth { name, source: Box::new(other) },
+            },
         }
     }
 
@@ -231,10 +233,15 @@ mod tests {
             Error::Exists("f".into()),
             Error::File(path()),
             Error::Design { name: "c.toml".into(), source: tables() },
-            Error::Plant { name: "c.toml".into(), source: PlantError::Fmu(fmu_error()) },
+            Error::Plant { name: "c.toml".into(), source: Box::new(PlantError::Fmu(fmu_error())) },
             Error::Truth {
                 name: "c.toml".into(),
-                source: TruthError::NotFinite { call: "fmi2GetDerivatives", t_s: 1.0, what: "x".into(), state: vec![] },
+                source: Box::new(TruthError::NotFinite {
+                    call: "fmi2GetDerivatives",
+                    t_s: 1.0,
+                    what: "x".into(),
+                    state: vec![],
+                }),
             },
             Error::Study(RunError::Tables(tables())),
             Error::Trim(TrimError::Singular { pla_pct: 50.0 }),

@@ -42,7 +42,8 @@ pub(super) fn run(
         return Err(Error::TooManySensorFaults { max: sim::MAX_SENSOR_FAULTS });
     }
     let name = config.display().to_string();
-    let plant = crate::plant::Plant::load(&cfg).map_err(|source| Error::Plant { name: name.clone(), source })?;
+    let plant =
+        crate::plant::Plant::load(&cfg).map_err(|e| Error::Plant { name: name.clone(), source: Box::new(e) })?;
     let mut sensor_faults = [None; sim::MAX_SENSOR_FAULTS];
     for (slot, text) in sensor_faults.iter_mut().zip(sensor_fault) {
         *slot = Some(sim::parse_sensor_fault(text, &plant.outputs)?);

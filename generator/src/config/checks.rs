@@ -4,7 +4,34 @@
 //! limits), which take their wording from the table too.
 
 use super::fields::{FIELDS, Field, Kind, Relation, field, lookup, short};
-use super::{Config, ConfigError, PerOutput, locate, prefix_problem};
+use super::{ActuatorSource, Config, ConfigError, MAX_CHANNELS, PerOutput, locate, prefix_problem, readable};
+
+/// The `[plant]` keys of an FMU plant.
+const PLANT_FMU_KEYS: [&str; 13] = [
+    "path",
+    "actuator",
+    "command",
+    "lever",
+    "lever_min",
+    "lever_max",
+    "flight_load",
+    "clearance",
+    "schedule",
+    "command_echo",
+    "quasi_steady_states",
+    "parameters",
+    "outputs",
+];
+
+/// Fields named after the built-in engine's outputs or physics.
+const BUILT_IN_ONLY: [&str; 6] = [
+    "estimator.measurement_std",
+    "estimator.disturbance_std",
+    "faults.plausible_min",
+    "faults.plausible_max",
+    "faults.stale_samples",
+    "engine",
+];
 use std::path::Path;
 
 /// Collects semantic errors with their locations.
@@ -44,6 +71,100 @@ impl Config {
             check_field(f, &values, c);
         }
         self.check_plausible_ranges(c);
+        self.check_plant(c);
+    }
+
+    /// `[plant]`: an FMU needs its file and roles, and the built-in engine's
+    /// per-output tables (named after its outputs) give way to `[[plant.outputs]]`.
+    fn check_plant(&self, c: &mut Checker) {
+        let given: toml::Table = toml::from_str(c.text).unwrap_or_default();
+        let has = |key: &str| lookup(&given, key).is_some();
+        let p = &self.plant;
+        if p.is_builtin() {
+            for key in PLANT_FMU_KEYS {
+                let key = format!("plant.{key}");
+                c.require(!has(&key), &key, || format!("{key} applies to plant.kind = \"fmu\" only"));
+            }
+            return;
+        }
+        for key in ["path", "command", "lever", "clearance", "schedule"] {
+            let key = format!("plant.{key}");
+            c.require(has(&key), "plant.kind", || {
+                format!("plant.kind = \"fmu\" requires {key} (see docs/bring-your-own-engine.md)")
+            });
+        }
+        for key in BUILT_IN_ONLY {
+            c.require(!has(key), key, || {
+                format!(
+                    "{key} names the built-in engine's outputs; with plant.kind = \"fmu\" give each output's values in [[plant.outputs]]"
+                )
+            });
+        }
+        let actuator_given = has("actuator.kind") || has("actuator.tau_s");
+        c.require(!actuator_given || p.actuator == ActuatorSource::Config, "actuator", || {
+            "[actuator] applies to plant.actuator = \"config\" only (the FMU models its own actuator)".into()
+        });
+        let (lo, hi) = (p.lever_min.unwrap_or(0.0), p.lever_max.unwrap_or(100.0));
+        c.require(lo.is_finite() && hi.is_finite() && hi > lo, "plant.lever_max", || {
+            format!(
+                "plant.lever_max = {} must be finite and more than plant.lever_min = {}",
+                readable(hi),
+                readable(lo)
+            )
+        });
+        let echo = usize::from(p.command_echo.is_none());
+        c.require((1..=MAX_CHANNELS - echo).contains(&p.outputs.len()), "plant.outputs", || {
+            format!(
+                "[[plant.outputs]] must list 1..={} measured outputs (the fault word has {MAX_CHANNELS} channel bits{}), found {}",
+                MAX_CHANNELS - echo,
+                if echo == 1 { ", one of them the appended command_mil" } else { "" },
+                p.outputs.len()
+            )
+        });
+        for (k, o) in p.outputs.iter().enumerate() {
+            let at = format!("plant.outputs[{k}] ({})", o.name);
+            c.require(!o.name.is_empty() && !p.outputs[..k].iter().any(|q| q.name == o.name), "plant.outputs", || {
+                format!("{at}: each output needs a name, given once")
+            });
+            for (what, v) in [("measurement_std", o.measurement_std), ("disturbance_std", o.disturbance_std)] {
+                c.require(v.is_finite() && v > 0.0 && (v * v).is_normal(), "plant.outputs", || {
+                    format!(
+                        "{at}: {what} = {} must be a positive number (the estimator's covariance is its square)",
+                        readable(v)
+                    )
+                });
+            }
+            c.require(o.scale.is_none_or(|s| s.is_finite() && s > 0.0), "plant.outputs", || {
+                format!("{at}: scale must be a positive number")
+            });
+            let range_ok = match (o.plausible_min, o.plausible_max) {
+                (None, None) => true,
+                (Some(a), Some(b)) => a.is_finite() && b.is_finite() && a < b,
+                _ => false,
+            };
+            c.require(range_ok, "plant.outputs", || {
+                format!(
+                    "{at}: give both plausible_min and plausible_max (min < max), or neither (derived from the trims)"
+                )
+            });
+        }
+        let names: Vec<&str> = p.outputs.iter().map(|o| o.name.as_str()).collect();
+        for (key, role) in [("clearance", &p.clearance), ("schedule", &p.schedule), ("command_echo", &p.command_echo)] {
+            if let Some(name) = role {
+                let key = format!("plant.{key}");
+                c.require(names.contains(&name.as_str()), &key, || {
+                    format!("{key} = \"{name}\" must be one of the [[plant.outputs]]: {}", names.join(", "))
+                });
+            }
+        }
+        for (k, name) in p.quasi_steady_states.iter().enumerate() {
+            c.require(!p.quasi_steady_states[..k].contains(name), "plant.quasi_steady_states", || {
+                format!("plant.quasi_steady_states names \"{name}\" twice")
+            });
+        }
+        for (name, v) in &p.parameters {
+            c.require(v.is_finite(), "plant.parameters", || format!("plant.parameters.{name} must be a finite number"));
+        }
     }
 
     fn check_plausible_ranges(&self, c: &mut Checker) {

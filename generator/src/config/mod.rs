@@ -451,10 +451,125 @@ impl Default for CodegenConfig {
     }
 }
 
+/// Most measured outputs a plant may have: the controller's fault word
+/// gives each one a bit below the PLA, set-point, grid and re-initialisation bits.
+pub const MAX_CHANNELS: usize = 6;
+
+/// Where the plant comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum PlantKind {
+    /// The built-in turbofan (`[engine]`, `[actuator]`).
+    #[default]
+    Builtin,
+    /// An FMI 2.0 / 3.0 Model Exchange FMU (`plant.path` and its roles).
+    Fmu,
+}
+
+/// Which model of the clearance actuator an FMU plant uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ActuatorSource {
+    /// The FMU's own states model the actuator; `plant.command` is its command input.
+    #[default]
+    Fmu,
+    /// `plant.command` is the actuator position the FMU takes; the config's
+    /// `[actuator]` model is wrapped around it (truth and design model).
+    Config,
+}
+
+/// One measured output of an FMU plant (`[[plant.outputs]]`).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantOutput {
+    /// The FMU output variable.
+    pub name: String,
+    /// Its unit (`rpm`, `K`, `mil`, `kg/s`).
+    pub unit: String,
+    /// Sensor noise standard deviation, in the unit.
+    pub measurement_std: f64,
+    /// Per-sample random walk of the output disturbance, in the unit.
+    pub disturbance_std: f64,
+    /// Natural scale (absent: the largest magnitude of its trims).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f64>,
+    /// Plausible range (absent, both: derived from the trims at the grid and both stroke ends).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plausible_min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plausible_max: Option<f64>,
+    /// Stale-detection run length [samples] (0 = off).
+    #[serde(default)]
+    pub stale_samples: u32,
+}
+
+/// `[plant]`: the built-in engine, or an FMU and what its variables are.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantConfig {
+    pub kind: PlantKind,
+    /// The `.fmu`, relative to the config file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub path: Option<PathBuf>,
+    pub actuator: ActuatorSource,
+    /// FMU input: the actuator command [mil] (or position, with `actuator = "config"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub command: Option<String>,
+    /// FMU input (or parameter): the lever.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lever: Option<String>,
+    /// The lever variable's values at 0 % and 100 % of its travel: every PLA
+    /// mpcgen handles (grid, scenarios, the emitted controller's input) is
+    /// a percentage of the travel.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lever_min: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lever_max: Option<f64>,
+    /// FMU input: the flight-load clearance closure [mil] (optional).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flight_load: Option<String>,
+    /// The measured output that is the constrained clearance [mil].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clearance: Option<String>,
+    /// The measured output that schedules the LPV model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<String>,
+    /// The measured output that reads back the applied command [mil]
+    /// (absent: the applied command itself is appended as `command_mil`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub command_echo: Option<String>,
+    /// FMU states residualised (quasi-steady) in the design model.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub quasi_steady_states: Vec<String>,
+    /// FMU parameters to set before initialisation.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub parameters: std::collections::BTreeMap<String, f64>,
+    /// The measured outputs in the order the controller reads them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub outputs: Vec<PlantOutput>,
+    /// The config file's directory, which `path` is relative to (set when the file is read).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+impl PlantConfig {
+    /// Whether this is the built-in engine (then `[plant]` is not written out).
+    pub fn is_builtin(&self) -> bool {
+        self.kind == PlantKind::Builtin
+    }
+
+    /// The FMU file, resolved against the config's directory.
+    pub fn fmu_path(&self) -> Option<PathBuf> {
+        self.path.as_ref().map(|p| self.base_dir.join(p))
+    }
+}
+
 /// The whole design.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
+    #[serde(skip_serializing_if = "PlantConfig::is_builtin")]
+    pub plant: PlantConfig,
     pub engine: EngineConfig,
     pub actuator: ActuatorConfig,
     pub model: ModelConfig,
@@ -968,7 +1083,10 @@ impl Config {
         if !shapes.is_empty() {
             return Err(shapes);
         }
-        let config: Config = toml::from_str(text).map_err(|e| vec![toml_error(path, text, &e)])?;
+        let mut config: Config = toml::from_str(text).map_err(|e| vec![toml_error(path, text, &e)])?;
+        if !config.plant.is_builtin() {
+            config.plant.base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        }
         let mut c = Checker { file: path, text, errors: vec![] };
         config.check(&mut c);
         if c.errors.is_empty() { Ok(config) } else { Err(c.errors) }

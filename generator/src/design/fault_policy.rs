@@ -44,8 +44,7 @@
 use crate::config::Config;
 use crate::plant::outputs::{Authority, Outputs};
 
-/// Most measured channels a plant may have: the fault word's bits 0–5.
-pub const MAX_CHANNELS: usize = 6;
+pub use crate::config::MAX_CHANNELS;
 /// Bit of measured channel i (0..6, output order) in the fault mask.
 pub const FAULT_CHANNEL_BITS: u32 = 0x3f;
 /// PLA rejected and held.

@@ -153,7 +153,7 @@ pub enum TablesError {
     #[error(transparent)]
     Trim(#[from] TrimError),
     #[error(transparent)]
-    Plant(#[from] PlantError),
+    Plant(Box<PlantError>),
     #[error("grid point {index} (PLA {pla_pct} %): {source}")]
     GridTrim { index: usize, pla_pct: f64, source: TrimError },
     #[error("the scheduling variable (its equilibrium value) must increase strictly along the PLA grid: {0}")]
@@ -192,6 +192,12 @@ pub fn scaled_kalman_gain(
     let v = &sy_inv * v * &sy_inv;
     let g = kalman::steady_state_gain(&a, &c, &w, &v)?;
     Ok(kalman::KalmanGain { p: &s * &g.p * &s, m: &s * &g.m * &sy_inv, l: &s * &g.l * &sy_inv, ..g })
+}
+
+impl From<PlantError> for TablesError {
+    fn from(e: PlantError) -> Self {
+        TablesError::Plant(Box::new(e))
+    }
 }
 
 /// The grid's lever positions, equispaced over the config's PLA range [%].

@@ -16,11 +16,14 @@ pub mod quasi_steady;
 pub mod trim;
 pub mod truth;
 
-use crate::config::{ActuatorChoice, Condition, Config};
+use crate::config::{ActuatorChoice, ActuatorSource, Condition, Config};
 use crate::engine::core::Degradation;
 use crate::engine::modelled::ModelledEngine;
 use crate::engine::{ActuatorKind, TruthEngine};
+use fmu::Causality;
+use fmu_model::{FmuDesignModel, FmuTruth, Roles};
 use outputs::Outputs;
+use outputs::{Authority, Channel};
 use trim::TrimError;
 use truth::{BuiltInTruth, TruthPlant};
 
@@ -46,6 +49,25 @@ pub trait DesignModel {
     fn outputs(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64>;
     /// The equilibrium at a lever position with the command held at `uact_mil`.
     fn equilibrium(&self, pla_pct: f64, uact_mil: f64) -> Result<Equilibrium, TrimError>;
+}
+
+/// A borrowed design model is one (a wrapper can own or borrow what it wraps).
+impl<T: DesignModel + ?Sized> DesignModel for &T {
+    fn state_names(&self) -> Vec<String> {
+        (**self).state_names()
+    }
+    fn state_scales(&self) -> Vec<f64> {
+        (**self).state_scales()
+    }
+    fn derivatives(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64> {
+        (**self).derivatives(x, uact_mil, pla_pct)
+    }
+    fn outputs(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64> {
+        (**self).outputs(x, uact_mil, pla_pct)
+    }
+    fn equilibrium(&self, pla_pct: f64, uact_mil: f64) -> Result<Equilibrium, TrimError> {
+        (**self).equilibrium(pla_pct, uact_mil)
+    }
 }
 
 impl DesignModel for ModelledEngine {
@@ -84,6 +106,36 @@ pub struct Plant {
 
 enum Source {
     BuiltIn(TruthEngine),
+    Fmu(Box<FmuSource>),
+}
+
+/// An opened FMU and the config's roles for it.
+struct FmuSource {
+    fmu: fmu::Fmu,
+    command: String,
+    lever: String,
+    lever_range: (f64, f64),
+    flight_load: Option<String>,
+    outputs: Vec<String>,
+    append_command: bool,
+    parameters: Vec<(String, f64)>,
+    actuator: Option<ActuatorKind>,
+    quasi_steady: Vec<String>,
+}
+
+impl FmuSource {
+    fn roles(&self) -> Roles<'_> {
+        Roles {
+            command: &self.command,
+            lever: &self.lever,
+            lever_range: self.lever_range,
+            flight_load: self.flight_load.as_deref(),
+            outputs: &self.outputs,
+            append_command: self.append_command,
+            parameters: &self.parameters,
+            actuator: self.actuator,
+        }
+    }
 }
 
 /// Why a config's plant could not be loaded.
@@ -91,18 +143,108 @@ enum Source {
 pub enum PlantError {
     #[error(transparent)]
     Fmu(#[from] fmu::FmuError),
+    /// A role (`plant.<field>`) names an FMU variable that does not fit.
+    #[error("plant.{field}: {source}")]
+    Role { field: &'static str, source: fmu::FmuError },
+    #[error("plant.quasi_steady_states: {0}")]
+    QuasiSteady(#[from] quasi_steady::QuasiSteadyError),
 }
 
 impl Plant {
     /// The plant a config describes (an FMU is opened and its roles resolved).
     pub fn load(config: &Config) -> Result<Plant, PlantError> {
-        Ok(Plant { source: Source::BuiltIn(truth_engine(config)), outputs: Outputs::built_in(config) })
+        let p = &config.plant;
+        if p.is_builtin() {
+            return Ok(Plant { source: Source::BuiltIn(truth_engine(config)), outputs: Outputs::built_in(config) });
+        }
+        let path = p.fmu_path().unwrap_or_default();
+        let fmu = fmu::Fmu::open(&path)?;
+        let name = |o: &Option<String>| o.clone().unwrap_or_default();
+        let role = |field: &'static str, name: &str, causality: &[Causality]| {
+            let mut last = None;
+            for c in causality {
+                match fmu.variable_by_name(name, *c) {
+                    Ok(_) => return Ok(()),
+                    Err(e) => last = Some(e),
+                }
+            }
+            Err(PlantError::Role { field, source: last.expect("a causality to try") })
+        };
+        role("command", &name(&p.command), &[Causality::Input])?;
+        role("lever", &name(&p.lever), &[Causality::Input, Causality::Parameter])?;
+        if let Some(load) = &p.flight_load {
+            role("flight_load", load, &[Causality::Input])?;
+        }
+        for o in &p.outputs {
+            role("outputs", &o.name, &[Causality::Output])?;
+        }
+        for k in p.parameters.keys() {
+            role("parameters", k, &[Causality::Parameter])?;
+        }
+        let index = |n: &Option<String>| p.outputs.iter().position(|o| Some(&o.name) == n.as_ref());
+        let mut channels: Vec<Channel> = p
+            .outputs
+            .iter()
+            .map(|o| Channel {
+                name: o.name.clone(),
+                unit: o.unit.clone(),
+                scale: o.scale,
+                measurement_std: o.measurement_std,
+                disturbance_std: o.disturbance_std,
+                plausible: o.plausible_min.zip(o.plausible_max),
+                stale_samples: o.stale_samples,
+            })
+            .collect();
+        let append_command = p.command_echo.is_none();
+        if append_command {
+            // the applied command the ECU knows, read back like the built-in engine's UACT
+            channels.push(Channel {
+                name: "command_mil".into(),
+                unit: "mil".into(),
+                scale: Some(100.0),
+                measurement_std: 0.01,
+                disturbance_std: 0.2,
+                plausible: None,
+                stale_samples: 0,
+            });
+        }
+        let outputs = Outputs {
+            command_echo: index(&p.command_echo).unwrap_or(channels.len() - 1),
+            clearance: index(&p.clearance).unwrap_or_default(),
+            schedule: index(&p.schedule).unwrap_or_default(),
+            channels,
+            authority: Authority::StrokeEndTrims,
+        };
+        let source = FmuSource {
+            fmu,
+            command: name(&p.command),
+            lever: name(&p.lever),
+            lever_range: (p.lever_min.unwrap_or(0.0), p.lever_max.unwrap_or(100.0)),
+            flight_load: p.flight_load.clone(),
+            outputs: p.outputs.iter().map(|o| o.name.clone()).collect(),
+            append_command,
+            parameters: p.parameters.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+            actuator: (p.actuator == ActuatorSource::Config).then(|| actuator_kind(config)),
+            quasi_steady: p.quasi_steady_states.clone(),
+        };
+        let plant = Plant { source: Source::Fmu(Box::new(source)), outputs };
+        // every role resolves and the reduction is possible, before any long work
+        plant.design_model()?;
+        Ok(plant)
     }
 
     /// The model the design trims and linearises.
     pub fn design_model(&self) -> Result<Box<dyn DesignModel + '_>, PlantError> {
         match &self.source {
             Source::BuiltIn(engine) => Ok(Box::new(ModelledEngine::from(engine))),
+            Source::Fmu(f) => {
+                let model = FmuDesignModel::new(&f.fmu, &f.roles())?;
+                if f.quasi_steady.is_empty() {
+                    Ok(Box::new(model))
+                } else {
+                    Ok(Box::new(quasi_steady::QuasiSteady::new(Box::new(model), &f.quasi_steady)?))
+                }
+            }
         }
     }
 
@@ -110,6 +252,7 @@ impl Plant {
     pub fn truth(&self) -> Result<Box<dyn TruthPlant + '_>, PlantError> {
         match &self.source {
             Source::BuiltIn(engine) => Ok(Box::new(BuiltInTruth(*engine))),
+            Source::Fmu(f) => Ok(Box::new(FmuTruth::new(&f.fmu, &f.roles(), self.outputs.clearance)?)),
         }
     }
 }

@@ -40,7 +40,7 @@ struct Solved {
 
 /// A design model with the named states residualised.
 pub struct QuasiSteady<'a> {
-    model: &'a dyn DesignModel,
+    model: Box<dyn DesignModel + 'a>,
     /// Indices into the full state of the kept and of the residualised states.
     slow: Vec<usize>,
     fast: Vec<usize>,
@@ -50,7 +50,7 @@ pub struct QuasiSteady<'a> {
 
 impl<'a> QuasiSteady<'a> {
     /// Residualise the states `names` of `model`.
-    pub fn new(model: &'a dyn DesignModel, names: &[String]) -> Result<Self, QuasiSteadyError> {
+    pub fn new(model: Box<dyn DesignModel + 'a>, names: &[String]) -> Result<Self, QuasiSteadyError> {
         let states = model.state_names();
         let mut fast = Vec::with_capacity(names.len());
         for name in names {

@@ -36,11 +36,23 @@ pub fn initial_state_at_setpoint(
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     #[error(transparent)]
-    Plant(#[from] PlantError),
+    Plant(Box<PlantError>),
     #[error(transparent)]
-    Truth(#[from] TruthError),
+    Truth(Box<TruthError>),
     #[error(transparent)]
     Tables(#[from] TablesError),
+}
+
+impl From<PlantError> for RunError {
+    fn from(e: PlantError) -> Self {
+        RunError::Plant(Box::new(e))
+    }
+}
+
+impl From<TruthError> for RunError {
+    fn from(e: TruthError) -> Self {
+        RunError::Truth(Box::new(e))
+    }
 }
 
 /// Run a scenario from equilibrium at the set point with any controller.

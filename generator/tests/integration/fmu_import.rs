@@ -475,7 +475,17 @@ fn the_fmu_as_a_design_model_trims_and_linearises_to_the_analytic_model() {
         let (dir, scratch) = test_dir(&format!("design{fmi}"));
         let fmu = Fmu::open_in(good_fmu(libs, &dir, fmi), &scratch).unwrap();
         // the spring's gain parameter stands in for the lever (it has one input)
-        let roles = Roles { command: "u_cmd_mm", lever: "gain", outputs: &["y_pos_mm", "y_lead_mm"] };
+        let outputs = ["y_pos_mm".to_string(), "y_lead_mm".to_string()];
+        let roles = Roles {
+            command: "u_cmd_mm",
+            lever: "gain",
+            lever_range: (0.0, 100.0),
+            flight_load: None,
+            outputs: &outputs,
+            append_command: false,
+            parameters: &[],
+            actuator: None,
+        };
         let model = FmuDesignModel::new(&fmu, &roles).unwrap();
         assert_eq!(model.state_names(), ["x_pos_mm", "x_vel_mm_per_s"]);
         let (tau, u0) = (0.5, 1.5);

@@ -75,7 +75,7 @@ fn a_linear_two_time_scale_system_linearises_to_the_analytic_reduced_model() {
         col(&m.d1) - &c2 * &a22_inv * block(&col(&m.b1), &f, &[0]),
         col(&m.d2) - &c2 * &a22_inv * block(&col(&m.b2), &f, &[0]),
     ];
-    let qs = QuasiSteady::new(&m, &names(&["x1", "x3"])).unwrap();
+    let qs = QuasiSteady::new(Box::new(&m), &names(&["x1", "x3"])).unwrap();
     assert_eq!(qs.state_names(), names(&["x0", "x2"]));
     let (pla, u0) = (30.0, 50.0);
     let eq = qs.equilibrium(pla, u0).unwrap();
@@ -122,7 +122,7 @@ impl DesignModel for TwoScale {
 #[test]
 fn a_nonlinear_fast_state_is_replaced_by_its_closed_form_quasi_steady_value() {
     let m = TwoScale { eps: 1e-3 };
-    let qs = QuasiSteady::new(&m, &names(&["z"])).unwrap();
+    let qs = QuasiSteady::new(Box::new(&m), &names(&["z"])).unwrap();
     // a walk through the state space, each point warm-started from the one before
     for (x1, x2, u) in [(0.2, 0.3, 40.0), (1.5, -0.7, 60.0), (-2.0, 1.2, 10.0), (3.0, 0.0, 90.0), (0.2, 0.3, 40.0)] {
         let z = g(x1, x2);
@@ -164,7 +164,7 @@ impl DesignModel for NoRoot {
 
 #[test]
 fn a_fast_state_without_a_solution_gives_nan_values_and_keeps_the_error_then_recovers() {
-    let qs = QuasiSteady::new(&NoRoot, &names(&["z"])).unwrap();
+    let qs = QuasiSteady::new(Box::new(&NoRoot), &names(&["z"])).unwrap();
     assert!(qs.derivatives(&[4.0], 1.0, 0.0)[0] == -3.0 && qs.take_error().is_none());
     let (d, y) = (qs.derivatives(&[-1.0], 1.0, 0.0), qs.outputs(&[-1.0], 1.0, 0.0));
     assert!(d.len() == 1 && d[0].is_nan(), "{d:?}");
@@ -179,14 +179,14 @@ fn a_fast_state_without_a_solution_gives_nan_values_and_keeps_the_error_then_rec
 #[test]
 fn bad_names_are_refused_saying_which_states_exist() {
     let m = TwoScale { eps: 1e-3 };
-    let err = QuasiSteady::new(&m, &names(&["x1", "y"])).err().unwrap();
+    let err = QuasiSteady::new(Box::new(&m), &names(&["x1", "y"])).err().unwrap();
     assert_eq!(err, QuasiSteadyError::NotAState { name: "y".into(), states: names(&["z", "x1", "x2"]) });
     assert!(err.to_string().contains("`y`") && err.to_string().contains("z, x1, x2"), "{err}");
-    let err = QuasiSteady::new(&m, &names(&["z", "x2", "z"])).err().unwrap();
+    let err = QuasiSteady::new(Box::new(&m), &names(&["z", "x2", "z"])).err().unwrap();
     assert_eq!(err, QuasiSteadyError::NamedTwice { name: "z".into() });
-    let err = QuasiSteady::new(&m, &names(&["x2", "z", "x1"])).err().unwrap();
+    let err = QuasiSteady::new(Box::new(&m), &names(&["x2", "z", "x1"])).err().unwrap();
     assert_eq!(err, QuasiSteadyError::EveryState { states: names(&["z", "x1", "x2"]) });
-    assert!(QuasiSteady::new(&m, &[]).unwrap().state_names() == m.state_names());
+    assert!(QuasiSteady::new(Box::new(&m), &[]).unwrap().state_names() == m.state_names());
 }
 
 fn sorted_eigenvalues(a: &DMatrix<f64>) -> Vec<nalgebra::Complex<f64>> {
@@ -217,7 +217,7 @@ fn on_the_hydraulic_engine_residualising_a_fast_state_keeps_the_slow_modes_and_t
     // reduction is exact. comp_roll_off: the fastest core state (τ ≈ 0.03 s), coupled both ways with
     // the spools and the fuel loop, so the slow modes move by O(ε), ε = |λ_slow / λ_fast|.
     for (fast, exact) in [("xact_mil", true), ("comp_roll_off", false)] {
-        let qs = QuasiSteady::new(&m, &names(&[fast])).unwrap();
+        let qs = QuasiSteady::new(Box::new(&m), &names(&[fast])).unwrap();
         for pla in [0.0, 50.0, 100.0] {
             let full = linearize(&m, &DesignModel::equilibrium(&m, pla, 50.0).unwrap(), pla, 50.0);
             let red = linearize(&qs, &qs.equilibrium(pla, 50.0).unwrap(), pla, 50.0);
