@@ -41,6 +41,11 @@ int main(void)
         PREFIX_real y[6];
         PREFIX_output o;
         int k;
+        if (v[6] != v[6]) { /* a NaN lever: start again, as after power-up */
+            PREFIX_init(&s);
+            printf("nan 0 0 nan\n");
+            continue;
+        }
         for (k = 0; k < 6; k++) y[k] = (PREFIX_real)v[k];
         o = PREFIX_step(&s, y, (PREFIX_real)v[6], NULL);
         printf("%.17g %d %u %.17g\n", (double)o.command_mil, (int)o.status, o.faults, (double)o.clr_estimate_mil);
@@ -49,7 +54,7 @@ int main(void)
 }
 "#;
 
-fn compile_driver(dir: &Path, prefix: &str) -> std::path::PathBuf {
+pub(crate) fn compile_driver(dir: &Path, prefix: &str) -> std::path::PathBuf {
     let driver = dir.join("driver.c");
     std::fs::write(&driver, DRIVER.replace("PREFIX", prefix)).unwrap();
     let exe = dir.join("driver");
@@ -90,14 +95,14 @@ fn takeoff_record(cfg: &Config) -> mpcgen::sim::Trajectory {
 }
 
 /// One driver input line: the six measurements and PLA.
-fn feed_line(y: &[f64], pla_pct: f64) -> String {
+pub(crate) fn feed_line(y: &[f64], pla_pct: f64) -> String {
     let mut line: String = y.iter().map(|v| format!("{v:.17e} ")).collect();
     line.push_str(&format!("{pla_pct:.17e}\n"));
     line
 }
 
 /// Run the driver on `input`: one row (command, status, fault bits, clearance estimate) per step.
-fn run_driver(exe: &Path, input: &str) -> Vec<Vec<f64>> {
+pub(crate) fn run_driver(exe: &Path, input: &str) -> Vec<Vec<f64>> {
     let mut child = Command::new(exe).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
     child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
     let result = child.wait_with_output().unwrap();

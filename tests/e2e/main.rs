@@ -4,6 +4,7 @@ mod any_config;
 mod build_cli;
 mod determinism;
 mod dump_qp_cli;
+mod fmu_pipeline;
 mod fmu_plants;
 mod misra;
 mod models_cli;

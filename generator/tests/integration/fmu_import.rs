@@ -518,3 +518,72 @@ fn the_fmu_as_a_design_model_trims_and_linearises_to_the_analytic_model() {
         assert!(model.take_error().is_some_and(|e| e.to_string().contains("erivatives")), "FMI {fmi}");
     }
 }
+
+/// A config of the spring FMU as a plant: its gain parameter is the lever,
+/// `y_pos_mm` the "clearance" and `y_lead_mm` the schedule; `extra` adds or
+/// replaces lines. Returns the config's path.
+fn spring_config(dir: &Path, fmu: &str, plant_extra: &str, extra: &str) -> PathBuf {
+    let outputs = "[[plant.outputs]]\nname = \"y_pos_mm\"\nunit = \"mm\"\nmeasurement_std = 0.01\ndisturbance_std = 0.1\n\
+                   [[plant.outputs]]\nname = \"y_lead_mm\"\nunit = \"mm\"\nmeasurement_std = 0.01\ndisturbance_std = 0.1\n";
+    let text = format!(
+        "[plant]\nkind = \"fmu\"\npath = \"{fmu}\"\ncommand = \"u_cmd_mm\"\nlever = \"gain\"\nclearance = \"y_pos_mm\"\n\
+         schedule = \"y_lead_mm\"\n{plant_extra}{outputs}[codegen]\nout_dir = \"out\"\n{extra}"
+    );
+    let path = dir.join("spring.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_bad_fmu_or_role_in_a_config_exits_2_at_its_field_before_any_work() {
+    let Some(libs) = libraries() else { return };
+    let (dir, _) = test_dir("bad-configs");
+    good_fmu(libs, &dir, 2);
+    let cs = dir.join("cs.fmu");
+    let binary = format!("binaries/{}/spring2.so", platform_folder(2));
+    let cs_xml = description(2, Xml { co_simulation_only: true, ..Xml::default() });
+    zip(&cs, &[("modelDescription.xml".into(), cs_xml.into_bytes()), (binary, std::fs::read(libs.get(2, false)).unwrap())]);
+    // (config file, plant lines, other lines, field, words in the message)
+    let cases: [(&str, &str, &str, &str, &[&str]); 9] = [
+        ("missing.fmu", "", "", "plant.path", &["missing.fmu", "cannot read"]),
+        ("cs.fmu", "", "", "plant.path", &["no Model Exchange interface"]),
+        ("spring2.fmu", "parameters = { nope = 1.0 }\n", "", "plant.parameters", &["no variable named \"nope\""]),
+        ("spring2.fmu", "flight_load = \"y_pos_mm\"\n", "", "plant.flight_load", &["y_pos_mm", "input"]),
+        ("spring2.fmu", "quasi_steady_states = [\"x_speed\"]\n", "", "plant.quasi_steady_states", &["x_speed", "x_pos_mm"]),
+        ("spring2.fmu", "", "[estimator.measurement_std]\nxn2_rpm = 1.0\n", "estimator.measurement_std", &["[[plant.outputs]]"]),
+        ("spring2.fmu", "command_echo = \"u_cmd_mm\"\n", "", "plant.command_echo", &["one of the [[plant.outputs]]"]),
+        ("spring2.fmu", "lever_min = 5.0\nlever_max = 5.0\n", "", "plant.lever_max", &["more than plant.lever_min"]),
+        ("spring2.fmu", "actuator = \"fmu\"\n", "[actuator]\nkind = \"thermal\"\ntau_s = 1.0\n", "actuator", &["plant.actuator = \"config\""]),
+    ];
+    for (fmu, plant, extra, field, words) in cases {
+        let config = spring_config(&dir, fmu, plant, extra);
+        let out = crate::mpcgen(&["build", config.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{field}: {err}");
+        assert!(err.contains(&format!("spring.toml:")) && err.contains(&format!("[{field}]")), "{field}: {err}");
+        for w in words {
+            assert!(err.contains(w), "{field}: '{w}' in {err}");
+        }
+        assert!(!dir.join("out").exists(), "{field}: nothing written");
+    }
+    // a role naming a variable that is not there, and one of the wrong causality, name the role
+    let config = spring_config(&dir, "spring2.fmu", "", "");
+    let text = std::fs::read_to_string(&config).unwrap();
+    for (from, to, field) in [
+        ("command = \"u_cmd_mm\"", "command = \"u_cmd\"", "plant.command"),
+        ("name = \"y_lead_mm\"", "name = \"tau_s\"", "plant.outputs"),
+    ] {
+        std::fs::write(&config, text.replace(from, to)).unwrap();
+        let out = crate::mpcgen(&["models", config.to_str().unwrap(), "--out", dir.join("m").to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(&format!("[{field}]")), "{field}: {err}");
+        assert!(!dir.join("m").exists());
+    }
+    // the built-in engine takes no FMU roles
+    std::fs::write(&config, "[plant]\ncommand = \"u\"\n").unwrap();
+    let out = crate::mpcgen(&["build", config.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(err.contains("[plant.command] plant.command applies to plant.kind = \"fmu\" only"), "{err}");
+}
