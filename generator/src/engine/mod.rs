@@ -26,6 +26,7 @@ pub mod modelled;
 pub mod reduced_hydraulic;
 pub mod spools;
 pub mod thermal;
+pub mod variables;
 
 use self::clearance::N_DEFLECTION;
 use self::core::{CORE, Degradation, FAN, N_CORE};
