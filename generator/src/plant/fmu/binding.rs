@@ -28,6 +28,18 @@ pub(super) enum Version {
     Fmi3,
 }
 
+/// What one discrete-state update (`fmi2NewDiscreteStates` /
+/// `fmi3UpdateDiscreteStates`) reported.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct DiscreteUpdate {
+    /// The FMU needs another update round.
+    pub again: bool,
+    /// The FMU asks to stop the simulation.
+    pub terminate: bool,
+    /// The update changed the continuous states' values.
+    pub states_changed: bool,
+}
+
 /// A status code as the FMU returned it (`fmi2Status` / `fmi3Status`; the
 /// first five values agree, FMI 2 adds `fmi2Pending`).
 pub(super) type RawStatus = c_int;
@@ -98,6 +110,8 @@ api!(Fmi2Api {
     enter_initialization_mode = "fmi2EnterInitializationMode": fn(Ptr) -> RawStatus;
     exit_initialization_mode = "fmi2ExitInitializationMode": fn(Ptr) -> RawStatus;
     new_discrete_states = "fmi2NewDiscreteStates": fn(Ptr, *mut Fmi2EventInfo) -> RawStatus;
+    enter_event_mode = "fmi2EnterEventMode": fn(Ptr) -> RawStatus;
+    completed_integrator_step = "fmi2CompletedIntegratorStep": fn(Ptr, Fmi2Bool, *mut Fmi2Bool, *mut Fmi2Bool) -> RawStatus;
     enter_continuous_time_mode = "fmi2EnterContinuousTimeMode": fn(Ptr) -> RawStatus;
     set_real = "fmi2SetReal": fn(Ptr, *const c_uint, usize, *const f64) -> RawStatus;
     get_real = "fmi2GetReal": fn(Ptr, *const c_uint, usize, *mut f64) -> RawStatus;
@@ -113,6 +127,8 @@ api!(Fmi3Api {
     enter_initialization_mode = "fmi3EnterInitializationMode": fn(Ptr, Fmi3Bool, f64, f64, Fmi3Bool, f64) -> RawStatus;
     exit_initialization_mode = "fmi3ExitInitializationMode": fn(Ptr) -> RawStatus;
     update_discrete_states = "fmi3UpdateDiscreteStates": fn(Ptr, *mut Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool, *mut f64) -> RawStatus;
+    enter_event_mode = "fmi3EnterEventMode": fn(Ptr) -> RawStatus;
+    completed_integrator_step = "fmi3CompletedIntegratorStep": fn(Ptr, Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool) -> RawStatus;
     enter_continuous_time_mode = "fmi3EnterContinuousTimeMode": fn(Ptr) -> RawStatus;
     set_float64 = "fmi3SetFloat64": fn(Ptr, *const u32, usize, *const f64, usize) -> RawStatus;
     get_float64 = "fmi3GetFloat64": fn(Ptr, *const u32, usize, *mut f64, usize) -> RawStatus;
@@ -308,14 +324,18 @@ impl<'lib> RawInstance<'lib> {
         }
     }
 
-    /// One event-iteration step in Event Mode; true while the FMU needs another.
-    pub(super) fn update_discrete_states(&mut self) -> Result<bool, (&'static str, RawStatus)> {
+    /// One event-iteration step in Event Mode.
+    pub(super) fn update_discrete_states(&mut self) -> Result<DiscreteUpdate, (&'static str, RawStatus)> {
         match &self.library.api {
             Api::Fmi2(api) => {
                 let mut info = Fmi2EventInfo::default();
                 // SAFETY: `handle` is live; `info` is a valid, writable fmi2EventInfo.
                 ok("fmi2NewDiscreteStates", unsafe { (api.new_discrete_states)(self.handle, &mut info) })?;
-                Ok(info.new_discrete_states_needed != FMI2_FALSE && info.terminate_simulation == FMI2_FALSE)
+                Ok(DiscreteUpdate {
+                    again: info.new_discrete_states_needed != FMI2_FALSE,
+                    terminate: info.terminate_simulation != FMI2_FALSE,
+                    states_changed: info.values_of_continuous_states_changed != FMI2_FALSE,
+                })
             }
             Api::Fmi3(api) => {
                 let (mut again, mut terminate, mut nominals, mut values, mut timed) =
@@ -334,7 +354,38 @@ impl<'lib> RawInstance<'lib> {
                     )
                 };
                 ok("fmi3UpdateDiscreteStates", status)?;
-                Ok(again && !terminate)
+                Ok(DiscreteUpdate { again, terminate, states_changed: values })
+            }
+        }
+    }
+
+    pub(super) fn enter_event_mode(&mut self) -> Result<(), (&'static str, RawStatus)> {
+        match &self.library.api {
+            // SAFETY: `handle` is a live instance of this library.
+            Api::Fmi2(api) => ok("fmi2EnterEventMode", unsafe { (api.enter_event_mode)(self.handle) }),
+            // SAFETY: as above.
+            Api::Fmi3(api) => ok("fmi3EnterEventMode", unsafe { (api.enter_event_mode)(self.handle) }),
+        }
+    }
+
+    /// After an accepted integrator step (no FMU state is ever restored to an
+    /// earlier point): whether the FMU asks for Event Mode, and whether it asks to stop.
+    pub(super) fn completed_integrator_step(&mut self) -> Result<(bool, bool), (&'static str, RawStatus)> {
+        match &self.library.api {
+            Api::Fmi2(api) => {
+                let (mut event, mut terminate) = (FMI2_FALSE, FMI2_FALSE);
+                // SAFETY: `handle` is live; both out-pointers are valid, writable locals.
+                let status =
+                    unsafe { (api.completed_integrator_step)(self.handle, FMI2_TRUE, &mut event, &mut terminate) };
+                ok("fmi2CompletedIntegratorStep", status)?;
+                Ok((event != FMI2_FALSE, terminate != FMI2_FALSE))
+            }
+            Api::Fmi3(api) => {
+                let (mut event, mut terminate) = (false, false);
+                // SAFETY: as above.
+                let status = unsafe { (api.completed_integrator_step)(self.handle, true, &mut event, &mut terminate) };
+                ok("fmi3CompletedIntegratorStep", status)?;
+                Ok((event, terminate))
             }
         }
     }

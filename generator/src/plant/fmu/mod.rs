@@ -116,8 +116,9 @@ impl Drop for TempDir {
     }
 }
 
-/// The binaries folder and file extension of this platform, per FMI version.
-fn platform_binary(version: FmiVersion) -> Option<(&'static str, &'static str)> {
+/// The binaries folder and file extension of this platform, per FMI version
+/// (where an importer looks for the binary, and where `export-fmu` puts it).
+pub fn platform_binary(version: FmiVersion) -> Option<(&'static str, &'static str)> {
     let (os, arch) = (std::env::consts::OS, std::env::consts::ARCH);
     let ext = match os {
         "macos" => "dylib",
@@ -297,6 +298,9 @@ impl Fmu {
     }
 }
 
+/// Most discrete-state update rounds one event may take.
+const MAX_EVENT_ITERATIONS: usize = 100;
+
 /// A Model Exchange instance of an [`Fmu`]; freed when it drops.
 pub struct Instance<'fmu> {
     fmu: &'fmu Fmu,
@@ -339,17 +343,69 @@ impl Instance<'_> {
         self.check(result)
     }
 
+    /// The FMU asked to terminate in the call named `fmi2` / `fmi3` by version.
+    fn terminated(&self, fmi2: &'static str, fmi3: &'static str) -> FmuError {
+        let call = match self.fmu.description.fmi_version {
+            FmiVersion::Fmi2 => fmi2,
+            FmiVersion::Fmi3 => fmi3,
+        };
+        self.fmu.error(Reason::Status {
+            call,
+            status: "OK with terminateSimulation set (the model asks to stop)",
+            time_s: self.time_s,
+            log: self.messages(),
+        })
+    }
+
+    /// In Event Mode, updates the discrete states until the FMU needs no
+    /// more rounds (at most 100); whether any round changed the continuous
+    /// states. An FMU that asks to terminate is an error naming the call.
+    fn iterate_discrete_states(&mut self) -> Result<bool, FmuError> {
+        let mut changed = false;
+        for _ in 0..MAX_EVENT_ITERATIONS {
+            let result = self.raw.update_discrete_states();
+            let update = self.check(result)?;
+            changed |= update.states_changed;
+            if update.terminate {
+                return Err(self.terminated("fmi2NewDiscreteStates", "fmi3UpdateDiscreteStates"));
+            }
+            if !update.again {
+                return Ok(changed);
+            }
+        }
+        Ok(changed)
+    }
+
     /// From Event Mode, iterates the discrete states until the FMU needs no
     /// more (at most 100 rounds), then enters Continuous-Time Mode.
     pub fn enter_continuous_time_mode(&mut self) -> Result<(), FmuError> {
-        for _ in 0..100 {
-            let result = self.raw.update_discrete_states();
-            if !self.check(result)? {
-                break;
-            }
-        }
+        self.iterate_discrete_states()?;
         let result = self.raw.enter_continuous_time_mode();
         self.check(result)
+    }
+
+    /// After an accepted integrator step (states set at the step's end):
+    /// true when the FMU asks for Event Mode (a step event, see [`Instance::event_update`]).
+    pub fn completed_integrator_step(&mut self) -> Result<bool, FmuError> {
+        let result = self.raw.completed_integrator_step();
+        let (event, terminate) = self.check(result)?;
+        if terminate {
+            return Err(self.terminated("fmi2CompletedIntegratorStep", "fmi3CompletedIntegratorStep"));
+        }
+        Ok(event)
+    }
+
+    /// An event at the current time, from Continuous-Time Mode: enter Event
+    /// Mode, update the discrete states until the FMU needs no more, back to
+    /// Continuous-Time Mode. True when the continuous states changed (read
+    /// them again).
+    pub fn event_update(&mut self) -> Result<bool, FmuError> {
+        let result = self.raw.enter_event_mode();
+        self.check(result)?;
+        let changed = self.iterate_discrete_states()?;
+        let result = self.raw.enter_continuous_time_mode();
+        self.check(result)?;
+        Ok(changed)
     }
 
     /// `instantiate` → initialise at `start_time_s` → Continuous-Time Mode, in one call.
