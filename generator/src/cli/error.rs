@@ -68,6 +68,15 @@ pub enum Error {
     /// Bad input: the file `init` is to create cannot be written.
     #[error(transparent)]
     File(PathError),
+    /// Bad input: the engine library `export-fmu` zips is not at `tried`
+    /// (`--library` when `given`, else beside the running `mpcgen`).
+    #[error(
+        "{}: no such file: export-fmu zips the engine's FMU library{}; build it with `cargo build --release -p mpcgen-engine-fmu` (it lands beside target/release/mpcgen){}",
+        tried.display(),
+        if *given { " given with --library" } else { ", looked for beside the mpcgen executable" },
+        if *given { "" } else { " or give --library <path>" }
+    )]
+    FmuLibrary { tried: PathBuf, given: bool },
     /// Bad input: a design the generator cannot realise; `name` is the config.
     #[error("{name}: {source}")]
     Design { name: String, source: TablesError },
@@ -108,6 +117,7 @@ impl Error {
             | Error::DumpQp(_)
             | Error::Exists(_)
             | Error::File(_)
+            | Error::FmuLibrary { .. }
             | Error::Design { .. }
             | Error::Study(_) => 2,
             Error::Trim(_) | Error::Render { .. } | Error::Plot(_) | Error::Write(_) | Error::Stale { .. } => 1,
@@ -204,6 +214,7 @@ mod tests {
             Error::DumpQp(path()),
             Error::Exists("f".into()),
             Error::File(path()),
+            Error::FmuLibrary { tried: "lib.so".into(), given: true },
             Error::Design { name: "c.toml".into(), source: tables() },
             Error::Study(tables()),
             Error::Trim(TrimError::Singular { pla_pct: 50.0 }),

@@ -7,6 +7,7 @@
 mod build;
 mod checks;
 mod error;
+mod export_fmu;
 mod init;
 mod models;
 mod report;
@@ -137,6 +138,21 @@ enum Command {
         #[arg(long, value_enum)]
         precision: Option<PrecisionChoice>,
     },
+    /// Write the built-in truth engine of a config as an FMI 2.0 / 3.0 Model Exchange FMU.
+    ExportFmu {
+        /// Controller design (config.toml) whose engine and actuator are exported.
+        config: PathBuf,
+        /// The .fmu file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// FMI version.
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(2..=3))]
+        fmi: u8,
+        /// The engine FMU library (default: beside the mpcgen executable;
+        /// build it with `cargo build --release -p mpcgen-engine-fmu`).
+        #[arg(long)]
+        library: Option<PathBuf>,
+    },
     /// Write the built-in default config (the paper's transient hydraulic case) to a file.
     Init {
         /// File to create (refuses to overwrite).
@@ -200,6 +216,7 @@ where
             precision.map(PrecisionChoice::precision),
             cli.allow_long,
         ),
+        Command::ExportFmu { config, out, fmi, library } => export_fmu::run(config, out, *fmi, library.as_deref()),
         Command::Init { file } => init::run(file),
     };
     match result {
