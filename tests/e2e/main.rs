@@ -4,6 +4,7 @@ mod any_config;
 mod build_cli;
 mod determinism;
 mod dump_qp_cli;
+mod export_fmu;
 mod misra;
 mod models_cli;
 mod simulate_cli;

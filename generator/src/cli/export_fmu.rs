@@ -200,3 +200,33 @@ pub(crate) fn model_description(version: FmiVersion, vars: &[FmuVariable], token
     let _ = writeln!(x, "</fmiModelDescription>");
     x
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_library_is_named_with_how_to_build_it() {
+        let missing = Path::new("/nonexistent/libmpcgen_engine_fmu.so");
+        let e = find_library(Some(missing)).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        let text = e.to_string();
+        assert!(text.starts_with("/nonexistent/libmpcgen_engine_fmu.so: no such file"), "{text}");
+        assert!(text.contains("--library") && text.contains("cargo build --release -p mpcgen-engine-fmu"), "{text}");
+    }
+
+    #[test]
+    fn the_description_links_each_derivative_to_its_state() {
+        let vars = variables::variables(crate::engine::ActuatorKind::Hydraulic);
+        let two = model_description(FmiVersion::Fmi2, &vars, "t");
+        let three = model_description(FmiVersion::Fmi3, &vars, "t");
+        // FMI 2 by 1-based position (time, 3 inputs, 2 parameters, 11 outputs come first), FMI 3 by value reference
+        let first_state = 1 + 3 + 2 + variables::N_OUTPUTS + 1;
+        assert!(two.contains(&format!(r#"<Real unit="rpm/s" derivative="{first_state}"/>"#)), "{two}");
+        assert!(three.contains(r#"name="der(core.xn2_rpm)" valueReference="300""#), "{three}");
+        assert!(three.contains(r#"unit="rpm/s" derivative="200"/>"#), "{three}");
+        assert!(two.contains(r#"completedIntegratorStepNotNeeded="false""#));
+        assert!(three.contains(r#"needsCompletedIntegratorStep="true""#));
+        assert!(xml_escape(r#"a<b&"c">"#) == "a&lt;b&amp;&quot;c&quot;&gt;");
+    }
+}
