@@ -291,6 +291,26 @@ fn rk4_through_the_importer_equals_rk4_on_the_analytic_model() {
     }
 }
 
+#[test]
+fn an_fmu_without_step_event_functions_loads_and_says_so_when_a_master_needs_them() {
+    // the fixture exports what a trim needs but not fmi*CompletedIntegratorStep / fmi*EnterEventMode
+    let Some(libs) = libraries() else { return };
+    for fmi in [2u8, 3] {
+        let (dir, scratch) = test_dir(&format!("step_events_{fmi}"));
+        let fmu = Fmu::open_in(good_fmu(libs, &dir, fmi), &scratch).unwrap();
+        let mut instance = running(&fmu, 0.4, 1.5);
+        for r in [reason(instance.completed_integrator_step()), reason(instance.event_update())] {
+            match r {
+                Reason::MissingSymbol { library, symbol } => {
+                    assert!(library.starts_with("binaries/"), "{library}");
+                    assert!(symbol.starts_with(&format!("fmi{fmi}")), "{symbol}");
+                }
+                other => panic!("FMI {fmi}: {other:?}"),
+            }
+        }
+    }
+}
+
 /// The reason of an error that must be there.
 fn reason<T>(result: Result<T, FmuError>) -> Reason {
     match result {

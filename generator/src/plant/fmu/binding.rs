@@ -80,12 +80,21 @@ unsafe extern "C" {
 /// Declares the function table of one FMI version: a struct of function
 /// pointers and the list of their C names, resolved in one place.
 macro_rules! api {
-    ($name:ident { $($field:ident = $symbol:literal : fn($($arg:ty),*) $(-> $ret:ty)?;)* }) => {
+    (
+        $name:ident {
+            $($field:ident = $symbol:literal : fn($($arg:ty),*) $(-> $ret:ty)?;)*
+        }
+        optional {
+            $($ofield:ident = $osymbol:literal : fn($($oarg:ty),*) $(-> $oret:ty)?;)*
+        }
+    ) => {
         struct $name {
             $($field: unsafe extern "C" fn($($arg),*) $(-> $ret)?,)*
+            $($ofield: Option<unsafe extern "C" fn($($oarg),*) $(-> $oret)?>,)*
         }
         impl $name {
-            /// Every function of the table, or the name of the first one the library lacks.
+            /// Every required function of the table, or the name of the first one the
+            /// library lacks; the optional ones where the library has them.
             fn resolve(library: &libloading::Library) -> Result<Self, &'static str> {
                 Ok(Self {
                     $($field: {
@@ -97,7 +106,22 @@ macro_rules! api {
                         };
                         *symbol.map_err(|_| $symbol)?
                     },)*
+                    $($ofield: {
+                        // SAFETY: as above.
+                        let symbol = unsafe {
+                            library.get::<unsafe extern "C" fn($($oarg),*) $(-> $oret)?>($osymbol.as_bytes())
+                        };
+                        symbol.ok().map(|s| *s)
+                    },)*
                 })
+            }
+
+            /// The first optional function the library lacks.
+            fn missing_optional(&self) -> Option<&'static str> {
+                $(if self.$ofield.is_none() {
+                    return Some($osymbol);
+                })*
+                None
             }
         }
     };
@@ -110,8 +134,6 @@ api!(Fmi2Api {
     enter_initialization_mode = "fmi2EnterInitializationMode": fn(Ptr) -> RawStatus;
     exit_initialization_mode = "fmi2ExitInitializationMode": fn(Ptr) -> RawStatus;
     new_discrete_states = "fmi2NewDiscreteStates": fn(Ptr, *mut Fmi2EventInfo) -> RawStatus;
-    enter_event_mode = "fmi2EnterEventMode": fn(Ptr) -> RawStatus;
-    completed_integrator_step = "fmi2CompletedIntegratorStep": fn(Ptr, Fmi2Bool, *mut Fmi2Bool, *mut Fmi2Bool) -> RawStatus;
     enter_continuous_time_mode = "fmi2EnterContinuousTimeMode": fn(Ptr) -> RawStatus;
     set_real = "fmi2SetReal": fn(Ptr, *const c_uint, usize, *const f64) -> RawStatus;
     get_real = "fmi2GetReal": fn(Ptr, *const c_uint, usize, *mut f64) -> RawStatus;
@@ -119,6 +141,11 @@ api!(Fmi2Api {
     set_continuous_states = "fmi2SetContinuousStates": fn(Ptr, *const f64, usize) -> RawStatus;
     get_continuous_states = "fmi2GetContinuousStates": fn(Ptr, *mut f64, usize) -> RawStatus;
     get_derivatives = "fmi2GetDerivatives": fn(Ptr, *mut f64, usize) -> RawStatus;
+}
+optional {
+    // step events: only a master that integrates needs them
+    enter_event_mode = "fmi2EnterEventMode": fn(Ptr) -> RawStatus;
+    completed_integrator_step = "fmi2CompletedIntegratorStep": fn(Ptr, Fmi2Bool, *mut Fmi2Bool, *mut Fmi2Bool) -> RawStatus;
 });
 
 api!(Fmi3Api {
@@ -127,8 +154,6 @@ api!(Fmi3Api {
     enter_initialization_mode = "fmi3EnterInitializationMode": fn(Ptr, Fmi3Bool, f64, f64, Fmi3Bool, f64) -> RawStatus;
     exit_initialization_mode = "fmi3ExitInitializationMode": fn(Ptr) -> RawStatus;
     update_discrete_states = "fmi3UpdateDiscreteStates": fn(Ptr, *mut Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool, *mut f64) -> RawStatus;
-    enter_event_mode = "fmi3EnterEventMode": fn(Ptr) -> RawStatus;
-    completed_integrator_step = "fmi3CompletedIntegratorStep": fn(Ptr, Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool) -> RawStatus;
     enter_continuous_time_mode = "fmi3EnterContinuousTimeMode": fn(Ptr) -> RawStatus;
     set_float64 = "fmi3SetFloat64": fn(Ptr, *const u32, usize, *const f64, usize) -> RawStatus;
     get_float64 = "fmi3GetFloat64": fn(Ptr, *const u32, usize, *mut f64, usize) -> RawStatus;
@@ -136,6 +161,10 @@ api!(Fmi3Api {
     set_continuous_states = "fmi3SetContinuousStates": fn(Ptr, *const f64, usize) -> RawStatus;
     get_continuous_states = "fmi3GetContinuousStates": fn(Ptr, *mut f64, usize) -> RawStatus;
     get_derivatives = "fmi3GetContinuousStateDerivatives": fn(Ptr, *mut f64, usize) -> RawStatus;
+}
+optional {
+    enter_event_mode = "fmi3EnterEventMode": fn(Ptr) -> RawStatus;
+    completed_integrator_step = "fmi3CompletedIntegratorStep": fn(Ptr, Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool) -> RawStatus;
 });
 
 enum Api {
@@ -169,6 +198,17 @@ impl Library {
             Version::Fmi3 => Api::Fmi3(Fmi3Api::resolve(&library).map_err(LoadError::MissingSymbol)?),
         };
         Ok(Self { api, _library: library })
+    }
+}
+
+impl Library {
+    /// The first step-event function (`fmi*EnterEventMode`,
+    /// `fmi*CompletedIntegratorStep`) the library does not export.
+    pub(super) fn missing_step_event_function(&self) -> Option<&'static str> {
+        match &self.api {
+            Api::Fmi2(api) => api.missing_optional(),
+            Api::Fmi3(api) => api.missing_optional(),
+        }
     }
 }
 
@@ -362,9 +402,9 @@ impl<'lib> RawInstance<'lib> {
     pub(super) fn enter_event_mode(&mut self) -> Result<(), (&'static str, RawStatus)> {
         match &self.library.api {
             // SAFETY: `handle` is a live instance of this library.
-            Api::Fmi2(api) => ok("fmi2EnterEventMode", unsafe { (api.enter_event_mode)(self.handle) }),
+            Api::Fmi2(api) => ok("fmi2EnterEventMode", unsafe { (optional(api.enter_event_mode)?)(self.handle) }),
             // SAFETY: as above.
-            Api::Fmi3(api) => ok("fmi3EnterEventMode", unsafe { (api.enter_event_mode)(self.handle) }),
+            Api::Fmi3(api) => ok("fmi3EnterEventMode", unsafe { (optional(api.enter_event_mode)?)(self.handle) }),
         }
     }
 
@@ -375,15 +415,17 @@ impl<'lib> RawInstance<'lib> {
             Api::Fmi2(api) => {
                 let (mut event, mut terminate) = (FMI2_FALSE, FMI2_FALSE);
                 // SAFETY: `handle` is live; both out-pointers are valid, writable locals.
-                let status =
-                    unsafe { (api.completed_integrator_step)(self.handle, FMI2_TRUE, &mut event, &mut terminate) };
+                let step = optional(api.completed_integrator_step)?;
+                // SAFETY: as above.
+                let status = unsafe { step(self.handle, FMI2_TRUE, &mut event, &mut terminate) };
                 ok("fmi2CompletedIntegratorStep", status)?;
                 Ok((event != FMI2_FALSE, terminate != FMI2_FALSE))
             }
             Api::Fmi3(api) => {
                 let (mut event, mut terminate) = (false, false);
+                let step = optional(api.completed_integrator_step)?;
                 // SAFETY: as above.
-                let status = unsafe { (api.completed_integrator_step)(self.handle, true, &mut event, &mut terminate) };
+                let status = unsafe { step(self.handle, true, &mut event, &mut terminate) };
                 ok("fmi3CompletedIntegratorStep", status)?;
                 Ok((event, terminate))
             }
@@ -490,6 +532,12 @@ impl<'lib> RawInstance<'lib> {
         };
         Ok((dx, call))
     }
+}
+
+/// An optional function the caller checked for (`Library::missing_step_event_function`);
+/// absent anyway, it reads as an undefined status of no call.
+fn optional<F>(f: Option<F>) -> Result<F, (&'static str, RawStatus)> {
+    f.ok_or(("an unexported function", -1))
 }
 
 /// OK and Warning let the importer go on; Discard, Error, Fatal, Pending and

@@ -164,6 +164,8 @@ pub struct Fmu {
     description: ModelDescription,
     // dropped before the directory it was loaded from
     library: binding::Library,
+    /// The binary's path inside the FMU.
+    binary: String,
     dir: TempDir,
 }
 
@@ -221,7 +223,7 @@ impl Fmu {
                 binding::LoadError::MissingSymbol(symbol) => Reason::MissingSymbol { library: binary.clone(), symbol },
             })
         })?;
-        Ok(Self { path, description, library, dir })
+        Ok(Self { path, description, library, binary, dir })
     }
 
     /// The `.fmu` file this was opened from.
@@ -343,6 +345,15 @@ impl Instance<'_> {
         self.check(result)
     }
 
+    /// The step-event functions are optional at load (trims and linearisations
+    /// do not need them); a master that integrates does.
+    fn step_events_exported(&self) -> Result<(), FmuError> {
+        match self.fmu.library.missing_step_event_function() {
+            None => Ok(()),
+            Some(symbol) => Err(self.fmu.error(Reason::MissingSymbol { library: self.fmu.binary.clone(), symbol })),
+        }
+    }
+
     /// The FMU asked to terminate in the call named `fmi2` / `fmi3` by version.
     fn terminated(&self, fmi2: &'static str, fmi3: &'static str) -> FmuError {
         let call = match self.fmu.description.fmi_version {
@@ -387,6 +398,7 @@ impl Instance<'_> {
     /// After an accepted integrator step (states set at the step's end):
     /// true when the FMU asks for Event Mode (a step event, see [`Instance::event_update`]).
     pub fn completed_integrator_step(&mut self) -> Result<bool, FmuError> {
+        self.step_events_exported()?;
         let result = self.raw.completed_integrator_step();
         let (event, terminate) = self.check(result)?;
         if terminate {
@@ -400,6 +412,7 @@ impl Instance<'_> {
     /// Continuous-Time Mode. True when the continuous states changed (read
     /// them again).
     pub fn event_update(&mut self) -> Result<bool, FmuError> {
+        self.step_events_exported()?;
         let result = self.raw.enter_event_mode();
         self.check(result)?;
         let changed = self.iterate_discrete_states()?;
