@@ -28,6 +28,18 @@ pub(super) enum Version {
     Fmi3,
 }
 
+/// What one discrete-state update (`fmi2NewDiscreteStates` /
+/// `fmi3UpdateDiscreteStates`) reported.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct DiscreteUpdate {
+    /// The FMU needs another update round.
+    pub again: bool,
+    /// The FMU asks to stop the simulation.
+    pub terminate: bool,
+    /// The update changed the continuous states' values.
+    pub states_changed: bool,
+}
+
 /// A status code as the FMU returned it (`fmi2Status` / `fmi3Status`; the
 /// first five values agree, FMI 2 adds `fmi2Pending`).
 pub(super) type RawStatus = c_int;
@@ -68,12 +80,21 @@ unsafe extern "C" {
 /// Declares the function table of one FMI version: a struct of function
 /// pointers and the list of their C names, resolved in one place.
 macro_rules! api {
-    ($name:ident { $($field:ident = $symbol:literal : fn($($arg:ty),*) $(-> $ret:ty)?;)* }) => {
+    (
+        $name:ident {
+            $($field:ident = $symbol:literal : fn($($arg:ty),*) $(-> $ret:ty)?;)*
+        }
+        optional {
+            $($ofield:ident = $osymbol:literal : fn($($oarg:ty),*) $(-> $oret:ty)?;)*
+        }
+    ) => {
         struct $name {
             $($field: unsafe extern "C" fn($($arg),*) $(-> $ret)?,)*
+            $($ofield: Option<unsafe extern "C" fn($($oarg),*) $(-> $oret)?>,)*
         }
         impl $name {
-            /// Every function of the table, or the name of the first one the library lacks.
+            /// Every required function of the table, or the name of the first one the
+            /// library lacks; the optional ones where the library has them.
             fn resolve(library: &libloading::Library) -> Result<Self, &'static str> {
                 Ok(Self {
                     $($field: {
@@ -85,7 +106,22 @@ macro_rules! api {
                         };
                         *symbol.map_err(|_| $symbol)?
                     },)*
+                    $($ofield: {
+                        // SAFETY: as above.
+                        let symbol = unsafe {
+                            library.get::<unsafe extern "C" fn($($oarg),*) $(-> $oret)?>($osymbol.as_bytes())
+                        };
+                        symbol.ok().map(|s| *s)
+                    },)*
                 })
+            }
+
+            /// The first optional function the library lacks.
+            fn missing_optional(&self) -> Option<&'static str> {
+                $(if self.$ofield.is_none() {
+                    return Some($osymbol);
+                })*
+                None
             }
         }
     };
@@ -105,6 +141,11 @@ api!(Fmi2Api {
     set_continuous_states = "fmi2SetContinuousStates": fn(Ptr, *const f64, usize) -> RawStatus;
     get_continuous_states = "fmi2GetContinuousStates": fn(Ptr, *mut f64, usize) -> RawStatus;
     get_derivatives = "fmi2GetDerivatives": fn(Ptr, *mut f64, usize) -> RawStatus;
+}
+optional {
+    // step events: only a master that integrates needs them
+    enter_event_mode = "fmi2EnterEventMode": fn(Ptr) -> RawStatus;
+    completed_integrator_step = "fmi2CompletedIntegratorStep": fn(Ptr, Fmi2Bool, *mut Fmi2Bool, *mut Fmi2Bool) -> RawStatus;
 });
 
 api!(Fmi3Api {
@@ -120,6 +161,10 @@ api!(Fmi3Api {
     set_continuous_states = "fmi3SetContinuousStates": fn(Ptr, *const f64, usize) -> RawStatus;
     get_continuous_states = "fmi3GetContinuousStates": fn(Ptr, *mut f64, usize) -> RawStatus;
     get_derivatives = "fmi3GetContinuousStateDerivatives": fn(Ptr, *mut f64, usize) -> RawStatus;
+}
+optional {
+    enter_event_mode = "fmi3EnterEventMode": fn(Ptr) -> RawStatus;
+    completed_integrator_step = "fmi3CompletedIntegratorStep": fn(Ptr, Fmi3Bool, *mut Fmi3Bool, *mut Fmi3Bool) -> RawStatus;
 });
 
 enum Api {
@@ -153,6 +198,17 @@ impl Library {
             Version::Fmi3 => Api::Fmi3(Fmi3Api::resolve(&library).map_err(LoadError::MissingSymbol)?),
         };
         Ok(Self { api, _library: library })
+    }
+}
+
+impl Library {
+    /// The first step-event function (`fmi*EnterEventMode`,
+    /// `fmi*CompletedIntegratorStep`) the library does not export.
+    pub(super) fn missing_step_event_function(&self) -> Option<&'static str> {
+        match &self.api {
+            Api::Fmi2(api) => api.missing_optional(),
+            Api::Fmi3(api) => api.missing_optional(),
+        }
     }
 }
 
@@ -308,14 +364,18 @@ impl<'lib> RawInstance<'lib> {
         }
     }
 
-    /// One event-iteration step in Event Mode; true while the FMU needs another.
-    pub(super) fn update_discrete_states(&mut self) -> Result<bool, (&'static str, RawStatus)> {
+    /// One event-iteration step in Event Mode.
+    pub(super) fn update_discrete_states(&mut self) -> Result<DiscreteUpdate, (&'static str, RawStatus)> {
         match &self.library.api {
             Api::Fmi2(api) => {
                 let mut info = Fmi2EventInfo::default();
                 // SAFETY: `handle` is live; `info` is a valid, writable fmi2EventInfo.
                 ok("fmi2NewDiscreteStates", unsafe { (api.new_discrete_states)(self.handle, &mut info) })?;
-                Ok(info.new_discrete_states_needed != FMI2_FALSE && info.terminate_simulation == FMI2_FALSE)
+                Ok(DiscreteUpdate {
+                    again: info.new_discrete_states_needed != FMI2_FALSE,
+                    terminate: info.terminate_simulation != FMI2_FALSE,
+                    states_changed: info.values_of_continuous_states_changed != FMI2_FALSE,
+                })
             }
             Api::Fmi3(api) => {
                 let (mut again, mut terminate, mut nominals, mut values, mut timed) =
@@ -334,7 +394,40 @@ impl<'lib> RawInstance<'lib> {
                     )
                 };
                 ok("fmi3UpdateDiscreteStates", status)?;
-                Ok(again && !terminate)
+                Ok(DiscreteUpdate { again, terminate, states_changed: values })
+            }
+        }
+    }
+
+    pub(super) fn enter_event_mode(&mut self) -> Result<(), (&'static str, RawStatus)> {
+        match &self.library.api {
+            // SAFETY: `handle` is a live instance of this library.
+            Api::Fmi2(api) => ok("fmi2EnterEventMode", unsafe { (optional(api.enter_event_mode)?)(self.handle) }),
+            // SAFETY: as above.
+            Api::Fmi3(api) => ok("fmi3EnterEventMode", unsafe { (optional(api.enter_event_mode)?)(self.handle) }),
+        }
+    }
+
+    /// After an accepted integrator step (no FMU state is ever restored to an
+    /// earlier point): whether the FMU asks for Event Mode, and whether it asks to stop.
+    pub(super) fn completed_integrator_step(&mut self) -> Result<(bool, bool), (&'static str, RawStatus)> {
+        match &self.library.api {
+            Api::Fmi2(api) => {
+                let (mut event, mut terminate) = (FMI2_FALSE, FMI2_FALSE);
+                // SAFETY: `handle` is live; both out-pointers are valid, writable locals.
+                let step = optional(api.completed_integrator_step)?;
+                // SAFETY: as above.
+                let status = unsafe { step(self.handle, FMI2_TRUE, &mut event, &mut terminate) };
+                ok("fmi2CompletedIntegratorStep", status)?;
+                Ok((event != FMI2_FALSE, terminate != FMI2_FALSE))
+            }
+            Api::Fmi3(api) => {
+                let (mut event, mut terminate) = (false, false);
+                let step = optional(api.completed_integrator_step)?;
+                // SAFETY: as above.
+                let status = unsafe { step(self.handle, true, &mut event, &mut terminate) };
+                ok("fmi3CompletedIntegratorStep", status)?;
+                Ok((event, terminate))
             }
         }
     }
@@ -439,6 +532,12 @@ impl<'lib> RawInstance<'lib> {
         };
         Ok((dx, call))
     }
+}
+
+/// An optional function the caller checked for (`Library::missing_step_event_function`);
+/// absent anyway, it reads as an undefined status of no call.
+fn optional<F>(f: Option<F>) -> Result<F, (&'static str, RawStatus)> {
+    f.ok_or(("an unexported function", -1))
 }
 
 /// OK and Warning let the importer go on; Discard, Error, Fatal, Pending and
