@@ -104,8 +104,13 @@ pub(crate) fn feed_line(y: &[f64], pla_pct: f64) -> String {
 /// Run the driver on `input`: one row (command, status, fault bits, clearance estimate) per step.
 pub(crate) fn run_driver(exe: &Path, input: &str) -> Vec<Vec<f64>> {
     let mut child = Command::new(exe).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
-    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    // fed from another thread: the driver answers line by line, and a long feed
+    // would fill its output pipe while this thread is still writing
+    let mut stdin = child.stdin.take().unwrap();
+    let input = input.to_string();
+    let feeder = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
     let result = child.wait_with_output().unwrap();
+    feeder.join().unwrap().unwrap();
     String::from_utf8_lossy(&result.stdout)
         .lines()
         .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())

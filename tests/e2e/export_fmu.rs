@@ -25,7 +25,7 @@ const HYDRAULIC: &str = "configs/transient-hydraulic.toml";
 const THERMAL: &str = "configs/flight-thermal-fast.toml";
 
 /// The engine FMU library, built once per test run.
-fn library() -> &'static Path {
+pub(crate) fn library() -> &'static Path {
     static LIBRARY: OnceLock<PathBuf> = OnceLock::new();
     LIBRARY.get_or_init(|| {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
@@ -49,7 +49,7 @@ fn library() -> &'static Path {
 }
 
 /// `mpcgen export-fmu` of a shipped config into `dir`; the .fmu's path.
-fn export(config: &str, fmi: u8, dir: &Path) -> PathBuf {
+pub(crate) fn export(config: &str, fmi: u8, dir: &Path) -> PathBuf {
     let name = Path::new(config).file_stem().unwrap().to_string_lossy().to_string();
     let out = dir.join(format!("{name}-fmi{fmi}.fmu"));
     let config = workspace_root().join(config);

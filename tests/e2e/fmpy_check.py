@@ -25,7 +25,7 @@ result = simulate_fmu(fmi2, solver='Euler', step_size=step, output_interval=step
                       output=['xn2_rpm', 't5_k', 'clr_mil'])
 every = int(round(0.02 / step))
 sampled = result[::every]
-columns = {'xn2_rpm': 'xn2', 't5_k': 't5_k', 'clr_mil': 'clr_mil'}
+columns = {'xn2_rpm': 'xn2_rpm', 't5_k': 't5_k', 'clr_mil': 'clr_mil'}
 errors = {ours: float(np.max(np.abs(sampled[ours] - reference[theirs]))) for ours, theirs in columns.items()}
 spans = {ours: float(np.ptp(reference[theirs])) for ours, theirs in columns.items()}
 times_agree = bool(np.allclose(sampled['time'], reference['t_s'], atol=1e-9))

@@ -25,8 +25,11 @@ fn turbojet_case(name: &str, fmi: u8, n_case: usize) -> Option<PathBuf> {
         }
     }
     let text = std::fs::read_to_string(workspace_root().join("tests/fmu-plants/turbojet.toml")).unwrap();
-    let text: String =
-        text.lines().map(|l| if l.starts_with("out_dir") { "out_dir = \"out\"" } else { l }).collect::<Vec<_>>().join("\n");
+    let text: String = text
+        .lines()
+        .map(|l| if l.starts_with("out_dir") { "out_dir = \"out\"" } else { l })
+        .collect::<Vec<_>>()
+        .join("\n");
     let config = dir.join("turbojet.toml");
     std::fs::write(&config, text + "\n").unwrap();
     Some(config)
@@ -52,21 +55,25 @@ fn the_turbojet_fmu_goes_through_models_simulate_report_and_build() {
     let spool = tau.lines().find(|l| l.starts_with("spool_speed_rpm,")).expect("the FMU's state names");
     let v: Vec<f64> = spool.split(',').skip(1).map(|x| x.parse().unwrap()).collect();
     assert!((v[0] - 1.0).abs() < 1e-6 && (v[8] - 0.3).abs() < 1e-6, "spool lag {v:?}");
-    assert!(tau.lines().any(|l| l.starts_with("disk_temp_k,")) && tau.lines().any(|l| l.starts_with("shroud_pos_mil,")));
+    assert!(
+        tau.lines().any(|l| l.starts_with("disk_temp_k,")) && tau.lines().any(|l| l.starts_with("shroud_pos_mil,"))
+    );
     // simulate: open loop at the set-point command the snap pinches below the limit; R-LPV MPC holds it
     let cfg = Config::load(&config).unwrap();
     let limit = cfg.constraints.clearance_limit_mil;
-    let mut runs = vec![];
-    for controller in ["none", "rlpv"] {
-        let out = at(&format!("sim-{controller}"));
-        assert_eq!(mpcgen(&["simulate", c, "--scenario", "snap-accel", "--controller", controller, "--out", &out]), 0);
-        let csv = std::fs::read_to_string(dir.join(format!("sim-{controller}/trajectory.csv"))).unwrap();
-        let clr = column(&csv, "clr_mil");
-        assert_eq!(column(&csv, "n_rpm").len(), clr.len(), "the FMU's outputs are the CSV's columns");
-        runs.push(clr.iter().copied().fold(f64::INFINITY, f64::min));
-    }
-    eprintln!("turbojet snap-accel: min clearance open loop {:.3} mil, R-LPV MPC {:.3} mil", runs[0], runs[1]);
-    assert!(runs[0] < limit - 0.5 && runs[1] >= limit - 0.05, "{runs:?} against the {limit} mil limit");
+    let snap = scenarios::built_in("snap-accel").unwrap();
+    let open = closed_loop::run(&cfg, ControllerKind::None, &snap, Faults::NONE).unwrap();
+    let open_min = open.samples.iter().map(|s| s.clr_mil).fold(f64::INFINITY, f64::min);
+    assert_eq!(mpcgen(&["simulate", c, "--scenario", "snap-accel", "--controller", "rlpv", "--out", &at("sim")]), 0);
+    let csv = std::fs::read_to_string(dir.join("sim/trajectory.csv")).unwrap();
+    let clr = column(&csv, "clr_mil");
+    assert_eq!(column(&csv, "n_rpm").len(), clr.len(), "the FMU's outputs are the CSV's columns");
+    let closed_min = clr.iter().copied().fold(f64::INFINITY, f64::min);
+    eprintln!("turbojet snap-accel: min clearance open loop {open_min:.3} mil, R-LPV MPC {closed_min:.3} mil");
+    assert!(
+        open_min < limit - 0.5 && closed_min >= limit - 0.05,
+        "{open_min}, {closed_min} against the {limit} mil limit"
+    );
     // report and build
     assert_eq!(mpcgen(&["report", c, "--out", &at("report")]), 0);
     assert!(dir.join("report/report.md").exists());
@@ -143,5 +150,24 @@ fn the_turbojets_generated_c_equals_the_reference_controller() {
         assert!(d <= 1e-6, "step {k}: C {:?} vs reference {e:?}", l);
         worst = worst.max(d);
     }
-    eprintln!("turbojet: generated C vs reference, worst command/estimate difference {worst:.2e} mil over {} steps", lines.len());
+    eprintln!(
+        "turbojet: generated C vs reference, worst command/estimate difference {worst:.2e} mil over {} steps",
+        lines.len()
+    );
+}
+
+#[test]
+fn a_100_state_fmu_plant_builds() {
+    // the turbojet with 97 casing nodes: 100 states, p = 50 (the speed of this
+    // build is measured, not asserted: docs/bring-your-own-engine.md)
+    let Some(config) = turbojet_case("fmu-100-states", 2, 97) else { return };
+    let started = std::time::Instant::now();
+    assert_eq!(mpcgen(&["build", config.to_str().unwrap()]), 0);
+    eprintln!("100-state FMU plant: mpcgen build in {:.1} s (test profile)", started.elapsed().as_secs_f64());
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(config.parent().unwrap().join("out/manifest.json")).unwrap())
+            .unwrap();
+    let d = &manifest["dimensions"];
+    // 100 states, 6 output disturbances
+    assert_eq!((d["nz"].as_u64(), d["p"].as_u64()), (Some(106), Some(50)), "{manifest}");
 }

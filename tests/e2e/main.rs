@@ -7,6 +7,7 @@ mod dump_qp_cli;
 mod export_fmu;
 mod fmu_pipeline;
 mod fmu_plants;
+mod fmu_round_trip;
 mod misra;
 mod models_cli;
 mod simulate_cli;

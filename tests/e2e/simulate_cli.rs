@@ -25,7 +25,10 @@ fn every_shipped_config_simulates_open_loop_and_writes_csv_summary_and_plot() {
         assert_eq!(code, 0, "{name}");
         let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
         let header = csv.lines().next().unwrap();
-        assert!(header.starts_with("t_s,pla_pct,xn2,wf,t5_k,clr_mil,clr_unactuated_mil,xact_mil,uact_mil"), "{header}");
+        assert!(
+            header.starts_with("t_s,pla_pct,xn2_rpm,wf_kg_s,t5_k,clr_mil,clr_unactuated_mil,xact_mil,uact_mil"),
+            "{header}"
+        );
         let col = |n: &str| header.split(',').position(|h| h == n).unwrap();
         let rows: Vec<Vec<f64>> =
             csv.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();

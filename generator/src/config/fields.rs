@@ -2,7 +2,7 @@
 //! condition, written once. The range checks and the cross-field relations
 //! of [`Config::check`](super::Config), the "allowed:" hints of type errors
 //! ([`allowed`]), `mpcgen init`'s commented file ([`init_toml`]) and the
-//! README's config reference ([`reference_markdown`]) are all produced from it.
+//! config reference page docs/config-reference.md ([`reference_markdown`]) are all produced from it.
 //!
 //! Defaults are not in the table: they are the schema structs' `Default`
 //! impls, and the table reads them from `Config::default()` (through its TOML

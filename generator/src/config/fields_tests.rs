@@ -120,7 +120,7 @@ fn init_writes_every_field_with_its_comment_and_parses_back_to_the_default() {
     assert!(Config::parse(&with_tau, Path::new("init.toml")).is_ok());
 }
 
-/// The README's `<!-- config-reference -->` section, as (before, inside, after).
+/// The reference page's `<!-- config-reference -->` section, as (before, inside, after).
 fn readme_section(readme: &str) -> (&str, &str, &str) {
     let (open, close) = ("<!-- config-reference -->\n", "<!-- /config-reference -->");
     let start = readme.find(open).expect("README marks its config reference") + open.len();
@@ -129,8 +129,8 @@ fn readme_section(readme: &str) -> (&str, &str, &str) {
 }
 
 #[test]
-fn readme_config_reference_is_the_rendered_table() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md");
+fn the_config_reference_page_is_the_rendered_table() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/config-reference.md");
     let readme = std::fs::read_to_string(&path).unwrap();
     let (before, inside, after) = readme_section(&readme);
     let rendered = reference_markdown();
@@ -140,8 +140,9 @@ fn readme_config_reference_is_the_rendered_table() {
     }
     assert!(
         inside == rendered,
-        "README's config reference differs from reference_markdown() (MPCGEN_UPDATE_DOCS=1 rewrites it):\n{rendered}"
+        "docs/config-reference.md differs from reference_markdown() (MPCGEN_UPDATE_DOCS=1 rewrites it):\n{rendered}"
     );
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md")).unwrap();
     assert!(readme.lines().count() <= 300, "README has {} lines", readme.lines().count());
 }
 

@@ -175,6 +175,8 @@ struct Plant<'fmu> {
     session: Session<'fmu>,
     state_names: Vec<String>,
     start: Vec<f64>,
+    /// The FMU states' declared nominal values.
+    nominals: Vec<Option<f64>>,
     actuator: Option<ActuatorKind>,
     truth: bool,
 }
@@ -186,7 +188,8 @@ impl<'fmu> Plant<'fmu> {
         let mut state_names: Vec<String> = fmu.states().map(|v| v.name.clone()).collect();
         state_names.extend(actuator_names(roles.actuator, truth));
         start.extend(actuator_equilibrium(roles.actuator, truth, 0.0));
-        Ok(Plant { session, state_names, start, actuator: roles.actuator, truth })
+        let nominals = fmu.states().map(|v| v.nominal).collect();
+        Ok(Plant { session, state_names, start, nominals, actuator: roles.actuator, truth })
     }
 
     /// The FMU's command input at the state: the position of a wrapped actuator, else the command.
@@ -245,12 +248,13 @@ impl DesignModel for FmuDesignModel<'_> {
         self.plant.borrow().state_names.clone()
     }
 
-    /// The FMU's start values set the scale (at least 1 in the state's unit;
-    /// 100 mil for a wrapped actuator's states).
+    /// A state's declared `nominal` is its scale; without one its start value
+    /// (at least 1 in the state's unit); 100 mil for a wrapped actuator's states.
     fn state_scales(&self) -> Vec<f64> {
         let p = self.plant.borrow();
         let n = p.session.n_fmu;
-        p.start.iter().enumerate().map(|(i, s)| if i < n { s.abs().max(1.0) } else { 100.0 }).collect()
+        let of = |(i, s): (usize, &f64)| if i < n { p.nominals[i].unwrap_or(s.abs().max(1.0)) } else { 100.0 };
+        p.start.iter().enumerate().map(of).collect()
     }
 
     fn derivatives(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64> {
@@ -329,6 +333,15 @@ impl<'fmu> FmuTruth<'fmu> {
             return Err(TruthError::NotFinite { call: "RK4 step", t_s: t + h, what, state: x.to_vec() });
         }
         let n = self.plant.session.n_fmu;
+        let instance = &mut self.plant.session.instance;
+        if instance.has_step_events() {
+            // the step is accepted: the FMU may ask for a step event (state constraints, say)
+            instance.set_time(t + h)?;
+            instance.set_continuous_states(&x[..n])?;
+            if instance.completed_integrator_step()? && instance.event_update()? {
+                x[..n].copy_from_slice(&instance.get_continuous_states()?);
+            }
+        }
         if matches!(self.plant.actuator, Some(ActuatorKind::Hydraulic)) {
             let mut s = [0.0; hydraulic::N_STATES];
             s.copy_from_slice(&x[n..]);

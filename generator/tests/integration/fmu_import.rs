@@ -562,25 +562,46 @@ fn a_bad_fmu_or_role_in_a_config_exits_2_at_its_field_before_any_work() {
     let cs = dir.join("cs.fmu");
     let binary = format!("binaries/{}/spring2.so", platform_folder(2));
     let cs_xml = description(2, Xml { co_simulation_only: true, ..Xml::default() });
-    zip(&cs, &[("modelDescription.xml".into(), cs_xml.into_bytes()), (binary, std::fs::read(libs.get(2, false)).unwrap())]);
+    zip(
+        &cs,
+        &[("modelDescription.xml".into(), cs_xml.into_bytes()), (binary, std::fs::read(libs.get(2, false)).unwrap())],
+    );
     // (config file, plant lines, other lines, field, words in the message)
     let cases: [(&str, &str, &str, &str, &[&str]); 9] = [
         ("missing.fmu", "", "", "plant.path", &["missing.fmu", "cannot read"]),
         ("cs.fmu", "", "", "plant.path", &["no Model Exchange interface"]),
         ("spring2.fmu", "parameters = { nope = 1.0 }\n", "", "plant.parameters", &["no variable named \"nope\""]),
         ("spring2.fmu", "flight_load = \"y_pos_mm\"\n", "", "plant.flight_load", &["y_pos_mm", "input"]),
-        ("spring2.fmu", "quasi_steady_states = [\"x_speed\"]\n", "", "plant.quasi_steady_states", &["x_speed", "x_pos_mm"]),
-        ("spring2.fmu", "", "[estimator.measurement_std]\nxn2_rpm = 1.0\n", "estimator.measurement_std", &["[[plant.outputs]]"]),
+        (
+            "spring2.fmu",
+            "quasi_steady_states = [\"x_speed\"]\n",
+            "",
+            "plant.quasi_steady_states",
+            &["x_speed", "x_pos_mm"],
+        ),
+        (
+            "spring2.fmu",
+            "",
+            "[estimator.measurement_std]\nxn2_rpm = 1.0\nwf_kg_s = 1e-3\nt5_k = 0.5\nclr_mil = 0.05\nxact_mil = 0.05\nuact_mil = 0.01\n",
+            "estimator.measurement_std",
+            &["[[plant.outputs]]"],
+        ),
         ("spring2.fmu", "command_echo = \"u_cmd_mm\"\n", "", "plant.command_echo", &["one of the [[plant.outputs]]"]),
         ("spring2.fmu", "lever_min = 5.0\nlever_max = 5.0\n", "", "plant.lever_max", &["more than plant.lever_min"]),
-        ("spring2.fmu", "actuator = \"fmu\"\n", "[actuator]\nkind = \"thermal\"\ntau_s = 1.0\n", "actuator", &["plant.actuator = \"config\""]),
+        (
+            "spring2.fmu",
+            "actuator = \"fmu\"\n",
+            "[actuator]\nkind = \"thermal\"\ntau_s = 1.0\n",
+            "actuator",
+            &["plant.actuator = \"config\""],
+        ),
     ];
     for (fmu, plant, extra, field, words) in cases {
         let config = spring_config(&dir, fmu, plant, extra);
         let out = crate::mpcgen(&["build", config.to_str().unwrap()]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{field}: {err}");
-        assert!(err.contains(&format!("spring.toml:")) && err.contains(&format!("[{field}]")), "{field}: {err}");
+        assert!(err.contains("spring.toml:") && err.contains(&format!("[{field}]")), "{field}: {err}");
         for w in words {
             assert!(err.contains(w), "{field}: '{w}' in {err}");
         }

@@ -111,6 +111,8 @@ pub struct Variable {
     pub unit: Option<String>,
     /// The start value, for reals that declare one.
     pub start: Option<f64>,
+    /// The nominal value (the variable's natural magnitude), for reals that declare one.
+    pub nominal: Option<f64>,
     pub description: Option<String>,
 }
 
@@ -445,11 +447,13 @@ fn typed(
     t: Typed,
     units: &HashMap<String, String>,
 ) -> Result<(Variable, Option<u32>), Reason> {
-    let (start, derivative) = if t.value_type == ValueType::Real {
+    let (start, nominal, derivative) = if t.value_type == ValueType::Real {
         let derivative = parsed(doc, t.holder, "derivative", t.derivative_accepts, |x| x.parse::<u32>().ok())?;
-        (parsed(doc, t.holder, "start", "a real number", real)?, derivative)
+        let positive = |x: &str| real(x).filter(|v| *v > 0.0);
+        let nominal = parsed(doc, t.holder, "nominal", "a positive real number", positive)?;
+        (parsed(doc, t.holder, "start", "a real number", real)?, nominal, derivative)
     } else {
-        (None, None)
+        (None, None, None)
     };
     let variable = Variable {
         name: c.name,
@@ -459,6 +463,7 @@ fn typed(
         value_type: t.value_type,
         unit: if t.float { unit_of(t.holder, units) } else { None },
         start,
+        nominal,
         description: c.description,
     };
     Ok((variable, derivative))

@@ -347,6 +347,11 @@ impl Instance<'_> {
 
     /// The step-event functions are optional at load (trims and linearisations
     /// do not need them); a master that integrates does.
+    /// Whether the FMU exports the step-event functions (completed integrator step, event mode).
+    pub fn has_step_events(&self) -> bool {
+        self.fmu.library.missing_step_event_function().is_none()
+    }
+
     fn step_events_exported(&self) -> Result<(), FmuError> {
         match self.fmu.library.missing_step_event_function() {
             None => Ok(()),

@@ -1,0 +1,174 @@
+//! Round trip: the built-in engine exported as an FMU (`mpcgen export-fmu`)
+//! and read back as `plant.kind = "fmu"` designs the controller the built-in
+//! config designs, and closes the same loops. The FMU config states the same
+//! design through the plant interface: the roles, the deflection states
+//! residualised (the built-in design model's quasi-steady deflections), each
+//! output's noise, scale and screening range.
+
+use crate::export_fmu::{export, library};
+use mpcgen::config::{Config, ModelKind};
+use mpcgen::design::tables::ControllerTables;
+use mpcgen::plant::outputs::Outputs;
+use mpcgen::sim::closed_loop::{self, ControllerKind};
+use mpcgen::sim::{Faults, scenarios};
+use mpcgen_e2e::{mpcgen, scratch_dir, workspace_root};
+use nalgebra::DMatrix;
+use std::path::{Path, PathBuf};
+
+/// The FMU config equivalent to a shipped built-in config, beside `fmu` in `dir`.
+fn fmu_config(shipped: &str, fmu: &Path, dir: &Path) -> PathBuf {
+    let builtin = Config::load(&workspace_root().join(shipped)).unwrap();
+    let tables = ControllerTables::build(&builtin, builtin.model.kind).unwrap();
+    let mut t: toml::Table = toml::from_str(&builtin.to_toml()).unwrap();
+    for section in ["engine", "actuator"] {
+        t.remove(section);
+    }
+    for (section, key) in [
+        ("estimator", "measurement_std"),
+        ("estimator", "disturbance_std"),
+        ("faults", "plausible_min"),
+        ("faults", "plausible_max"),
+        ("faults", "stale_samples"),
+    ] {
+        t[section].as_table_mut().unwrap().remove(key);
+    }
+    t["codegen"].as_table_mut().unwrap().insert("out_dir".into(), "out".into());
+    let outputs: Vec<toml::Value> = Outputs::built_in(&builtin)
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            toml::Value::Table(toml::toml! {
+                name = (c.name.clone())
+                unit = (c.unit.clone())
+                measurement_std = (c.measurement_std)
+                disturbance_std = (c.disturbance_std)
+                scale = (c.scale.unwrap())
+                plausible_min = (tables.faults.plausible_min[i])
+                plausible_max = (tables.faults.plausible_max[i])
+                stale_samples = (i64::from(c.stale_samples))
+            })
+        })
+        .collect();
+    let plant = toml::toml! {
+        kind = "fmu"
+        path = (fmu.file_name().unwrap().to_str().unwrap())
+        command = "uact_cmd_mil"
+        lever = "pla_pct"
+        flight_load = "flight_load_mil"
+        clearance = "clr_mil"
+        schedule = "xn2_rpm"
+        command_echo = "uact_mil"
+        quasi_steady_states = ["deflection.blade_growth_mil", "deflection.disk_growth_mil", "deflection.case_growth_mil"]
+        outputs = (outputs)
+    };
+    t.insert("plant".into(), toml::Value::Table(plant));
+    let path = dir.join("engine.toml");
+    std::fs::write(&path, toml::to_string(&t).unwrap()).unwrap();
+    path
+}
+
+/// max |a − b| / max |b| (0 for two zero matrices).
+fn rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    assert_eq!(a.shape(), b.shape());
+    let scale = b.amax();
+    if scale == 0.0 { (a - b).amax() } else { (a - b).amax() / scale }
+}
+
+/// Every number of a JSON value, in order.
+fn numbers(v: &serde_json::Value, out: &mut Vec<f64>) {
+    match v {
+        serde_json::Value::Number(x) => out.push(x.as_f64().unwrap()),
+        serde_json::Value::Array(a) => a.iter().for_each(|x| numbers(x, out)),
+        serde_json::Value::Object(o) => o.values().for_each(|x| numbers(x, out)),
+        _ => {}
+    }
+}
+
+/// Each emitted table of two `tables.json` documents: max |a − b| / max |b|; the worst, and its table.
+fn tables_rel(a: &serde_json::Value, b: &serde_json::Value) -> (f64, String) {
+    let (ta, tb) = (a["tables"].as_array().unwrap(), b["tables"].as_array().unwrap());
+    assert_eq!(ta.len(), tb.len());
+    let mut worst = (0.0, String::new());
+    for (x, y) in ta.iter().zip(tb) {
+        assert_eq!(x["name"], y["name"]);
+        let (mut u, mut v) = (vec![], vec![]);
+        numbers(&x["per_point"], &mut u);
+        numbers(&y["per_point"], &mut v);
+        assert_eq!(u.len(), v.len(), "{}", y["name"]);
+        let scale = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let d = u.iter().zip(&v).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        let r = if scale > 0.0 { d / scale } else { d };
+        if r > worst.0 {
+            worst = (r, y["name"].as_str().unwrap_or_default().to_string());
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_exported_engine_read_back_as_an_fmu_plant_designs_and_flies_like_the_built_in_one() {
+    let _ = library();
+    for shipped in ["configs/flight-thermal-fast.toml", "configs/flight-thermal-slow.toml"] {
+        let name = Path::new(shipped).file_stem().unwrap().to_string_lossy().to_string();
+        let dir = scratch_dir(&format!("round-trip-{name}"));
+        let fmu = export(shipped, 2, &dir);
+        let config = fmu_config(shipped, &fmu, &dir);
+        let (builtin, via) = (Config::load(&workspace_root().join(shipped)).unwrap(), Config::load(&config).unwrap());
+        let (a, b) = (
+            ControllerTables::build(&via, ModelKind::Rlpv).unwrap(),
+            ControllerTables::build(&builtin, ModelKind::Rlpv).unwrap(),
+        );
+        // trims, linear models, Kalman gains, condensed prediction
+        let (mut trim, mut lin, mut gain, mut pred) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for (p, q) in a.points.iter().zip(&b.points) {
+            trim = trim.max((p.rho_rpm - q.rho_rpm).abs() / q.rho_rpm);
+            let (x, y) = (&p.linear, &q.linear);
+            for (s, t) in x.x0.iter().zip(&y.x0) {
+                trim = trim.max((s - t).abs() / t.abs().max(1.0));
+            }
+            for (m, n) in [(&x.a, &y.a), (&x.b1, &y.b1), (&x.b2, &y.b2), (&x.c, &y.c), (&x.d1, &y.d1), (&x.d2, &y.d2)] {
+                lin = lin.max(rel(m, n));
+            }
+            gain = gain.max(rel(&p.kalman.gain, &q.kalman.gain));
+            for (m, n) in [
+                (&p.frozen.psi, &q.frozen.psi),
+                (&p.frozen.theta, &q.frozen.theta),
+                (&p.frozen.hessian, &q.frozen.hessian),
+            ] {
+                pred = pred.max(rel(m, n));
+            }
+        }
+        // the emitted controllers: every table of tables.json
+        assert_eq!(mpcgen(&["build", config.to_str().unwrap()]), 0);
+        let read =
+            |p: PathBuf| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+        let prefix = &builtin.codegen.prefix;
+        let emitted_via = read(dir.join(format!("out/{prefix}.tables.json")));
+        let emitted = read(workspace_root().join(format!("generated/{name}/{prefix}.tables.json")));
+        let (tables, worst_table) = tables_rel(&emitted_via, &emitted);
+        // closed loops of every built-in scenario, each design on its own plant
+        let kind = ControllerKind::Mpc { model: ModelKind::Rlpv, constrained: true };
+        let mut closed = 0.0f64;
+        for s in scenarios::BUILT_IN {
+            let sc = scenarios::built_in(s).unwrap();
+            let (x, y) = (
+                closed_loop::run(&via, kind, &sc, Faults::NONE).unwrap(),
+                closed_loop::run(&builtin, kind, &sc, Faults::NONE).unwrap(),
+            );
+            assert_eq!(x.samples.len(), y.samples.len());
+            let d = x.samples.iter().zip(&y.samples).map(|(p, q)| (p.clr_mil - q.clr_mil).abs()).fold(0.0, f64::max);
+            closed = closed.max(d);
+        }
+        eprintln!(
+            "{name} round trip: trims {trim:.1e}, linear models {lin:.1e}, Kalman gains {gain:.1e}, \
+             prediction {pred:.1e}, emitted tables {tables:.1e} ({worst_table}) (relative); closed loops {closed:.1e} mil"
+        );
+        assert!(trim <= 1e-9, "{name}: trims {trim:e}");
+        assert!(
+            lin <= 1e-7 && gain <= 1e-7 && pred <= 1e-7 && tables <= 1e-7,
+            "{name}: {lin:e} {gain:e} {pred:e} {tables:e}"
+        );
+        assert!(closed <= 1e-6, "{name}: closed loops {closed:e} mil");
+    }
+}
