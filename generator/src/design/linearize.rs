@@ -93,18 +93,15 @@ pub fn linearize(model: &dyn DesignModel, equilibrium: &Equilibrium, pla_pct: f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::ActuatorKind;
-    use crate::engine::core::Degradation;
-    use crate::engine::modelled::ModelledEngine;
-
-    fn model() -> ModelledEngine {
-        ModelledEngine { actuator: ActuatorKind::Hydraulic, degradation: Degradation::NOMINAL }
-    }
+    use crate::config::Config;
+    use crate::plant::Plant;
 
     #[test]
     fn jacobians_agree_across_step_sizes() {
         // Richardson-style check: halving the step changes nothing beyond round-off
-        let m = model();
+        let plant = Plant::load(&Config::default()).unwrap();
+        let m = plant.design_model().unwrap();
+        let m = m.as_ref();
         for pla in [0.0, 50.0, 100.0] {
             let x0 = DesignModel::equilibrium(&m, pla, 50.0).unwrap().state;
             let j1 = jacobians(&m, &x0, 50.0, pla, 1e-5);
@@ -118,7 +115,9 @@ mod tests {
 
     #[test]
     fn actuator_block_is_the_paper_reduced_model() {
-        let m = model();
+        let plant = Plant::load(&Config::default()).unwrap();
+        let m = plant.design_model().unwrap();
+        let m = m.as_ref();
         let lp = linearize(&m, &DesignModel::equilibrium(&m, 50.0, 50.0).unwrap(), 50.0, 50.0);
         let n = lp.a.nrows();
         let act = lp.a.view((n - 3, n - 3), (3, 3)).clone_owned();
@@ -139,7 +138,9 @@ mod tests {
     fn linear_model_predicts_a_small_step_of_the_nonlinear_model() {
         // independent check: integrate the nonlinear modelled engine for a
         // small PLA step and compare with the linear model's response
-        let m = model();
+        let plant = Plant::load(&Config::default()).unwrap();
+        let m = plant.design_model().unwrap();
+        let m = m.as_ref();
         let lp = linearize(&m, &DesignModel::equilibrium(&m, 50.0, 50.0).unwrap(), 50.0, 50.0);
         let dv = 0.05; // % PLA
         let (h, steps) = (1e-3, 2000);

@@ -9,6 +9,7 @@
 //! engine is one implementation; an FMU plant is to be another (`fmu`
 //! imports FMI 2.0 / 3.0 Model Exchange FMUs; it is not wired in yet).
 
+pub mod engine_fmu;
 pub mod fmu;
 pub mod fmu_model;
 pub mod outputs;

@@ -92,3 +92,35 @@ fn an_upward_import_is_found_and_comments_are_not_imports() {
     ];
     assert_eq!(upward_imports(lib_rs, &files), ["design/tables.rs (layer design) names crate::cli, a later layer"]);
 }
+
+/// Files of the layers above `plant/` that name the built-in engine (`crate::engine`).
+fn engine_named_above_plant(lib_rs: &str, files: &[(String, String)]) -> Vec<String> {
+    let order = layers(lib_rs);
+    let plant = order.iter().position(|l| l == "plant").expect("a plant layer");
+    let above = |path: &str| order[plant + 1..].iter().any(|l| path.starts_with(&format!("{l}/")));
+    let mut found: Vec<String> = files
+        .iter()
+        .filter(|(path, source)| above(path) && named_layers(source).iter().any(|n| n == "engine"))
+        .map(|(path, _)| path.clone())
+        .collect();
+    found.sort();
+    found
+}
+
+#[test]
+fn no_module_above_plant_names_the_built_in_engine() {
+    // everything downstream of the plant interface works on any plant
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let lib_rs = std::fs::read_to_string(src.join("lib.rs")).unwrap();
+    let mut files = vec![];
+    sources(&src, &src, &mut files);
+    let named = engine_named_above_plant(&lib_rs, &files);
+    assert!(named.is_empty(), "name the built-in engine above plant/: {named:?}");
+    // the checker itself, on a planted case
+    let planted = vec![
+        ("sim/mod.rs".to_string(), "use crate::engine::TruthEngine;\n".to_string()),
+        ("plant/mod.rs".to_string(), "use crate::engine::TruthEngine;\n".to_string()),
+        ("design/x.rs".to_string(), "// crate::engine is not named here\n".to_string()),
+    ];
+    assert_eq!(engine_named_above_plant(&lib_rs, &planted), ["sim/mod.rs"]);
+}

@@ -1,0 +1,157 @@
+//! The built-in truth engine of a config as an FMU's `modelDescription.xml`
+//! (`mpcgen export-fmu` zips it with the `engine-fmu` library): written from
+//! `engine::variables`, the table the library serves, so the two agree.
+
+use crate::config::Config;
+use crate::engine::variables::{self, FmuVariable, Role};
+use crate::plant::fmu::FmiVersion;
+use std::fmt::Write as _;
+
+pub use crate::engine::variables::MODEL_IDENTIFIER;
+
+/// What `export-fmu` writes of a config's engine.
+pub struct EngineFmu {
+    /// `modelDescription.xml`.
+    pub description: String,
+    /// Its continuous states.
+    pub n_states: usize,
+}
+
+/// The description of `config`'s built-in engine for `version`, its token
+/// (guid / instantiationToken) from the config text and the library bytes.
+pub fn of(config: &Config, version: FmiVersion, config_text: &[u8], library: &[u8]) -> EngineFmu {
+    let actuator = crate::plant::truth_engine(config).actuator;
+    let token = variables::token(config_text, library);
+    EngineFmu {
+        description: model_description(version, &variables::variables(actuator), &token),
+        n_states: variables::states(actuator).len(),
+    }
+}
+
+/// Text for an XML attribute value.
+fn xml_escape(text: &str) -> String {
+    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// `modelDescription.xml` of the engine's variables for `version`.
+pub(crate) fn model_description(version: FmiVersion, vars: &[FmuVariable], token: &str) -> String {
+    let mut x = String::new();
+    let v2 = version == FmiVersion::Fmi2;
+    let (fmi_version, token_attr) = if v2 { ("2.0", "guid") } else { ("3.0", "instantiationToken") };
+    let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        x,
+        r#"<fmiModelDescription fmiVersion="{fmi_version}" modelName="mpcgen_engine" {token_attr}="{}" description="mpcgen built-in truth engine: two-spool turbofan with an active HPT tip-clearance actuator" generationTool="mpcgen {}" variableNamingConvention="structured"{}>"#,
+        xml_escape(token),
+        env!("CARGO_PKG_VERSION"),
+        if v2 { r#" numberOfEventIndicators="0""# } else { "" }
+    );
+    if v2 {
+        let _ = writeln!(
+            x,
+            r#"  <ModelExchange modelIdentifier="{MODEL_IDENTIFIER}" completedIntegratorStepNotNeeded="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#
+        );
+    } else {
+        let _ = writeln!(
+            x,
+            r#"  <ModelExchange modelIdentifier="{MODEL_IDENTIFIER}" needsCompletedIntegratorStep="true" providesEvaluateDiscreteStates="false" canGetAndSetFMUState="false" canSerializeFMUState="false" providesDirectionalDerivatives="false" providesAdjointDerivatives="false"/>"#
+        );
+    }
+    let mut units: Vec<&str> = vars.iter().map(|v| v.unit.as_str()).collect();
+    units.sort_unstable();
+    units.dedup();
+    let _ = writeln!(x, "  <UnitDefinitions>");
+    for unit in units {
+        let _ = writeln!(x, r#"    <Unit name="{}"/>"#, xml_escape(unit));
+    }
+    let _ = writeln!(x, "  </UnitDefinitions>");
+    let _ = writeln!(x, "  <ModelVariables>");
+    // FMI 2 refers to variables by their 1-based position, FMI 3 by value reference
+    let index_of_state =
+        |truth_index: usize| vars.iter().position(|v| v.role == Role::State(truth_index)).map_or(0, |p| p + 1);
+    let vr_of_state =
+        |truth_index: usize| vars.iter().find(|v| v.role == Role::State(truth_index)).map_or(0, |v| v.value_reference);
+    for v in vars {
+        let (causality, variability, initial) = match v.role {
+            Role::Time => ("independent", "continuous", None),
+            Role::Input(_) => ("input", "continuous", None),
+            Role::Parameter(_) => ("parameter", "fixed", Some("exact")),
+            Role::Output(_) => ("output", "continuous", Some("calculated")),
+            Role::State(_) | Role::Derivative(_) => ("local", "continuous", Some("calculated")),
+        };
+        let mut attrs = format!(
+            r#"name="{}" valueReference="{}" description="{}" causality="{causality}" variability="{variability}""#,
+            xml_escape(&v.name),
+            v.value_reference,
+            xml_escape(&v.description)
+        );
+        if let Some(initial) = initial {
+            let _ = write!(attrs, r#" initial="{initial}""#);
+        }
+        let mut real = format!(r#"unit="{}""#, xml_escape(&v.unit));
+        if let Some(start) = v.start {
+            let _ = write!(real, r#" start="{start:?}""#);
+        }
+        if let Some(nominal) = v.nominal {
+            let _ = write!(real, r#" nominal="{nominal:?}""#);
+        }
+        if let Role::Derivative(i) = v.role {
+            let target = if v2 { index_of_state(i) as u32 } else { vr_of_state(i) };
+            let _ = write!(real, r#" derivative="{target}""#);
+        }
+        if v2 {
+            let _ = writeln!(x, "    <ScalarVariable {attrs}>\n      <Real {real}/>\n    </ScalarVariable>");
+        } else {
+            let _ = writeln!(x, "    <Float64 {attrs} {real}/>");
+        }
+    }
+    let _ = writeln!(x, "  </ModelVariables>");
+    let _ = writeln!(x, "  <ModelStructure>");
+    let with_role = |keep: fn(Role) -> bool| -> Vec<(usize, u32)> {
+        vars.iter().enumerate().filter(|(_, v)| keep(v.role)).map(|(i, v)| (i + 1, v.value_reference)).collect()
+    };
+    let outputs = with_role(|r| matches!(r, Role::Output(_)));
+    let derivatives = with_role(|r| matches!(r, Role::Derivative(_)));
+    // the start state and everything computed from it are known only after initialisation
+    let initial = with_role(|r| matches!(r, Role::Output(_) | Role::State(_) | Role::Derivative(_)));
+    if v2 {
+        for (list, entries) in [("Outputs", &outputs), ("Derivatives", &derivatives), ("InitialUnknowns", &initial)] {
+            let _ = writeln!(x, "    <{list}>");
+            for (index, _) in entries {
+                let _ = writeln!(x, r#"      <Unknown index="{index}"/>"#);
+            }
+            let _ = writeln!(x, "    </{list}>");
+        }
+    } else {
+        for (element, entries) in
+            [("Output", &outputs), ("ContinuousStateDerivative", &derivatives), ("InitialUnknown", &initial)]
+        {
+            for (_, vr) in entries {
+                let _ = writeln!(x, r#"    <{element} valueReference="{vr}"/>"#);
+            }
+        }
+    }
+    let _ = writeln!(x, "  </ModelStructure>");
+    let _ = writeln!(x, "</fmiModelDescription>");
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_description_links_each_derivative_to_its_state() {
+        let vars = variables::variables(crate::engine::ActuatorKind::Hydraulic);
+        let two = model_description(FmiVersion::Fmi2, &vars, "t");
+        let three = model_description(FmiVersion::Fmi3, &vars, "t");
+        // FMI 2 by 1-based position (time, 3 inputs, 2 parameters, 11 outputs come first), FMI 3 by value reference
+        let first_state = 1 + 3 + 2 + variables::N_OUTPUTS + 1;
+        assert!(two.contains(&format!(r#"<Real unit="rpm/s" derivative="{first_state}"/>"#)), "{two}");
+        assert!(three.contains(r#"name="der(core.xn2_rpm)" valueReference="300""#), "{three}");
+        assert!(three.contains(r#"unit="rpm/s" derivative="200"/>"#), "{three}");
+        assert!(two.contains(r#"completedIntegratorStepNotNeeded="false""#));
+        assert!(three.contains(r#"needsCompletedIntegratorStep="true""#));
+        assert!(xml_escape(r#"a<b&"c">"#) == "a&lt;b&amp;&quot;c&quot;&gt;");
+    }
+}
