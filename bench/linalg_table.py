@@ -40,3 +40,15 @@ Wall-clock on a shared 2-core machine: read ratios, not absolute values.
 | operation | size | nalgebra [µs] | faer [µs] | nalgebra / faer |
 |---|---|---|---|---|""")
 print("\n".join(rows))
+print("""
+## Decision: nalgebra stays
+
+faer is faster on every kernel above 20 states (LU solves 2–4×), but the offline
+design of the largest plant the tests carry, the 100-state turbojet FMU at
+p = 50, m = 5 and 9 grid points, takes 1.2–1.5 s in all
+(`/usr/bin/time mpcgen build turbojet.toml`, docs/bring-your-own-engine.md),
+against the 30 s bound. A second matrix type through the design (and its
+conversions at the hand-off to the emitters, the reference controller and
+Clarabel) would buy at most a fraction of that second. faer stays declared
+for the benchmark only; the switch is worth revisiting for plants of several
+hundred states or horizons of several hundred steps.""")

@@ -154,8 +154,9 @@ pub enum TablesError {
     Trim(#[from] TrimError),
     #[error(transparent)]
     Plant(Box<PlantError>),
-    #[error("grid point {index} (PLA {pla_pct} %): {source}")]
-    GridTrim { index: usize, pla_pct: f64, source: TrimError },
+    /// `cause`: the plant's own reason ("; the plant: …"), if it gave one.
+    #[error("grid point {index} (PLA {pla_pct} %): {source}{cause}")]
+    GridTrim { index: usize, pla_pct: f64, source: TrimError, cause: String },
     #[error("the scheduling variable (its equilibrium value) must increase strictly along the PLA grid: {0}")]
     Grid(#[from] GridError),
     #[error("grid point {index} (PLA {pla_pct} %, {schedule}): discretisation failed: {source}")]
@@ -312,7 +313,10 @@ impl ControllerTables {
         let (p, m) = (config.horizon.p, config.horizon.m);
         let plas = grid_plas(config);
         let trim_at = |index: usize, pla_pct: f64, u0: f64| {
-            model.equilibrium(pla_pct, u0).map_err(|source| TablesError::GridTrim { index, pla_pct, source })
+            model.equilibrium(pla_pct, u0).map_err(|source| {
+                let cause = model.failure().map_or(String::new(), |e| format!("; the plant: {e}"));
+                TablesError::GridTrim { index, pla_pct, source, cause }
+            })
         };
         let u0 = mc.linearization_uact_mil;
         let linear: Vec<LinearPoint> = plas

@@ -287,6 +287,10 @@ impl DesignModel for FmuDesignModel<'_> {
         };
         trim::equilibrium_newton(self, pla_pct, uact_mil, &start)
     }
+
+    fn failure(&self) -> Option<String> {
+        self.take_error().map(|e| e.to_string())
+    }
 }
 
 /// A running FMU instance as the simulations' truth: every state, the flight

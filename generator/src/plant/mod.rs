@@ -50,6 +50,11 @@ pub trait DesignModel {
     fn outputs(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64>;
     /// The equilibrium at a lever position with the command held at `uact_mil`.
     fn equilibrium(&self, pla_pct: f64, uact_mil: f64) -> Result<Equilibrium, TrimError>;
+    /// Why an evaluation failed, if one did since the last call (an FMU's
+    /// error status, say: the evaluations return NaN and keep the first reason).
+    fn failure(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A borrowed design model is one (a wrapper can own or borrow what it wraps).
@@ -68,6 +73,9 @@ impl<T: DesignModel + ?Sized> DesignModel for &T {
     }
     fn equilibrium(&self, pla_pct: f64, uact_mil: f64) -> Result<Equilibrium, TrimError> {
         (**self).equilibrium(pla_pct, uact_mil)
+    }
+    fn failure(&self) -> Option<String> {
+        (**self).failure()
     }
 }
 

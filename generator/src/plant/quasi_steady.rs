@@ -167,4 +167,10 @@ impl DesignModel for QuasiSteady<'_> {
         *self.last.borrow_mut() = Some(Solved { slow: slow.clone(), uact_mil, pla_pct, full: eq.state });
         Ok(Equilibrium { state: slow, residual: eq.residual })
     }
+
+    /// The wrapped model's failure, else a quasi-steady solve's.
+    fn failure(&self) -> Option<String> {
+        let own = self.take_error().map(|e| format!("quasi-steady states: {e}"));
+        self.model.failure().or(own)
+    }
 }

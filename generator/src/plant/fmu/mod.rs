@@ -284,7 +284,7 @@ impl Fmu {
         let resources = self.dir.0.join("resources");
         // FMI 2 wants a file URI, FMI 3 a path ending in a separator
         let location = match self.description.fmi_version {
-            FmiVersion::Fmi2 => format!("file://{}", resources.display()),
+            FmiVersion::Fmi2 => file_uri(&resources),
             FmiVersion::Fmi3 => format!("{}{}", resources.display(), std::path::MAIN_SEPARATOR),
         };
         let raw = binding::RawInstance::new(&self.library, instance_name, &self.description.token, &location).map_err(
@@ -493,5 +493,28 @@ impl Instance<'_> {
             }));
         }
         Ok(dx)
+    }
+}
+
+/// `file://` URI of an absolute path (RFC 3986: every byte outside the
+/// unreserved set and `/` percent-encoded, so spaces and non-ASCII survive).
+fn file_uri(path: &Path) -> String {
+    let mut uri = String::from("file://");
+    for b in path.to_string_lossy().bytes() {
+        if b.is_ascii_alphanumeric() || b"-._~/".contains(&b) {
+            uri.push(b as char);
+        } else {
+            uri.push_str(&format!("%{b:02X}"));
+        }
+    }
+    uri
+}
+
+#[cfg(test)]
+mod uri_tests {
+    #[test]
+    fn resource_uris_percent_encode_what_a_path_may_hold() {
+        let uri = super::file_uri(std::path::Path::new("/tmp/my fmu/é%/resources"));
+        assert_eq!(uri, "file:///tmp/my%20fmu/%C3%A9%25/resources");
     }
 }
