@@ -171,3 +171,33 @@ fn a_100_state_fmu_plant_builds() {
     // 100 states, 6 output disturbances
     assert_eq!((d["nz"].as_u64(), d["p"].as_u64()), (Some(106), Some(50)), "{manifest}");
 }
+
+#[test]
+fn the_configs_actuator_model_wraps_an_fmus_command_input() {
+    // plant.actuator = "config": the turbojet's command input takes the position of
+    // the config's hydraulic actuator; the design adds the reduced eq. 8 model,
+    // whose poles are its time constants exactly (a cascade of first-order lags)
+    let Some(config) = turbojet_case("fmu-wrapped-actuator", 2, 3) else { return };
+    let text = std::fs::read_to_string(&config).unwrap();
+    let text = text.replace("actuator = \"fmu\"", "actuator = \"config\"") + "\n[actuator]\nkind = \"hydraulic\"\n";
+    std::fs::write(&config, text).unwrap();
+    let dir = config.parent().unwrap();
+    let c = config.to_str().unwrap();
+    assert_eq!(mpcgen(&["models", c, "--out", dir.join("models").to_str().unwrap()]), 0);
+    let tau = std::fs::read_to_string(dir.join("models/time_constants.csv")).unwrap();
+    for (state, pole_rad_s) in [("act_lag1_mil", 1.424), ("act_lag2_mil", 4.035), ("xact_mil", 223.2)] {
+        let row = tau.lines().find(|l| l.starts_with(&format!("{state},"))).unwrap_or_else(|| panic!("{state}: {tau}"));
+        for v in row.split(',').skip(1).map(|x| x.parse::<f64>().unwrap()) {
+            assert!((v * pole_rad_s - 1.0).abs() < 1e-6, "{state}: {v} s against 1/{pole_rad_s}");
+        }
+    }
+    // the truth runs the 5-state servo around the FMU; the closed loop holds the limit
+    let cfg = Config::load(&config).unwrap();
+    let snap = scenarios::built_in("snap-accel").unwrap();
+    let kind = ControllerKind::Mpc { model: ModelKind::Rlpv, constrained: true };
+    let run = closed_loop::run(&cfg, kind, &snap, Faults::NONE).unwrap();
+    let min = run.samples.iter().map(|s| s.clr_mil).fold(f64::INFINITY, f64::min);
+    assert!(run.columns.iter().any(|c| c.name == "command_mil"), "the applied command is recorded");
+    assert!(min >= cfg.constraints.clearance_limit_mil - 0.1, "min clearance {min} mil");
+    assert_eq!(mpcgen(&["build", c]), 0);
+}
