@@ -31,7 +31,7 @@ fn models_writes_tables_and_report_with_the_documented_keys() {
         for kind in ["rlpv", "jacobian"] {
             assert!(report["riccati_residual_max"][kind].as_f64().unwrap() <= 1e-9, "{name} {kind}");
             assert!(report["kalman_spectral_radius_max"][kind].as_f64().unwrap() < 1.0, "{name} {kind}");
-            for q in ["xn2_rpm", "xn2_rate_rpm_s", "clr_mil"] {
+            for q in ["schedule", "schedule_rate_per_s", "clr_mil"] {
                 let v = report[kind]["validation"]["prediction_rms"][q].as_f64().unwrap();
                 assert!(v.is_finite() && v > 0.0, "{name} {kind} {q}");
             }

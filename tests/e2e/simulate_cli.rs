@@ -26,7 +26,9 @@ fn every_shipped_config_simulates_open_loop_and_writes_csv_summary_and_plot() {
         let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
         let header = csv.lines().next().unwrap();
         assert!(
-            header.starts_with("t_s,pla_pct,xn2_rpm,wf_kg_s,t5_k,clr_mil,clr_unactuated_mil,xact_mil,uact_mil"),
+            header.starts_with(
+                "t_s,pla_pct,xn2_rpm,xn2_rate_rpm_s,wf_kg_s,t5_k,clr_mil,clr_unactuated_mil,xact_mil,uact_mil"
+            ),
             "{header}"
         );
         let col = |n: &str| header.split(',').position(|h| h == n).unwrap();
@@ -72,8 +74,9 @@ fn a_scenario_file_drives_the_simulation() {
     ]);
     assert_eq!(code, 0);
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let load = csv.lines().next().unwrap().split(',').position(|h| h == "flight_load_mil").unwrap();
     let last: Vec<f64> = csv.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
-    assert_eq!((last[0], last[1], last[11]), (2.0, 60.0, 2.0));
+    assert_eq!((last[0], last[1], last[load]), (2.0, 60.0, 2.0));
 }
 
 #[test]

@@ -28,6 +28,8 @@ pub struct KindReport {
 /// The whole report.
 #[derive(Clone, Debug, Serialize)]
 pub struct ModelReport {
+    /// The scheduling output, named with its unit (`xn2_rpm` for the built-in engine).
+    pub schedule: String,
     pub grid_pla_pct: Vec<f64>,
     pub grid_rho: Vec<f64>,
     pub rlpv_states: Vec<String>,
@@ -51,11 +53,11 @@ pub struct KindPair {
 
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Ratios {
-    pub residual_xn2: f64,
+    pub residual_schedule: f64,
     pub residual_clr: f64,
-    pub estimate_xn2_rate: f64,
-    pub prediction_xn2: f64,
-    pub prediction_xn2_rate: f64,
+    pub estimate_schedule_rate: f64,
+    pub prediction_schedule: f64,
+    pub prediction_schedule_rate: f64,
     pub prediction_clr: f64,
 }
 
@@ -104,11 +106,11 @@ pub fn build(config: &Config) -> Result<ModelsOutput, RunError> {
     let vj = model_validation::validate(&jacobian, &run, uact, window, snap);
     let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
     let ratios = Ratios {
-        residual_xn2: ratio(vr.residual_rms.xn2_rpm, vj.residual_rms.xn2_rpm),
+        residual_schedule: ratio(vr.residual_rms.schedule, vj.residual_rms.schedule),
         residual_clr: ratio(vr.residual_rms.clr_mil, vj.residual_rms.clr_mil),
-        estimate_xn2_rate: ratio(vr.estimation_rms.xn2_rate_rpm_s, vj.estimation_rms.xn2_rate_rpm_s),
-        prediction_xn2: ratio(vr.prediction_rms.xn2_rpm, vj.prediction_rms.xn2_rpm),
-        prediction_xn2_rate: ratio(vr.prediction_rms.xn2_rate_rpm_s, vj.prediction_rms.xn2_rate_rpm_s),
+        estimate_schedule_rate: ratio(vr.estimation_rms.schedule_rate_per_s, vj.estimation_rms.schedule_rate_per_s),
+        prediction_schedule: ratio(vr.prediction_rms.schedule, vj.prediction_rms.schedule),
+        prediction_schedule_rate: ratio(vr.prediction_rms.schedule_rate_per_s, vj.prediction_rms.schedule_rate_per_s),
         prediction_clr: ratio(vr.prediction_rms.clr_mil, vj.prediction_rms.clr_mil),
     };
     let kind_report = |t: &ControllerTables, v: ModelValidation| KindReport {
@@ -119,6 +121,7 @@ pub fn build(config: &Config) -> Result<ModelsOutput, RunError> {
         validation: v,
     };
     let report = ModelReport {
+        schedule: rlpv.output_names[rlpv.schedule].clone(),
         grid_pla_pct: rlpv.grid_pla_pct.clone(),
         grid_rho: rlpv.grid_rho_rpm.clone(),
         rlpv_states: rlpv.estimator_state_names.clone(),

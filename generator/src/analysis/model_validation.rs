@@ -16,16 +16,18 @@ use crate::sim::{self, Timing};
 use nalgebra::DVector;
 use serde::Serialize;
 
-/// RMS errors of one quantity set.
+/// RMS errors of one quantity set; the scheduling output's in its own unit
+/// (the report's `schedule`: the built-in engine's fan speed XN2 [rpm]).
 #[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
 pub struct Errors {
-    /// Fan speed XN2 [rpm].
-    pub xn2_rpm: f64,
-    /// Fan acceleration dXN2/dt [rpm/s].
-    pub xn2_rate_rpm_s: f64,
+    /// The scheduling output.
+    pub schedule: f64,
+    /// Its rate, per second (the built-in engine's fan acceleration dXN2/dt [rpm/s]).
+    pub schedule_rate_per_s: f64,
     /// Clearance CLR [mil].
     pub clr_mil: f64,
-    /// Unactuated clearance [mil] (Fig. 5's "unactuated clearance").
+    /// Unactuated clearance [mil] (Fig. 5's "unactuated clearance"; null for a
+    /// plant without an actuator position).
     pub clr_unactuated_mil: f64,
 }
 
@@ -69,8 +71,8 @@ impl Accumulator {
     fn rms(&self) -> Errors {
         let r = |s: f64| if self.count > 0.0 { (s / self.count).sqrt() } else { 0.0 };
         Errors {
-            xn2_rpm: r(self.sums[0]),
-            xn2_rate_rpm_s: r(self.sums[1]),
+            schedule: r(self.sums[0]),
+            schedule_rate_per_s: r(self.sums[1]),
             clr_mil: r(self.sums[2]),
             clr_unactuated_mil: r(self.sums[3]),
         }

@@ -24,9 +24,10 @@ pub(super) fn run(config: &Path, out: &Path, allow_long: bool) -> Result<(), Err
     plots::write_file(&out.join("predictions.svg"), &pred)?;
     let r = &built.report.ratios;
     println!(
-        "models: {} grid points, R-LPV/Jacobian residual XN2 {:.2}, CLR {:.2}; CLR p-step prediction {:.2}; wrote {}",
+        "models: {} grid points, R-LPV/Jacobian residual {} {:.2}, CLR {:.2}; CLR p-step prediction {:.2}; wrote {}",
         built.report.grid_pla_pct.len(),
-        r.residual_xn2,
+        built.report.schedule,
+        r.residual_schedule,
         r.residual_clr,
         r.prediction_clr,
         out.display()

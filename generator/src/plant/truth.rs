@@ -77,8 +77,9 @@ fn state(x: &[f64]) -> TruthState {
 
 impl TruthPlant for BuiltInTruth {
     fn columns(&self) -> Vec<Column> {
-        const COLUMNS: [(&str, &str, usize); 11] = [
+        const COLUMNS: [(&str, &str, usize); 12] = [
             ("xn2_rpm", "rpm", 4),
+            ("xn2_rate_rpm_s", "rpm/s", 3),
             ("wf_kg_s", "kg/s", 6),
             ("t5_k", "K", 4),
             ("clr_mil", "mil", 5),
@@ -115,6 +116,7 @@ impl TruthPlant for BuiltInTruth {
         Ok(Reading {
             recorded: vec![
                 o.xn2_rpm,
+                o.xn2_rate_rpm_s,
                 o.wf_kg_s,
                 o.t5_k,
                 o.clr_mil,

@@ -165,9 +165,9 @@ fn rlpv_estimator_and_predictor_beat_the_jacobian_ones_on_a_snap_acceleration() 
     let run = |kind| model_validation::validate(&tables(kind), &truth, 50.0, (1.0, 6.0), 0);
     let (r, j) = (run(ModelKind::Rlpv), run(ModelKind::Jacobian));
     let ratio = |a: f64, b: f64| a / b;
-    let res_xn2 = ratio(r.residual_rms.xn2_rpm, j.residual_rms.xn2_rpm);
+    let res_xn2 = ratio(r.residual_rms.schedule, j.residual_rms.schedule);
     let res_clr = ratio(r.residual_rms.clr_mil, j.residual_rms.clr_mil);
-    let rate = ratio(r.estimation_rms.xn2_rate_rpm_s, j.estimation_rms.xn2_rate_rpm_s);
+    let rate = ratio(r.estimation_rms.schedule_rate_per_s, j.estimation_rms.schedule_rate_per_s);
     let pred_clr = ratio(r.prediction_rms.clr_mil, j.prediction_rms.clr_mil);
     eprintln!(
         "R-LPV/Jacobian: residual XN2 {res_xn2:.2}, residual CLR {res_clr:.2}, dXN2/dt estimate {rate:.2}, CLR p-step prediction {pred_clr:.2}"
