@@ -1,5 +1,5 @@
 //! `mpcgen` binary: see `mpcgen --help` and `mpcgen::cli`.
 
 fn main() -> std::process::ExitCode {
-    std::process::ExitCode::from(mpcgen::cli::run(std::env::args_os()))
+    std::process::ExitCode::from(mpcgen::cli::main(std::env::args_os()))
 }

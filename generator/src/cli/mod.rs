@@ -20,7 +20,7 @@ use crate::config::Precision;
 use crate::sim::scenarios;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::ffi::OsString;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
 #[command(
@@ -167,6 +167,62 @@ fn pretty_json<T: serde::Serialize>(value: &T) -> String {
 
 /// Run the command line with `args` (the first is the program name) and
 /// return the process exit code.
+/// Set in the child process that runs a command on an FMU plant.
+const FMU_CHILD: &str = "MPCGEN_FMU_CHILD";
+
+/// The binary's entry point. A command whose config names an FMU plant runs
+/// in a child process: an FMU whose own code crashes (a segmentation fault,
+/// not an error status) then ends the child, and this process reports it
+/// (exit 2) instead of dying with it; since every command writes its files at
+/// its end, nothing of the crashed run is written and earlier output stands.
+pub fn main<I, T>(args: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let args: Vec<OsString> = args.into_iter().map(Into::into).collect();
+    if std::env::var_os(FMU_CHILD).is_some() || !args.iter().skip(1).any(|a| names_an_fmu_plant(Path::new(a))) {
+        return run(args);
+    }
+    let Ok(exe) = std::env::current_exe() else { return run(args) };
+    match std::process::Command::new(exe).args(&args[1..]).env(FMU_CHILD, "1").status() {
+        Ok(status) => match status.code() {
+            Some(code) => u8::try_from(code).unwrap_or(1),
+            None => {
+                eprintln!(
+                    "error: the FMU plant crashed the run ({}); nothing of this run was written. The FMU's own \
+                     code failed: check it in the tool that exported it",
+                    crash_signal(&status)
+                );
+                2
+            }
+        },
+        Err(e) => {
+            eprintln!("error: cannot start mpcgen again to run the FMU plant in a child process: {e}");
+            1
+        }
+    }
+}
+
+/// Whether `path` is a config file whose `[plant]` is an FMU.
+fn names_an_fmu_plant(path: &Path) -> bool {
+    let is_toml = path.extension().is_some_and(|e| e == "toml");
+    let table = || std::fs::read_to_string(path).ok()?.parse::<toml::Table>().ok();
+    is_toml
+        && table().is_some_and(|t| t.get("plant").and_then(|p| p.get("kind")).and_then(|k| k.as_str()) == Some("fmu"))
+}
+
+#[cfg(unix)]
+fn crash_signal(status: &std::process::ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    status.signal().map_or("killed".to_string(), |s| format!("signal {s}"))
+}
+
+#[cfg(not(unix))]
+fn crash_signal(_: &std::process::ExitStatus) -> String {
+    "no exit code".to_string()
+}
+
 pub fn run<I, T>(args: I) -> u8
 where
     I: IntoIterator<Item = T>,

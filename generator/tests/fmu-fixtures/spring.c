@@ -12,7 +12,10 @@
  *
  * Faults on purpose: u_cmd_mm > 1e6 makes the derivatives call return Error
  * (after logging why); x_pos_mm > 1e6 makes der(x_vel_mm_per_s) NaN.
- * -DOMIT_DERIVATIVES leaves out the derivatives function. */
+ * -DOMIT_DERIVATIVES leaves out the derivatives function;
+ * -DFAIL_ABOVE_GAIN=g makes the derivatives call return Error for gain > g,
+ * -DCRASH_ABOVE_GAIN=g makes it crash (SIGSEGV) for gain > g. */
+#include <signal.h>
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
@@ -84,6 +87,12 @@ static int get_states(Model *m, double *x, size_t n) {
 /* the caller logs why when this returns Error (3) */
 static int get_derivatives(Model *m, double *dx, size_t n) {
     if (n != 2 || m->v[6] > 1e6) return 3;
+#ifdef FAIL_ABOVE_GAIN
+    if (m->v[5] > FAIL_ABOVE_GAIN) return 3;
+#endif
+#ifdef CRASH_ABOVE_GAIN
+    if (m->v[5] > CRASH_ABOVE_GAIN) raise(SIGSEGV);
+#endif
     evaluate(m);
     dx[0] = m->v[2];
     dx[1] = m->v[3];

@@ -628,3 +628,52 @@ fn a_bad_fmu_or_role_in_a_config_exits_2_at_its_field_before_any_work() {
     assert_eq!(out.status.code(), Some(2));
     assert!(err.contains("[plant.command] plant.command applies to plant.kind = \"fmu\" only"), "{err}");
 }
+
+/// The spring fixture built with `define` (`FAIL_ABOVE_GAIN=50`, `CRASH_ABOVE_GAIN=50`) as `dir/spring2.fmu`.
+fn faulty_spring(dir: &Path, define: &str) -> Option<()> {
+    libraries()?;
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmu-fixtures/spring.c");
+    let library = dir.join("faulty.so");
+    let out = Command::new("cc")
+        .args(["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-shared", "-fPIC", "-O1", "-DFMI_VERSION=2"])
+        .arg(format!("-D{define}"))
+        .arg("-o")
+        .arg(&library)
+        .arg(&source)
+        .arg("-lm")
+        .output()
+        .expect("cc runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let binary = format!("binaries/{}/spring2.so", platform_folder(2));
+    zip(
+        &dir.join("spring2.fmu"),
+        &[
+            ("modelDescription.xml".into(), description(2, Xml::default()).into_bytes()),
+            (binary, std::fs::read(library).unwrap()),
+        ],
+    );
+    Some(())
+}
+
+#[test]
+fn an_fmu_that_fails_or_crashes_during_the_design_is_reported_and_nothing_is_written() {
+    // the grid runs the lever (the spring's gain) over 0..100: above 50 the FMU
+    // returns Error from its derivatives, or crashes
+    for (define, words) in [
+        ("FAIL_ABOVE_GAIN=50", &["grid point", "the plant:", "fmi2GetDerivatives", "Error"][..]),
+        ("CRASH_ABOVE_GAIN=50", &["the FMU plant crashed the run", "signal 11", "nothing of this run was written"][..]),
+    ] {
+        let (dir, _) = test_dir(&format!("faulty-{}", define.split('=').next().unwrap()));
+        if faulty_spring(&dir, define).is_none() {
+            return;
+        }
+        let config = spring_config(&dir, "spring2.fmu", "", "");
+        let out = crate::mpcgen(&["build", config.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{define}: {err}");
+        for w in words {
+            assert!(err.contains(w), "{define}: '{w}' in {err}");
+        }
+        assert!(!dir.join("out").exists(), "{define}: nothing written");
+    }
+}
