@@ -2,7 +2,9 @@
 //! FMU binary. One library serves both versions (their C symbols differ by
 //! prefix, `fmi2*` / `fmi3*`); `mpcgen export-fmu` zips it with a generated
 //! `modelDescription.xml` and the config, which the library reads at
-//! instantiation from `<resources>/config.toml`.
+//! instantiation from `<resources>/config.toml`. A `<resources>/actuator.txt`
+//! (`export-fmu --actuator position`) makes it the engine without its
+//! actuator: no actuator states, the position an input.
 //!
 //! The model (`model.rs`) is safe Rust over `mpcgen::engine::TruthEngine`.
 //! The C boundary (this file, `fmi2.rs`, `fmi3.rs`) is the only `unsafe`:
@@ -27,7 +29,7 @@ mod model;
 
 use model::Model;
 use mpcgen::config::Config;
-use mpcgen::engine::variables;
+use mpcgen::engine::variables::{self, ActuatorExport};
 use mpcgen::plant::fmu::{FmiVersion, platform_binary};
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -225,9 +227,23 @@ fn resources_from_uri(uri: &str) -> Result<PathBuf, String> {
     Ok(PathBuf::from(path))
 }
 
-/// The config of the FMU unpacked around `resources`, after checking that
-/// `token` is the one `export-fmu` derived from this config and this library.
-fn load(version: FmiVersion, resources: &Path, token: &str) -> Result<Config, String> {
+/// Whether the FMU unpacked around `resources` carries the actuator: the
+/// marker `resources/actuator.txt` says it does not.
+fn actuator_export(resources: &Path) -> Result<ActuatorExport, String> {
+    let path = resources.join(variables::ACTUATOR_RESOURCE);
+    match std::fs::read(&path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(ActuatorExport::Model),
+        Err(e) => Err(format!("cannot read {}: {e}", path.display())),
+        Ok(text) if text == variables::ACTUATOR_RESOURCE_POSITION.as_bytes() => Ok(ActuatorExport::Position),
+        Ok(_) => Err(format!("{} is not one export-fmu writes", path.display())),
+    }
+}
+
+/// The config of the FMU unpacked around `resources` and whether it carries
+/// the actuator, after checking that `token` is the one `export-fmu` derived
+/// from this config, this library and that.
+fn load(version: FmiVersion, resources: &Path, token: &str) -> Result<(Config, ActuatorExport), String> {
+    let export = actuator_export(resources)?;
     let config_path = resources.join("config.toml");
     let text = std::fs::read(&config_path).map_err(|e| format!("cannot read {}: {e}", config_path.display()))?;
     let (folder, ext) =
@@ -235,10 +251,12 @@ fn load(version: FmiVersion, resources: &Path, token: &str) -> Result<Config, St
     let binary =
         resources.join("..").join("binaries").join(folder).join(format!("{}.{ext}", variables::MODEL_IDENTIFIER));
     let library = std::fs::read(&binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
-    let expected = variables::token(&text, &library);
+    let expected = variables::token(&text, &library, export);
     if token != expected {
         let hash = |bytes: &[u8]| format!("{:016x}", variables::fnv1a64(&[bytes]));
-        let which = if !token.contains(&hash(&text)) {
+        let which = if token.contains("-position-") != (export == ActuatorExport::Position) {
+            "resources/actuator.txt (present without actuator, absent with it) is not the one it was exported with"
+        } else if !token.contains(&hash(&text)) {
             "resources/config.toml is not the config it was exported with"
         } else if !token.contains(&hash(&library)) {
             "the binary is not the library it was exported with"
@@ -250,8 +268,9 @@ fn load(version: FmiVersion, resources: &Path, token: &str) -> Result<Config, St
         ));
     }
     let text = String::from_utf8(text).map_err(|_| format!("{} is not UTF-8", config_path.display()))?;
-    Config::parse(&text, &config_path)
-        .map_err(|errors| errors.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))
+    let config = Config::parse(&text, &config_path)
+        .map_err(|errors| errors.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))?;
+    Ok((config, export))
 }
 
 /// Creates an instance (both versions): checks the arguments and the token,
@@ -273,7 +292,8 @@ fn instantiate(
                 FmiVersion::Fmi2 => resources_from_uri(&location)?,
                 FmiVersion::Fmi3 => PathBuf::from(location),
             };
-            Ok(Model::new(&load(version, &resources, &token)?))
+            let (config, export) = load(version, &resources, &token)?;
+            Ok(Model::new(&config, export))
         };
         match attempt() {
             Ok(model) => {

@@ -4,7 +4,7 @@
 //! messages for the FMI logger.
 
 use mpcgen::config::Config;
-use mpcgen::engine::variables::{self, FmuVariable, Parameter, Role};
+use mpcgen::engine::variables::{self, ActuatorExport, FmuVariable, Parameter, Role};
 use mpcgen::engine::{EngineInputs, N_TRUTH, TruthEngine, TruthState};
 use mpcgen::plant::{self, trim};
 
@@ -20,6 +20,8 @@ pub enum Mode {
 
 pub struct Model {
     engine: TruthEngine,
+    /// Without actuator, the engine's actuator slots are unused: the position is an input.
+    export: ActuatorExport,
     variables: Vec<FmuVariable>,
     /// Truth-state index of each FMU state, in state-vector order.
     state_index: Vec<usize>,
@@ -38,9 +40,9 @@ fn default_of(parameter: Parameter) -> f64 {
     variables::PARAMETERS.iter().find(|p| p.0 == parameter).map_or(0.0, |p| p.3)
 }
 
-fn default_inputs() -> EngineInputs {
+fn default_inputs(export: ActuatorExport) -> EngineInputs {
     let mut u = EngineInputs::default();
-    for (input, _, _, start, _) in variables::INPUTS {
+    for (input, _, _, start, _) in variables::inputs(export) {
         input.set(&mut u, start);
     }
     u
@@ -52,20 +54,21 @@ fn differs(a: &TruthState, b: &TruthState) -> bool {
 }
 
 impl Model {
-    pub fn new(config: &Config) -> Model {
-        Model::for_engine(plant::truth_engine(config))
+    pub fn new(config: &Config, export: ActuatorExport) -> Model {
+        Model::for_engine(plant::truth_engine(config), export)
     }
 
-    fn for_engine(engine: TruthEngine) -> Model {
-        let states = variables::states(engine.actuator);
+    fn for_engine(engine: TruthEngine, export: ActuatorExport) -> Model {
+        let states = variables::states(engine.actuator, export);
         Model {
             engine,
-            variables: variables::variables(engine.actuator),
+            export,
+            variables: variables::variables(engine.actuator, export),
             state_index: states.iter().map(|s| s.index).collect(),
             nominals: states.iter().map(|s| s.nominal).collect(),
             x: [0.0; N_TRUTH],
             start_pending: true,
-            inputs: default_inputs(),
+            inputs: default_inputs(export),
             pla_start_pct: default_of(Parameter::PlaStart),
             uact_start_mil: default_of(Parameter::UactStart),
             time_s: 0.0,
@@ -75,7 +78,7 @@ impl Model {
 
     /// Back to the state right after instantiation (`fmi*Reset`).
     pub fn reset(&mut self) {
-        *self = Model::for_engine(self.engine);
+        *self = Model::for_engine(self.engine, self.export);
     }
 
     pub fn n_states(&self) -> usize {
@@ -90,7 +93,8 @@ impl Model {
         }
     }
 
-    /// The start state: the equilibrium at `pla_start_pct` with the actuator holding `uact_start_mil`.
+    /// The start state: the equilibrium at `pla_start_pct` with the actuator
+    /// holding `uact_start_mil` (without actuator, its slots are never read).
     fn ensure_start(&mut self) -> Result<(), String> {
         if self.start_pending {
             let core = trim::trim_core(self.pla_start_pct, &self.engine.degradation)
@@ -127,7 +131,7 @@ impl Model {
     pub fn update_discrete_states(&mut self, call: &str) -> Result<bool, String> {
         self.require(call, &[Mode::Event])?;
         let mut y = self.x;
-        self.engine.project(&mut y);
+        self.project(&mut y);
         let changed = differs(&y, &self.x);
         self.x = y;
         Ok(changed)
@@ -144,8 +148,26 @@ impl Model {
     pub fn completed_integrator_step(&mut self, call: &str) -> Result<bool, String> {
         self.require(call, &[Mode::ContinuousTime])?;
         let mut y = self.x;
-        self.engine.project(&mut y);
+        self.project(&mut y);
         Ok(differs(&y, &self.x))
+    }
+
+    /// The state constraints: the core's integrator limits, and the
+    /// actuator's hard stops when it is inside.
+    fn project(&self, x: &mut TruthState) {
+        match self.export {
+            ActuatorExport::Model => self.engine.project(x),
+            ActuatorExport::Position => self.engine.project_core(x),
+        }
+    }
+
+    /// The outputs at the state: without actuator, its position is the input.
+    fn outputs(&self) -> [f64; variables::N_OUTPUTS] {
+        let o = match self.export {
+            ActuatorExport::Model => self.engine.outputs(&self.x, &self.inputs),
+            ActuatorExport::Position => self.engine.outputs_at(&self.x, &self.inputs, self.inputs.uact_mil),
+        };
+        variables::output_values(&o)
     }
 
     pub fn terminate(&mut self, call: &str) -> Result<(), String> {
@@ -187,10 +209,7 @@ impl Model {
         if needs_state {
             self.ensure_start()?;
         }
-        let outputs = roles
-            .iter()
-            .any(|r| matches!(r, Role::Output(_)))
-            .then(|| variables::output_values(&self.engine.outputs(&self.x, &self.inputs)));
+        let outputs = roles.iter().any(|r| matches!(r, Role::Output(_))).then(|| self.outputs());
         let derivatives = roles
             .iter()
             .any(|r| matches!(r, Role::Derivative(_)))

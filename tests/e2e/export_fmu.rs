@@ -6,11 +6,14 @@
 //! - FMPy (PyPI `fmpy`, in a venv under `target/`): `validate_fmu` finds no
 //!   problem, and its fixed-step simulation matches `mpcgen simulate`.
 //!
+//! Exported with `--actuator position` (no actuator states, the position an
+//! input), derivatives and outputs equal `TruthEngine`'s at that position.
+//!
 //! The FMU binary is the workspace's `engine-fmu` cdylib, built once per run
 //! with the test profile (`cargo build --profile test -p mpcgen-engine-fmu`).
 
 use mpcgen::config::Config;
-use mpcgen::engine::variables::{self, VR_INPUTS, VR_OUTPUTS};
+use mpcgen::engine::variables::{self, ActuatorExport, VR_INPUTS, VR_OUTPUTS};
 use mpcgen::engine::{ACTUATOR, EngineInputs, N_TRUTH, TruthEngine, TruthState};
 use mpcgen::plant::fmu::{Fmu, Instance};
 use mpcgen::plant::trim;
@@ -50,20 +53,22 @@ pub(crate) fn library() -> &'static Path {
 
 /// `mpcgen export-fmu` of a shipped config into `dir`; the .fmu's path.
 pub(crate) fn export(config: &str, fmi: u8, dir: &Path) -> PathBuf {
+    export_as(config, fmi, None, dir)
+}
+
+/// `export`, with `--actuator` when given (the file name then says which).
+pub(crate) fn export_as(config: &str, fmi: u8, actuator: Option<&str>, dir: &Path) -> PathBuf {
     let name = Path::new(config).file_stem().unwrap().to_string_lossy().to_string();
-    let out = dir.join(format!("{name}-fmi{fmi}.fmu"));
+    let suffix = actuator.map(|a| format!("-{a}")).unwrap_or_default();
+    let out = dir.join(format!("{name}-fmi{fmi}{suffix}.fmu"));
     let config = workspace_root().join(config);
-    let code = mpcgen(&[
-        "export-fmu",
-        config.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--fmi",
-        &fmi.to_string(),
-        "--library",
-        library().to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "export-fmu {} --fmi {fmi}", config.display());
+    let fmi = fmi.to_string();
+    let mut args = vec!["export-fmu", config.to_str().unwrap(), "--out", out.to_str().unwrap(), "--fmi", &fmi];
+    args.extend(["--library", library().to_str().unwrap()]);
+    if let Some(a) = actuator {
+        args.extend(["--actuator", a]);
+    }
+    assert_eq!(mpcgen(&args), 0, "export-fmu {} --fmi {fmi} {actuator:?}", config.display());
     out
 }
 
@@ -73,7 +78,7 @@ fn engine_of(config: &str) -> TruthEngine {
 
 /// The truth-state indices of the FMU's states.
 fn state_indices(engine: &TruthEngine) -> Vec<usize> {
-    variables::states(engine.actuator).iter().map(|s| s.index).collect()
+    variables::states(engine.actuator, ActuatorExport::Model).iter().map(|s| s.index).collect()
 }
 
 fn set_inputs(instance: &mut Instance, u: &EngineInputs) {
@@ -90,6 +95,35 @@ fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 
+/// An initialised instance, its start state checked: the equilibrium at
+/// pla_start_pct = 0 with the actuator holding 50 mil (its FMU states `idx`).
+fn started<'f>(fmu: &'f Fmu, engine: &TruthEngine, idx: &[usize]) -> Instance<'f> {
+    let mut instance = fmu.instantiate("bitwise").unwrap();
+    instance.initialize(0.0).unwrap();
+    let core = trim::trim_core(0.0, &engine.degradation).unwrap();
+    let x0 = engine.assemble_equilibrium(&core.state, 50.0);
+    assert_eq!(bits(&instance.get_continuous_states().unwrap()), bits(&fmu_state(&x0, idx)), "start state");
+    instance
+}
+
+/// A state spread around an equilibrium somewhere in the power range (the FMU's
+/// states `idx`, the actuator position moved), and any inputs.
+fn random_point(engine: &TruthEngine, idx: &[usize], rng: &mut Rng) -> (TruthState, EngineInputs) {
+    let pla = 100.0 * rng.uniform();
+    let core = trim::trim_core(pla, &engine.degradation).unwrap();
+    let mut x = engine.assemble_equilibrium(&core.state, 100.0 * rng.uniform());
+    for i in idx {
+        x[*i] *= 1.0 + 0.2 * (rng.uniform() - 0.5);
+    }
+    x[ACTUATOR] += 10.0 * (rng.uniform() - 0.5);
+    let u = EngineInputs {
+        pla_pct: 110.0 * rng.uniform() - 5.0,
+        uact_mil: 120.0 * rng.uniform() - 10.0,
+        flight_load_mil: 5.0 * rng.uniform(),
+    };
+    (x, u)
+}
+
 #[test]
 fn the_exported_engine_evaluates_bitwise_like_the_truth_engine() {
     let dir = scratch_dir("export-fmu-bitwise");
@@ -101,33 +135,17 @@ fn the_exported_engine_evaluates_bitwise_like_the_truth_engine() {
             let fmu = Fmu::open_in(export(config, fmi, &dir), &dir).unwrap();
             // the description names the states and outputs as engine::variables does, with units
             let names: Vec<&str> = fmu.states().map(|v| v.name.as_str()).collect();
-            let want: Vec<String> = variables::states(engine.actuator).into_iter().map(|s| s.name).collect();
+            let want: Vec<String> =
+                variables::states(engine.actuator, ActuatorExport::Model).into_iter().map(|s| s.name).collect();
             assert_eq!(names, want, "{config} FMI {fmi}");
             assert!(fmu.states().all(|v| v.unit.is_some()), "{config} FMI {fmi}: every state has a unit");
             let outputs: Vec<&str> =
                 fmu.description().outputs.iter().map(|i| fmu.description().variables[*i].name.as_str()).collect();
             assert_eq!(outputs, variables::OUTPUTS.map(|o| o.0), "{config} FMI {fmi}");
-            let mut instance = fmu.instantiate("bitwise").unwrap();
-            instance.initialize(0.0).unwrap();
-            // the start state: the equilibrium at pla_start_pct = 0 with the actuator holding 50 mil
-            let core = trim::trim_core(0.0, &engine.degradation).unwrap();
-            let x0 = engine.assemble_equilibrium(&core.state, 50.0);
-            assert_eq!(bits(&instance.get_continuous_states().unwrap()), bits(&fmu_state(&x0, &idx)));
+            let mut instance = started(&fmu, &engine, &idx);
             let mut rng = Rng::new(15);
             for k in 0..200 {
-                // states spread around equilibria across the power range, and any inputs
-                let pla = 100.0 * rng.uniform();
-                let core = trim::trim_core(pla, &engine.degradation).unwrap();
-                let mut x = engine.assemble_equilibrium(&core.state, 100.0 * rng.uniform());
-                for i in &idx {
-                    x[*i] *= 1.0 + 0.2 * (rng.uniform() - 0.5);
-                }
-                x[ACTUATOR] += 10.0 * (rng.uniform() - 0.5);
-                let u = EngineInputs {
-                    pla_pct: 110.0 * rng.uniform() - 5.0,
-                    uact_mil: 120.0 * rng.uniform() - 10.0,
-                    flight_load_mil: 5.0 * rng.uniform(),
-                };
+                let (x, u) = random_point(&engine, &idx, &mut rng);
                 set_inputs(&mut instance, &u);
                 instance.set_continuous_states(&fmu_state(&x, &idx)).unwrap();
                 let dx = engine.derivatives(&x, &u);
@@ -141,6 +159,48 @@ fn the_exported_engine_evaluates_bitwise_like_the_truth_engine() {
             }
         }
     }
+}
+
+#[test]
+fn exported_without_actuator_the_engine_evaluates_bitwise_like_the_truth_engine_at_the_input_position() {
+    let dir = scratch_dir("export-fmu-position");
+    // every output but the command read-back uact_mil, at its value reference
+    let outputs: Vec<usize> = (0..variables::N_OUTPUTS).filter(|i| *i != variables::UACT_OUTPUT).collect();
+    let output_vrs: Vec<u32> = outputs.iter().map(|i| VR_OUTPUTS + *i as u32).collect();
+    for config in [HYDRAULIC, THERMAL] {
+        let engine = engine_of(config);
+        // the core and the deflections, nothing of the actuator
+        let idx: Vec<usize> = (0..ACTUATOR).collect();
+        for fmi in [2, 3] {
+            let what = format!("{config} FMI {fmi}");
+            let fmu = Fmu::open_in(export_as(config, fmi, Some("position"), &dir), &dir).unwrap();
+            let names: Vec<&str> = fmu.states().map(|v| v.name.as_str()).collect();
+            assert_eq!(names.len(), ACTUATOR, "{what}: {names:?}");
+            assert!(names.iter().all(|n| n.starts_with("core.") || n.starts_with("deflection.")), "{what}: {names:?}");
+            let described: Vec<&str> =
+                fmu.description().outputs.iter().map(|i| fmu.description().variables[*i].name.as_str()).collect();
+            assert_eq!(described, outputs.iter().map(|i| variables::OUTPUTS[*i].0).collect::<Vec<_>>(), "{what}");
+            assert!(fmu.variable_by_name("xact_in_mil", mpcgen::plant::fmu::Causality::Input).is_ok(), "{what}");
+            let mut instance = started(&fmu, &engine, &idx);
+            let mut rng = Rng::new(16);
+            for k in 0..100 {
+                // the actuator's slots hold something the FMU must not read: its position is the input
+                let (x, u) = random_point(&engine, &idx, &mut rng);
+                set_inputs(&mut instance, &u);
+                instance.set_continuous_states(&fmu_state(&x, &idx)).unwrap();
+                let dx = engine.derivatives(&x, &u);
+                assert_eq!(bits(&instance.derivatives().unwrap()), bits(&fmu_state(&dx, &idx)), "{what} #{k}");
+                let y = variables::output_values(&engine.outputs_at(&x, &u, u.uact_mil));
+                let want: Vec<f64> = outputs.iter().map(|i| y[*i]).collect();
+                assert_eq!(bits(&instance.get_reals(&output_vrs).unwrap()), bits(&want), "{what} #{k}");
+            }
+        }
+    }
+    // the marker is covered by the token: without it the FMU refuses and says why
+    let fmu = Fmu::open_in(export_as(HYDRAULIC, 2, Some("position"), &dir), &dir).unwrap();
+    std::fs::remove_file(fmu.unpacked_dir().join("resources/actuator.txt")).unwrap();
+    let text = fmu.instantiate("unmarked").err().expect("instantiation fails").to_string();
+    assert!(text.contains("fmi2Instantiate") && text.contains("resources/actuator.txt"), "{text}");
 }
 
 /// dx/dt from the FMU at a state, time and inputs.

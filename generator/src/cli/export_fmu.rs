@@ -2,13 +2,14 @@
 //! or 3.0 Model Exchange FMU. The binary is the workspace's `engine-fmu`
 //! library (found beside `mpcgen` or given with `--library`); this command
 //! writes `modelDescription.xml` (`plant::engine_fmu`), puts the config in
-//! `resources/config.toml` and zips the three deterministically (fixed
-//! order, timestamps and permissions: the same inputs give the same bytes).
+//! `resources/config.toml` (and, with `--actuator position`, the marker
+//! `resources/actuator.txt`) and zips them deterministically (fixed order,
+//! timestamps and permissions: the same inputs give the same bytes).
 
 use super::checks::{load_config, out_file_problem};
 use super::error::Error;
 use crate::emit::files::WriteError;
-use crate::plant::engine_fmu::{self, MODEL_IDENTIFIER};
+use crate::plant::engine_fmu::{self, ActuatorExport, MODEL_IDENTIFIER};
 use crate::plant::fmu::{FmiVersion, platform_binary};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -34,7 +35,13 @@ fn find_library(given: Option<&Path>) -> Result<PathBuf, Error> {
     if beside.is_file() { Ok(beside) } else { Err(Error::FmuLibrary { tried: beside, given: false }) }
 }
 
-pub(super) fn run(config: &Path, out: &Path, fmi: u8, library: Option<&Path>) -> Result<(), Error> {
+pub(super) fn run(
+    config: &Path,
+    out: &Path,
+    fmi: u8,
+    export: ActuatorExport,
+    library: Option<&Path>,
+) -> Result<(), Error> {
     let cfg = load_config(config)?;
     if !cfg.plant.is_builtin() {
         let why = "export-fmu writes the built-in engine; this config's plant is an FMU already (plant.kind = \"fmu\")";
@@ -47,21 +54,23 @@ pub(super) fn run(config: &Path, out: &Path, fmi: u8, library: Option<&Path>) ->
         std::fs::read(path).map_err(|source| Error::Write(WriteError::Write { path: path.to_path_buf(), source }))
     };
     let (config_text, library_bytes) = (read(config)?, read(&library)?);
-    let fmu = engine_fmu::of(&cfg, version, &config_text, &library_bytes);
+    let fmu = engine_fmu::of(&cfg, version, export, &config_text, &library_bytes);
     let description = fmu.description;
     let (folder, ext) = platform_binary(version).expect("export-fmu runs on a platform FMI names");
-    let entries: [(String, &[u8], u32); 3] = [
+    let mut entries: Vec<(String, &[u8], u32)> = vec![
         ("modelDescription.xml".into(), description.as_bytes(), 0o644),
         ("resources/config.toml".into(), &config_text, 0o644),
-        (format!("binaries/{folder}/{MODEL_IDENTIFIER}.{ext}"), &library_bytes, 0o755),
     ];
+    entries.extend(fmu.resources.iter().map(|(name, bytes)| (format!("resources/{name}"), *bytes, 0o644)));
+    entries.push((format!("binaries/{folder}/{MODEL_IDENTIFIER}.{ext}"), &library_bytes, 0o755));
     let bytes = zip(&entries).map_err(|source| Error::Write(WriteError::Write { path: out.to_path_buf(), source }))?;
     write_replacing(out, &bytes)?;
     println!(
-        "{}: wrote {} ({version} Model Exchange, {} states, library {})",
+        "{}: wrote {} ({version} Model Exchange, {} states{}, library {})",
         config.display(),
         out.display(),
         fmu.n_states,
+        if export == ActuatorExport::Position { ", no actuator: input xact_in_mil is its position" } else { "" },
         library.display()
     );
     Ok(())

@@ -17,6 +17,7 @@ pub use checks::MAX_WORK_STEPS;
 pub use error::{Error, PathError};
 
 use crate::config::Precision;
+use crate::plant::engine_fmu::ActuatorExport;
 use crate::sim::scenarios;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::ffi::OsString;
@@ -152,6 +153,10 @@ enum Command {
         /// build it with `cargo build --release -p mpcgen-engine-fmu`).
         #[arg(long)]
         library: Option<PathBuf>,
+        /// `model`: the FMU carries the config's actuator, input `uact_cmd_mil`
+        /// its command; `position`: no actuator states, input `xact_in_mil` its position.
+        #[arg(long, default_value = "model", value_parser = ["model", "position"])]
+        actuator: String,
     },
     /// Write the built-in default config (the paper's transient hydraulic case) to a file.
     Init {
@@ -216,7 +221,10 @@ where
             precision.map(PrecisionChoice::precision),
             cli.allow_long,
         ),
-        Command::ExportFmu { config, out, fmi, library } => export_fmu::run(config, out, *fmi, library.as_deref()),
+        Command::ExportFmu { config, out, fmi, library, actuator } => {
+            let export = if actuator == "position" { ActuatorExport::Position } else { ActuatorExport::Model };
+            export_fmu::run(config, out, *fmi, export, library.as_deref())
+        }
         Command::Init { file } => init::run(file),
     };
     match result {

@@ -137,12 +137,18 @@ impl TruthEngine {
 
     /// Outputs at a state.
     pub fn outputs(&self, x: &TruthState, u: &EngineInputs) -> EngineOutputs {
-        let (c, d, a) = split(x);
-        let (dc, sig) = core::evaluate(&c, u.pla_pct, &self.degradation);
+        let (_, _, a) = split(x);
         let xact_mil = match self.actuator {
             ActuatorKind::Hydraulic => hydraulic::position_mil(&a),
             ActuatorKind::Thermal { .. } => a[0],
         };
+        self.outputs_at(x, u, xact_mil)
+    }
+
+    /// Outputs at a state with the actuator at `xact_mil` (its states not read).
+    pub fn outputs_at(&self, x: &TruthState, u: &EngineInputs, xact_mil: f64) -> EngineOutputs {
+        let (c, d, _) = split(x);
+        let (dc, sig) = core::evaluate(&c, u.pla_pct, &self.degradation);
         let core_frac = c[CORE] / spools::CORE_MAX_RPM;
         let clr_unactuated_mil = clearance::unactuated_clearance_mil(core_frac, &d, u.flight_load_mil);
         EngineOutputs {
@@ -162,9 +168,8 @@ impl TruthEngine {
 
     /// Apply the state constraints (integrator limits, actuator hard stops).
     pub fn project(&self, x: &mut TruthState) {
-        let (mut c, _, mut a) = split(x);
-        core::project(&mut c);
-        x[..N_CORE].copy_from_slice(&c);
+        self.project_core(x);
+        let (_, _, mut a) = split(x);
         match self.actuator {
             ActuatorKind::Hydraulic => {
                 hydraulic::project(&mut a);
@@ -172,6 +177,13 @@ impl TruthEngine {
             }
             ActuatorKind::Thermal { .. } => x[ACTUATOR] = x[ACTUATOR].clamp(0.0, hydraulic::STROKE_MAX_MIL),
         }
+    }
+
+    /// Apply the core's constraints only (its integrator limits).
+    pub fn project_core(&self, x: &mut TruthState) {
+        let (mut c, _, _) = split(x);
+        core::project(&mut c);
+        x[..N_CORE].copy_from_slice(&c);
     }
 
     /// Equilibrium truth state for a core trim and an actuator command [mil].

@@ -7,7 +7,11 @@
 //! States: the truth state without the hydraulic slots a thermal actuator
 //! leaves unused (20 states hydraulic, 16 thermal; those four slots are zero
 //! with zero derivative, and a state with an identically zero derivative
-//! would make every trim on all states singular).
+//! would make every trim on all states singular). Exported with
+//! `--actuator position` ([`ActuatorExport::Position`]) the FMU has no
+//! actuator: its states are the core and the deflections (15), its input
+//! `xact_in_mil` is the actuator position, and it has neither the output
+//! `uact_mil` nor the parameter `uact_start_mil`.
 
 use super::clearance::{DEFLECTION_NAMES, N_DEFLECTION};
 use super::core::{self, N_CORE};
@@ -52,6 +56,25 @@ pub fn output_values(o: &EngineOutputs) -> [f64; N_OUTPUTS] {
     ]
 }
 
+/// Whether the exported FMU carries the engine's actuator (`export-fmu --actuator`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ActuatorExport {
+    /// The actuator model inside: its states, the command input `uact_cmd_mil`.
+    #[default]
+    Model,
+    /// No actuator inside: the input `xact_in_mil` is the actuator position
+    /// (an importer wraps its own actuator model around it).
+    Position,
+}
+
+/// The resource file that marks an export without actuator (absent: [`ActuatorExport::Model`]).
+pub const ACTUATOR_RESOURCE: &str = "actuator.txt";
+/// Its content.
+pub const ACTUATOR_RESOURCE_POSITION: &str = "position\n";
+
+/// Index of the applied command `uact_mil` in [`OUTPUTS`] (absent without actuator).
+pub const UACT_OUTPUT: usize = 6;
+
 /// An input of the FMU.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Input {
@@ -59,6 +82,9 @@ pub enum Input {
     Pla,
     /// Actuator command [mil].
     UactCommand,
+    /// Actuator position [mil], without actuator inside; carried in
+    /// [`EngineInputs::uact_mil`] (the engine's actuator input).
+    Position,
     /// Flight-load clearance closure [mil].
     FlightLoad,
 }
@@ -71,12 +97,25 @@ pub const INPUTS: [(Input, &str, &str, f64, &str); 3] = [
     (Input::FlightLoad, "flight_load_mil", "mil", 0.0, "flight-load clearance closure (positive closes)"),
 ];
 
+/// The position input that replaces the command without actuator.
+const POSITION_INPUT: (Input, &str, &str, f64, &str) =
+    (Input::Position, "xact_in_mil", "mil", 50.0, "clearance actuator position XACT (the actuator is outside the FMU)");
+
+/// The inputs of an export ([`INPUTS`], the command replaced by the position without actuator).
+pub fn inputs(export: ActuatorExport) -> [(Input, &'static str, &'static str, f64, &'static str); 3] {
+    let mut inputs = INPUTS;
+    if export == ActuatorExport::Position {
+        inputs[1] = POSITION_INPUT;
+    }
+    inputs
+}
+
 impl Input {
     /// The input's value in `u`.
     pub fn get(self, u: &EngineInputs) -> f64 {
         match self {
             Input::Pla => u.pla_pct,
-            Input::UactCommand => u.uact_mil,
+            Input::UactCommand | Input::Position => u.uact_mil,
             Input::FlightLoad => u.flight_load_mil,
         }
     }
@@ -85,7 +124,7 @@ impl Input {
     pub fn set(self, u: &mut EngineInputs, value: f64) {
         match self {
             Input::Pla => u.pla_pct = value,
-            Input::UactCommand => u.uact_mil = value,
+            Input::UactCommand | Input::Position => u.uact_mil = value,
             Input::FlightLoad => u.flight_load_mil = value,
         }
     }
@@ -151,8 +190,9 @@ pub struct StateInfo {
     pub nominal: f64,
 }
 
-/// The FMU's states in state-vector order (truth-state order, thermal without the unused slots).
-pub fn states(actuator: ActuatorKind) -> Vec<StateInfo> {
+/// The FMU's states in state-vector order (truth-state order, thermal without
+/// the unused slots, no actuator slot without actuator).
+pub fn states(actuator: ActuatorKind, export: ActuatorExport) -> Vec<StateInfo> {
     let core_units = ["rpm", "rpm", "K", "K", "K", "K", "K", "K", "K", "1", "1", "kg/s/bar"];
     let core_nominals =
         [FAN_MAX_RPM, CORE_MAX_RPM, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1.0, 1.0, 0.1];
@@ -169,6 +209,9 @@ pub fn states(actuator: ActuatorKind) -> Vec<StateInfo> {
         unit: "mil",
         nominal: 10.0,
     }));
+    if export == ActuatorExport::Position {
+        return out;
+    }
     let actuator_states: &[(&str, &str, f64)] = match actuator {
         ActuatorKind::Hydraulic => &[
             (hydraulic::STATE_NAMES[0], "mil", 100.0),
@@ -198,8 +241,9 @@ pub fn per_second(unit: &str) -> String {
 }
 
 /// Every variable, in `ModelVariables` order: time, inputs, parameters,
-/// outputs, states, derivatives.
-pub fn variables(actuator: ActuatorKind) -> Vec<FmuVariable> {
+/// outputs, states, derivatives (value references keep their places without
+/// actuator: the variables it drops leave gaps).
+pub fn variables(actuator: ActuatorKind, export: ActuatorExport) -> Vec<FmuVariable> {
     let plain = |name: &str, vr: u32, unit: &str, description: &str, role: Role| FmuVariable {
         name: name.to_string(),
         value_reference: vr,
@@ -210,20 +254,27 @@ pub fn variables(actuator: ActuatorKind) -> Vec<FmuVariable> {
         nominal: None,
     };
     let mut v = vec![plain("time", 0, "s", "simulation time", Role::Time)];
-    for (i, (input, name, unit, start, description)) in INPUTS.iter().enumerate() {
+    let inside = export == ActuatorExport::Model;
+    for (i, (input, name, unit, start, description)) in inputs(export).iter().enumerate() {
         let mut x = plain(name, VR_INPUTS + i as u32, unit, description, Role::Input(*input));
         x.start = Some(*start);
         v.push(x);
     }
     for (i, (parameter, name, unit, start, description)) in PARAMETERS.iter().enumerate() {
+        if !inside && *parameter == Parameter::UactStart {
+            continue;
+        }
         let mut x = plain(name, VR_PARAMETERS + i as u32, unit, description, Role::Parameter(*parameter));
         x.start = Some(*start);
         v.push(x);
     }
     for (i, (name, unit, description)) in OUTPUTS.iter().enumerate() {
+        if !inside && i == UACT_OUTPUT {
+            continue;
+        }
         v.push(plain(name, VR_OUTPUTS + i as u32, unit, description, Role::Output(i)));
     }
-    let states = states(actuator);
+    let states = states(actuator, export);
     for (k, s) in states.iter().enumerate() {
         let mut x = plain(&s.name, VR_STATES + k as u32, s.unit, "truth state", Role::State(s.index));
         x.nominal = Some(s.nominal);
@@ -257,9 +308,12 @@ pub fn fnv1a64(parts: &[&[u8]]) -> u64 {
 
 /// The FMI 2 `guid` / FMI 3 `instantiationToken` of an export: a hash of the
 /// config text and one of the library's bytes, so that the library can tell
-/// which of the two does not belong to the `modelDescription.xml`.
-pub fn token(config_text: &[u8], library: &[u8]) -> String {
-    format!("{{mpcgen-engine-{:016x}-{:016x}}}", fnv1a64(&[config_text]), fnv1a64(&[library]))
+/// which of the two does not belong to the `modelDescription.xml`; without
+/// actuator it says so (`position`), so that the resource file marking that
+/// cannot be dropped or added unnoticed.
+pub fn token(config_text: &[u8], library: &[u8], export: ActuatorExport) -> String {
+    let mode = if export == ActuatorExport::Position { "position-" } else { "" };
+    format!("{{mpcgen-engine-{mode}{:016x}-{:016x}}}", fnv1a64(&[config_text]), fnv1a64(&[library]))
 }
 
 #[cfg(test)]
@@ -294,7 +348,7 @@ mod tests {
     fn states_cover_the_truth_state_that_moves_with_unique_names_and_references() {
         let deg = Degradation::NOMINAL;
         for (actuator, n) in [(ActuatorKind::Hydraulic, N_TRUTH), (ActuatorKind::Thermal { tau_s: 1.6 }, N_TRUTH - 4)] {
-            let s = states(actuator);
+            let s = states(actuator, ActuatorExport::Model);
             assert_eq!(s.iter().map(|s| s.index).collect::<Vec<_>>(), (0..n).collect::<Vec<_>>());
             // the slots left out never move: zero in the equilibrium, zero derivative anywhere
             let engine = TruthEngine { actuator, degradation: deg };
@@ -305,7 +359,7 @@ mod tests {
             for i in n..N_TRUTH {
                 assert_eq!((x[i], dx[i]), (0.0, 0.0), "{actuator:?} slot {i}");
             }
-            let vars = variables(actuator);
+            let vars = variables(actuator, ActuatorExport::Model);
             let mut names: Vec<&str> = vars.iter().map(|v| v.name.as_str()).collect();
             let mut vrs: Vec<u32> = vars.iter().map(|v| v.value_reference).collect();
             let count = vars.len();
@@ -314,6 +368,16 @@ mod tests {
             vrs.sort();
             vrs.dedup();
             assert_eq!((names.len(), vrs.len(), count), (count, count, 1 + 3 + 2 + N_OUTPUTS + 2 * n));
+            // without actuator: core and deflections, the position input, no command read-back or start
+            let s = states(actuator, ActuatorExport::Position);
+            assert_eq!(s.iter().map(|s| s.index).collect::<Vec<_>>(), (0..ACTUATOR).collect::<Vec<_>>());
+            let vars = variables(actuator, ActuatorExport::Position);
+            assert_eq!(vars.len(), 1 + 3 + 1 + (N_OUTPUTS - 1) + 2 * ACTUATOR);
+            let named = |n: &str| vars.iter().find(|v| v.name == n).map(|v| (v.value_reference, v.role));
+            assert_eq!(named("xact_in_mil"), Some((VR_INPUTS + 1, Role::Input(Input::Position))));
+            assert_eq!(named("xact_mil"), Some((VR_OUTPUTS + 5, Role::Output(5))));
+            assert_eq!((named("uact_cmd_mil"), named("uact_mil"), named("uact_start_mil")), (None, None, None));
+            assert!(vars.iter().all(|v| !v.name.starts_with("actuator.") && !v.name.starts_with("der(actuator.")));
         }
     }
 
@@ -327,10 +391,15 @@ mod tests {
 
     #[test]
     fn the_token_changes_with_either_part() {
-        let t = token(b"a", b"lib");
-        assert_ne!(t, token(b"b", b"lib"));
-        assert_ne!(t, token(b"a", b"lib2"));
-        assert_eq!(t, token(b"a", b"lib"));
+        let m = ActuatorExport::Model;
+        let t = token(b"a", b"lib", m);
+        assert_ne!(t, token(b"b", b"lib", m));
+        assert_ne!(t, token(b"a", b"lib2", m));
+        assert_eq!(t, token(b"a", b"lib", m));
+        // the export without actuator says so, over the same hashes
+        let p = token(b"a", b"lib", ActuatorExport::Position);
+        assert_eq!(p.replacen("position-", "", 1), t);
+        assert!(t.starts_with("{mpcgen-engine-") && !t.contains("position"), "{t}");
         assert_ne!(fnv1a64(&[b"ab", b"c"]), fnv1a64(&[b"a", b"bc"]));
     }
 }

@@ -7,7 +7,7 @@ use crate::engine::variables::{self, FmuVariable, Role};
 use crate::plant::fmu::FmiVersion;
 use std::fmt::Write as _;
 
-pub use crate::engine::variables::MODEL_IDENTIFIER;
+pub use crate::engine::variables::{ActuatorExport, MODEL_IDENTIFIER};
 
 /// What `export-fmu` writes of a config's engine.
 pub struct EngineFmu {
@@ -15,16 +15,32 @@ pub struct EngineFmu {
     pub description: String,
     /// Its continuous states.
     pub n_states: usize,
+    /// Resource files besides the config: path under `resources/` and content
+    /// (the marker of an export without actuator).
+    pub resources: Vec<(String, &'static [u8])>,
 }
 
-/// The description of `config`'s built-in engine for `version`, its token
-/// (guid / instantiationToken) from the config text and the library bytes.
-pub fn of(config: &Config, version: FmiVersion, config_text: &[u8], library: &[u8]) -> EngineFmu {
+/// The description of `config`'s built-in engine for `version`, with or
+/// without its actuator, its token (guid / instantiationToken) from the
+/// config text, the library bytes and `export`.
+pub fn of(
+    config: &Config,
+    version: FmiVersion,
+    export: ActuatorExport,
+    config_text: &[u8],
+    library: &[u8],
+) -> EngineFmu {
     let actuator = crate::plant::truth_engine(config).actuator;
-    let token = variables::token(config_text, library);
+    let token = variables::token(config_text, library, export);
     EngineFmu {
-        description: model_description(version, &variables::variables(actuator), &token),
-        n_states: variables::states(actuator).len(),
+        description: model_description(version, export, &variables::variables(actuator, export), &token),
+        n_states: variables::states(actuator, export).len(),
+        resources: match export {
+            ActuatorExport::Model => vec![],
+            ActuatorExport::Position => {
+                vec![(variables::ACTUATOR_RESOURCE.to_string(), variables::ACTUATOR_RESOURCE_POSITION.as_bytes())]
+            }
+        },
     }
 }
 
@@ -34,14 +50,23 @@ fn xml_escape(text: &str) -> String {
 }
 
 /// `modelDescription.xml` of the engine's variables for `version`.
-pub(crate) fn model_description(version: FmiVersion, vars: &[FmuVariable], token: &str) -> String {
+pub(crate) fn model_description(
+    version: FmiVersion,
+    export: ActuatorExport,
+    vars: &[FmuVariable],
+    token: &str,
+) -> String {
     let mut x = String::new();
     let v2 = version == FmiVersion::Fmi2;
     let (fmi_version, token_attr) = if v2 { ("2.0", "guid") } else { ("3.0", "instantiationToken") };
+    let what = match export {
+        ActuatorExport::Model => "with an active HPT tip-clearance actuator",
+        ActuatorExport::Position => "without its HPT tip-clearance actuator (input xact_in_mil: the actuator position)",
+    };
     let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(
         x,
-        r#"<fmiModelDescription fmiVersion="{fmi_version}" modelName="mpcgen_engine" {token_attr}="{}" description="mpcgen built-in truth engine: two-spool turbofan with an active HPT tip-clearance actuator" generationTool="mpcgen {}" variableNamingConvention="structured"{}>"#,
+        r#"<fmiModelDescription fmiVersion="{fmi_version}" modelName="mpcgen_engine" {token_attr}="{}" description="mpcgen built-in truth engine: two-spool turbofan {what}" generationTool="mpcgen {}" variableNamingConvention="structured"{}>"#,
         xml_escape(token),
         env!("CARGO_PKG_VERSION"),
         if v2 { r#" numberOfEventIndicators="0""# } else { "" }
@@ -142,9 +167,10 @@ mod tests {
 
     #[test]
     fn the_description_links_each_derivative_to_its_state() {
-        let vars = variables::variables(crate::engine::ActuatorKind::Hydraulic);
-        let two = model_description(FmiVersion::Fmi2, &vars, "t");
-        let three = model_description(FmiVersion::Fmi3, &vars, "t");
+        let m = ActuatorExport::Model;
+        let vars = variables::variables(crate::engine::ActuatorKind::Hydraulic, m);
+        let two = model_description(FmiVersion::Fmi2, m, &vars, "t");
+        let three = model_description(FmiVersion::Fmi3, m, &vars, "t");
         // FMI 2 by 1-based position (time, 3 inputs, 2 parameters, 11 outputs come first), FMI 3 by value reference
         let first_state = 1 + 3 + 2 + variables::N_OUTPUTS + 1;
         assert!(two.contains(&format!(r#"<Real unit="rpm/s" derivative="{first_state}"/>"#)), "{two}");
@@ -153,5 +179,17 @@ mod tests {
         assert!(two.contains(r#"completedIntegratorStepNotNeeded="false""#));
         assert!(three.contains(r#"needsCompletedIntegratorStep="true""#));
         assert!(xml_escape(r#"a<b&"c">"#) == "a&lt;b&amp;&quot;c&quot;&gt;");
+        // without actuator: time, 3 inputs, 1 parameter, 10 outputs before the first state
+        let p = ActuatorExport::Position;
+        let two = model_description(
+            FmiVersion::Fmi2,
+            p,
+            &variables::variables(crate::engine::ActuatorKind::Hydraulic, p),
+            "t",
+        );
+        let first_state = 1 + 3 + 1 + (variables::N_OUTPUTS - 1) + 1;
+        assert!(two.contains(&format!(r#"<Real unit="rpm/s" derivative="{first_state}"/>"#)), "{two}");
+        assert!(two.contains(r#"name="xact_in_mil" valueReference="2""#) && !two.contains("actuator."), "{two}");
+        assert!(two.contains("without its HPT tip-clearance actuator"), "{two}");
     }
 }
