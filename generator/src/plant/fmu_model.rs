@@ -104,10 +104,9 @@ impl<'fmu> Session<'fmu> {
     fn set(&mut self, t_s: f64, x: &[f64], command: f64, pla_pct: f64, load_mil: f64) -> Result<(), FmuError> {
         let (lo, hi) = self.lever_range;
         let lever = lo + pla_pct * ((hi - lo) / 100.0);
-        let mut inputs = vec![(self.command_vr, command), (self.lever_vr, lever)];
-        inputs.extend(self.load_vr.map(|vr| (vr, load_mil)));
+        let inputs = [(self.command_vr, command), (self.lever_vr, lever), (self.load_vr.unwrap_or(0), load_mil)];
         self.instance.set_time(t_s)?;
-        self.instance.set_reals(&inputs)?;
+        self.instance.set_reals(&inputs[..2 + usize::from(self.load_vr.is_some())])?;
         self.instance.set_continuous_states(&x[..self.n_fmu])
     }
 
@@ -171,7 +170,7 @@ fn actuator_names(a: Option<ActuatorKind>, truth: bool) -> Vec<String> {
 
 /// An FMU plant with its (optional) wrapped actuator: one instance, either
 /// the design's view (reduced actuator model, no flight load) or the truth's.
-struct Plant<'fmu> {
+struct FmuPlant<'fmu> {
     session: Session<'fmu>,
     state_names: Vec<String>,
     start: Vec<f64>,
@@ -181,7 +180,7 @@ struct Plant<'fmu> {
     truth: bool,
 }
 
-impl<'fmu> Plant<'fmu> {
+impl<'fmu> FmuPlant<'fmu> {
     fn new(fmu: &'fmu Fmu, roles: &Roles, truth: bool) -> Result<Self, FmuError> {
         let name = if truth { "mpcgen-truth" } else { "mpcgen-design" };
         let (session, mut start) = Session::new(fmu, roles, name)?;
@@ -189,7 +188,7 @@ impl<'fmu> Plant<'fmu> {
         state_names.extend(actuator_names(roles.actuator, truth));
         start.extend(actuator_equilibrium(roles.actuator, truth, 0.0));
         let nominals = fmu.states().map(|v| v.nominal).collect();
-        Ok(Plant { session, state_names, start, nominals, actuator: roles.actuator, truth })
+        Ok(FmuPlant { session, state_names, start, nominals, actuator: roles.actuator, truth })
     }
 
     /// The FMU's command input at the state: the position of a wrapped actuator, else the command.
@@ -205,13 +204,14 @@ impl<'fmu> Plant<'fmu> {
         Ok(dx)
     }
 
-    fn read(&mut self, t_s: f64, x: &[f64], inputs: &Inputs) -> Result<Reading, FmuError> {
+    /// The outputs at a state; `echo_mil` is the appended command read-back, if the FMU has none.
+    fn read(&mut self, t_s: f64, x: &[f64], inputs: &Inputs, echo_mil: f64) -> Result<Reading, FmuError> {
         let u = self.fmu_command(x, inputs.uact_mil);
         self.session.set(t_s, x, u, inputs.pla_pct, inputs.flight_load_mil)?;
-        let applied = inputs.uact_mil.clamp(0.0, hydraulic::STROKE_MAX_MIL);
-        let measured = self.session.measured(applied)?;
-        let mut recorded = self.session.instance.get_reals(&self.session.recorded_vrs.clone())?;
-        recorded.push(applied);
+        let measured = self.session.measured(echo_mil)?;
+        let s = &mut self.session;
+        let mut recorded = s.instance.get_reals(&s.recorded_vrs)?;
+        recorded.push(echo_mil);
         recorded.push(inputs.flight_load_mil);
         Ok(Reading { recorded, measured })
     }
@@ -219,14 +219,14 @@ impl<'fmu> Plant<'fmu> {
 
 /// A running FMU instance seen as a design model (no flight load).
 pub struct FmuDesignModel<'fmu> {
-    plant: RefCell<Plant<'fmu>>,
+    plant: RefCell<FmuPlant<'fmu>>,
     error: RefCell<Option<FmuError>>,
 }
 
 impl<'fmu> FmuDesignModel<'fmu> {
     /// Instantiate and initialise `fmu`, and resolve the roles (each must exist with a fitting causality).
     pub fn new(fmu: &'fmu Fmu, roles: &Roles) -> Result<Self, FmuError> {
-        Ok(FmuDesignModel { plant: RefCell::new(Plant::new(fmu, roles, false)?), error: RefCell::new(None) })
+        Ok(FmuDesignModel { plant: RefCell::new(FmuPlant::new(fmu, roles, false)?), error: RefCell::new(None) })
     }
 
     /// The first FMU error an evaluation met, if any (and clear it).
@@ -265,15 +265,12 @@ impl DesignModel for FmuDesignModel<'_> {
 
     fn outputs(&self, x: &[f64], uact_mil: f64, pla_pct: f64) -> Vec<f64> {
         let inputs = Inputs { pla_pct, uact_mil, flight_load_mil: 0.0 };
-        let r = self.plant.borrow_mut().read(0.0, x, &inputs).map(|r| r.measured);
-        let len =
-            self.plant.borrow().session.output_vrs.len() + usize::from(self.plant.borrow().session.append_command);
+        let mut plant = self.plant.borrow_mut();
+        let len = plant.session.output_vrs.len() + usize::from(plant.session.append_command);
         // the design's read-back is the command itself (no stroke clamp inside the linear model)
-        let mut y = self.or_nan(r, len);
-        if self.plant.borrow().session.append_command {
-            y[len - 1] = uact_mil;
-        }
-        y
+        let r = plant.read(0.0, x, &inputs, uact_mil).map(|r| r.measured);
+        drop(plant);
+        self.or_nan(r, len)
     }
 
     /// Newton on every state from the FMU's own start values (a wrapped
@@ -296,7 +293,7 @@ impl DesignModel for FmuDesignModel<'_> {
 /// A running FMU instance as the simulations' truth: every state, the flight
 /// load, the truth actuator model when one is wrapped.
 pub struct FmuTruth<'fmu> {
-    plant: Plant<'fmu>,
+    plant: FmuPlant<'fmu>,
     /// The design-model view, for the trims the runs start from.
     trim: FmuDesignModel<'fmu>,
     columns: Vec<Column>,
@@ -308,7 +305,7 @@ impl<'fmu> FmuTruth<'fmu> {
     /// Instantiate `fmu` for a simulation (and once more for its trims);
     /// `clearance` is the index of the clearance among the measured outputs.
     pub fn new(fmu: &'fmu Fmu, roles: &Roles, clearance: usize) -> Result<Self, FmuError> {
-        let plant = Plant::new(fmu, roles, true)?;
+        let plant = FmuPlant::new(fmu, roles, true)?;
         let mut columns: Vec<Column> = fmu
             .description()
             .variables
@@ -318,8 +315,8 @@ impl<'fmu> FmuTruth<'fmu> {
             .collect();
         columns.push(Column { name: "command_mil".into(), unit: "mil".into(), decimals: 5 });
         columns.push(Column { name: "flight_load_mil".into(), unit: "mil".into(), decimals: 5 });
-        let trim_roles = Roles { actuator: roles.actuator.map(|_| ActuatorKind::Thermal { tau_s: 1.0 }), ..*roles };
-        let trim = FmuDesignModel::new(fmu, &trim_roles)?;
+        // the FMU alone, its command input at the wrapped actuator's resting position
+        let trim = FmuDesignModel::new(fmu, &Roles { actuator: None, ..*roles })?;
         Ok(FmuTruth { plant, trim, columns, clearance })
     }
 
@@ -361,16 +358,17 @@ impl TruthPlant for FmuTruth<'_> {
         self.columns.clone()
     }
 
-    /// The design-model trim of the FMU's states, with the truth actuator
-    /// placed at its own equilibrium for the command.
+    /// The truth actuator at its equilibrium for the command, and the FMU's
+    /// states trimmed with its command input at that actuator's position.
     fn equilibrium(&mut self, pla_pct: f64, uact_mil: f64) -> Result<Vec<f64>, TruthError> {
-        let eq = self.trim.equilibrium(pla_pct, uact_mil);
+        let actuator = actuator_equilibrium(self.plant.actuator, true, uact_mil);
+        let resting = position(self.plant.actuator, true, &actuator, uact_mil);
+        let eq = self.trim.equilibrium(pla_pct, resting);
         if let Some(e) = self.trim.take_error() {
             return Err(e.into());
         }
-        let n = self.plant.session.n_fmu;
-        let mut x = eq?.state[..n].to_vec();
-        x.extend(actuator_equilibrium(self.plant.actuator, true, uact_mil));
+        let mut x = eq?.state;
+        x.extend(actuator);
         Ok(x)
     }
 
@@ -409,7 +407,9 @@ impl TruthPlant for FmuTruth<'_> {
     }
 
     fn read(&mut self, x: &[f64], inputs: &Inputs) -> Result<Reading, TruthError> {
-        Ok(self.plant.read(0.0, x, inputs)?)
+        // the command as applied: clamped to the stroke, as the built-in engine's UACT
+        let applied = inputs.uact_mil.clamp(0.0, hydraulic::STROKE_MAX_MIL);
+        Ok(self.plant.read(0.0, x, inputs, applied)?)
     }
 
     fn advance(
