@@ -6,23 +6,6 @@
 use super::fields::{FIELDS, Field, Kind, Relation, field, lookup, short};
 use super::{ActuatorSource, Config, ConfigError, MAX_CHANNELS, PerOutput, locate, prefix_problem, readable};
 
-/// The `[plant]` keys of an FMU plant.
-const PLANT_FMU_KEYS: [&str; 13] = [
-    "path",
-    "actuator",
-    "command",
-    "lever",
-    "lever_min",
-    "lever_max",
-    "flight_load",
-    "clearance",
-    "schedule",
-    "command_echo",
-    "quasi_steady_states",
-    "parameters",
-    "outputs",
-];
-
 /// Fields named after the built-in engine's outputs or physics.
 const BUILT_IN_ONLY: [&str; 6] = [
     "estimator.measurement_std",
@@ -81,9 +64,9 @@ impl Config {
         let has = |key: &str| lookup(&given, key).is_some();
         let p = &self.plant;
         if p.is_builtin() {
-            for key in PLANT_FMU_KEYS {
-                let key = format!("plant.{key}");
-                c.require(!has(&key), &key, || format!("{key} applies to plant.kind = \"fmu\" only"));
+            let plant_keys = given.get("plant").and_then(toml::Value::as_table).into_iter().flat_map(|t| t.keys());
+            for key in plant_keys.filter(|k| *k != "kind").map(|k| format!("plant.{k}")) {
+                c.require(false, &key, || format!("{key} applies to plant.kind = \"fmu\" only"));
             }
             return;
         }

@@ -206,16 +206,9 @@ impl Plant {
             .collect();
         let append_command = p.command_echo.is_none();
         if append_command {
-            // the applied command the ECU knows, read back like the built-in engine's UACT
-            channels.push(Channel {
-                name: "command_mil".into(),
-                unit: "mil".into(),
-                scale: Some(100.0),
-                measurement_std: 0.01,
-                disturbance_std: 0.2,
-                plausible: None,
-                stale_samples: 0,
-            });
+            // the applied command the ECU knows, read back and modelled like the built-in engine's UACT
+            let uact = Outputs::built_in(&Config::default()).channels.swap_remove(outputs::UACT);
+            channels.push(Channel { name: "command_mil".into(), ..uact });
         }
         let outputs = Outputs {
             command_echo: index(&p.command_echo).unwrap_or(channels.len() - 1),

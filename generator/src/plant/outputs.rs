@@ -5,7 +5,10 @@
 //! built-in engine's output order.
 
 use crate::config::Config;
-use crate::engine::modelled::{CLR, N_OUTPUTS, OUTPUT_NAMES, UACT, XACT, XN2};
+use crate::engine::modelled::{CLR, N_OUTPUTS, OUTPUT_NAMES, XACT, XN2};
+
+/// The built-in engine's command read-back (UACT), which an FMU plant without one borrows.
+pub use crate::engine::modelled::UACT;
 
 /// One measured output channel.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,9 +31,14 @@ pub struct Channel {
 }
 
 impl Channel {
+    /// The unit as a name suffix (`kg/s` → `kg_s`, `K` → `k`).
+    pub fn unit_suffix(&self) -> String {
+        self.unit.to_lowercase().replace('/', "_")
+    }
+
     /// The name without its unit suffix (`clr_mil` → `clr`, `wf_kg_s` → `wf`).
     pub fn short_name(&self) -> &str {
-        let suffix = format!("_{}", self.unit.to_lowercase().replace('/', "_"));
+        let suffix = format!("_{}", self.unit_suffix());
         self.name.strip_suffix(&suffix).filter(|s| !s.is_empty()).unwrap_or(&self.name)
     }
 }
