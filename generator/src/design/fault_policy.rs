@@ -59,8 +59,6 @@ pub const FAULT_REINITIALISED: u32 = 1 << 9;
 /// The resolved policy parameters (config fields with the derived defaults filled in).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct FaultPolicy {
-    /// Measured channel names, output order.
-    pub channels: Vec<String>,
     /// The channel that reads back the applied command (step-tested against it).
     pub command_echo: usize,
     /// Plausible range per measured channel, output order.
@@ -105,7 +103,6 @@ impl FaultPolicy {
             outputs.channels.iter().zip(lo.iter().zip(&hi)).map(|(c, (&l, &h))| c.plausible.unwrap_or((l, h))).unzip();
         let max_step = (0..ny).map(|i| f.max_step_frac * (plausible_max[i] - plausible_min[i])).collect();
         FaultPolicy {
-            channels: outputs.names(),
             command_echo: outputs.command_echo,
             plausible_min,
             plausible_max,
@@ -214,7 +211,7 @@ impl InputMonitor {
     ) -> Screening {
         let initialised = last_pla_pct.is_some();
         let mut faults = 0;
-        for i in 0..p.channels.len() {
+        for i in 0..p.plausible_min.len() {
             let v = y[i];
             self.run[i] = if v == self.last_raw[i] { self.run[i].saturating_add(1) } else { 1 };
             self.last_raw[i] = v;
@@ -374,6 +371,9 @@ mod tests {
             u = next;
         }
         assert_eq!(u, 0.0);
-        assert_eq!(describe(FAULT_PLA | 1 << 3 | FAULT_REINITIALISED, &p.channels), "clr_mil+pla+reinitialised");
+        assert_eq!(
+            describe(FAULT_PLA | 1 << 3 | FAULT_REINITIALISED, &Outputs::built_in(&Config::default()).names()),
+            "clr_mil+pla+reinitialised"
+        );
     }
 }

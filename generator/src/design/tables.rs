@@ -327,22 +327,18 @@ impl ControllerTables {
         let rho: Vec<f64> = linear.iter().map(|lp| lp.y0[outputs.schedule]).collect();
         let grid = Grid::new(rho.clone())?;
         let y0: Vec<Vec<f64>> = linear.iter().map(|lp| lp.y0.iter().copied().collect()).collect();
-        let envelope = match outputs.authority {
-            Authority::BuiltIn { .. } => y0.clone(),
-            // the trims at both stroke ends bound what the actuator can do to each output
-            Authority::StrokeEndTrims => {
-                let mut all = y0.clone();
-                let k = &config.constraints;
-                for (index, &pla_pct) in plas.iter().enumerate() {
-                    for u in [k.stroke_min_mil, k.stroke_max_mil] {
-                        all.push(model.outputs(&trim_at(index, pla_pct, u)?.state, u, pla_pct));
-                    }
-                }
-                all
-            }
-        };
-        let (w, v) = covariances(config, outputs, model);
         let output_scale = DVector::from_iterator(ny, (0..ny).map(|i| output_scale(outputs, &y0, i)));
+        let mut envelope = y0;
+        if outputs.authority == Authority::StrokeEndTrims {
+            // the trims at both stroke ends bound what the actuator can do to each output
+            let k = &config.constraints;
+            for (index, &pla_pct) in plas.iter().enumerate() {
+                for u in [k.stroke_min_mil, k.stroke_max_mil] {
+                    envelope.push(model.outputs(&trim_at(index, pla_pct, u)?.state, u, pla_pct));
+                }
+            }
+        }
+        let (w, v) = covariances(config, outputs, model);
         let n_states = model.state_names().len();
         let rate_state = config.estimator.has_clearance_rate_state();
         let state_scale = DVector::from_iterator(
