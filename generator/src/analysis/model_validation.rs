@@ -120,18 +120,9 @@ pub fn truth_run(plant: &Plant, scenario: &Scenario, timing: Timing, uact_mil: f
         Authority::StrokeEndTrims => None,
     };
     let schedule = &o.channels[o.schedule];
-    let rate_name = format!("{}_rate_{}_s", schedule.short_name(), schedule.unit.to_lowercase().replace('/', "_"));
+    let rate_name = format!("{}_rate_{}_s", schedule.short_name(), schedule.unit_suffix());
     let y: Vec<f64> = traj.samples.iter().map(|s| s.measured[o.schedule]).collect();
-    let rates = traj.series(&rate_name).unwrap_or_else(|| {
-        let ts = timing.sample_time_s;
-        let last = y.len().saturating_sub(1);
-        (0..y.len())
-            .map(|k| {
-                (y[(k + 1).min(last)] - y[k.saturating_sub(1)])
-                    / (ts * ((k + 1).min(last) - k.saturating_sub(1)).max(1) as f64)
-            })
-            .collect()
-    });
+    let rates = traj.series(&rate_name).unwrap_or_else(|| central_rate(&y, timing.sample_time_s));
     let unactuated = traj.series("clr_unactuated_mil");
     let trace = traj
         .samples
@@ -148,6 +139,17 @@ pub fn truth_run(plant: &Plant, scenario: &Scenario, timing: Timing, uact_mil: f
         position,
         rate_is_state: position.is_some(),
     })
+}
+
+/// The rate of a sampled signal: central differences, one-sided at the ends.
+fn central_rate(y: &[f64], ts: f64) -> Vec<f64> {
+    let last = y.len().saturating_sub(1);
+    (0..y.len())
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(last));
+            if b > a { (y[b] - y[a]) / (ts * (b - a) as f64) } else { 0.0 }
+        })
+        .collect()
 }
 
 /// Validate one model against a recorded truth run, errors over `window_s`.
