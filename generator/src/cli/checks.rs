@@ -9,17 +9,19 @@ use std::path::Path;
 /// Read and check a config file, and the FMU it names: its file, its
 /// interface and every role (a problem is the config field's, located in it).
 pub(super) fn load_config(path: &Path) -> Result<Config, Error> {
+    load_config_and_plant(path).map(|(cfg, _)| cfg)
+}
+
+/// [`load_config`], keeping the plant it loaded.
+pub(super) fn load_config_and_plant(path: &Path) -> Result<(Config, Plant), Error> {
     let cfg = Config::load(path)?;
-    if !cfg.plant.is_builtin() {
-        let (field, message) = match Plant::load(&cfg) {
-            Ok(_) => return Ok(cfg),
-            Err(PlantError::Fmu(e)) => ("plant.path".to_string(), e.to_string()),
-            Err(PlantError::Role { field, source }) => (format!("plant.{field}"), source.to_string()),
-            Err(e @ PlantError::QuasiSteady(_)) => ("plant.quasi_steady_states".to_string(), e.to_string()),
-        };
-        return Err(ConfigError::at_field(path, &field, message).into());
-    }
-    Ok(cfg)
+    let (field, message) = match Plant::load(&cfg) {
+        Ok(plant) => return Ok((cfg, plant)),
+        Err(PlantError::Fmu(e)) => ("plant.path".to_string(), e.to_string()),
+        Err(PlantError::Role { field, source }) => (format!("plant.{field}"), source.to_string()),
+        Err(e @ PlantError::QuasiSteady(_)) => ("plant.quasi_steady_states".to_string(), e.to_string()),
+    };
+    Err(ConfigError::at_field(path, &field, message).into())
 }
 
 /// Fail early (before any work) if `--out` cannot be written.

@@ -1,6 +1,6 @@
 //! `mpcgen simulate`: one scenario on the truth engine, open loop or closed by the reference MPC.
 
-use super::checks::{check_work, load_config, out_file_problem, writable_out};
+use super::checks::{check_work, load_config_and_plant, out_file_problem, writable_out};
 use super::error::Error;
 use super::{ControllerChoice, pretty_json};
 use crate::analysis::plots;
@@ -24,7 +24,7 @@ pub(super) fn run(
 ) -> Result<(), Error> {
     use crate::config::ModelKind;
     use crate::sim::closed_loop::{self, ControllerKind};
-    let cfg = load_config(config)?;
+    let (cfg, plant) = load_config_and_plant(config)?;
     let scenario = scenarios::load(scenario)?;
     writable_out(out)?;
     if let Some(path) = dump_qp {
@@ -42,8 +42,6 @@ pub(super) fn run(
         return Err(Error::TooManySensorFaults { max: sim::MAX_SENSOR_FAULTS });
     }
     let name = config.display().to_string();
-    let plant =
-        crate::plant::Plant::load(&cfg).map_err(|e| Error::Plant { name: name.clone(), source: Box::new(e) })?;
     let mut sensor_faults = [None; sim::MAX_SENSOR_FAULTS];
     for (slot, text) in sensor_faults.iter_mut().zip(sensor_fault) {
         *slot = Some(sim::parse_sensor_fault(text, &plant.outputs)?);
@@ -78,18 +76,19 @@ pub(super) fn run(
     let run = |e| Error::run(&name, e);
     let mut dump = None;
     let traj = match kind {
-        ControllerKind::Mpc { model, constrained } if dump_qp.is_some() => {
-            let tables = crate::design::tables::ControllerTables::build_for(&cfg, &plant, model).map_err(design)?;
-            let mut recorder = crate::analysis::qp_dump::QpRecorder::new(
-                crate::reference::controller::ReferenceController::new(tables, constrained),
-                constrained,
-            );
-            let traj = closed_loop::run_on(&cfg, &plant, &scenario, faults, &mut recorder).map_err(run)?;
-            dump = Some(recorder.to_jsonl(&config.display().to_string(), &scenario.name));
-            traj
-        }
         ControllerKind::None => closed_loop::open_loop(&cfg, &plant, &scenario, uact, faults).map_err(run)?,
-        _ => closed_loop::run(&cfg, kind, &scenario, faults).map_err(run)?,
+        ControllerKind::Mpc { model, constrained } => {
+            let tables = crate::design::tables::ControllerTables::build_for(&cfg, &plant, model).map_err(design)?;
+            let mut controller = crate::reference::controller::ReferenceController::new(tables, constrained);
+            if dump_qp.is_some() {
+                let mut recorder = crate::analysis::qp_dump::QpRecorder::new(controller, constrained);
+                let traj = closed_loop::run_on(&cfg, &plant, &scenario, faults, &mut recorder).map_err(run)?;
+                dump = Some(recorder.to_jsonl(&config.display().to_string(), &scenario.name));
+                traj
+            } else {
+                closed_loop::run_on(&cfg, &plant, &scenario, faults, &mut controller).map_err(run)?
+            }
+        }
     };
     let limit = cfg.constraints.clearance_limit_mil;
     let summary = crate::sim::RunSummary::new(&traj, limit, timing.sample_time_s, &kind, pla_fault, seed);
