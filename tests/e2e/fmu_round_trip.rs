@@ -3,7 +3,11 @@
 //! config designs, and closes the same loops. The FMU config states the same
 //! design through the plant interface: the roles, the deflection states
 //! residualised (the built-in design model's quasi-steady deflections), each
-//! output's noise, scale and screening range.
+//! output's noise and scale. With the FMU's own actuator the screening ranges
+//! are not stated: the FMU plant derives them from its trims at the stroke
+//! ends, and for this engine (CLR = unactuated − XACT, XACT resting at the
+//! command) that must give the built-in closed form, which the emitted
+//! PLAUSIBLE_* and MAX_STEP tables check.
 //!
 //! Thermal configs: the FMU carries the actuator (`plant.actuator = "fmu"`),
 //! its output `uact_mil` the command read-back. Hydraulic configs: the
@@ -30,7 +34,6 @@ use std::path::{Path, PathBuf};
 /// `dir`; `wrapped`: the FMU has no actuator and the config's is wrapped around it.
 fn fmu_config(shipped: &str, fmu: &Path, dir: &Path, wrapped: bool) -> PathBuf {
     let builtin = Config::load(&workspace_root().join(shipped)).unwrap();
-    let tables = ControllerTables::build(&builtin, builtin.model.kind).unwrap();
     let mut t: toml::Table = toml::from_str(&builtin.to_toml()).unwrap();
     t.remove("engine");
     if !wrapped {
@@ -47,21 +50,30 @@ fn fmu_config(shipped: &str, fmu: &Path, dir: &Path, wrapped: bool) -> PathBuf {
     }
     t["codegen"].as_table_mut().unwrap().insert("out_dir".into(), "out".into());
     let channels = Outputs::built_in(&builtin).channels;
+    // Wrapped, the design's actuator is the reduced eq. 8 model, whose DC gain
+    // (1.0004) rests XACT a little off the command: the stroke-end trims then
+    // bound XACT and CLR 0.04 % of the stroke wider than the built-in closed
+    // form, so that config states the built-in ranges. With the FMU's own
+    // actuator the ranges are derived, and the emitted tables check them.
+    let policy = wrapped.then(|| ControllerTables::build(&builtin, builtin.model.kind).unwrap().faults);
     // wrapped, the last (the command read-back) is the appended command_mil
     let outputs: Vec<toml::Value> = channels[..channels.len() - usize::from(wrapped)]
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            toml::Value::Table(toml::toml! {
+            let mut o = toml::toml! {
                 name = (c.name.clone())
                 unit = (c.unit.clone())
                 measurement_std = (c.measurement_std)
                 disturbance_std = (c.disturbance_std)
                 scale = (c.scale.unwrap())
-                plausible_min = (tables.faults.plausible_min[i])
-                plausible_max = (tables.faults.plausible_max[i])
                 stale_samples = (i64::from(c.stale_samples))
-            })
+            };
+            if let Some(p) = &policy {
+                o.insert("plausible_min".into(), p.plausible_min[i].into());
+                o.insert("plausible_max".into(), p.plausible_max[i].into());
+            }
+            toml::Value::Table(o)
         })
         .collect();
     let mut plant = toml::toml! {
