@@ -243,112 +243,208 @@ static int locate(real rho, real *w)
 #define ENTRY(t, seg, w, k) lerp((t)[(seg)][(k)], (t)[(seg) + 1][(k)], (w))
 {%- endif %}
 
+/* y[0..8) = the sums of one chunk over the columns, blended between the grid points (values ca,
+ * cb), their sums kept in locals across the columns, which a compiler may hold in registers and
+ * pair into SIMD operations. */
+static void chunk_blend(const block *b, const real *ca, const real *cb, real w, const real *x, real *y)
+{
+    real a0 = (real)0;
+    real a1 = (real)0;
+    real a2 = (real)0;
+    real a3 = (real)0;
+    real a4 = (real)0;
+    real a5 = (real)0;
+    real a6 = (real)0;
+    real a7 = (real)0;
+    real b0 = (real)0;
+    real b1 = (real)0;
+    real b2 = (real)0;
+    real b3 = (real)0;
+    real b4 = (real)0;
+    real b5 = (real)0;
+    real b6 = (real)0;
+    real b7 = (real)0;
+    const real *pa = ca;
+    const real *pb = cb;
+    int j;
+    for (j = 0; j < b->cols; j++) {
+        const real xj = x[b->col[j]];
+        a0 += pa[0] * xj;
+        a1 += pa[1] * xj;
+        a2 += pa[2] * xj;
+        a3 += pa[3] * xj;
+        a4 += pa[4] * xj;
+        a5 += pa[5] * xj;
+        a6 += pa[6] * xj;
+        a7 += pa[7] * xj;
+        b0 += pb[0] * xj;
+        b1 += pb[1] * xj;
+        b2 += pb[2] * xj;
+        b3 += pb[3] * xj;
+        b4 += pb[4] * xj;
+        b5 += pb[5] * xj;
+        b6 += pb[6] * xj;
+        b7 += pb[7] * xj;
+        pa = &pa[b->padded];
+        pb = &pb[b->padded];
+    }
+    y[0] = lerp(a0, b0, w);
+    y[1] = lerp(a1, b1, w);
+    y[2] = lerp(a2, b2, w);
+    y[3] = lerp(a3, b3, w);
+    y[4] = lerp(a4, b4, w);
+    y[5] = lerp(a5, b5, w);
+    y[6] = lerp(a6, b6, w);
+    y[7] = lerp(a7, b7, w);
+}
+
+/* y[0..16) = the sums of two chunks of one grid point (values ca), as chunk_blend. */
+static void chunk_pair(const block *b, const real *ca, const real *x, real *y)
+{
+    real a0 = (real)0;
+    real a1 = (real)0;
+    real a2 = (real)0;
+    real a3 = (real)0;
+    real a4 = (real)0;
+    real a5 = (real)0;
+    real a6 = (real)0;
+    real a7 = (real)0;
+    real b0 = (real)0;
+    real b1 = (real)0;
+    real b2 = (real)0;
+    real b3 = (real)0;
+    real b4 = (real)0;
+    real b5 = (real)0;
+    real b6 = (real)0;
+    real b7 = (real)0;
+    const real *pa = ca;
+    int j;
+    for (j = 0; j < b->cols; j++) {
+        const real xj = x[b->col[j]];
+        a0 += pa[0] * xj;
+        a1 += pa[1] * xj;
+        a2 += pa[2] * xj;
+        a3 += pa[3] * xj;
+        a4 += pa[4] * xj;
+        a5 += pa[5] * xj;
+        a6 += pa[6] * xj;
+        a7 += pa[7] * xj;
+        b0 += pa[8] * xj;
+        b1 += pa[9] * xj;
+        b2 += pa[10] * xj;
+        b3 += pa[11] * xj;
+        b4 += pa[12] * xj;
+        b5 += pa[13] * xj;
+        b6 += pa[14] * xj;
+        b7 += pa[15] * xj;
+        pa = &pa[b->padded];
+    }
+    y[0] = a0;
+    y[1] = a1;
+    y[2] = a2;
+    y[3] = a3;
+    y[4] = a4;
+    y[5] = a5;
+    y[6] = a6;
+    y[7] = a7;
+    y[8] = b0;
+    y[9] = b1;
+    y[10] = b2;
+    y[11] = b3;
+    y[12] = b4;
+    y[13] = b5;
+    y[14] = b6;
+    y[15] = b7;
+}
+
+/* y[0..8) = the sums of one chunk of one grid point (values ca), as chunk_blend. */
+static void chunk_one(const block *b, const real *ca, const real *x, real *y)
+{
+    real a0 = (real)0;
+    real a1 = (real)0;
+    real a2 = (real)0;
+    real a3 = (real)0;
+    real a4 = (real)0;
+    real a5 = (real)0;
+    real a6 = (real)0;
+    real a7 = (real)0;
+    const real *pa = ca;
+    int j;
+    for (j = 0; j < b->cols; j++) {
+        const real xj = x[b->col[j]];
+        a0 += pa[0] * xj;
+        a1 += pa[1] * xj;
+        a2 += pa[2] * xj;
+        a3 += pa[3] * xj;
+        a4 += pa[4] * xj;
+        a5 += pa[5] * xj;
+        a6 += pa[6] * xj;
+        a7 += pa[7] * xj;
+        pa = &pa[b->padded];
+    }
+    y[0] = a0;
+    y[1] = a1;
+    y[2] = a2;
+    y[3] = a3;
+    y[4] = a4;
+    y[5] = a5;
+    y[6] = a6;
+    y[7] = a7;
+}
+
 /* The block's product with x into out[row[r]]: a varying block blends the products of the two
  * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x, and writes them; a fixed block
- * has one and adds it. Eight
- * stored rows at a time (the stored count is a multiple of 8; a pad row adds its zero sum to
- * the block's first row), their sums kept in locals across the columns, which a compiler may
- * hold in registers and pair into SIMD operations. */
+ * has one and adds it. At w = 0 or 1 (a grid point: the grid's ends, where the schedule is
+ * clamped) the blend is the one grid point's product, so only that one is formed. The stored
+ * rows come in chunks of eight (a pad row adds its zero sum to its chunk's first row); a blend
+ * takes one chunk at a time, a single grid point two. */
 static void block_product(const block *b, int seg, real w, const real *x, real *out)
 {
-    const real *va = &b->values[(b->grid_points > 1) ? (seg * b->stride) : 0];
-    const real *vb = (b->grid_points > 1) ? &va[b->stride] : va;
-    int r;
-    int j;
-    for (r = 0; r < b->rows; r += 8) {
-        const unsigned short *row = &b->row[r];
-        const real *ca = &va[r];
-        const real *cb = &vb[r];
-        real a0 = (real)0;
-        real a1 = (real)0;
-        real a2 = (real)0;
-        real a3 = (real)0;
-        real a4 = (real)0;
-        real a5 = (real)0;
-        real a6 = (real)0;
-        real a7 = (real)0;
-        real y[8];
-        if (b->grid_points > 1) {
-            real b0 = (real)0;
-            real b1 = (real)0;
-            real b2 = (real)0;
-            real b3 = (real)0;
-            real b4 = (real)0;
-            real b5 = (real)0;
-            real b6 = (real)0;
-            real b7 = (real)0;
-            for (j = 0; j < b->cols; j++) {
-                const real xj = x[b->col[j]];
-                a0 += ca[0] * xj;
-                a1 += ca[1] * xj;
-                a2 += ca[2] * xj;
-                a3 += ca[3] * xj;
-                a4 += ca[4] * xj;
-                a5 += ca[5] * xj;
-                a6 += ca[6] * xj;
-                a7 += ca[7] * xj;
-                b0 += cb[0] * xj;
-                b1 += cb[1] * xj;
-                b2 += cb[2] * xj;
-                b3 += cb[3] * xj;
-                b4 += cb[4] * xj;
-                b5 += cb[5] * xj;
-                b6 += cb[6] * xj;
-                b7 += cb[7] * xj;
-                ca = &ca[b->padded];
-                cb = &cb[b->padded];
-            }
-            y[0] = lerp(a0, b0, w);
-            y[1] = lerp(a1, b1, w);
-            y[2] = lerp(a2, b2, w);
-            y[3] = lerp(a3, b3, w);
-            y[4] = lerp(a4, b4, w);
-            y[5] = lerp(a5, b5, w);
-            y[6] = lerp(a6, b6, w);
-            y[7] = lerp(a7, b7, w);
+    const bool writes = b->grid_points > 1;
+    const bool blend = writes && (w > (real)0) && (w < (real)1);
+    const real *vs = &b->values[writes ? (seg * b->stride) : 0];
+    const real *vb = writes ? &vs[b->stride] : vs;
+    const real *va = (writes && !blend && (w >= (real)1)) ? vb : vs;
+    int r = 0;
+    while (r < b->rows) {
+        real y[16];
+        int n = 8;
+        int q;
+        if (blend) {
+            chunk_blend(b, &va[r], &vb[r], w, x, y);
+        } else if ((r + 8) < b->rows) {
+            n = 16;
+            chunk_pair(b, &va[r], x, y);
         } else {
-            for (j = 0; j < b->cols; j++) {
-                const real xj = x[b->col[j]];
-                a0 += ca[0] * xj;
-                a1 += ca[1] * xj;
-                a2 += ca[2] * xj;
-                a3 += ca[3] * xj;
-                a4 += ca[4] * xj;
-                a5 += ca[5] * xj;
-                a6 += ca[6] * xj;
-                a7 += ca[7] * xj;
-                ca = &ca[b->padded];
-            }
-            y[0] = a0;
-            y[1] = a1;
-            y[2] = a2;
-            y[3] = a3;
-            y[4] = a4;
-            y[5] = a5;
-            y[6] = a6;
-            y[7] = a7;
+            chunk_one(b, &va[r], x, y);
         }
-        if (b->contiguous) {
-            real *o = &out[row[0]];
-            if (b->grid_points > 1) {
-                for (j = 0; j < 8; j++) {
-                    o[j] = y[j];
+        for (q = 0; q < n; q += 8) {
+            const unsigned short *row = &b->row[r + q];
+            const real *yq = &y[q];
+            int j;
+            if (b->contiguous) {
+                real *o = &out[row[0]];
+                if (writes) {
+                    for (j = 0; j < 8; j++) {
+                        o[j] = yq[j];
+                    }
+                } else {
+                    for (j = 0; j < 8; j++) {
+                        o[j] += yq[j];
+                    }
+                }
+            } else if (writes) {
+                /* downwards: a pad row names the first row of its chunk, which is written last */
+                for (j = 7; j >= 0; j--) {
+                    out[row[j]] = yq[j];
                 }
             } else {
                 for (j = 0; j < 8; j++) {
-                    o[j] += y[j];
+                    out[row[j]] += yq[j];
                 }
             }
-        } else if (b->grid_points > 1) {
-            /* downwards: a pad row names the first row of its chunk, which is written last */
-            for (j = 7; j >= 0; j--) {
-                out[row[j]] = y[j];
-            }
-        } else {
-            for (j = 0; j < 8; j++) {
-                out[row[j]] += y[j];
-            }
         }
+        r += n;
     }
 }
 
@@ -369,8 +465,9 @@ static void product(const matrix *t, int seg, real w, const real *x, real *out)
 {%- if !c.scheduled %}
 
 /* (frozen prediction: the entries of THETA and HESS)
- * out[row[r] * stride + col[j]] += scale x the block's entries (interpolated for a varying block). */
-static void block_entries(const block *b, int seg, real w, real scale, real *out, int stride)
+ * out[row[r] * row_stride + col[j] * col_stride] += scale x the block's entries (interpolated for
+ * a varying block). */
+static void block_entries(const block *b, int seg, real w, real scale, real *out, int row_stride, int col_stride)
 {
     const real *ca = &b->values[(b->grid_points > 1) ? (seg * b->stride) : 0];
     const real *cb = (b->grid_points > 1) ? &ca[b->stride] : ca;
@@ -380,19 +477,20 @@ static void block_entries(const block *b, int seg, real w, real scale, real *out
         for (r = 0; r < b->rows; r++) {
             const int k = (j * b->padded) + r;
             const real a = ca[k];
-            out[((int)b->row[r] * stride) + (int)b->col[j]] += scale * ((b->grid_points > 1) ? lerp(a, cb[k], w) : a);
+            out[((int)b->row[r] * row_stride) + ((int)b->col[j] * col_stride)] += scale * ((b->grid_points > 1) ? lerp(a, cb[k], w) : a);
         }
     }
 }
 
-/* out[i * stride + j] += scale x T(rho)_ij over the entries of a matrix table. */
-static void add_entries(const matrix *t, int seg, real w, real scale, real *out, int stride)
+/* out[i * row_stride + j * col_stride] += scale x T(rho)_ij over the entries of a matrix table
+ * (H is stored by row, G by column). */
+static void add_entries(const matrix *t, int seg, real w, real scale, real *out, int row_stride, int col_stride)
 {
     int i;
-    block_entries(&t->varying, seg, w, scale, out, stride);
-    block_entries(&t->fixed, seg, w, scale, out, stride);
+    block_entries(&t->varying, seg, w, scale, out, row_stride, col_stride);
+    block_entries(&t->fixed, seg, w, scale, out, row_stride, col_stride);
     for (i = 0; i < t->sparse_entries; i++) {
-        out[((int)t->sparse_row[i] * stride) + (int)t->sparse_col[i]] += scale * t->sparse[i];
+        out[((int)t->sparse_row[i] * row_stride) + ((int)t->sparse_col[i] * col_stride)] += scale * t->sparse[i];
     }
 }
 {%- endif %}
@@ -604,7 +702,7 @@ static void set_hessian({{ c.prefix }}_state *s, int seg, real w)
     for (k = 0; k < (NV * NV); k++) {
         s->hessian[k] = (real)0;
     }
-    add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+    add_entries(&HESS, seg, w, (real)1, s->hessian, NV, 1);
     s->hessian[(M * NV) + M] = (real)1;
 }
 
@@ -731,9 +829,9 @@ static void set_move_response({{ c.prefix }}_state *s, int seg, real w)
     for (i = 0; i < NQ; i++) {
         for (j = 0; j < M; j++) {
 {%- if c.scheduled %}
-            s->rows[(i * NV) + j] = -s->theta[(i * M) + j];
+            s->rows[(j * NC) + i] = -s->theta[(i * M) + j];
 {%- else %}
-            s->rows[(i * NV) + j] = (real)0;
+            s->rows[(j * NC) + i] = (real)0;
 {%- endif %}
         }
     }
@@ -741,7 +839,7 @@ static void set_move_response({{ c.prefix }}_state *s, int seg, real w)
     (void)seg;
     (void)w;
 {%- else %}
-    add_entries(&THETA, seg, w, (real)-1, s->rows, NV);
+    add_entries(&THETA, seg, w, (real)-1, s->rows, 1, NC);
 {%- endif %}
 }
 
@@ -760,7 +858,7 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
     }
     set_move_response(s, seg, w);
     for (i = 0; i < P; i++) {
-        s->rows[(r * NV) + M] = -SLACK_SCALE;
+        s->rows[(M * NC) + r] = -SLACK_SCALE;
         r++;
     }
     /* the command c_i = c_prev + STROKE_RATE_i u'_prev + STROKE_MOVES_i moves */
@@ -768,9 +866,9 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
         real sign = (sign_k == 0) ? (real)-1 : (real)1;
         for (i = 0; i < N_STROKE; i++) {
             for (j = 0; j < M; j++) {
-                s->rows[(r * NV) + j] = sign * STROKE_MOVES[0][(i * M) + j];
+                s->rows[(j * NC) + r] = sign * STROKE_MOVES[0][(i * M) + j];
             }
-            s->rows[(r * NV) + M] = -SLACK_SCALE;
+            s->rows[(M * NC) + r] = -SLACK_SCALE;
             r++;
         }
     }
@@ -783,7 +881,7 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
             for (sign_k = 0; sign_k < 2; sign_k++) {
                 real sign = (sign_k == 0) ? (real)1 : (real)-1;
                 for (l = 0; l <= j; l++) {
-                    s->rows[(r * NV) + l] = sign;
+                    s->rows[(l * NC) + r] = sign;
                 }
                 r++;
             }
@@ -792,14 +890,14 @@ static void assemble_rows({{ c.prefix }}_state *s, int seg, real w)
         /* move j is the command step */
         for (j = 0; j < M; j++) {
             for (sign_k = 0; sign_k < 2; sign_k++) {
-                s->rows[(r * NV) + j] = (sign_k == 0) ? (real)1 : (real)-1;
+                s->rows[(j * NC) + r] = (sign_k == 0) ? (real)1 : (real)-1;
                 r++;
             }
         }
 {%- endif %}
     }
 {%- endif %}
-    s->rows[(r * NV) + M] = (real)-1;
+    s->rows[(M * NC) + r] = (real)-1;
 }
 
 /* The right-hand sides w of the rows (in assemble_rows' order). */
@@ -983,6 +1081,8 @@ static void assemble_bounds({{ c.prefix }}_state *s)
     problem.matrices_finite = {% if c.hessian_varies || c.move_response_varies %}false{% else %}true{% endif %};
     /* a constant H is factored once, by the first QP call that gets that far */
     problem.h_factored = {% if c.hessian_varies %}false{% else %}s->h_factored{% endif %};
+    /* constant H and G: the working set the last QP left keeps its factor (s->active is that set) */
+    problem.factor_kept = {% if c.hessian_varies || c.move_response_varies %}false{% else %}s->h_factored{% endif %};
     {{ c.prefix }}_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = {{ c.prefix }}_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);

@@ -243,7 +243,7 @@ pub struct QpView<'a> {
     pub hessian: &'a [Real; NV * NV],
     /// f (NV).
     pub gradient: &'a [Real; NV],
-    /// G (NC x NV, row-major).
+    /// G (NC x NV, by column: `rows[t * NC + j]` is row j, column t).
     pub rows: &'a [Real; NC * NV],
     /// w (NC).
     pub bounds: &'a [Real; NC],
@@ -398,8 +398,9 @@ fn entry<const K: usize>(t: &[[Real; K]; NG], seg: usize, w: Real, k: usize) -> 
 pub trait TablePart {
     /// out[row] += the part's product with x (a varying block blends the two grid points' products).
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]);
-    /// out[row * stride + col] += scale · the part's entries (interpolated for a varying block).
-    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize);
+    /// out[row · row_stride + col · col_stride] += scale · the part's entries (interpolated
+    /// for a varying block; H is stored by row, G by column).
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], row_stride: usize, col_stride: usize);
 }
 
 /// The stored columns of one grid point of a block.
@@ -414,16 +415,19 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
 
 impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P> {
     /// As the C: eight stored rows at a time, their sums in locals across the
-    /// columns; a varying block writes them, a fixed block adds them.
+    /// columns; a varying block writes them, a fixed block adds them. At w = 0
+    /// or 1 (a grid point) the blend is that one grid point's product.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
-        let Some((va, vb)) = self.around(seg) else { return };
+        let Some((vs, vb)) = self.around(seg) else { return };
+        let blend = G > 1 && w > 0.0 && w < 1.0;
+        let va = if G > 1 && !blend && w >= 1.0 { vb } else { vs };
         for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
             let at = 8 * chunk;
             let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
             for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
                 let xj = get(x, usize::from(*c));
                 let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
-                if G > 1 {
+                if blend {
                     for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
                         *a += *ea * xj;
                         *b += *eb * xj;
@@ -434,7 +438,7 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
                     }
                 }
             }
-            if G > 1 {
+            if blend {
                 for (a, b) in a.iter_mut().zip(b.iter()) {
                     *a = lerp(*a, *b, w);
                 }
@@ -463,11 +467,11 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
         }
     }
 
-    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize) {
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], row_stride: usize, col_stride: usize) {
         let Some((va, vb)) = self.around(seg) else { return };
         for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
             for ((ea, eb), r) in ca.iter().zip(cb.iter()).zip(self.row.iter()).take(self.rows) {
-                if let Some(o) = out.get_mut(usize::from(*r) * stride + usize::from(*c)) {
+                if let Some(o) = out.get_mut(usize::from(*r) * row_stride + usize::from(*c) * col_stride) {
                     *o += scale * if G > 1 { lerp(*ea, *eb, w) } else { *ea };
                 }
             }
@@ -491,9 +495,9 @@ impl<const K: usize> TablePart for Sparse<K> {
         }
     }
 
-    fn add_entries(&self, _seg: usize, _w: Real, scale: Real, out: &mut [Real], stride: usize) {
+    fn add_entries(&self, _seg: usize, _w: Real, scale: Real, out: &mut [Real], row_stride: usize, col_stride: usize) {
         for (r, c, v) in self.iter() {
-            if let Some(o) = out.get_mut(r * stride + c) {
+            if let Some(o) = out.get_mut(r * row_stride + c * col_stride) {
                 *o += scale * v;
             }
         }
@@ -513,11 +517,11 @@ impl<V: TablePart, F: TablePart, S: TablePart, const Z: usize> Matrix<V, F, S, Z
         self.sparse.add_product(seg, w, x, out);
     }
 
-    /// out[i * stride + j] += scale · T(rho)_ij over the entries.
-    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize) {
-        self.varying.add_entries(seg, w, scale, out, stride);
-        self.fixed.add_entries(seg, w, scale, out, stride);
-        self.sparse.add_entries(seg, w, scale, out, stride);
+    /// out[i · row_stride + j · col_stride] += scale · T(rho)_ij over the entries.
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], row_stride: usize, col_stride: usize) {
+        self.varying.add_entries(seg, w, scale, out, row_stride, col_stride);
+        self.fixed.add_entries(seg, w, scale, out, row_stride, col_stride);
+        self.sparse.add_entries(seg, w, scale, out, row_stride, col_stride);
     }
 }
 
@@ -706,6 +710,8 @@ impl Controller {
             matrices_finite: {% if c.hessian_varies || c.move_response_varies %}false{% else %}true{% endif %},
             // a constant H is factored once, by the first QP call that gets that far
             h_factored: {% if c.hessian_varies %}false{% else %}self.h_factored{% endif %},
+            // constant H and G: the working set the last QP left keeps its factor (self.active is that set)
+            factor_kept: {% if c.hessian_varies || c.move_response_varies %}false{% else %}self.h_factored{% endif %},
         };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = self.max_iterations;
@@ -937,7 +943,7 @@ impl Controller {
     /// Written when the estimator starts, and again each step only where it varies (scheduled, or a frozen H that varies over the grid).
     fn set_hessian(&mut self, seg: usize, w: Real) {
         self.hessian = [0.0; NV * NV];
-        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV);
+        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV, 1);
         self.hessian[M * NV + M] = 1.0;
     }
 {%- endif %}
@@ -948,18 +954,19 @@ impl Controller {
     fn set_move_response(&mut self, seg: usize, w: Real) {
 {%- if c.scheduled %}
         let _ = (seg, w);
-        for (row, theta) in self.rows.chunks_exact_mut(NV).zip(self.theta.chunks_exact(M)) {
-            for (g, t) in row.iter_mut().zip(theta.iter()) {
-                *g = -*t;
+        // G by column: column j holds move j's response in its first NQ rows
+        for (j, column) in self.rows.chunks_exact_mut(NC).take(M).enumerate() {
+            for (g, theta) in column.iter_mut().zip(self.theta.chunks_exact(M)) {
+                *g = -get(theta, j);
             }
         }
 {%- else %}
-        for row in self.rows.chunks_exact_mut(NV).take(NQ) {
-            for g in row.iter_mut().take(M) {
+        for column in self.rows.chunks_exact_mut(NC).take(M) {
+            for g in column.iter_mut().take(NQ) {
                 *g = 0.0;
             }
         }
-        THETA.add_entries(seg, w, -1.0, &mut self.rows, NV);
+        THETA.add_entries(seg, w, -1.0, &mut self.rows, 1, NC);
 {%- endif %}
     }
 
@@ -973,7 +980,7 @@ impl Controller {
         self.set_move_response(seg, w);
         let mut r = 0;
         for _ in 0..P {
-            set(&mut self.rows, r * NV + M, -SLACK_SCALE);
+            set(&mut self.rows, M * NC + r, -SLACK_SCALE);
             r += 1;
         }
         // the command c_i = c_prev + STROKE_RATE_i u'_prev + STROKE_MOVES_i moves
@@ -981,9 +988,9 @@ impl Controller {
         for sign in [-1.0, 1.0] {
             for i in 0..N_STROKE {
                 for j in 0..M {
-                    set(&mut self.rows, r * NV + j, sign * get(moves, i * M + j));
+                    set(&mut self.rows, j * NC + r, sign * get(moves, i * M + j));
                 }
-                set(&mut self.rows, r * NV + M, -SLACK_SCALE);
+                set(&mut self.rows, M * NC + r, -SLACK_SCALE);
                 r += 1;
             }
         }
@@ -993,17 +1000,17 @@ impl Controller {
 {%- if c.rate_based %}
                 // rate_j = u'_prev + Σ_{l≤j} Δ_l
                 for l in 0..=j {
-                    set(&mut self.rows, r * NV + l, sign);
+                    set(&mut self.rows, l * NC + r, sign);
                 }
 {%- else %}
                 // Δ_j is the command step
-                set(&mut self.rows, r * NV + j, sign);
+                set(&mut self.rows, j * NC + r, sign);
 {%- endif %}
                 r += 1;
             }
         }
 {%- endif %}
-        set(&mut self.rows, r * NV + M, -1.0);
+        set(&mut self.rows, M * NC + r, -1.0);
     }
 
     /// The right-hand sides w of the rows (in `assemble_rows`' order).

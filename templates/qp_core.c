@@ -134,7 +134,7 @@ static bool {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {
     {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix }}_qp_real dnew;
     for (i = 0; i < nv; i++) {
-        {{ c.prefix }}_qp_real a = p->G[(j * nv) + i];
+        {{ c.prefix }}_qp_real a = p->G[(i * p->nc) + j];
         for (k = 0; k < i; k++) {
             a -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * ws->cm[k];
         }
@@ -178,6 +178,29 @@ static bool {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {
            {{ c.prefix }}_qp_isfinite({{ c.prefix_upper }}_QP_ONE / dnew);
 }
 
+/* d_k = w_j - g_j'z_u for row j in slot k of W (it moves with f and w; the factor does not). */
+static void {{ c.prefix }}_qp_set_distance({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int k, int j)
+{
+    const int nv = p->nv;
+    int t;
+    {{ c.prefix }}_qp_real gz = {{ c.prefix_upper }}_QP_ZERO;
+    for (t = 0; t < nv; t++) {
+        gz += p->G[(t * p->nc) + j] * ws->zu[t];
+    }
+    ws->dw[k] = p->w[j] - gz;
+}
+
+/* The warm start is the working set the workspace already holds (same rows, same order). */
+static bool {{ c.prefix }}_qp_holds(const {{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_active_set *as)
+{
+    bool same = as->n == ws->nw;
+    int k;
+    for (k = 0; same && (k < ws->nw); k++) {
+        same = as->idx[k] == ws->idx[k];
+    }
+    return same;
+}
+
 static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j, {{ c.prefix }}_qp_real lam_j)
 {
     const int nv = p->nv;
@@ -185,7 +208,6 @@ static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c
     int c;
     int t;
     {{ c.prefix }}_qp_real dnew;
-    {{ c.prefix }}_qp_real gz = {{ c.prefix_upper }}_QP_ZERO;
     if (nw >= {{ c.prefix_upper }}_QP_NV_MAX) {
         return;
     }
@@ -197,9 +219,8 @@ static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c
     for (t = 0; t < nv; t++) {
         ws->m[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cm[t];
         ws->s[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cs[t];
-        gz += p->G[(j * nv) + t] * ws->zu[t];
     }
-    ws->dw[nw] = p->w[j] - gz;
+    {{ c.prefix }}_qp_set_distance(ws, p, nw, j);
     ws->idx[nw] = j;
     ws->in_w[j] = true;
     ws->lam[nw] = lam_j;
@@ -290,11 +311,11 @@ static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c
         const int j = ws->idx[k];
         {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
         for (t = 0; (t + 1) < nv; t += 2) {
-            a += p->G[(j * nv) + t] * ws->z[t];
-            a += p->G[(j * nv) + t + 1] * ws->z[t + 1];
+            a += p->G[(t * p->nc) + j] * ws->z[t];
+            a += p->G[((t + 1) * p->nc) + j] * ws->z[t + 1];
         }
         if (t < nv) {
-            a += p->G[(j * nv) + t] * ws->z[t];
+            a += p->G[(t * p->nc) + j] * ws->z[t];
         }
         ws->lam_star[k] = a - p->w[j];
     }
@@ -380,58 +401,123 @@ static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws, in
     return ok;
 }
 
-static int {{ c.prefix }}_qp_most_violated(const {{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, {{ c.prefix }}_qp_real tol)
+/* r[q] = g_j'z - w_j for the n <= 8 rows j = j0 .. j0 + n - 1 (G by column), each sum in order
+ * over the columns, eight rows in locals (which a compiler may hold in registers and pair into
+ * SIMD operations); returns the largest r[q] above tol, or tol (a NaN never counts). */
+static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_residuals(const {{ c.prefix }}_qp_problem *p, const {{ c.prefix }}_qp_real *z, int j0, int n, {{ c.prefix }}_qp_real tol,
+                                     {{ c.prefix }}_qp_real *r)
 {
-    const int nv = p->nv;
+    {{ c.prefix }}_qp_real top = tol;
+    int t;
+    int q;
+    if (n == 8) {
+        {{ c.prefix }}_qp_real a0 = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a1 = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a2 = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a3 = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a4 = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a5 = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a6 = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real a7 = {{ c.prefix_upper }}_QP_ZERO;
+        const {{ c.prefix }}_qp_real *w = &p->w[j0];
+        for (t = 0; t < p->nv; t++) {
+            const {{ c.prefix }}_qp_real *g = &p->G[(t * p->nc) + j0];
+            const {{ c.prefix }}_qp_real zt = z[t];
+            a0 += g[0] * zt;
+            a1 += g[1] * zt;
+            a2 += g[2] * zt;
+            a3 += g[3] * zt;
+            a4 += g[4] * zt;
+            a5 += g[5] * zt;
+            a6 += g[6] * zt;
+            a7 += g[7] * zt;
+        }
+        r[0] = a0 - w[0];
+        r[1] = a1 - w[1];
+        r[2] = a2 - w[2];
+        r[3] = a3 - w[3];
+        r[4] = a4 - w[4];
+        r[5] = a5 - w[5];
+        r[6] = a6 - w[6];
+        r[7] = a7 - w[7];
+        top = (r[0] > top) ? r[0] : top;
+        top = (r[1] > top) ? r[1] : top;
+        top = (r[2] > top) ? r[2] : top;
+        top = (r[3] > top) ? r[3] : top;
+        top = (r[4] > top) ? r[4] : top;
+        top = (r[5] > top) ? r[5] : top;
+        top = (r[6] > top) ? r[6] : top;
+        top = (r[7] > top) ? r[7] : top;
+    } else {
+        for (q = 0; q < n; q++) {
+            {{ c.prefix }}_qp_real acc = {{ c.prefix_upper }}_QP_ZERO;
+            for (t = 0; t < p->nv; t++) {
+                acc += p->G[(t * p->nc) + j0 + q] * z[t];
+            }
+            r[q] = acc - p->w[j0 + q];
+            top = (r[q] > top) ? r[q] : top;
+        }
+    }
+    return top;
+}
+
+/* K_jj = g_j'H^-1 g_j = sum_i (L^-1 g_j)_i^2 D^-1_i: formed once per row while H and G stay (the
+ * workspace keeps it beside the factor, problem.factor_kept). */
+static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_row_kjj({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j)
+{
+    if (!ws->kjj_known[j]) {
+        const int nv = p->nv;
+        {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix }}_qp_real y[{{ c.prefix_upper }}_QP_NV_MAX];
+        int i;
+        int k;
+        for (i = 0; i < nv; i++) {
+            {{ c.prefix }}_qp_real a2 = p->G[(i * p->nc) + j];
+            for (k = 0; k < i; k++) {
+                a2 -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * y[k];
+            }
+            y[i] = a2;
+            kjj += (a2 * a2) * ws->dinv[i];
+        }
+        ws->kjj[j] = kjj;
+        ws->kjj_known[j] = true;
+    }
+    return ws->kjj[j];
+}
+
+/* The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the one with
+ * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none. */
+static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, {{ c.prefix }}_qp_real tol)
+{
     int best = p->nc;
     {{ c.prefix }}_qp_real best_r = {{ c.prefix_upper }}_QP_ZERO;
-    int j;
-    int t;
-    for (j = 0; j < p->nc; j++) {
-        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix }}_qp_real wj;
-        {{ c.prefix }}_qp_real r;
-        {{ c.prefix }}_qp_real thr;
-        if (ws->in_w[j]) {
+    int j0;
+    for (j0 = 0; j0 < p->nc; j0 += 8) {
+        {{ c.prefix }}_qp_real res[8];
+        const int n = ((p->nc - j0) < 8) ? (p->nc - j0) : 8;
+        int q;
+        /* tol (1 + |w_j|) >= tol: eight rows within tol of their bounds need no threshold */
+        if (!({{ c.prefix }}_qp_residuals(p, ws->z, j0, n, tol, res) > tol)) {
             continue;
         }
-        /* g_j'z, in order, two terms per pass */
-        for (t = 0; (t + 1) < nv; t += 2) {
-            a += p->G[(j * nv) + t] * ws->z[t];
-            a += p->G[(j * nv) + t + 1] * ws->z[t + 1];
-        }
-        if (t < nv) {
-            a += p->G[(j * nv) + t] * ws->z[t];
-        }
-        wj = p->w[j];
-        r = a - wj;
-        /* tol (1 + |w_j|) >= tol: a row within tol of its bound needs no threshold */
-        if (!(r > tol)) {
-            continue;
-        }
-        thr = tol * ({{ c.prefix_upper }}_QP_ONE + ((wj < {{ c.prefix_upper }}_QP_ZERO) ? -wj : wj));
-        if (r > thr) {
-            /* score r^2 / K_jj (dual gain of adding j alone) */
-            {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
-            {{ c.prefix }}_qp_real y[{{ c.prefix_upper }}_QP_NV_MAX];
-            {{ c.prefix }}_qp_real sc;
-            int i;
-            int k;
-            for (i = 0; i < nv; i++) {
-                {{ c.prefix }}_qp_real a2 = p->G[(j * nv) + i];
-                for (k = 0; k < i; k++) {
-                    a2 -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * y[k];
+        for (q = 0; q < n; q++) {
+            const int j = j0 + q;
+            const {{ c.prefix }}_qp_real wj = p->w[j];
+            const {{ c.prefix }}_qp_real r = res[q];
+            if (ws->in_w[j] || !(r > tol)) {
+                continue;
+            }
+            if (r > (tol * ({{ c.prefix_upper }}_QP_ONE + ((wj < {{ c.prefix_upper }}_QP_ZERO) ? -wj : wj)))) {
+                const {{ c.prefix }}_qp_real kjj = {{ c.prefix }}_qp_row_kjj(ws, p, j);
+                {{ c.prefix }}_qp_real sc;
+                if (!(kjj > {{ c.prefix_upper }}_QP_ZERO)) {
+                    return j; /* violated zero row: adding it proves infeasibility */
                 }
-                y[i] = a2;
-                kjj += (a2 * a2) * ws->dinv[i];
-            }
-            if (!(kjj > {{ c.prefix_upper }}_QP_ZERO)) {
-                return j; /* violated zero row: adding it proves infeasibility */
-            }
-            sc = (r * r) / kjj;
-            if ((best == p->nc) || (sc > best_r)) {
-                best = j;
-                best_r = sc;
+                sc = (r * r) / kjj;
+                if ((best == p->nc) || (sc > best_r)) {
+                    best = j;
+                    best_r = sc;
+                }
             }
         }
     }
@@ -535,19 +621,32 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     if (!{{ c.prefix }}_qp_all_finite(ws->zu, nv)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
     }
-    for (i = 0; i < {{ c.prefix_upper }}_QP_NC_MAX; i++) {
-        ws->in_w[i] = false;
-    }
-    ws->nw = 0;
     for (i = 0; i < nv; i++) {
         ws->zr[i] = ws->zu[i];
         ws->z[i] = ws->zu[i];
     }
-    nwarm = (as->n < {{ c.prefix_upper }}_QP_NV_MAX) ? as->n : {{ c.prefix_upper }}_QP_NV_MAX;
-    for (k = 0; k < nwarm; k++) {
-        const int j = as->idx[k];
-        if ((j >= 0) && (j < nc) && !ws->in_w[j] && {{ c.prefix }}_qp_candidate(ws, p, j, set->pivot_tol)) {
-            {{ c.prefix }}_qp_append(ws, p, j, {{ c.prefix_upper }}_QP_ZERO);
+    if (!(p->factor_kept && p->h_factored)) {
+        for (i = 0; i < {{ c.prefix_upper }}_QP_NC_MAX; i++) {
+            ws->kjj_known[i] = false;
+        }
+    }
+    if (p->factor_kept && p->h_factored && {{ c.prefix }}_qp_holds(ws, as)) {
+        /* the factor of K_W and the rows' m, s are those of this same H and G: only d_W is new */
+        for (k = 0; k < ws->nw; k++) {
+            {{ c.prefix }}_qp_set_distance(ws, p, k, ws->idx[k]);
+            ws->lam[k] = {{ c.prefix_upper }}_QP_ZERO;
+        }
+    } else {
+        for (i = 0; i < {{ c.prefix_upper }}_QP_NC_MAX; i++) {
+            ws->in_w[i] = false;
+        }
+        ws->nw = 0;
+        nwarm = (as->n < {{ c.prefix_upper }}_QP_NV_MAX) ? as->n : {{ c.prefix_upper }}_QP_NV_MAX;
+        for (k = 0; k < nwarm; k++) {
+            const int j = as->idx[k];
+            if ((j >= 0) && (j < nc) && !ws->in_w[j] && {{ c.prefix }}_qp_candidate(ws, p, j, set->pivot_tol)) {
+                {{ c.prefix }}_qp_append(ws, p, j, {{ c.prefix_upper }}_QP_ZERO);
+            }
         }
     }
 

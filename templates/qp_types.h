@@ -25,14 +25,16 @@ typedef struct {
 typedef struct {
     int nv;
     int nc;
-    const {{ c.prefix }}_qp_real *H;
+    const {{ c.prefix }}_qp_real *H; /* nv x nv by row (only j <= i read) */
     const {{ c.prefix }}_qp_real *f;
-    const {{ c.prefix }}_qp_real *G;
+    const {{ c.prefix }}_qp_real *G; /* nc x nv by column: G[t * nc + j] is row j, column t */
     const {{ c.prefix }}_qp_real *w;
     bool matrices_finite; /* true: the caller vouches that H and G are finite (the controller's come
                              from its constant tables), so only f and w are checked each call */
     bool h_factored;      /* true: the workspace still holds the factor of this same H from an earlier
                              call (the caller has not changed H nor used the workspace elsewhere) */
+    bool factor_kept;     /* true: H and G are those of the workspace's last call (and h_factored holds):
+                             a warm start equal to the working set it left keeps that set's factor */
 } {{ c.prefix }}_qp_problem;
 
 typedef struct {

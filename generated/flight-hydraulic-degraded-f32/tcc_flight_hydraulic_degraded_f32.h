@@ -57,14 +57,16 @@ typedef struct {
 typedef struct {
     int nv;
     int nc;
-    const tcc_flight_hydraulic_degraded_f32_qp_real *H;
+    const tcc_flight_hydraulic_degraded_f32_qp_real *H; /* nv x nv by row (only j <= i read) */
     const tcc_flight_hydraulic_degraded_f32_qp_real *f;
-    const tcc_flight_hydraulic_degraded_f32_qp_real *G;
+    const tcc_flight_hydraulic_degraded_f32_qp_real *G; /* nc x nv by column: G[t * nc + j] is row j, column t */
     const tcc_flight_hydraulic_degraded_f32_qp_real *w;
     bool matrices_finite; /* true: the caller vouches that H and G are finite (the controller's come
                              from its constant tables), so only f and w are checked each call */
     bool h_factored;      /* true: the workspace still holds the factor of this same H from an earlier
                              call (the caller has not changed H nor used the workspace elsewhere) */
+    bool factor_kept;     /* true: H and G are those of the workspace's last call (and h_factored holds):
+                             a warm start equal to the working set it left keeps that set's factor */
 } tcc_flight_hydraulic_degraded_f32_qp_problem;
 
 typedef struct {
@@ -93,6 +95,8 @@ typedef struct {
     int idx[TCC_FLIGHT_HYDRAULIC_DEGRADED_F32_QP_NV_MAX];
     int nw;
     bool in_w[TCC_FLIGHT_HYDRAULIC_DEGRADED_F32_QP_NC_MAX];
+    tcc_flight_hydraulic_degraded_f32_qp_real kjj[TCC_FLIGHT_HYDRAULIC_DEGRADED_F32_QP_NC_MAX]; /* row j: g_j'H^-1 g_j, while H and G stay */
+    bool kjj_known[TCC_FLIGHT_HYDRAULIC_DEGRADED_F32_QP_NC_MAX];
     tcc_flight_hydraulic_degraded_f32_qp_real cm[TCC_FLIGHT_HYDRAULIC_DEGRADED_F32_QP_NV_MAX];
     tcc_flight_hydraulic_degraded_f32_qp_real cs[TCC_FLIGHT_HYDRAULIC_DEGRADED_F32_QP_NV_MAX];
     tcc_flight_hydraulic_degraded_f32_qp_real ck[TCC_FLIGHT_HYDRAULIC_DEGRADED_F32_QP_NV_MAX];

@@ -891,7 +891,7 @@ pub struct QpView<'a> {
     pub hessian: &'a [Real; NV * NV],
     /// f (NV).
     pub gradient: &'a [Real; NV],
-    /// G (NC x NV, row-major).
+    /// G (NC x NV, by column: `rows[t * NC + j]` is row j, column t).
     pub rows: &'a [Real; NC * NV],
     /// w (NC).
     pub bounds: &'a [Real; NC],
@@ -1036,8 +1036,9 @@ fn entry<const K: usize>(t: &[[Real; K]; NG], seg: usize, w: Real, k: usize) -> 
 pub trait TablePart {
     /// out[row] += the part's product with x (a varying block blends the two grid points' products).
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]);
-    /// out[row * stride + col] += scale · the part's entries (interpolated for a varying block).
-    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize);
+    /// out[row · row_stride + col · col_stride] += scale · the part's entries (interpolated
+    /// for a varying block; H is stored by row, G by column).
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], row_stride: usize, col_stride: usize);
 }
 
 /// The stored columns of one grid point of a block.
@@ -1052,16 +1053,19 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
 
 impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P> {
     /// As the C: eight stored rows at a time, their sums in locals across the
-    /// columns; a varying block writes them, a fixed block adds them.
+    /// columns; a varying block writes them, a fixed block adds them. At w = 0
+    /// or 1 (a grid point) the blend is that one grid point's product.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
-        let Some((va, vb)) = self.around(seg) else { return };
+        let Some((vs, vb)) = self.around(seg) else { return };
+        let blend = G > 1 && w > 0.0 && w < 1.0;
+        let va = if G > 1 && !blend && w >= 1.0 { vb } else { vs };
         for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
             let at = 8 * chunk;
             let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
             for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
                 let xj = get(x, usize::from(*c));
                 let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
-                if G > 1 {
+                if blend {
                     for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
                         *a += *ea * xj;
                         *b += *eb * xj;
@@ -1072,7 +1076,7 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
                     }
                 }
             }
-            if G > 1 {
+            if blend {
                 for (a, b) in a.iter_mut().zip(b.iter()) {
                     *a = lerp(*a, *b, w);
                 }
@@ -1101,11 +1105,11 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
         }
     }
 
-    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize) {
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], row_stride: usize, col_stride: usize) {
         let Some((va, vb)) = self.around(seg) else { return };
         for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
             for ((ea, eb), r) in ca.iter().zip(cb.iter()).zip(self.row.iter()).take(self.rows) {
-                if let Some(o) = out.get_mut(usize::from(*r) * stride + usize::from(*c)) {
+                if let Some(o) = out.get_mut(usize::from(*r) * row_stride + usize::from(*c) * col_stride) {
                     *o += scale * if G > 1 { lerp(*ea, *eb, w) } else { *ea };
                 }
             }
@@ -1129,9 +1133,9 @@ impl<const K: usize> TablePart for Sparse<K> {
         }
     }
 
-    fn add_entries(&self, _seg: usize, _w: Real, scale: Real, out: &mut [Real], stride: usize) {
+    fn add_entries(&self, _seg: usize, _w: Real, scale: Real, out: &mut [Real], row_stride: usize, col_stride: usize) {
         for (r, c, v) in self.iter() {
-            if let Some(o) = out.get_mut(r * stride + c) {
+            if let Some(o) = out.get_mut(r * row_stride + c * col_stride) {
                 *o += scale * v;
             }
         }
@@ -1151,11 +1155,11 @@ impl<V: TablePart, F: TablePart, S: TablePart, const Z: usize> Matrix<V, F, S, Z
         self.sparse.add_product(seg, w, x, out);
     }
 
-    /// out[i * stride + j] += scale · T(rho)_ij over the entries.
-    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], stride: usize) {
-        self.varying.add_entries(seg, w, scale, out, stride);
-        self.fixed.add_entries(seg, w, scale, out, stride);
-        self.sparse.add_entries(seg, w, scale, out, stride);
+    /// out[i · row_stride + j · col_stride] += scale · T(rho)_ij over the entries.
+    fn add_entries(&self, seg: usize, w: Real, scale: Real, out: &mut [Real], row_stride: usize, col_stride: usize) {
+        self.varying.add_entries(seg, w, scale, out, row_stride, col_stride);
+        self.fixed.add_entries(seg, w, scale, out, row_stride, col_stride);
+        self.sparse.add_entries(seg, w, scale, out, row_stride, col_stride);
     }
 }
 
@@ -1321,6 +1325,8 @@ impl Controller {
             matrices_finite: true,
             // a constant H is factored once, by the first QP call that gets that far
             h_factored: self.h_factored,
+            // constant H and G: the working set the last QP left keeps its factor (self.active is that set)
+            factor_kept: self.h_factored,
         };
         let mut settings = qp::QpSettings::new();
         settings.max_iter = self.max_iterations;
@@ -1445,7 +1451,7 @@ impl Controller {
     /// Written when the estimator starts, and again each step only where it varies (scheduled, or a frozen H that varies over the grid).
     fn set_hessian(&mut self, seg: usize, w: Real) {
         self.hessian = [0.0; NV * NV];
-        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV);
+        HESS.add_entries(seg, w, 1.0, &mut self.hessian, NV, 1);
         self.hessian[M * NV + M] = 1.0;
     }
 
@@ -1453,12 +1459,12 @@ impl Controller {
     /// response to the moves, NQ x M): built online (scheduled) or
     /// interpolated from the tables (frozen).
     fn set_move_response(&mut self, seg: usize, w: Real) {
-        for row in self.rows.chunks_exact_mut(NV).take(NQ) {
-            for g in row.iter_mut().take(M) {
+        for column in self.rows.chunks_exact_mut(NC).take(M) {
+            for g in column.iter_mut().take(NQ) {
                 *g = 0.0;
             }
         }
-        THETA.add_entries(seg, w, -1.0, &mut self.rows, NV);
+        THETA.add_entries(seg, w, -1.0, &mut self.rows, 1, NC);
     }
 
     /// Inequality rows G x ≤ w over x = [moves; slack], in the order:
@@ -1471,7 +1477,7 @@ impl Controller {
         self.set_move_response(seg, w);
         let mut r = 0;
         for _ in 0..P {
-            set(&mut self.rows, r * NV + M, -SLACK_SCALE);
+            set(&mut self.rows, M * NC + r, -SLACK_SCALE);
             r += 1;
         }
         // the command c_i = c_prev + STROKE_RATE_i u'_prev + STROKE_MOVES_i moves
@@ -1479,13 +1485,13 @@ impl Controller {
         for sign in [-1.0, 1.0] {
             for i in 0..N_STROKE {
                 for j in 0..M {
-                    set(&mut self.rows, r * NV + j, sign * get(moves, i * M + j));
+                    set(&mut self.rows, j * NC + r, sign * get(moves, i * M + j));
                 }
-                set(&mut self.rows, r * NV + M, -SLACK_SCALE);
+                set(&mut self.rows, M * NC + r, -SLACK_SCALE);
                 r += 1;
             }
         }
-        set(&mut self.rows, r * NV + M, -1.0);
+        set(&mut self.rows, M * NC + r, -1.0);
     }
 
     /// The right-hand sides w of the rows (in `assemble_rows`' order).
@@ -1626,8 +1632,8 @@ impl Default for QpSettings {
     }
 }
 
-/// Problem data.  `h`: nv×nv row-major (only j ≤ i read), `f`: nv, `g`: nc×nv row-major,
-/// `w`: nc.  Slices may be longer than needed.
+/// Problem data.  `h`: nv×nv row-major (only j ≤ i read), `f`: nv, `g`: nc×nv by column
+/// (`g[t * nc + j]` is row j, column t), `w`: nc.  Slices may be longer than needed.
 #[derive(Clone, Copy, Debug)]
 pub struct QpProblem<'a> {
     pub nv: usize,
@@ -1642,6 +1648,9 @@ pub struct QpProblem<'a> {
     /// The workspace still holds the factor of this same `h` from an earlier call
     /// (the caller has not changed `h` nor used the workspace elsewhere).
     pub h_factored: bool,
+    /// `h` and `g` are those of the workspace's last call (and `h_factored` holds):
+    /// a warm start equal to the working set it left keeps that set's factor.
+    pub factor_kept: bool,
 }
 
 /// Working set, in and out.  On entry `idx[0..n]` is the warm start (n = 0: cold start;
@@ -1687,6 +1696,8 @@ pub struct QpWorkspace {
     idx: [usize; NV_MAX],
     nw: usize,
     in_w: [bool; NC_MAX],
+    kjj: [Real; NC_MAX],       // row j: g_jᵀH⁻¹g_j, while H and G stay
+    kjj_known: [bool; NC_MAX],
     cm: [Real; NV_MAX],  // candidate m_j
     cs: [Real; NV_MAX],  // candidate D⁻¹ m_j
     ck: [Real; NV_MAX],  // candidate column of K
@@ -1714,6 +1725,8 @@ impl QpWorkspace {
             idx: [0; NV_MAX],
             nw: 0,
             in_w: [false; NC_MAX],
+            kjj: [0.0; NC_MAX],
+            kjj_known: [false; NC_MAX],
             cm: [0.0; NV_MAX],
             cs: [0.0; NV_MAX],
             ck: [0.0; NV_MAX],
@@ -1838,7 +1851,7 @@ fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real)
     let nv = p.nv;
     let nw = ws.nw;
     for i in 0..nv {
-        let mut a = rd(p.g, j * nv + i);
+        let mut a = rd(p.g, i * p.nc + j);
         for k in 0..i {
             a -= rd(&ws.lh, ix(i, k)) * rd(&ws.cm, k);
         }
@@ -1871,6 +1884,21 @@ fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real)
     nw < nv && dnew > 0.0 && dnew > pivot_tol * kjj && (1.0 / dnew).is_finite()
 }
 
+/// d_k = w_j − g_jᵀz_u for row j in slot k of W (it moves with f and w; the factor does not).
+fn set_distance(ws: &mut QpWorkspace, p: &QpProblem<'_>, k: usize, j: usize) {
+    let nv = p.nv;
+    let mut gz: Real = 0.0;
+    for t in 0..nv {
+        gz += rd(p.g, t * p.nc + j) * rd(&ws.zu, t);
+    }
+    wr(&mut ws.dw, k, rd(p.w, j) - gz);
+}
+
+/// The warm start is the working set the workspace already holds (same rows, same order).
+fn holds(ws: &QpWorkspace, act: &QpActiveSet) -> bool {
+    act.n == ws.nw && act.idx.iter().zip(ws.idx.iter()).take(ws.nw).all(|(a, b)| a == b)
+}
+
 /// Append candidate row j (after a successful `candidate`) with multiplier lam_j.
 fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
     let nv = p.nv;
@@ -1884,15 +1912,13 @@ fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
     }
     let dnew = rd(&ws.dk, nw);
     wr(&mut ws.dkinv, nw, 1.0 / dnew);
-    let mut gz: Real = 0.0;
     for t in 0..nv {
         let cm = rd(&ws.cm, t);
         let cs = rd(&ws.cs, t);
         wr(&mut ws.m, ix(nw, t), cm);
         wr(&mut ws.s, ix(nw, t), cs);
-        gz += rd(p.g, j * nv + t) * rd(&ws.zu, t);
     }
-    wr(&mut ws.dw, nw, rd(p.w, j) - gz);
+    set_distance(ws, p, nw, j);
     if let Some(x) = ws.idx.get_mut(nw) {
         *x = j;
     }
@@ -1990,7 +2016,7 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
         let j = ws.idx.get(k).copied().unwrap_or(0);
         let mut a: Real = 0.0;
         for t in 0..nv {
-            a += rd(p.g, j * nv + t) * rd(&ws.z, t);
+            a += rd(p.g, t * p.nc + j) * rd(&ws.z, t);
         }
         wr(&mut ws.lam_star, k, a - rd(p.w, j));
     }
@@ -2075,47 +2101,90 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
     ok
 }
 
-/// Row to add: among rows j ∉ W with r_j = g_jᵀz − w_j > tol·(1+|w_j|), the one with the
-/// largest r_j² / (g_jᵀH⁻¹g_j) (the dual gain of adding j alone; ties: lowest index;
-/// a violated row with K_jj = 0 is returned at once).  Returns nc if no row is violated.
-fn most_violated(ws: &QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
-    let nv = p.nv;
+/// r[q] = g_jᵀz − w_j for the n ≤ 8 rows j = j0 .. j0 + n − 1 (G by column), as the C:
+/// each sum in order over the columns, eight rows in locals; returns the largest r[q]
+/// above tol, or tol (a NaN never counts).
+fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &mut [Real; 8]) -> Real {
+    if n == 8 {
+        let mut acc = [0.0; 8];
+        for t in 0..p.nv {
+            let zt = rd(z, t);
+            if let Some(g) = p.g.get(t * p.nc + j0..t * p.nc + j0 + 8) {
+                for (acc, g) in acc.iter_mut().zip(g.iter()) {
+                    *acc += *g * zt;
+                }
+            }
+        }
+        if let Some(w) = p.w.get(j0..j0 + 8) {
+            for ((r, acc), w) in r.iter_mut().zip(acc.iter()).zip(w.iter()) {
+                *r = *acc - *w;
+            }
+        }
+        r.iter().fold(tol, |top, &rq| if rq > top { rq } else { top })
+    } else {
+        let mut top = tol;
+        for (q, rq) in r.iter_mut().enumerate().take(n) {
+            let mut acc: Real = 0.0;
+            for t in 0..p.nv {
+                acc += rd(p.g, t * p.nc + j0 + q) * rd(z, t);
+            }
+            *rq = acc - rd(p.w, j0 + q);
+            top = if *rq > top { *rq } else { top };
+        }
+        top
+    }
+}
+
+/// K_jj = g_jᵀH⁻¹g_j = Σ_i (L⁻¹g_j)_i² D⁻¹_i: formed once per row while H and G stay
+/// (the workspace keeps it beside the factor, `QpProblem::factor_kept`).
+fn row_kjj(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize) -> Real {
+    if !ws.kjj_known.get(j).copied().unwrap_or(false) {
+        let mut kjj: Real = 0.0;
+        let mut y: [Real; NV_MAX] = [0.0; NV_MAX];
+        for i in 0..p.nv {
+            let mut a2 = rd(p.g, i * p.nc + j);
+            for k in 0..i {
+                a2 -= rd(&ws.lh, ix(i, k)) * rd(&y, k);
+            }
+            wr(&mut y, i, a2);
+            kjj += a2 * a2 * rd(&ws.dinv, i);
+        }
+        wr(&mut ws.kjj, j, kjj);
+        if let Some(known) = ws.kjj_known.get_mut(j) {
+            *known = true;
+        }
+    }
+    rd(&ws.kjj, j)
+}
+
+/// The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the
+/// one with the largest r_j² / K_jj (the dual gain of adding it alone); nc if none.
+fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
     let mut best = p.nc;
     let mut best_r: Real = 0.0;
-    for j in 0..p.nc {
-        if ws.in_w.get(j).copied().unwrap_or(true) {
+    for j0 in (0..p.nc).step_by(8) {
+        let n = if p.nc - j0 < 8 { p.nc - j0 } else { 8 };
+        let mut res = [0.0; 8];
+        // tol (1 + |w_j|) ≥ tol: eight rows within tol of their bounds need no threshold
+        if !(residuals(p, &ws.z, j0, n, tol, &mut res) > tol) {
             continue;
         }
-        let mut a: Real = 0.0;
-        for t in 0..nv {
-            a += rd(p.g, j * nv + t) * rd(&ws.z, t);
-        }
-        let wj = rd(p.w, j);
-        let r = a - wj;
-        // tol (1 + |w_j|) ≥ tol: a row within tol of its bound needs no threshold
-        if !(r > tol) {
-            continue;
-        }
-        let thr = tol * (1.0 + if wj < 0.0 { -wj } else { wj });
-        if r > thr {
-            // score r^2 / K_jj  (dual-objective gain of adding j alone)
-            let mut kjj: Real = 0.0;
-            let mut y: [Real; NV_MAX] = [0.0; NV_MAX];
-            for i in 0..nv {
-                let mut a2 = rd(p.g, j * nv + i);
-                for k in 0..i {
-                    a2 -= rd(&ws.lh, ix(i, k)) * rd(&y, k);
+        for (q, r) in res.iter().enumerate().take(n) {
+            let (j, r) = (j0 + q, *r);
+            let wj = rd(p.w, j);
+            if ws.in_w.get(j).copied().unwrap_or(true) || !(r > tol) {
+                continue;
+            }
+            if r > tol * (1.0 + if wj < 0.0 { -wj } else { wj }) {
+                let kjj = row_kjj(ws, p, j);
+                if kjj <= 0.0 || kjj.is_nan() {
+                    return j; // violated zero row: adding it proves infeasibility
                 }
-                wr(&mut y, i, a2);
-                kjj += a2 * a2 * rd(&ws.dinv, i);
-            }
-            if kjj <= 0.0 || kjj.is_nan() {
-                return j; // violated zero row: adding it proves infeasibility
-            }
-            let sc = r * r / kjj;
-            if best == p.nc || sc > best_r {
-                best = j;
-                best_r = sc;
+                let sc = r * r / kjj;
+                if best == p.nc || sc > best_r {
+                    best = j;
+                    best_r = sc;
+                }
             }
         }
     }
@@ -2195,22 +2264,35 @@ pub fn qp_solve(
     if !all_finite(&ws.zu, nv) {
         return fail(QpStatus::NumericalError, act, z);
     }
-    for x in ws.in_w.iter_mut() {
-        *x = false;
-    }
-    ws.nw = 0;
     for i in 0..nv {
         let v = rd(&ws.zu, i);
         wr(&mut ws.zr, i, v);
         wr(&mut ws.z, i, v);
     }
-    // warm start: border the factor with the given rows (not counted as iterations)
-    let nwarm = if act.n < NV_MAX { act.n } else { NV_MAX };
-    for k in 0..nwarm {
-        let j = act.idx.get(k).copied().unwrap_or(nc);
-        if j < nc && !ws.in_w.get(j).copied().unwrap_or(true) && candidate(ws, p, j, set.pivot_tol)
-        {
-            append(ws, p, j, 0.0);
+    if !(p.factor_kept && p.h_factored) {
+        for known in ws.kjj_known.iter_mut() {
+            *known = false;
+        }
+    }
+    if p.factor_kept && p.h_factored && holds(ws, act) {
+        // the factor of K_W and the rows' m, s are those of this same H and G: only d_W is new
+        for k in 0..ws.nw {
+            let j = ws.idx.get(k).copied().unwrap_or(0);
+            set_distance(ws, p, k, j);
+            wr(&mut ws.lam, k, 0.0);
+        }
+    } else {
+        for x in ws.in_w.iter_mut() {
+            *x = false;
+        }
+        ws.nw = 0;
+        // warm start: border the factor with the given rows (not counted as iterations)
+        let nwarm = if act.n < NV_MAX { act.n } else { NV_MAX };
+        for k in 0..nwarm {
+            let j = act.idx.get(k).copied().unwrap_or(nc);
+            if j < nc && !ws.in_w.get(j).copied().unwrap_or(true) && candidate(ws, p, j, set.pivot_tol) {
+                append(ws, p, j, 0.0);
+            }
         }
     }
 

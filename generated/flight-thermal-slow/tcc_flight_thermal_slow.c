@@ -911,7 +911,7 @@ static bool tcc_flight_thermal_slow_qp_candidate(tcc_flight_thermal_slow_qp_work
     tcc_flight_thermal_slow_qp_real kjj = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
     tcc_flight_thermal_slow_qp_real dnew;
     for (i = 0; i < nv; i++) {
-        tcc_flight_thermal_slow_qp_real a = p->G[(j * nv) + i];
+        tcc_flight_thermal_slow_qp_real a = p->G[(i * p->nc) + j];
         for (k = 0; k < i; k++) {
             a -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_QP_IX(i, k)] * ws->cm[k];
         }
@@ -955,6 +955,29 @@ static bool tcc_flight_thermal_slow_qp_candidate(tcc_flight_thermal_slow_qp_work
            tcc_flight_thermal_slow_qp_isfinite(TCC_FLIGHT_THERMAL_SLOW_QP_ONE / dnew);
 }
 
+/* d_k = w_j - g_j'z_u for row j in slot k of W (it moves with f and w; the factor does not). */
+static void tcc_flight_thermal_slow_qp_set_distance(tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_problem *p, int k, int j)
+{
+    const int nv = p->nv;
+    int t;
+    tcc_flight_thermal_slow_qp_real gz = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+    for (t = 0; t < nv; t++) {
+        gz += p->G[(t * p->nc) + j] * ws->zu[t];
+    }
+    ws->dw[k] = p->w[j] - gz;
+}
+
+/* The warm start is the working set the workspace already holds (same rows, same order). */
+static bool tcc_flight_thermal_slow_qp_holds(const tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_active_set *as)
+{
+    bool same = as->n == ws->nw;
+    int k;
+    for (k = 0; same && (k < ws->nw); k++) {
+        same = as->idx[k] == ws->idx[k];
+    }
+    return same;
+}
+
 static void tcc_flight_thermal_slow_qp_append(tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_problem *p, int j, tcc_flight_thermal_slow_qp_real lam_j)
 {
     const int nv = p->nv;
@@ -962,7 +985,6 @@ static void tcc_flight_thermal_slow_qp_append(tcc_flight_thermal_slow_qp_workspa
     int c;
     int t;
     tcc_flight_thermal_slow_qp_real dnew;
-    tcc_flight_thermal_slow_qp_real gz = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
     if (nw >= TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX) {
         return;
     }
@@ -974,9 +996,8 @@ static void tcc_flight_thermal_slow_qp_append(tcc_flight_thermal_slow_qp_workspa
     for (t = 0; t < nv; t++) {
         ws->m[TCC_FLIGHT_THERMAL_SLOW_QP_IX(nw, t)] = ws->cm[t];
         ws->s[TCC_FLIGHT_THERMAL_SLOW_QP_IX(nw, t)] = ws->cs[t];
-        gz += p->G[(j * nv) + t] * ws->zu[t];
     }
-    ws->dw[nw] = p->w[j] - gz;
+    tcc_flight_thermal_slow_qp_set_distance(ws, p, nw, j);
     ws->idx[nw] = j;
     ws->in_w[j] = true;
     ws->lam[nw] = lam_j;
@@ -1067,11 +1088,11 @@ static bool tcc_flight_thermal_slow_qp_refine(tcc_flight_thermal_slow_qp_workspa
         const int j = ws->idx[k];
         tcc_flight_thermal_slow_qp_real a = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
         for (t = 0; (t + 1) < nv; t += 2) {
-            a += p->G[(j * nv) + t] * ws->z[t];
-            a += p->G[(j * nv) + t + 1] * ws->z[t + 1];
+            a += p->G[(t * p->nc) + j] * ws->z[t];
+            a += p->G[((t + 1) * p->nc) + j] * ws->z[t + 1];
         }
         if (t < nv) {
-            a += p->G[(j * nv) + t] * ws->z[t];
+            a += p->G[(t * p->nc) + j] * ws->z[t];
         }
         ws->lam_star[k] = a - p->w[j];
     }
@@ -1157,58 +1178,123 @@ static bool tcc_flight_thermal_slow_qp_compute_primal(tcc_flight_thermal_slow_qp
     return ok;
 }
 
-static int tcc_flight_thermal_slow_qp_most_violated(const tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_problem *p, tcc_flight_thermal_slow_qp_real tol)
+/* r[q] = g_j'z - w_j for the n <= 8 rows j = j0 .. j0 + n - 1 (G by column), each sum in order
+ * over the columns, eight rows in locals (which a compiler may hold in registers and pair into
+ * SIMD operations); returns the largest r[q] above tol, or tol (a NaN never counts). */
+static tcc_flight_thermal_slow_qp_real tcc_flight_thermal_slow_qp_residuals(const tcc_flight_thermal_slow_qp_problem *p, const tcc_flight_thermal_slow_qp_real *z, int j0, int n, tcc_flight_thermal_slow_qp_real tol,
+                                     tcc_flight_thermal_slow_qp_real *r)
 {
-    const int nv = p->nv;
+    tcc_flight_thermal_slow_qp_real top = tol;
+    int t;
+    int q;
+    if (n == 8) {
+        tcc_flight_thermal_slow_qp_real a0 = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        tcc_flight_thermal_slow_qp_real a1 = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        tcc_flight_thermal_slow_qp_real a2 = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        tcc_flight_thermal_slow_qp_real a3 = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        tcc_flight_thermal_slow_qp_real a4 = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        tcc_flight_thermal_slow_qp_real a5 = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        tcc_flight_thermal_slow_qp_real a6 = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        tcc_flight_thermal_slow_qp_real a7 = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        const tcc_flight_thermal_slow_qp_real *w = &p->w[j0];
+        for (t = 0; t < p->nv; t++) {
+            const tcc_flight_thermal_slow_qp_real *g = &p->G[(t * p->nc) + j0];
+            const tcc_flight_thermal_slow_qp_real zt = z[t];
+            a0 += g[0] * zt;
+            a1 += g[1] * zt;
+            a2 += g[2] * zt;
+            a3 += g[3] * zt;
+            a4 += g[4] * zt;
+            a5 += g[5] * zt;
+            a6 += g[6] * zt;
+            a7 += g[7] * zt;
+        }
+        r[0] = a0 - w[0];
+        r[1] = a1 - w[1];
+        r[2] = a2 - w[2];
+        r[3] = a3 - w[3];
+        r[4] = a4 - w[4];
+        r[5] = a5 - w[5];
+        r[6] = a6 - w[6];
+        r[7] = a7 - w[7];
+        top = (r[0] > top) ? r[0] : top;
+        top = (r[1] > top) ? r[1] : top;
+        top = (r[2] > top) ? r[2] : top;
+        top = (r[3] > top) ? r[3] : top;
+        top = (r[4] > top) ? r[4] : top;
+        top = (r[5] > top) ? r[5] : top;
+        top = (r[6] > top) ? r[6] : top;
+        top = (r[7] > top) ? r[7] : top;
+    } else {
+        for (q = 0; q < n; q++) {
+            tcc_flight_thermal_slow_qp_real acc = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+            for (t = 0; t < p->nv; t++) {
+                acc += p->G[(t * p->nc) + j0 + q] * z[t];
+            }
+            r[q] = acc - p->w[j0 + q];
+            top = (r[q] > top) ? r[q] : top;
+        }
+    }
+    return top;
+}
+
+/* K_jj = g_j'H^-1 g_j = sum_i (L^-1 g_j)_i^2 D^-1_i: formed once per row while H and G stay (the
+ * workspace keeps it beside the factor, problem.factor_kept). */
+static tcc_flight_thermal_slow_qp_real tcc_flight_thermal_slow_qp_row_kjj(tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_problem *p, int j)
+{
+    if (!ws->kjj_known[j]) {
+        const int nv = p->nv;
+        tcc_flight_thermal_slow_qp_real kjj = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        tcc_flight_thermal_slow_qp_real y[TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX];
+        int i;
+        int k;
+        for (i = 0; i < nv; i++) {
+            tcc_flight_thermal_slow_qp_real a2 = p->G[(i * p->nc) + j];
+            for (k = 0; k < i; k++) {
+                a2 -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_QP_IX(i, k)] * y[k];
+            }
+            y[i] = a2;
+            kjj += (a2 * a2) * ws->dinv[i];
+        }
+        ws->kjj[j] = kjj;
+        ws->kjj_known[j] = true;
+    }
+    return ws->kjj[j];
+}
+
+/* The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the one with
+ * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none. */
+static int tcc_flight_thermal_slow_qp_most_violated(tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_problem *p, tcc_flight_thermal_slow_qp_real tol)
+{
     int best = p->nc;
     tcc_flight_thermal_slow_qp_real best_r = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
-    int j;
-    int t;
-    for (j = 0; j < p->nc; j++) {
-        tcc_flight_thermal_slow_qp_real a = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
-        tcc_flight_thermal_slow_qp_real wj;
-        tcc_flight_thermal_slow_qp_real r;
-        tcc_flight_thermal_slow_qp_real thr;
-        if (ws->in_w[j]) {
+    int j0;
+    for (j0 = 0; j0 < p->nc; j0 += 8) {
+        tcc_flight_thermal_slow_qp_real res[8];
+        const int n = ((p->nc - j0) < 8) ? (p->nc - j0) : 8;
+        int q;
+        /* tol (1 + |w_j|) >= tol: eight rows within tol of their bounds need no threshold */
+        if (!(tcc_flight_thermal_slow_qp_residuals(p, ws->z, j0, n, tol, res) > tol)) {
             continue;
         }
-        /* g_j'z, in order, two terms per pass */
-        for (t = 0; (t + 1) < nv; t += 2) {
-            a += p->G[(j * nv) + t] * ws->z[t];
-            a += p->G[(j * nv) + t + 1] * ws->z[t + 1];
-        }
-        if (t < nv) {
-            a += p->G[(j * nv) + t] * ws->z[t];
-        }
-        wj = p->w[j];
-        r = a - wj;
-        /* tol (1 + |w_j|) >= tol: a row within tol of its bound needs no threshold */
-        if (!(r > tol)) {
-            continue;
-        }
-        thr = tol * (TCC_FLIGHT_THERMAL_SLOW_QP_ONE + ((wj < TCC_FLIGHT_THERMAL_SLOW_QP_ZERO) ? -wj : wj));
-        if (r > thr) {
-            /* score r^2 / K_jj (dual gain of adding j alone) */
-            tcc_flight_thermal_slow_qp_real kjj = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
-            tcc_flight_thermal_slow_qp_real y[TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX];
-            tcc_flight_thermal_slow_qp_real sc;
-            int i;
-            int k;
-            for (i = 0; i < nv; i++) {
-                tcc_flight_thermal_slow_qp_real a2 = p->G[(j * nv) + i];
-                for (k = 0; k < i; k++) {
-                    a2 -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_QP_IX(i, k)] * y[k];
+        for (q = 0; q < n; q++) {
+            const int j = j0 + q;
+            const tcc_flight_thermal_slow_qp_real wj = p->w[j];
+            const tcc_flight_thermal_slow_qp_real r = res[q];
+            if (ws->in_w[j] || !(r > tol)) {
+                continue;
+            }
+            if (r > (tol * (TCC_FLIGHT_THERMAL_SLOW_QP_ONE + ((wj < TCC_FLIGHT_THERMAL_SLOW_QP_ZERO) ? -wj : wj)))) {
+                const tcc_flight_thermal_slow_qp_real kjj = tcc_flight_thermal_slow_qp_row_kjj(ws, p, j);
+                tcc_flight_thermal_slow_qp_real sc;
+                if (!(kjj > TCC_FLIGHT_THERMAL_SLOW_QP_ZERO)) {
+                    return j; /* violated zero row: adding it proves infeasibility */
                 }
-                y[i] = a2;
-                kjj += (a2 * a2) * ws->dinv[i];
-            }
-            if (!(kjj > TCC_FLIGHT_THERMAL_SLOW_QP_ZERO)) {
-                return j; /* violated zero row: adding it proves infeasibility */
-            }
-            sc = (r * r) / kjj;
-            if ((best == p->nc) || (sc > best_r)) {
-                best = j;
-                best_r = sc;
+                sc = (r * r) / kjj;
+                if ((best == p->nc) || (sc > best_r)) {
+                    best = j;
+                    best_r = sc;
+                }
             }
         }
     }
@@ -1305,19 +1391,32 @@ static tcc_flight_thermal_slow_qp_status tcc_flight_thermal_slow_qp_solve(const 
     if (!tcc_flight_thermal_slow_qp_all_finite(ws->zu, nv)) {
         return tcc_flight_thermal_slow_qp_fail(TCC_FLIGHT_THERMAL_SLOW_QP_NUMERICAL_ERROR, nv, as, z, iterations);
     }
-    for (i = 0; i < TCC_FLIGHT_THERMAL_SLOW_QP_NC_MAX; i++) {
-        ws->in_w[i] = false;
-    }
-    ws->nw = 0;
     for (i = 0; i < nv; i++) {
         ws->zr[i] = ws->zu[i];
         ws->z[i] = ws->zu[i];
     }
-    nwarm = (as->n < TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX) ? as->n : TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX;
-    for (k = 0; k < nwarm; k++) {
-        const int j = as->idx[k];
-        if ((j >= 0) && (j < nc) && !ws->in_w[j] && tcc_flight_thermal_slow_qp_candidate(ws, p, j, set->pivot_tol)) {
-            tcc_flight_thermal_slow_qp_append(ws, p, j, TCC_FLIGHT_THERMAL_SLOW_QP_ZERO);
+    if (!(p->factor_kept && p->h_factored)) {
+        for (i = 0; i < TCC_FLIGHT_THERMAL_SLOW_QP_NC_MAX; i++) {
+            ws->kjj_known[i] = false;
+        }
+    }
+    if (p->factor_kept && p->h_factored && tcc_flight_thermal_slow_qp_holds(ws, as)) {
+        /* the factor of K_W and the rows' m, s are those of this same H and G: only d_W is new */
+        for (k = 0; k < ws->nw; k++) {
+            tcc_flight_thermal_slow_qp_set_distance(ws, p, k, ws->idx[k]);
+            ws->lam[k] = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+        }
+    } else {
+        for (i = 0; i < TCC_FLIGHT_THERMAL_SLOW_QP_NC_MAX; i++) {
+            ws->in_w[i] = false;
+        }
+        ws->nw = 0;
+        nwarm = (as->n < TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX) ? as->n : TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX;
+        for (k = 0; k < nwarm; k++) {
+            const int j = as->idx[k];
+            if ((j >= 0) && (j < nc) && !ws->in_w[j] && tcc_flight_thermal_slow_qp_candidate(ws, p, j, set->pivot_tol)) {
+                tcc_flight_thermal_slow_qp_append(ws, p, j, TCC_FLIGHT_THERMAL_SLOW_QP_ZERO);
+            }
         }
     }
 
@@ -1517,112 +1616,208 @@ static int locate(real rho, real *w)
     return seg;
 }
 
+/* y[0..8) = the sums of one chunk over the columns, blended between the grid points (values ca,
+ * cb), their sums kept in locals across the columns, which a compiler may hold in registers and
+ * pair into SIMD operations. */
+static void chunk_blend(const block *b, const real *ca, const real *cb, real w, const real *x, real *y)
+{
+    real a0 = (real)0;
+    real a1 = (real)0;
+    real a2 = (real)0;
+    real a3 = (real)0;
+    real a4 = (real)0;
+    real a5 = (real)0;
+    real a6 = (real)0;
+    real a7 = (real)0;
+    real b0 = (real)0;
+    real b1 = (real)0;
+    real b2 = (real)0;
+    real b3 = (real)0;
+    real b4 = (real)0;
+    real b5 = (real)0;
+    real b6 = (real)0;
+    real b7 = (real)0;
+    const real *pa = ca;
+    const real *pb = cb;
+    int j;
+    for (j = 0; j < b->cols; j++) {
+        const real xj = x[b->col[j]];
+        a0 += pa[0] * xj;
+        a1 += pa[1] * xj;
+        a2 += pa[2] * xj;
+        a3 += pa[3] * xj;
+        a4 += pa[4] * xj;
+        a5 += pa[5] * xj;
+        a6 += pa[6] * xj;
+        a7 += pa[7] * xj;
+        b0 += pb[0] * xj;
+        b1 += pb[1] * xj;
+        b2 += pb[2] * xj;
+        b3 += pb[3] * xj;
+        b4 += pb[4] * xj;
+        b5 += pb[5] * xj;
+        b6 += pb[6] * xj;
+        b7 += pb[7] * xj;
+        pa = &pa[b->padded];
+        pb = &pb[b->padded];
+    }
+    y[0] = lerp(a0, b0, w);
+    y[1] = lerp(a1, b1, w);
+    y[2] = lerp(a2, b2, w);
+    y[3] = lerp(a3, b3, w);
+    y[4] = lerp(a4, b4, w);
+    y[5] = lerp(a5, b5, w);
+    y[6] = lerp(a6, b6, w);
+    y[7] = lerp(a7, b7, w);
+}
+
+/* y[0..16) = the sums of two chunks of one grid point (values ca), as chunk_blend. */
+static void chunk_pair(const block *b, const real *ca, const real *x, real *y)
+{
+    real a0 = (real)0;
+    real a1 = (real)0;
+    real a2 = (real)0;
+    real a3 = (real)0;
+    real a4 = (real)0;
+    real a5 = (real)0;
+    real a6 = (real)0;
+    real a7 = (real)0;
+    real b0 = (real)0;
+    real b1 = (real)0;
+    real b2 = (real)0;
+    real b3 = (real)0;
+    real b4 = (real)0;
+    real b5 = (real)0;
+    real b6 = (real)0;
+    real b7 = (real)0;
+    const real *pa = ca;
+    int j;
+    for (j = 0; j < b->cols; j++) {
+        const real xj = x[b->col[j]];
+        a0 += pa[0] * xj;
+        a1 += pa[1] * xj;
+        a2 += pa[2] * xj;
+        a3 += pa[3] * xj;
+        a4 += pa[4] * xj;
+        a5 += pa[5] * xj;
+        a6 += pa[6] * xj;
+        a7 += pa[7] * xj;
+        b0 += pa[8] * xj;
+        b1 += pa[9] * xj;
+        b2 += pa[10] * xj;
+        b3 += pa[11] * xj;
+        b4 += pa[12] * xj;
+        b5 += pa[13] * xj;
+        b6 += pa[14] * xj;
+        b7 += pa[15] * xj;
+        pa = &pa[b->padded];
+    }
+    y[0] = a0;
+    y[1] = a1;
+    y[2] = a2;
+    y[3] = a3;
+    y[4] = a4;
+    y[5] = a5;
+    y[6] = a6;
+    y[7] = a7;
+    y[8] = b0;
+    y[9] = b1;
+    y[10] = b2;
+    y[11] = b3;
+    y[12] = b4;
+    y[13] = b5;
+    y[14] = b6;
+    y[15] = b7;
+}
+
+/* y[0..8) = the sums of one chunk of one grid point (values ca), as chunk_blend. */
+static void chunk_one(const block *b, const real *ca, const real *x, real *y)
+{
+    real a0 = (real)0;
+    real a1 = (real)0;
+    real a2 = (real)0;
+    real a3 = (real)0;
+    real a4 = (real)0;
+    real a5 = (real)0;
+    real a6 = (real)0;
+    real a7 = (real)0;
+    const real *pa = ca;
+    int j;
+    for (j = 0; j < b->cols; j++) {
+        const real xj = x[b->col[j]];
+        a0 += pa[0] * xj;
+        a1 += pa[1] * xj;
+        a2 += pa[2] * xj;
+        a3 += pa[3] * xj;
+        a4 += pa[4] * xj;
+        a5 += pa[5] * xj;
+        a6 += pa[6] * xj;
+        a7 += pa[7] * xj;
+        pa = &pa[b->padded];
+    }
+    y[0] = a0;
+    y[1] = a1;
+    y[2] = a2;
+    y[3] = a3;
+    y[4] = a4;
+    y[5] = a5;
+    y[6] = a6;
+    y[7] = a7;
+}
+
 /* The block's product with x into out[row[r]]: a varying block blends the products of the two
  * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x, and writes them; a fixed block
- * has one and adds it. Eight
- * stored rows at a time (the stored count is a multiple of 8; a pad row adds its zero sum to
- * the block's first row), their sums kept in locals across the columns, which a compiler may
- * hold in registers and pair into SIMD operations. */
+ * has one and adds it. At w = 0 or 1 (a grid point: the grid's ends, where the schedule is
+ * clamped) the blend is the one grid point's product, so only that one is formed. The stored
+ * rows come in chunks of eight (a pad row adds its zero sum to its chunk's first row); a blend
+ * takes one chunk at a time, a single grid point two. */
 static void block_product(const block *b, int seg, real w, const real *x, real *out)
 {
-    const real *va = &b->values[(b->grid_points > 1) ? (seg * b->stride) : 0];
-    const real *vb = (b->grid_points > 1) ? &va[b->stride] : va;
-    int r;
-    int j;
-    for (r = 0; r < b->rows; r += 8) {
-        const unsigned short *row = &b->row[r];
-        const real *ca = &va[r];
-        const real *cb = &vb[r];
-        real a0 = (real)0;
-        real a1 = (real)0;
-        real a2 = (real)0;
-        real a3 = (real)0;
-        real a4 = (real)0;
-        real a5 = (real)0;
-        real a6 = (real)0;
-        real a7 = (real)0;
-        real y[8];
-        if (b->grid_points > 1) {
-            real b0 = (real)0;
-            real b1 = (real)0;
-            real b2 = (real)0;
-            real b3 = (real)0;
-            real b4 = (real)0;
-            real b5 = (real)0;
-            real b6 = (real)0;
-            real b7 = (real)0;
-            for (j = 0; j < b->cols; j++) {
-                const real xj = x[b->col[j]];
-                a0 += ca[0] * xj;
-                a1 += ca[1] * xj;
-                a2 += ca[2] * xj;
-                a3 += ca[3] * xj;
-                a4 += ca[4] * xj;
-                a5 += ca[5] * xj;
-                a6 += ca[6] * xj;
-                a7 += ca[7] * xj;
-                b0 += cb[0] * xj;
-                b1 += cb[1] * xj;
-                b2 += cb[2] * xj;
-                b3 += cb[3] * xj;
-                b4 += cb[4] * xj;
-                b5 += cb[5] * xj;
-                b6 += cb[6] * xj;
-                b7 += cb[7] * xj;
-                ca = &ca[b->padded];
-                cb = &cb[b->padded];
-            }
-            y[0] = lerp(a0, b0, w);
-            y[1] = lerp(a1, b1, w);
-            y[2] = lerp(a2, b2, w);
-            y[3] = lerp(a3, b3, w);
-            y[4] = lerp(a4, b4, w);
-            y[5] = lerp(a5, b5, w);
-            y[6] = lerp(a6, b6, w);
-            y[7] = lerp(a7, b7, w);
+    const bool writes = b->grid_points > 1;
+    const bool blend = writes && (w > (real)0) && (w < (real)1);
+    const real *vs = &b->values[writes ? (seg * b->stride) : 0];
+    const real *vb = writes ? &vs[b->stride] : vs;
+    const real *va = (writes && !blend && (w >= (real)1)) ? vb : vs;
+    int r = 0;
+    while (r < b->rows) {
+        real y[16];
+        int n = 8;
+        int q;
+        if (blend) {
+            chunk_blend(b, &va[r], &vb[r], w, x, y);
+        } else if ((r + 8) < b->rows) {
+            n = 16;
+            chunk_pair(b, &va[r], x, y);
         } else {
-            for (j = 0; j < b->cols; j++) {
-                const real xj = x[b->col[j]];
-                a0 += ca[0] * xj;
-                a1 += ca[1] * xj;
-                a2 += ca[2] * xj;
-                a3 += ca[3] * xj;
-                a4 += ca[4] * xj;
-                a5 += ca[5] * xj;
-                a6 += ca[6] * xj;
-                a7 += ca[7] * xj;
-                ca = &ca[b->padded];
-            }
-            y[0] = a0;
-            y[1] = a1;
-            y[2] = a2;
-            y[3] = a3;
-            y[4] = a4;
-            y[5] = a5;
-            y[6] = a6;
-            y[7] = a7;
+            chunk_one(b, &va[r], x, y);
         }
-        if (b->contiguous) {
-            real *o = &out[row[0]];
-            if (b->grid_points > 1) {
-                for (j = 0; j < 8; j++) {
-                    o[j] = y[j];
+        for (q = 0; q < n; q += 8) {
+            const unsigned short *row = &b->row[r + q];
+            const real *yq = &y[q];
+            int j;
+            if (b->contiguous) {
+                real *o = &out[row[0]];
+                if (writes) {
+                    for (j = 0; j < 8; j++) {
+                        o[j] = yq[j];
+                    }
+                } else {
+                    for (j = 0; j < 8; j++) {
+                        o[j] += yq[j];
+                    }
+                }
+            } else if (writes) {
+                /* downwards: a pad row names the first row of its chunk, which is written last */
+                for (j = 7; j >= 0; j--) {
+                    out[row[j]] = yq[j];
                 }
             } else {
                 for (j = 0; j < 8; j++) {
-                    o[j] += y[j];
+                    out[row[j]] += yq[j];
                 }
             }
-        } else if (b->grid_points > 1) {
-            /* downwards: a pad row names the first row of its chunk, which is written last */
-            for (j = 7; j >= 0; j--) {
-                out[row[j]] = y[j];
-            }
-        } else {
-            for (j = 0; j < 8; j++) {
-                out[row[j]] += y[j];
-            }
         }
+        r += n;
     }
 }
 
@@ -1641,8 +1836,9 @@ static void product(const matrix *t, int seg, real w, const real *x, real *out)
 }
 
 /* (frozen prediction: the entries of THETA and HESS)
- * out[row[r] * stride + col[j]] += scale x the block's entries (interpolated for a varying block). */
-static void block_entries(const block *b, int seg, real w, real scale, real *out, int stride)
+ * out[row[r] * row_stride + col[j] * col_stride] += scale x the block's entries (interpolated for
+ * a varying block). */
+static void block_entries(const block *b, int seg, real w, real scale, real *out, int row_stride, int col_stride)
 {
     const real *ca = &b->values[(b->grid_points > 1) ? (seg * b->stride) : 0];
     const real *cb = (b->grid_points > 1) ? &ca[b->stride] : ca;
@@ -1652,19 +1848,20 @@ static void block_entries(const block *b, int seg, real w, real scale, real *out
         for (r = 0; r < b->rows; r++) {
             const int k = (j * b->padded) + r;
             const real a = ca[k];
-            out[((int)b->row[r] * stride) + (int)b->col[j]] += scale * ((b->grid_points > 1) ? lerp(a, cb[k], w) : a);
+            out[((int)b->row[r] * row_stride) + ((int)b->col[j] * col_stride)] += scale * ((b->grid_points > 1) ? lerp(a, cb[k], w) : a);
         }
     }
 }
 
-/* out[i * stride + j] += scale x T(rho)_ij over the entries of a matrix table. */
-static void add_entries(const matrix *t, int seg, real w, real scale, real *out, int stride)
+/* out[i * row_stride + j * col_stride] += scale x T(rho)_ij over the entries of a matrix table
+ * (H is stored by row, G by column). */
+static void add_entries(const matrix *t, int seg, real w, real scale, real *out, int row_stride, int col_stride)
 {
     int i;
-    block_entries(&t->varying, seg, w, scale, out, stride);
-    block_entries(&t->fixed, seg, w, scale, out, stride);
+    block_entries(&t->varying, seg, w, scale, out, row_stride, col_stride);
+    block_entries(&t->fixed, seg, w, scale, out, row_stride, col_stride);
     for (i = 0; i < t->sparse_entries; i++) {
-        out[((int)t->sparse_row[i] * stride) + (int)t->sparse_col[i]] += scale * t->sparse[i];
+        out[((int)t->sparse_row[i] * row_stride) + ((int)t->sparse_col[i] * col_stride)] += scale * t->sparse[i];
     }
 }
 
@@ -1821,7 +2018,7 @@ static void set_hessian(tcc_flight_thermal_slow_state *s, int seg, real w)
     for (k = 0; k < (NV * NV); k++) {
         s->hessian[k] = (real)0;
     }
-    add_entries(&HESS, seg, w, (real)1, s->hessian, NV);
+    add_entries(&HESS, seg, w, (real)1, s->hessian, NV, 1);
     s->hessian[(M * NV) + M] = (real)1;
 }
 /* Predicted free clearance, its response to the moves, and the QP cost over the moves (the
@@ -1858,10 +2055,10 @@ static void set_move_response(tcc_flight_thermal_slow_state *s, int seg, real w)
     int j;
     for (i = 0; i < NQ; i++) {
         for (j = 0; j < M; j++) {
-            s->rows[(i * NV) + j] = (real)0;
+            s->rows[(j * NC) + i] = (real)0;
         }
     }
-    add_entries(&THETA, seg, w, (real)-1, s->rows, NV);
+    add_entries(&THETA, seg, w, (real)-1, s->rows, 1, NC);
 }
 
 /* Inequality rows G x <= w over x = [moves; slack]: clearance lower bounds, command stroke
@@ -1879,7 +2076,7 @@ static void assemble_rows(tcc_flight_thermal_slow_state *s, int seg, real w)
     }
     set_move_response(s, seg, w);
     for (i = 0; i < P; i++) {
-        s->rows[(r * NV) + M] = -SLACK_SCALE;
+        s->rows[(M * NC) + r] = -SLACK_SCALE;
         r++;
     }
     /* the command c_i = c_prev + STROKE_RATE_i u'_prev + STROKE_MOVES_i moves */
@@ -1887,13 +2084,13 @@ static void assemble_rows(tcc_flight_thermal_slow_state *s, int seg, real w)
         real sign = (sign_k == 0) ? (real)-1 : (real)1;
         for (i = 0; i < N_STROKE; i++) {
             for (j = 0; j < M; j++) {
-                s->rows[(r * NV) + j] = sign * STROKE_MOVES[0][(i * M) + j];
+                s->rows[(j * NC) + r] = sign * STROKE_MOVES[0][(i * M) + j];
             }
-            s->rows[(r * NV) + M] = -SLACK_SCALE;
+            s->rows[(M * NC) + r] = -SLACK_SCALE;
             r++;
         }
     }
-    s->rows[(r * NV) + M] = (real)-1;
+    s->rows[(M * NC) + r] = (real)-1;
 }
 
 /* The right-hand sides w of the rows (in assemble_rows' order). */
@@ -2031,6 +2228,8 @@ tcc_flight_thermal_slow_output tcc_flight_thermal_slow_step(tcc_flight_thermal_s
     problem.matrices_finite = true;
     /* a constant H is factored once, by the first QP call that gets that far */
     problem.h_factored = s->h_factored;
+    /* constant H and G: the working set the last QP left keeps its factor (s->active is that set) */
+    problem.factor_kept = s->h_factored;
     tcc_flight_thermal_slow_qp_default_settings(&settings);
     settings.max_iter = (int)s->max_iterations;
     qs = tcc_flight_thermal_slow_qp_solve(&problem, &settings, &s->workspace, &s->active, s->solution, &iterations);

@@ -53,7 +53,8 @@ const UNCAPPED: u32 = 10_000;
 pub fn solve(qp: &QpData, warm: &mut qp::QpActiveSet, ws: &mut qp::QpWorkspace, cap: u32) -> (qp::QpOutcome, Vec<f64>) {
     let (nv, nc) = (qp.hessian.nrows(), qp.g.nrows());
     let h: Vec<f64> = (0..nv * nv).map(|k| qp.hessian[(k / nv, k % nv)]).collect();
-    let g: Vec<f64> = (0..nc * nv).map(|k| qp.g[(k / nv, k % nv)]).collect();
+    // the routine takes G by column
+    let g: Vec<f64> = (0..nc * nv).map(|k| qp.g[(k % nc, k / nc)]).collect();
     let problem = qp::QpProblem {
         nv,
         nc,
@@ -63,6 +64,7 @@ pub fn solve(qp: &QpData, warm: &mut qp::QpActiveSet, ws: &mut qp::QpWorkspace, 
         w: qp.w.as_slice(),
         matrices_finite: false,
         h_factored: false,
+        factor_kept: false,
     };
     let mut settings = qp::QpSettings::new();
     settings.max_iter = cap;

@@ -75,6 +75,8 @@ pub fn workspace(d: Dims) -> Vec<Field> {
         field(Elem::Int, "idx", &[nv], ""),
         field(Elem::Int, "nw", &[], ""),
         field(Elem::Bool, "in_w", &[nc], ""),
+        r("kjj", nc, "row j: g_j'H^-1 g_j, while H and G stay"),
+        field(Elem::Bool, "kjj_known", &[nc], ""),
         r("cm", nv, ""),
         r("cs", nv, ""),
         r("ck", nv, ""),

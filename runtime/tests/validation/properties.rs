@@ -116,7 +116,7 @@ macro_rules! property_for {
                 let qp = QpData {
                     hessian: DMatrix::from_row_slice(g::NV, g::NV, v.hessian),
                     gradient: DVector::from_column_slice(v.gradient),
-                    g: DMatrix::from_row_slice(g::NC, g::NV, v.rows),
+                    g: DMatrix::from_column_slice(g::NC, g::NV, v.rows),
                     w: DVector::from_column_slice(v.bounds),
                 };
                 let rel = |a: &DMatrix<f64>, b: &DMatrix<f64>| (a - b).amax() / b.amax().max(1.0);

@@ -35,7 +35,7 @@ macro_rules! check_module {
             let qp = QpData {
                 hessian: DMatrix::from_row_slice($m::NV, $m::NV, h),
                 gradient: DVector::from_column_slice(f),
-                g: DMatrix::from_row_slice($m::NC, $m::NV, rows),
+                g: DMatrix::from_column_slice($m::NC, $m::NV, rows),
                 w: DVector::from_column_slice(w),
             };
             // same QP data as the reference (relative to each block's size)
