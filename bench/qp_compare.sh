@@ -65,7 +65,8 @@ for config in "${CONFIGS[@]}"; do
     upper="$(echo "$prefix" | tr a-z A-Z)"
     gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -DCTL_PREFIX="$prefix" -DCTL_PREFIX_UPPER="$upper" -I"$gen" \
         -I"$BENCH" -c "$BENCH/qp_solve_unit.c" -o "$work/qp_solve_unit.o" || die "$name: qp_solve_unit.c does not compile"
-    gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -I"$BENCH" "$BENCH/qp_driver.c" "$work/qp_solve_unit.o" \
+    # -z now: bound at load (see instructions.sh)
+    gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -Wl,-z,now -I"$BENCH" "$BENCH/qp_driver.c" "$work/qp_solve_unit.o" \
         -o "$work/qp_driver" || die "$name: qp_driver.c does not compile"
     dumps=() clarabel_dumps=()
     for scenario in $SCENARIOS; do

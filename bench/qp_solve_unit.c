@@ -28,7 +28,7 @@ int qp_bench_nv_max(void) { return CTLU(_QP_NV_MAX); }
 int qp_bench_nc_max(void) { return CTLU(_QP_NC_MAX); }
 
 int qp_bench_solve(int nv, int nc, const double *h, const double *f, const double *g, const double *w, int max_iter,
-                   int warm, double *x, int *iterations)
+                   int warm, int kept, double *x, int *iterations)
 {
     CTL(_qp_problem) problem;
     CTL(_qp_settings) settings;
@@ -38,8 +38,12 @@ int qp_bench_solve(int nv, int nc, const double *h, const double *f, const doubl
     problem.nc = nc;
     problem.H = h;
     problem.f = f;
-    problem.matrices_finite = 0; /* a standalone QP: every input checked, H factored */
-    problem.h_factored = 0;
+    /* a standalone QP: every input checked, H factored; kept (warm, H and G those of the last
+     * call, which got past factoring H): as the controller with constant H and G, the checks of
+     * H and G are skipped and the factors of H and of the working set are kept */
+    problem.matrices_finite = kept != 0;
+    problem.h_factored = kept != 0;
+    problem.factor_kept = kept != 0;
     problem.G = g;
     problem.w = w;
     CTL(_qp_default_settings)(&settings);

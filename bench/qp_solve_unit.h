@@ -11,6 +11,6 @@ int qp_bench_nc_max(void);
  * working set, 1 from the previous call's. Returns the routine's status
  * (0 optimal) and writes x (nv) and the iteration count. */
 int qp_bench_solve(int nv, int nc, const double *h, const double *f, const double *g, const double *w, int max_iter,
-                   int warm, double *x, int *iterations);
+                   int warm, int kept, double *x, int *iterations);
 
 #endif
