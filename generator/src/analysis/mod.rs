@@ -1,7 +1,9 @@
 //! What is computed about a design rather than for it: the worst-case QP
-//! iterations, model validation, the model and study reports, the states' time
-//! constants, plots, QP dumps and sweeps (`mpcgen sweep`).
+//! iterations and the falsification search for them, model validation, the
+//! model and study reports, the states' time constants, plots, QP dumps and
+//! sweeps (`mpcgen sweep`).
 
+pub mod falsify;
 pub mod model_report;
 pub mod model_validation;
 pub mod plots;

@@ -18,13 +18,24 @@
 //! 3. rest states at every grid point and midpoint for clearances from 10 mil
 //!    below to 30 mil above the limit, three PLA rates, three command rates.
 //!
-//! The estimate is the largest count seen, with no cap (10 000). The f32
-//! controllers run the same algorithm in f32: their counts can differ by a
-//! few near ties.
+//! Then a falsification search (`analysis::falsify`, `codegen.falsification_budget`
+//! QP solves) maximises the count over the box of *physically reachable*
+//! inputs: per component, the least and largest estimator state, last input
+//! and measured disturbance that the closed loops (1) and rest states (3)
+//! reached — not the perturbed states of (2) —, the fan speed over the grid,
+//! the set point over [limit, 100] mil (as `set_setpoint` clamps it) and the
+//! command over the stroke; and over warm starts (row sets of at most nv
+//! rows; the empty set is a cold start). It starts from the `SEEDS` worst
+//! sampled cases with their warm starts.
+//!
+//! The estimate is the largest count seen by either, with no cap (10 000).
+//! The f32 controllers run the same algorithm in f32: their counts can differ
+//! by a few near ties.
 
+use crate::analysis::falsify::{self, Candidate, Space};
 use crate::config::{Config, ModelKind};
 use crate::design::tables::ControllerTables;
-use crate::emit::files::WorstCase;
+use crate::emit::files::{Falsified, WorstCase};
 use crate::reference::controller::prediction_at;
 use crate::reference::estimator::Estimator;
 use crate::reference::mpc_qp::{self, QpData, QpInputs};
@@ -71,21 +82,160 @@ pub fn solve(qp: &QpData, warm: &mut qp::QpActiveSet, ws: &mut qp::QpWorkspace, 
     (outcome, z)
 }
 
+/// A sampled case the search may start from: the input's coordinates (see
+/// [`QpInput::coordinates`]), the warm start (empty: cold) and its count.
+#[derive(Clone, Debug)]
+struct Seed {
+    iterations: u32,
+    at: Candidate,
+}
+
+/// Worst sampled cases kept as seeds of the falsification search.
+const SEEDS: usize = 8;
+
+/// The random stream of the falsification search (fixed: builds are reproducible).
+const FALSIFY_RNG_SEED: u64 = 0x6661_6c73;
+
 struct Tally {
     worst: u32,
     samples: usize,
+    /// The [`SEEDS`] worst cases, worst first (the earliest among equals).
+    seeds: Vec<Seed>,
+    /// Per-coordinate least and largest input reached by the closed loops and rest states.
+    reached: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 impl Tally {
-    /// Solve cold and from `warm`: the warm solution and its iteration count.
-    fn solve(&mut self, qp: &QpData, warm: &mut qp::QpActiveSet, ws: &mut qp::QpWorkspace) -> (Vec<f64>, u32) {
+    fn new() -> Tally {
+        Tally { worst: 0, samples: 0, seeds: vec![], reached: None }
+    }
+
+    /// Solve `input`'s QP cold and from `warm`: the warm solution and its iteration count.
+    fn solve(
+        &mut self,
+        t: &ControllerTables,
+        input: &QpInput,
+        warm: &mut qp::QpActiveSet,
+        ws: &mut qp::QpWorkspace,
+    ) -> (Vec<f64>, u32) {
+        let qp = input.qp(t);
+        let rows = warm.idx[..warm.n].to_vec();
         let mut cold = qp::QpActiveSet::new();
-        let (c, _) = solve(qp, &mut cold, ws, UNCAPPED);
-        let (o, z) = solve(qp, warm, ws, UNCAPPED);
+        let (c, _) = solve(&qp, &mut cold, ws, UNCAPPED);
+        let (o, z) = solve(&qp, warm, ws, UNCAPPED);
         self.worst = self.worst.max(o.iterations).max(c.iterations);
         self.samples += 2;
+        self.keep(t, input, vec![], c.iterations);
+        self.keep(t, input, rows, o.iterations);
         (z, o.iterations)
     }
+
+    /// Keep a case among the seeds if it is worse than one of them.
+    fn keep(&mut self, t: &ControllerTables, input: &QpInput, rows: Vec<usize>, iterations: u32) {
+        if self.seeds.len() == SEEDS && self.seeds.last().is_some_and(|s| s.iterations >= iterations) {
+            return;
+        }
+        let k = self.seeds.iter().position(|s| s.iterations < iterations).unwrap_or(self.seeds.len());
+        self.seeds.insert(k, Seed { iterations, at: Candidate { x: input.coordinates(t), rows } });
+        self.seeds.truncate(SEEDS);
+    }
+
+    /// Widen the reachable box to a state the closed loop or a rest state reached.
+    fn reach(&mut self, t: &ControllerTables, input: &QpInput) {
+        let x = input.coordinates(t);
+        let (lo, hi) = self.reached.get_or_insert_with(|| (x.clone(), x.clone()));
+        for (i, v) in x.iter().enumerate() {
+            lo[i] = lo[i].min(*v);
+            hi[i] = hi[i].max(*v);
+        }
+    }
+}
+
+/// Components of z the search moves: the estimator states, and the last
+/// input for R-LPV (the Jacobian's last input *is* the command).
+fn searched_z(t: &ControllerTables) -> usize {
+    if t.model_kind == ModelKind::Rlpv { t.nz + 1 } else { t.nz }
+}
+
+/// Name of the measured disturbance input s, its unit in it.
+fn pla_input_name(t: &ControllerTables) -> &'static str {
+    if t.model_kind == ModelKind::Rlpv { "pla_rate_pct_s" } else { "pla_pct" }
+}
+
+/// What one sample's QP is built from.
+#[derive(Clone, Debug)]
+pub struct QpInput {
+    /// Velocity-form state: the estimator state, then the last input.
+    pub z: DVector<f64>,
+    /// Measured disturbance held over the horizon (PLA rate for R-LPV, PLA for Jacobian).
+    pub s: f64,
+    pub rho_rpm: f64,
+    /// Command applied over the last sample.
+    pub command_mil: f64,
+    pub setpoint_mil: f64,
+}
+
+impl QpInput {
+    /// The search coordinates: z's [`searched_z`] components, s, rho, command, set point.
+    fn coordinates(&self, t: &ControllerTables) -> Vec<f64> {
+        let last = searched_z(t);
+        let mut x: Vec<f64> = self.z.rows(0, last).iter().copied().collect();
+        x.extend([self.s, self.rho_rpm, self.command_mil, self.setpoint_mil]);
+        x
+    }
+
+    /// The input at search coordinates `x` (the inverse of `coordinates`).
+    fn at(t: &ControllerTables, x: &[f64]) -> QpInput {
+        let last = searched_z(t);
+        let [s, rho_rpm, command_mil, setpoint_mil] = [x[last], x[last + 1], x[last + 2], x[last + 3]];
+        let mut z = DVector::from_element(t.nz + 1, command_mil);
+        z.rows_mut(0, last).copy_from_slice(&x[..last]);
+        QpInput { z, s, rho_rpm, command_mil, setpoint_mil }
+    }
+
+    /// The QP of this input.
+    pub fn qp(&self, t: &ControllerTables) -> QpData {
+        qp_at(t, &self.z, self.s, self.rho_rpm, self.command_mil, self.setpoint_mil)
+    }
+
+    /// Names of s, rho, command and set point, units in the names.
+    fn scalar_names(t: &ControllerTables) -> [&'static str; 4] {
+        [pla_input_name(t), "rho_rpm", "command_mil", "setpoint_mil"]
+    }
+
+    /// Name and value of every input: the estimator states, the last input,
+    /// then s, rho, command and set point.
+    pub fn named(&self, t: &ControllerTables) -> Vec<(String, f64)> {
+        let names = t.estimator_state_names.iter().map(String::as_str).chain([t.last_input_name.as_str()]);
+        let scalars = [self.s, self.rho_rpm, self.command_mil, self.setpoint_mil];
+        let values = self.z.iter().copied().chain(scalars);
+        names.chain(Self::scalar_names(t)).map(str::to_string).zip(values).collect()
+    }
+
+    /// The input named as [`QpInput::named`] gives it (`None` if one is missing).
+    pub fn from_named(t: &ControllerTables, named: &[(String, f64)]) -> Option<QpInput> {
+        let get = |n: &str| named.iter().find(|(k, _)| k == n).map(|(_, v)| *v);
+        let names = t.estimator_state_names.iter().chain([&t.last_input_name]);
+        let z: Option<Vec<f64>> = names.map(|n| get(n)).collect();
+        let [s, rho_rpm, command_mil, setpoint_mil] = Self::scalar_names(t).map(get);
+        Some(QpInput {
+            z: DVector::from_vec(z?),
+            s: s?,
+            rho_rpm: rho_rpm?,
+            command_mil: command_mil?,
+            setpoint_mil: setpoint_mil?,
+        })
+    }
+}
+
+/// Iterations of the emitted routine (uncapped) on `input`'s QP from the warm start `rows`.
+pub fn iterations(t: &ControllerTables, input: &QpInput, rows: &[usize], ws: &mut qp::QpWorkspace) -> u32 {
+    let mut warm = qp::QpActiveSet::new();
+    for (slot, &r) in warm.idx.iter_mut().zip(rows) {
+        *slot = r;
+    }
+    warm.n = rows.len().min(NV);
+    solve(&input.qp(t), &mut warm, ws, UNCAPPED).0.iterations
 }
 
 /// The QP at a state; `command_mil` is the command applied over the last sample.
@@ -127,20 +277,22 @@ impl sim::Controller for Sampler<'_> {
         z.rows_mut(0, t.nz).copy_from(&update.posterior);
         z[t.nz] = last_input;
         let (s, rho) = (update.disturbance_input, m[t.schedule]);
-        let qp = qp_at(t, &z, s, rho, self.command_mil, t.clearance_setpoint_mil);
-        let (x, warm_iterations) = self.tally.solve(&qp, &mut self.warm, &mut self.ws);
+        let input =
+            QpInput { z, s, rho_rpm: rho, command_mil: self.command_mil, setpoint_mil: t.clearance_setpoint_mil };
+        self.tally.reach(t, &input);
+        let (x, warm_iterations) = self.tally.solve(t, &input, &mut self.warm, &mut self.ws);
         self.closed_loop_worst = self.closed_loop_worst.max(warm_iterations);
         if self.step % 4 == 0 {
-            let mut zp = z.clone();
+            let mut zp = input.z.clone();
             zp[t.n + t.clearance] += 8.0 * (2.0 * self.rng.uniform() - 1.0);
             zp[t.nz] += if t.model_kind == ModelKind::Rlpv { 200.0 * (2.0 * self.rng.uniform() - 1.0) } else { 0.0 };
             let sp = t.clearance_setpoint_mil + 5.0 * self.rng.uniform();
             let sp_s = s + 100.0 * (2.0 * self.rng.uniform() - 1.0);
             let cmd =
                 (self.command_mil + 20.0 * (2.0 * self.rng.uniform() - 1.0)).clamp(t.stroke_min_mil, t.stroke_max_mil);
-            let qp = qp_at(t, &zp, sp_s, rho, cmd, sp);
+            let perturbed = QpInput { z: zp, s: sp_s, rho_rpm: rho, command_mil: cmd, setpoint_mil: sp };
             let mut warm = self.warm;
-            self.tally.solve(&qp, &mut warm, &mut self.ws);
+            self.tally.solve(t, &perturbed, &mut warm, &mut self.ws);
         }
         self.step += 1;
         // the command as the emitted controller computes it
@@ -177,7 +329,7 @@ pub fn scenarios() -> Vec<crate::sim::scenarios::Scenario> {
 
 /// Estimate the worst-case iteration count of a config's QP (deterministic: fixed seeds).
 pub fn estimate(config: &Config, t: &ControllerTables) -> WorstCase {
-    let mut tally = Tally { worst: 0, samples: 0 };
+    let mut tally = Tally::new();
     let mut ws = Box::new(qp::QpWorkspace::new());
     let mut closed_loop_worst = 0;
     for (k, scenario) in scenarios().into_iter().enumerate() {
@@ -215,18 +367,62 @@ pub fn estimate(config: &Config, t: &ControllerTables) -> WorstCase {
                     let mut z = DVector::zeros(t.nz + 1);
                     z.rows_mut(0, t.nz).copy_from(&est.prior);
                     z[t.nz] = if t.model_kind == ModelKind::Rlpv { rate } else { uact };
-                    let qp = qp_at(t, &z, s, y[t.schedule], uact, t.clearance_setpoint_mil);
-                    tally.solve(&qp, &mut qp::QpActiveSet::new(), &mut ws);
+                    let input = QpInput {
+                        z,
+                        s,
+                        rho_rpm: y[t.schedule],
+                        command_mil: uact,
+                        setpoint_mil: t.clearance_setpoint_mil,
+                    };
+                    tally.reach(t, &input);
+                    tally.solve(t, &input, &mut qp::QpActiveSet::new(), &mut ws);
                 }
             }
         }
     }
+    let falsified = falsify_worst(t, &tally, config.codegen.falsification_budget, &mut ws);
     WorstCase {
-        iterations: tally.worst,
+        iterations: falsified.as_ref().map_or(tally.worst, |f| f.iterations.max(tally.worst)),
+        sampled_iterations: tally.worst,
         closed_loop_iterations: closed_loop_worst,
         samples: tally.samples,
+        falsified,
         method: "sampled (not certified): closed loops of the built-in scenarios warm and cold, perturbed \
-                 closed-loop states, rest states at grid points and midpoints; same QP routine in f64"
+                 closed-loop states, rest states at grid points and midpoints; then falsified: a local search \
+                 from the worst samples over warm starts and the box of physically reachable inputs (estimator \
+                 states, last input and PLA input as the closed loops and rest states reached them, fan speed \
+                 over the grid, set point in [limit, 100] mil, command in the stroke); iterations = the larger \
+                 of the two; same QP routine in f64"
             .into(),
     }
+}
+
+/// The box of physically reachable inputs (see the module doc), over the
+/// search coordinates of [`QpInput`], and the warm-start rows.
+fn search_space(t: &ControllerTables, reached: &(Vec<f64>, Vec<f64>)) -> Space {
+    let (mut lo, mut hi) = reached.clone();
+    let k = lo.len() - 4;
+    let rho = t.grid_rho_rpm.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| (a.min(r), b.max(r)));
+    let limit = t.clearance_limit_mil;
+    for (i, (a, b)) in [rho, (t.stroke_min_mil, t.stroke_max_mil), (limit, limit.max(100.0))].into_iter().enumerate() {
+        (lo[k + 1 + i], hi[k + 1 + i]) = (a, b);
+    }
+    Space { lo, hi, rows: t.layout.rows(true), max_rows: t.m + 1 }
+}
+
+/// The falsification search with `budget` QP solves (`None`: budget 0 or no samples).
+fn falsify_worst(t: &ControllerTables, tally: &Tally, budget: usize, ws: &mut qp::QpWorkspace) -> Option<Falsified> {
+    let space = search_space(t, tally.reached.as_ref()?);
+    let seeds: Vec<Candidate> = tally.seeds.iter().map(|s| s.at.clone()).collect();
+    let found = falsify::maximise(&space, &seeds, budget, FALSIFY_RNG_SEED, |c| {
+        iterations(t, &QpInput::at(t, &c.x), &c.rows, ws)
+    })?;
+    Some(Falsified {
+        iterations: found.value,
+        seed_iterations: found.seed_value,
+        budget_solves: budget,
+        solves: found.evaluations,
+        input: QpInput::at(t, &found.at.x).named(t),
+        warm_rows: found.at.rows,
+    })
 }

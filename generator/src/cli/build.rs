@@ -41,11 +41,19 @@ pub(super) fn run(
     let emitted =
         crate::emit::context::emit(&cfg, &tables).map_err(|source| Error::Render { name: name.clone(), source })?;
     let worst_case = crate::analysis::worst_case::estimate(&cfg, &tables);
-    if (cfg.codegen.max_iterations as u64) < u64::from(worst_case.iterations) {
+    let (cap, worst) = (cfg.codegen.max_iterations as u64, u64::from(worst_case.iterations));
+    if cap < worst {
         eprintln!(
-            "warning: {name}: codegen.max_iterations = {} is below the estimated worst case of {} QP iterations \
-             (manifest.json worst_case); capped steps return IterationLimit",
-            cfg.codegen.max_iterations, worst_case.iterations
+            "warning: {name}: codegen.max_iterations = {cap} is below the estimated worst case of {worst} QP iterations \
+             (manifest.json worst_case); capped steps return IterationLimit"
+        );
+    } else if cap < 2 * worst {
+        // the worst is sampled and searched, not certified: a cap this close leaves little margin
+        eprintln!(
+            "warning: {name}: codegen.max_iterations = {cap} is within 2x of the estimated worst case of {worst} QP \
+             iterations (manifest.json worst_case; sampled {}, falsified {}): inputs the search missed may reach the cap",
+            worst_case.sampled_iterations,
+            worst_case.falsified.as_ref().map_or("off".to_string(), |f| f.iterations.to_string())
         );
     }
     let source = config.and_then(Path::file_name).map(|f| f.to_string_lossy().into_owned());

@@ -36,6 +36,8 @@ pub const MAX_WEIGHT: f64 = 1e12;
 const MAX_SAMPLES: f64 = 1e6;
 /// Largest accepted emitted-QP iteration cap and truth substep count.
 const MAX_COUNT: f64 = 1e4;
+/// Largest accepted falsification budget [QP solves].
+const MAX_FALSIFICATION_SOLVES: f64 = 1e5;
 
 /// One end of a range.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -415,8 +417,12 @@ pub static FIELDS: &[Field] = &[
     Field::new("codegen.precision", Kind::Choice(&["f32", "f64"]), "", "floating-point precision of the emitted code"),
     Field::new("codegen.prefix", Kind::Identifier, "", "symbol prefix: file names, C identifiers, Rust module name"),
     Field::new("codegen.out_dir", Kind::Path, "", "output directory, relative to the config file's directory"),
-    Field::new("codegen.max_iterations", Kind::Integer, "", "iteration cap of the emitted QP routine (`mpcgen build` warns when it is below the estimated worst case)")
+    Field::new("codegen.max_iterations", Kind::Integer, "", "iteration cap of the emitted QP routine (`mpcgen build` warns when it is below the worst case found, or within 2x of it)")
         .range(Closed(1.0), Closed(MAX_COUNT)),
+    Field::new("codegen.falsification_budget", Kind::Integer, "QP solves", "QP solves of `mpcgen build`'s search for the worst-case iteration count beyond the sampled one (a local search over warm starts and the physically reachable inputs, manifest.json worst_case.falsified)")
+        .range(Closed(1.0), Closed(MAX_FALSIFICATION_SOLVES))
+        .off()
+        .why("(a few seconds of search at the bound)"),
     Field::new("faults.plausible_min", OUTPUTS_ALL, "", "plausible lower bound per measured channel, in its unit; absent: the envelope of the grid trims and of open-loop idle↔max lever snaps, CLR widened by the actuator's authority, XACT/UACT the stroke, each widened by envelope_margin_frac of its span")
         .absent(Absent::Means("derived")),
     Field::new("faults.plausible_max", OUTPUTS_ALL, "", "plausible upper bound per measured channel (absent: derived likewise; give both or neither)")

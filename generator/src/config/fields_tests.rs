@@ -65,6 +65,8 @@ fn every_range_is_checked_at_its_key_and_its_ends_are_as_the_table_says() {
             }
         }
         for (x, accepted) in probes {
+            // 0 is outside the range of a field where it means "off", and accepted
+            let accepted = accepted || (f.zero_is_off && x == 0.0);
             if integer && !x.is_finite() {
                 continue;
             }

@@ -458,6 +458,8 @@ pub struct CodegenConfig {
     pub out_dir: PathBuf,
     /// Iteration cap of the emitted QP routine.
     pub max_iterations: usize,
+    /// QP solves of the worst-case falsification search (0: sampling only).
+    pub falsification_budget: usize,
     /// FMI version of the controller FMU: 2 or 3.
     pub fmi_version: u8,
 }
@@ -470,6 +472,7 @@ impl Default for CodegenConfig {
             prefix: "tcc".into(),
             out_dir: PathBuf::from("out"),
             max_iterations: 50,
+            falsification_budget: 10_000,
             fmi_version: 2,
         }
     }

@@ -70,7 +70,8 @@ pub struct Manifest {
     /// Table (flash data) and state (RAM) bytes in each precision.
     pub footprint: Footprint,
     pub max_iterations: usize,
-    /// Estimated worst-case QP iterations over the envelope (`worst_case`).
+    /// Worst-case QP iterations found over the envelope: the larger of the
+    /// sampled and the falsified count (`worst_case`).
     pub worst_case_iterations: u32,
     pub worst_case: WorstCase,
     pub files: Vec<FileEntry>,
@@ -85,16 +86,44 @@ pub struct Footprint {
 
 /// The worst-case QP iterations as the manifest records them (estimated by
 /// `analysis::worst_case`, which sits above the emitter).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct WorstCase {
-    /// Largest QP iteration count seen over the samples.
+    /// Largest QP iteration count found: the larger of the sampled and the
+    /// falsified one (the manifest's `worst_case_iterations`).
     pub iterations: u32,
+    /// Largest count over the samples.
+    pub sampled_iterations: u32,
     /// Largest count in the closed loops alone (warm-started, as online).
     pub closed_loop_iterations: u32,
-    /// QPs solved.
+    /// QPs solved by the sampling.
     pub samples: usize,
+    /// The falsification search's worst (absent when `codegen.falsification_budget` = 0).
+    pub falsified: Option<Falsified>,
     /// How it was estimated.
     pub method: String,
+}
+
+/// The worst input the falsification search found.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Falsified {
+    /// Its iteration count.
+    pub iterations: u32,
+    /// The largest count of the search's starting points (the worst samples).
+    pub seed_iterations: u32,
+    /// QP solves allowed (`codegen.falsification_budget`) and spent.
+    pub budget_solves: usize,
+    pub solves: usize,
+    /// The input, by name: estimator states, last input, PLA input, fan
+    /// speed, command and set point, units in the names.
+    #[serde(serialize_with = "in_order")]
+    pub input: Vec<(String, f64)>,
+    /// The warm-start working set (QP row indices, in order; empty: cold start).
+    pub warm_rows: Vec<usize>,
+}
+
+/// Pairs as a JSON object, in their order.
+fn in_order<S: serde::Serializer>(pairs: &[(String, f64)], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_map(pairs.iter().map(|(k, v)| (k, v)))
 }
 
 /// FNV-1a 64-bit hash of a text, in hex (stable across platforms and versions).

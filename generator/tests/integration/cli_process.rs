@@ -42,10 +42,54 @@ fn build_warns_when_the_iteration_cap_is_below_the_worst_case_estimate() {
     let worst = manifest["worst_case_iterations"].as_u64().unwrap();
     assert!(worst > 1, "the default design needs more than one iteration somewhere: {worst}");
     assert!(err.contains("warning") && err.contains(&format!("worst case of {worst} QP iterations")), "{err}");
-    // at the default cap there is nothing to warn about
-    std::fs::write(&cfg, "[codegen]\nlanguages = [\"c\"]\n").unwrap();
-    let out = crate::mpcgen(&["build", cfg.to_str().unwrap(), "--out", dir.join("p").to_str().unwrap()]);
-    assert!(out.status.success() && !String::from_utf8_lossy(&out.stderr).contains("warning"));
+    assert!(!err.contains("within 2x"), "one warning, the stronger: {err}");
+    // a cap at the worst case, or below twice it: warned as too close
+    let build = |cap: Option<u64>, sub: &str| {
+        let line = cap.map_or(String::new(), |c| format!("max_iterations = {c}\n"));
+        std::fs::write(&cfg, format!("[codegen]\n{line}languages = [\"c\"]\n")).unwrap();
+        let out = crate::mpcgen(&["build", cfg.to_str().unwrap(), "--out", dir.join(sub).to_str().unwrap()]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    for (cap, sub) in [(worst, "w"), (2 * worst - 1, "v")] {
+        let err = build(Some(cap), sub);
+        let expect = format!("max_iterations = {cap} is within 2x of the estimated worst case of {worst} QP");
+        assert!(err.contains(&expect) && !err.contains("is below"), "{err}");
+    }
+    // from twice the worst case on, and at the default cap, there is nothing to warn about
+    assert!(!build(Some(2 * worst), "x").contains("warning"));
+    assert!(!build(None, "p").contains("warning"));
+}
+
+/// The manifest's falsified worst case, re-solved from scratch by the
+/// emitted routine from nothing but the manifest's numbers: the same count.
+#[test]
+fn the_falsified_worst_case_reproduces_from_the_manifest_and_is_at_least_the_seeds() {
+    use mpcgen::analysis::worst_case::{self, QpInput, qp};
+    let dir = crate::scratch("cli-process", "falsified");
+    let out = crate::mpcgen(&["build", "--out", dir.join("o").to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/manifest.json")).unwrap()).unwrap();
+    let wc = &manifest["worst_case"];
+    let f = &wc["falsified"];
+    let count = |v: &serde_json::Value| v.as_u64().unwrap_or_else(|| panic!("a count: {wc}"));
+    let named: Vec<(String, f64)> =
+        f["input"].as_object().expect("input by name").iter().map(|(k, v)| (k.clone(), v.as_f64().unwrap())).collect();
+    let rows: Vec<usize> = f["warm_rows"].as_array().unwrap().iter().map(|r| r.as_u64().unwrap() as usize).collect();
+    let cfg = mpcgen::config::Config::default();
+    let t = mpcgen::design::tables::ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+    let input = QpInput::from_named(&t, &named).expect("every input named");
+    assert_eq!(named.len(), t.nz + 5, "estimator states, last input, PLA input, rho, command, set point");
+    let again = worst_case::iterations(&t, &input, &rows, &mut qp::QpWorkspace::new());
+    assert_eq!(u64::from(again), count(&f["iterations"]), "{f}");
+    assert!(input.setpoint_mil >= t.clearance_limit_mil && input.setpoint_mil <= 100.0, "{f}");
+    assert!(input.command_mil >= t.stroke_min_mil && input.command_mil <= t.stroke_max_mil, "{f}");
+    // the search only keeps what does not lose against where it started
+    assert!(count(&f["iterations"]) >= count(&f["seed_iterations"]), "{wc}");
+    assert!(count(&f["solves"]) <= count(&f["budget_solves"]) && count(&f["budget_solves"]) > 0, "{wc}");
+    let worst = count(&f["iterations"]).max(count(&wc["sampled_iterations"]));
+    assert_eq!(count(&manifest["worst_case_iterations"]), worst, "the manifest's figure is the larger of the two");
 }
 
 #[test]
