@@ -279,11 +279,14 @@ mod tests {
         // 2·nv: every coordinate beyond one bound, warm-started on the other
         let known = 2 * NV as u32;
         assert!(seeds().iter().all(|c| by_hand(c) < 2), "the seeds are far from the worst");
-        let found = maximise(&space(), &seeds(), 3000, 11, routine).expect("a budget and seeds");
-        assert_eq!(found.value, known, "{found:?}");
-        assert_eq!(by_hand(&found.at), known, "the reported input is a worst one: {:?}", found.at);
-        assert_eq!(routine(&found.at), found.value, "re-solving the reported input gives its count");
-        assert!(found.evaluations <= 3000 && found.value > found.seed_value);
+        // any random stream gets there (400 evaluations sufficed for each of these)
+        for rng_seed in [11, 1, 2, 3, 4] {
+            let found = maximise(&space(), &seeds(), 3000, rng_seed, routine).expect("a budget and seeds");
+            assert_eq!(found.value, known, "{found:?}");
+            assert_eq!(by_hand(&found.at), known, "the reported input is a worst one: {:?}", found.at);
+            assert_eq!(routine(&found.at), found.value, "re-solving the reported input gives its count");
+            assert!(found.evaluations == 3000 && found.value > found.seed_value);
+        }
         // four warm rows are needed and each move adds at most one: the two
         // seeds and three moves cannot get there, nor can the seeds alone
         let short = maximise(&space(), &seeds(), 5, 11, routine).unwrap();
