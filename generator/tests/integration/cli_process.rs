@@ -85,8 +85,10 @@ fn the_falsified_worst_case_reproduces_from_the_manifest_and_is_at_least_the_see
     assert_eq!(u64::from(again), count(&f["iterations"]), "{f}");
     assert!(input.setpoint_mil >= t.clearance_limit_mil && input.setpoint_mil <= 100.0, "{f}");
     assert!(input.command_mil >= t.stroke_min_mil && input.command_mil <= t.stroke_max_mil, "{f}");
-    // the search only keeps what does not lose against where it started
+    // the search only keeps what does not lose against where it started, and
+    // here it starts from the sampled worst (inside the box)
     assert!(count(&f["iterations"]) >= count(&f["seed_iterations"]), "{wc}");
+    assert!(count(&f["iterations"]) >= count(&wc["sampled_iterations"]), "{wc}");
     assert!(count(&f["solves"]) <= count(&f["budget_solves"]) && count(&f["budget_solves"]) > 0, "{wc}");
     let worst = count(&f["iterations"]).max(count(&wc["sampled_iterations"]));
     assert_eq!(count(&manifest["worst_case_iterations"]), worst, "the manifest's figure is the larger of the two");
