@@ -366,6 +366,321 @@ static void product(const matrix *t, int seg, real w, const real *x, real *out)
     }
 }
 
+{%- if c.scheduled %}
+
+/* (scheduled prediction) The sizes of MODEL_ADVANCE's blocks, for the stage kernels. */
+{%- for t in c.matrices %}{% if t.name == "MODEL_ADVANCE" %}
+#define ADV_V_COLS {{ t.varying.cols }}
+#define ADV_V_STORED_COLS {{ t.varying.stored_cols }}
+#define ADV_V_PADDED {{ t.varying.padded }}
+/* stored rows the varying block writes: all of a run, else the real ones */
+#define ADV_V_WRITTEN {% if t.varying.contiguous %}{{ t.varying.padded }}{% else %}{{ t.varying.rows }}{% endif %}
+#define ADV_F_ROWS {{ t.fixed.rows }}
+#define ADV_F_COLS {{ t.fixed.cols }}
+#define ADV_F_PADDED {{ t.fixed.padded }}
+{%- endif %}{% endfor %}
+
+/* locate() for the schedule of a prediction, which moves little from stage to stage: the
+ * segment `near` is tried first (the same segment and weight as locate()). */
+static int locate_near(real rho, int near, real *w)
+{
+    const real *g = GRID_RHO_RPM[0];
+    int seg = near;
+    if ((rho >= g[near]) && (rho < g[near + 1])) {
+        real ww = (rho - g[near]) / (g[near + 1] - g[near]);
+        *w = is_finite(ww) ? ww : (real)0;
+    } else {
+        seg = locate(rho, w);
+    }
+    return seg;
+}
+
+/* out += (F + S) x for MODEL_ADVANCE's fixed block and sparse entries, eight block rows at a
+ * time (their sums in locals across the columns, as block_product), pad rows skipped. A stage
+ * vector x = [z; u; v; 1; set point] is NX long; only out[0 .. NZ) is written. */
+static void advance_fixed_add(const real x[NX], real out[NX])
+{
+    int r;
+    int j;
+    int k;
+    int n;
+    for (r = 0; r < ADV_F_PADDED; r += 8) {
+        real y[8];
+        real a0 = (real)0;
+        real a1 = (real)0;
+        real a2 = (real)0;
+        real a3 = (real)0;
+        real a4 = (real)0;
+        real a5 = (real)0;
+        real a6 = (real)0;
+        real a7 = (real)0;
+        for (j = 0; j < ADV_F_COLS; j++) {
+            const real *e = &MODEL_ADVANCE_FIXED[0][j][r];
+            const real xj = x[MODEL_ADVANCE_FIXED_COL[j]];
+            a0 += e[0] * xj;
+            a1 += e[1] * xj;
+            a2 += e[2] * xj;
+            a3 += e[3] * xj;
+            a4 += e[4] * xj;
+            a5 += e[5] * xj;
+            a6 += e[6] * xj;
+            a7 += e[7] * xj;
+        }
+        y[0] = a0;
+        y[1] = a1;
+        y[2] = a2;
+        y[3] = a3;
+        y[4] = a4;
+        y[5] = a5;
+        y[6] = a6;
+        y[7] = a7;
+        n = ((ADV_F_ROWS - r) < 8) ? (ADV_F_ROWS - r) : 8;
+        for (k = 0; k < n; k++) {
+            out[MODEL_ADVANCE_FIXED_ROW[r + k]] += y[k];
+        }
+    }
+    for (k = 0; k < MODEL_ADVANCE.sparse_entries; k++) {
+        out[MODEL_ADVANCE_SPARSE_ROW[k]] += MODEL_ADVANCE_SPARSE[k] * x[MODEL_ADVANCE_SPARSE_COL[k]];
+    }
+}
+
+/* out[row[r]] = the eight sums of a chunk of stored rows r .. r+7 (the real ones, or all of a run). */
+static void write_chunk(int r, const real y[8], real out[NX])
+{
+    int k;
+    if ((r + 8) <= ADV_V_WRITTEN) {
+        const unsigned short *row = &MODEL_ADVANCE_VARYING_ROW[r];
+        out[row[0]] = y[0];
+        out[row[1]] = y[1];
+        out[row[2]] = y[2];
+        out[row[3]] = y[3];
+        out[row[4]] = y[4];
+        out[row[5]] = y[5];
+        out[row[6]] = y[6];
+        out[row[7]] = y[7];
+    } else {
+        for (k = 0; (r + k) < ADV_V_WRITTEN; k++) {
+            out[MODEL_ADVANCE_VARYING_ROW[r + k]] = y[k];
+        }
+    }
+}
+
+/* The varying rows at one grid point: out = V xv. */
+static void varying_one(const real (*v)[ADV_V_PADDED], const real xv[], real out[NX])
+{
+    int r;
+    int j;
+    for (r = 0; r < ADV_V_PADDED; r += 8) {
+        real y[8];
+        real a0 = (real)0;
+        real a1 = (real)0;
+        real a2 = (real)0;
+        real a3 = (real)0;
+        real a4 = (real)0;
+        real a5 = (real)0;
+        real a6 = (real)0;
+        real a7 = (real)0;
+        for (j = 0; j < ADV_V_COLS; j++) {
+            const real *e = &v[j][r];
+            const real xj = xv[j];
+            a0 += e[0] * xj;
+            a1 += e[1] * xj;
+            a2 += e[2] * xj;
+            a3 += e[3] * xj;
+            a4 += e[4] * xj;
+            a5 += e[5] * xj;
+            a6 += e[6] * xj;
+            a7 += e[7] * xj;
+        }
+        y[0] = a0;
+        y[1] = a1;
+        y[2] = a2;
+        y[3] = a3;
+        y[4] = a4;
+        y[5] = a5;
+        y[6] = a6;
+        y[7] = a7;
+        write_chunk(r, y, out);
+    }
+}
+
+/* The varying rows between two grid points: out = V_s xa + V_s+1 xb, one sum per point added at the end. */
+static void varying_two(const real (*va)[ADV_V_PADDED], const real (*vb)[ADV_V_PADDED], const real xa[], const real xb[], real out[NX])
+{
+    int r;
+    int j;
+    for (r = 0; r < ADV_V_PADDED; r += 8) {
+        real y[8];
+        real a0 = (real)0;
+        real a1 = (real)0;
+        real a2 = (real)0;
+        real a3 = (real)0;
+        real a4 = (real)0;
+        real a5 = (real)0;
+        real a6 = (real)0;
+        real a7 = (real)0;
+        real b0 = (real)0;
+        real b1 = (real)0;
+        real b2 = (real)0;
+        real b3 = (real)0;
+        real b4 = (real)0;
+        real b5 = (real)0;
+        real b6 = (real)0;
+        real b7 = (real)0;
+        for (j = 0; j < ADV_V_COLS; j++) {
+            const real *ea = &va[j][r];
+            const real *eb = &vb[j][r];
+            const real xj = xa[j];
+            const real xk = xb[j];
+            a0 += ea[0] * xj;
+            a1 += ea[1] * xj;
+            a2 += ea[2] * xj;
+            a3 += ea[3] * xj;
+            a4 += ea[4] * xj;
+            a5 += ea[5] * xj;
+            a6 += ea[6] * xj;
+            a7 += ea[7] * xj;
+            b0 += eb[0] * xk;
+            b1 += eb[1] * xk;
+            b2 += eb[2] * xk;
+            b3 += eb[3] * xk;
+            b4 += eb[4] * xk;
+            b5 += eb[5] * xk;
+            b6 += eb[6] * xk;
+            b7 += eb[7] * xk;
+        }
+        y[0] = a0 + b0;
+        y[1] = a1 + b1;
+        y[2] = a2 + b2;
+        y[3] = a3 + b3;
+        y[4] = a4 + b4;
+        y[5] = a5 + b5;
+        y[6] = a6 + b6;
+        y[7] = a7 + b7;
+        write_chunk(r, y, out);
+    }
+}
+
+/* One stage of a predicted state, out[0 .. NZ) = MODEL_ADVANCE(rho) x (the rows product writes).
+ * The blend of the two grid points' products goes through x, (1 - w) V_s x + w V_s+1 x =
+ * V_s ((1 - w) x) + V_s+1 (w x): one pass over both points' entries, two sums per row added at
+ * the end; at a grid point (w 0 or 1, e.g. at the grid's ends) only that point's are read. */
+static void stage_advance(int seg, real w, const real x[NX], real out[NX])
+{
+    real xa[ADV_V_STORED_COLS];
+    real xb[ADV_V_STORED_COLS];
+    const real wa = (real)1 - w;
+    int j;
+    int k;
+    for (j = 0; j < ADV_V_COLS; j++) {
+        const real xj = x[MODEL_ADVANCE_VARYING_COL[j]];
+        xa[j] = wa * xj;
+        xb[j] = w * xj;
+    }
+    for (k = 0; k < MODEL_ADVANCE.zero_count; k++) {
+        out[MODEL_ADVANCE_ZERO_ROWS[k]] = (real)0;
+    }
+    if (w == (real)0) {
+        varying_one(MODEL_ADVANCE_VARYING[seg], xa, out);
+    } else if (w == (real)1) {
+        varying_one(MODEL_ADVANCE_VARYING[seg + 1], xb, out);
+    } else {
+        varying_two(MODEL_ADVANCE_VARYING[seg], MODEL_ADVANCE_VARYING[seg + 1], xa, xb, out);
+    }
+    advance_fixed_add(x, out);
+}
+{%- if c.moves_skip_varying %}
+
+/* One stage of a move's response m+ = A m + B_u held, x = [m; held; 0; 0; 0], when no column of
+ * MODEL_ADVANCE that varies over the grid ever sees a move (the generator checked): only the
+ * fixed entries act, on the rows they write; every other row of out keeps the zero it starts with. */
+static void move_advance(const real x[NX], real out[NX])
+{
+    int k;
+    for (k = 0; k < ADV_F_ROWS; k++) {
+        out[MODEL_ADVANCE_FIXED_ROW[k]] = (real)0;
+    }
+    for (k = 0; k < MODEL_ADVANCE.sparse_entries; k++) {
+        out[MODEL_ADVANCE_SPARSE_ROW[k]] = (real)0;
+    }
+    advance_fixed_add(x, out);
+}
+{%- endif %}
+
+/* Where one row of a matrix table sits among its parts: its stored row in each block (-1: none)
+ * and its run of sparse entries [sparse_first, sparse_end). */
+typedef struct {
+    int varying;
+    int fixed;
+    int sparse_first;
+    int sparse_end;
+} row_at;
+
+/* The real stored row of a block that is matrix row `row` (-1: none). */
+static int block_row(const block *b, int row)
+{
+    int r;
+    int at = -1;
+    for (r = b->rows - 1; r >= 0; r--) {
+        if ((int)b->row[r] == row) {
+            at = r;
+        }
+    }
+    return at;
+}
+
+static row_at find_row(const matrix *t, int row)
+{
+    row_at a;
+    int k;
+    a.varying = block_row(&t->varying, row);
+    a.fixed = block_row(&t->fixed, row);
+    a.sparse_first = 0;
+    a.sparse_end = 0;
+    for (k = t->sparse_entries - 1; k >= 0; k--) {
+        if ((int)t->sparse_row[k] == row) {
+            if (a.sparse_end == 0) {
+                a.sparse_end = k + 1;
+            }
+            a.sparse_first = k;
+        }
+    }
+    return a;
+}
+
+/* Row `a` of T(rho) x, summed in product's order: the blended varying row, plus the fixed
+ * block's sum, plus each sparse entry. */
+static real row_value(const matrix *t, const row_at *a, int seg, real w, const real x[NX])
+{
+    real y = (real)0;
+    int j;
+    if (a->varying >= 0) {
+        const block *b = &t->varying;
+        const real *ca = &b->values[(seg * b->stride) + a->varying];
+        const real *cb = &ca[b->stride];
+        real ya = (real)0;
+        real yb = (real)0;
+        for (j = 0; j < b->cols; j++) {
+            const real xj = x[b->col[j]];
+            ya += ca[j * b->padded] * xj;
+            yb += cb[j * b->padded] * xj;
+        }
+        y = lerp(ya, yb, w);
+    }
+    if (a->fixed >= 0) {
+        const block *b = &t->fixed;
+        real yf = (real)0;
+        for (j = 0; j < b->cols; j++) {
+            yf += b->values[(j * b->padded) + a->fixed] * x[b->col[j]];
+        }
+        y += yf;
+    }
+    for (j = a->sparse_first; j < a->sparse_end; j++) {
+        y += t->sparse[j] * x[t->sparse_col[j]];
+    }
+    return y;
+}
+{%- endif %}
 {%- if !c.scheduled %}
 
 /* (frozen prediction: the entries of THETA and HESS)
@@ -405,17 +720,6 @@ void {{ c.prefix }}_init({{ c.prefix }}_state *s)
     for (i = 0; i < NZ; i++) {
         s->prior[i] = (real)0;
         s->posterior[i] = (real)0;
-{%- if c.scheduled %}
-        {
-            int j;
-            s->stage[i] = (real)0;
-            s->stage_next[i] = (real)0;
-            for (j = 0; j < M; j++) {
-                s->moves[j][i] = (real)0;
-                s->moves_next[j][i] = (real)0;
-            }
-        }
-{%- endif %}
     }
     s->last_input = (real)0;
     s->command_mil = SAFE_POSITION_MIL;
@@ -609,6 +913,83 @@ static void set_hessian({{ c.prefix }}_state *s, int seg, real w)
 }
 
 {%- endif %}
+{%- if c.scheduled %}
+/* Move responses before the first stage: zero, the input held at 1 (x = [m; held; 0; 0; 0]). */
+static void moves_start(real move_x[2][M][NX])
+{
+    int j;
+    int k;
+    for (j = 0; j < M; j++) {
+        for (k = 0; k < NX; k++) {
+            move_x[0][j][k] = (real)0;
+            move_x[1][j][k] = (real)0;
+        }
+        move_x[0][j][X_U] = (real)1;
+        move_x[1][j][X_U] = (real)1;
+    }
+}
+
+/* Stage i of the move responses (move j from stage j on: m_i+1 = A(rho_i) m_i + B_u) and their
+ * clearance, row i of Theta (zero before a move's stage). */
+static void moves_stage({{ c.prefix }}_state *s, int i, int seg, real w, const row_at *clr, real cur[M][NX], real next[M][NX])
+{
+    int j;
+    for (j = 0; j < M; j++) {
+        if (j <= i) {
+{%- if c.moves_skip_varying %}
+            (void)seg;
+            move_advance(cur[j], next[j]);
+{%- else %}
+            stage_advance(seg, w, cur[j], next[j]);
+{%- endif %}
+            s->theta[(i * M) + j] = row_value(&MODEL_OUTPUT, clr, seg, w, next[j]);
+        } else {
+            s->theta[(i * M) + j] = (real)0;
+        }
+    }
+}
+
+/* H = 2(Theta'Q Theta + R) + command-step cost over the moves, 1 for the slack. */
+static void set_scheduled_hessian({{ c.prefix }}_state *s)
+{
+    int a;
+    int b;
+    int i;
+    for (i = 0; i < (NV * NV); i++) {
+        s->hessian[i] = (real)0;
+    }
+    s->hessian[(M * NV) + M] = (real)1;
+    for (a = 0; a < M; a++) {
+        for (b = 0; b < M; b++) {
+            real acc = (real)0;
+            for (i = 0; i < P; i++) {
+                acc += (Q_CLEARANCE * s->theta[(i * M) + a]) * s->theta[(i * M) + b];
+            }
+            s->hessian[(a * NV) + b] = ((real)2 * acc) + MOVE_COST_H[0][(a * M) + b];
+        }
+    }
+}
+{%- if c.theta_fixed %}
+
+/* Theta and H when a move's response meets no entry that varies over the grid (theta_fixed): the
+ * same along every schedule, so computed once, when the estimator starts, by the stage kernels
+ * the prediction would run (at any grid segment: none of the entries used varies). */
+static void set_theta({{ c.prefix }}_state *s)
+{
+    const row_at clr = find_row(&MODEL_OUTPUT, IDX_CLR);
+    real move_x[2][M][NX];
+    int cur = 0;
+    int i;
+    moves_start(move_x);
+    for (i = 0; i < P; i++) {
+        moves_stage(s, i, 0, (real)0, &clr, move_x[cur], move_x[1 - cur]);
+        cur = 1 - cur;
+    }
+    set_scheduled_hessian(s);
+}
+{%- endif %}
+
+{%- endif %}
 /* Predicted free clearance, its response to the moves, and the QP cost over the moves (the
  * slack's Hessian entry is 1: slack [mil] = SLACK_SCALE x); x = [z_k|k; u_prev; dist; 1; set point]. */
 static void predict({{ c.prefix }}_state *s, int seg, real w, const real x[NX], real rho)
@@ -618,81 +999,51 @@ static void predict({{ c.prefix }}_state *s, int seg, real w, const real x[NX], 
         s->gradient[k] = (real)0;
     }
 {%- if c.scheduled %}
-    for (k = 0; k < (NV * NV); k++) {
-        s->hessian[k] = (real)0;
-    }
-    s->hessian[(M * NV) + M] = (real)1;
     {
-        /* quasi-LPV (eq. 6): each stage uses the model at the fan speed the previous stage predicts;
-         * a stage's x = [stage; u_prev; dist; 1; -], a move response's [response; held; 0; 0; -] */
-        real u_prev = x[X_U];
-        real sp = x[X_SETPOINT];
+        /* quasi-LPV (eq. 6): each stage uses the model at the fan speed the previous stage
+         * predicts, z_i+1 = A(rho_i) z_i + [B_u B_v e] [u_prev; v; 1]{% if !c.theta_fixed %}; move j's response
+         * m_i+1 = A(rho_i) m_i + B_u held, held 1 from stage j on (zero before: not computed){% else %} (Theta, the same
+         * along every schedule, was computed when the estimator started: set_theta){% endif %}.
+         * Current and next buffers swap roles each stage; rows NZ .. of a buffer are never written. */
+        const real u_prev = x[X_U];
+        const real sp = x[X_SETPOINT];
+        const row_at clr = find_row(&MODEL_OUTPUT, IDX_CLR);
+        const row_at xn2 = find_row(&MODEL_OUTPUT, IDX_XN2);
+        real free_x[2][NX]; /* [z; u_prev; v; 1; set point] */
+{%- if !c.theta_fixed %}
+        real move_x[2][M][NX]; /* [m; held; 0; 0; 0] */
+{%- endif %}
         real rho_i = rho;
-        real xs[NX];
-        real xm[NX];
-        real out[MODEL_OUTPUT_ROWS];
+        int sg = seg;
+        int cur = 0;
         int i;
-        int j;
         int a;
-        int b;
-        (void)seg;
         (void)w;
-        for (k = 0; k < NZ; k++) {
-            s->stage[k] = x[k];
-            for (j = 0; j < M; j++) {
-                s->moves[j][k] = (real)0;
-            }
+        for (k = 0; k < NX; k++) {
+            free_x[0][k] = x[k];
+            free_x[1][k] = x[k];
         }
-        for (k = NZ; k < NX; k++) {
-            xs[k] = x[k];
-            xm[k] = (real)0;
-        }
+{%- if !c.theta_fixed %}
+        moves_start(move_x);
+{%- endif %}
         for (i = 0; i < P; i++) {
             real wg;
-            int sg = locate(rho_i, &wg);
-            for (k = 0; k < NZ; k++) {
-                xs[k] = s->stage[k];
-            }
-            product(&MODEL_ADVANCE, sg, wg, xs, s->stage_next);
-            for (j = 0; j < M; j++) {
-                for (k = 0; k < NZ; k++) {
-                    xm[k] = s->moves[j][k];
-                }
-                xm[X_U] = (i >= j) ? (real)1 : (real)0;
-                product(&MODEL_ADVANCE, sg, wg, xm, s->moves_next[j]);
-            }
-            for (k = 0; k < NZ; k++) {
-                xs[k] = s->stage_next[k];
-            }
-            product(&MODEL_OUTPUT, sg, wg, xs, out);
-            s->y_free[i] = out[IDX_CLR];
-            rho_i = out[IDX_XN2];
-            for (j = 0; j < M; j++) {
-                for (k = 0; k < NZ; k++) {
-                    xm[k] = s->moves_next[j][k];
-                }
-                xm[X_U] = (i >= j) ? (real)1 : (real)0;
-                product(&MODEL_OUTPUT, sg, wg, xm, out);
-                s->theta[(i * M) + j] = out[IDX_CLR];
-            }
-            for (k = 0; k < NZ; k++) {
-                s->stage[k] = s->stage_next[k];
-                for (j = 0; j < M; j++) {
-                    s->moves[j][k] = s->moves_next[j][k];
-                }
-            }
+            const int next = 1 - cur;
+            sg = locate_near(rho_i, sg, &wg);
+            stage_advance(sg, wg, free_x[cur], free_x[next]);
+            s->y_free[i] = row_value(&MODEL_OUTPUT, &clr, sg, wg, free_x[next]);
+            rho_i = row_value(&MODEL_OUTPUT, &xn2, sg, wg, free_x[next]);
+{%- if !c.theta_fixed %}
+            moves_stage(s, i, sg, wg, &clr, move_x[cur], move_x[next]);
+{%- endif %}
+            cur = next;
         }
-        /* H = 2(Theta'Q Theta + R) + command-step cost, f = 2 Theta'Q (Y_free - Y_ref) + cost of the held rate */
+{%- if !c.theta_fixed %}
+        set_scheduled_hessian(s);
+{%- endif %}
+        /* f = 2 Theta'Q (Y_free - Y_ref) + cost of the held rate */
         for (a = 0; a < M; a++) {
-            real acc;
-            for (b = 0; b < M; b++) {
-                acc = (real)0;
-                for (i = 0; i < P; i++) {
-                    acc += (Q_CLEARANCE * s->theta[(i * M) + a]) * s->theta[(i * M) + b];
-                }
-                s->hessian[(a * NV) + b] = ((real)2 * acc) + MOVE_COST_H[0][(a * M) + b];
-            }
-            acc = (real)0;
+            real acc = (real)0;
             for (i = 0; i < P; i++) {
                 acc += (Q_CLEARANCE * s->theta[(i * M) + a]) * (s->y_free[i] - sp);
             }
@@ -897,6 +1248,9 @@ static void assemble_bounds({{ c.prefix }}_state *s)
             out.faults |= FAULT_REINITIALISED;
         }
         initialise(s, y, pla, seg, w);
+{%- if c.theta_fixed %}
+        set_theta(s);
+{%- endif %}
         assemble_rows(s, seg, w);
 {%- if !c.scheduled %}
         set_hessian(s, seg, w);

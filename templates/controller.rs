@@ -279,12 +279,6 @@ pub struct Controller {
     rows: [Real; NC * NV],
     bounds: [Real; NC],
     solution: [Real; NV],
-{%- if c.scheduled %}
-    stage: [Real; NZ],
-    stage_next: [Real; NZ],
-    moves: [[Real; NZ]; M],
-    moves_next: [[Real; NZ]; M],
-{%- endif %}
     /// Input screening: last accepted value and samples since, per channel.
     last_good: [Real; NY],
     good_age: [u32; NY],
@@ -335,6 +329,22 @@ fn locate(rho: Real) -> (usize, Real) {
     let w = (rho - a) / (b - a);
     (seg, if w.is_finite() { w } else { 0.0 })
 }
+{%- if c.scheduled %}
+
+/// `locate` for the schedule of a prediction, which moves little from stage
+/// to stage: the segment `near` is tried first (the same segment and weight
+/// as `locate`).
+fn locate_near(rho: Real, near: usize) -> (usize, Real) {
+    let g = &GRID_RHO_RPM[0];
+    let (a, b) = (get(g, near), get(g, near + 1));
+    if rho >= a && rho < b {
+        let w = (rho - a) / (b - a);
+        (near, if w.is_finite() { w } else { 0.0 })
+    } else {
+        locate(rho)
+    }
+}
+{%- endif %}
 
 /// Element of a slice, 0 outside it (never reached: every index is bounded by a constant).
 #[inline(always)]
@@ -521,6 +531,176 @@ impl<V: TablePart, F: TablePart, S: TablePart, const Z: usize> Matrix<V, F, S, Z
     }
 }
 
+{%- if c.scheduled %}
+/// Where one row of a matrix table sits among its parts: its stored row in
+/// each block and its run of sparse entries `sparse_first .. sparse_end`.
+#[derive(Clone, Copy)]
+struct RowAt {
+    varying: Option<usize>,
+    fixed: Option<usize>,
+    sparse_first: usize,
+    sparse_end: usize,
+}
+
+/// Move responses before the first stage: zero, the input held at 1
+/// (x = [m; held; 0; 0; 0]), current and next.
+fn moves_start() -> [[[Real; NX]; M]; 2] {
+    let mut held = [0.0; NX];
+    held[X_U] = 1.0;
+    [[held; M]; 2]
+}
+
+impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
+    /// The real stored row that is matrix row `row`.
+    fn stored_row(&self, row: usize) -> Option<usize> {
+        self.row.iter().take(self.rows).position(|r| usize::from(*r) == row)
+    }
+}
+
+/// The scheduled prediction's kernels (as the C). A stage vector x = [z; u;
+/// v; 1; set point] is NX long; a kernel writes only out[..NZ].
+impl<const C: usize, const P: usize, const FC: usize, const FP: usize, const K: usize, const Z: usize>
+    Matrix<Block<NG, C, P>, Block<1, FC, FP>, Sparse<K>, Z>
+{
+    fn find_row(&self, row: usize) -> RowAt {
+        let rows = || self.sparse.row.iter().take(self.sparse.entries);
+        let first = rows().position(|r| usize::from(*r) == row);
+        let count = rows().filter(|r| usize::from(**r) == row).count();
+        let sparse_first = first.unwrap_or(0);
+        RowAt {
+            varying: self.varying.stored_row(row),
+            fixed: self.fixed.stored_row(row),
+            sparse_first,
+            sparse_end: if first.is_some() { sparse_first + count } else { 0 },
+        }
+    }
+
+    /// Row `a` of T(rho) x, summed in the product's order: the blended
+    /// varying row, plus the fixed block's sum, plus each sparse entry.
+    fn row_value(&self, a: &RowAt, seg: usize, w: Real, x: &[Real; NX]) -> Real {
+        let mut y = 0.0;
+        if let (Some(r), Some((va, vb))) = (a.varying, self.varying.around(seg)) {
+            let (mut ya, mut yb) = (0.0, 0.0);
+            for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.varying.col.iter()).take(self.varying.cols) {
+                let xj = get(x, usize::from(*c));
+                ya += get(ca, r) * xj;
+                yb += get(cb, r) * xj;
+            }
+            y = lerp(ya, yb, w);
+        }
+        if let (Some(r), Some(f)) = (a.fixed, self.fixed.values.first()) {
+            let mut yf = 0.0;
+            for (cf, c) in f.iter().zip(self.fixed.col.iter()).take(self.fixed.cols) {
+                yf += get(cf, r) * get(x, usize::from(*c));
+            }
+            y += yf;
+        }
+        let s = &self.sparse;
+        for ((v, c), _) in s.values.iter().zip(s.col.iter()).zip(0..a.sparse_end).skip(a.sparse_first) {
+            y += *v * get(x, usize::from(*c));
+        }
+        y
+    }
+
+    /// out += (F + S) x for the fixed block and the sparse entries, eight
+    /// block rows at a time, pad rows skipped.
+    fn fixed_add(&self, x: &[Real; NX], out: &mut [Real; NX]) {
+        let b = &self.fixed;
+        let Some(f) = b.values.first() else { return };
+        for (chunk, rows) in b.row.chunks_exact(8).enumerate() {
+            let at = 8 * chunk;
+            let mut acc = [0.0; 8];
+            for (cf, c) in f.iter().zip(b.col.iter()).take(b.cols) {
+                let xj = get(x, usize::from(*c));
+                if let Some(e) = cf.get(at..at + 8) {
+                    for (a, e) in acc.iter_mut().zip(e.iter()) {
+                        *a += *e * xj;
+                    }
+                }
+            }
+            for (r, y) in rows.iter().zip(acc.iter()).take(b.rows.saturating_sub(at)) {
+                if let Some(o) = out.get_mut(usize::from(*r)) {
+                    *o += *y;
+                }
+            }
+        }
+        for (r, c, v) in self.sparse.iter() {
+            if let Some(o) = out.get_mut(r) {
+                *o += v * get(x, c);
+            }
+        }
+    }
+
+    /// One stage of a predicted state, out[..NZ] = T(rho) x (the rows the
+    /// product writes). The blend of the two grid points' products goes
+    /// through x, (1 − w) V_s x + w V_s+1 x = V_s ((1 − w) x) + V_s+1 (w x):
+    /// one pass over both points' entries, two sums per row added at the end;
+    /// at a grid point (w 0 or 1, e.g. at the grid's ends) only that point's are read.
+    fn stage_product(&self, seg: usize, w: Real, x: &[Real; NX], out: &mut [Real; NX]) {
+        let b = &self.varying;
+        let (Some(va), Some(vb)) = (b.values.get(seg), b.values.get(seg + 1)) else { return };
+        let (mut xa, mut xb) = ([0.0; C], [0.0; C]);
+        let wa = 1.0 - w;
+        for ((a, bb), c) in xa.iter_mut().zip(xb.iter_mut()).zip(b.col.iter()).take(b.cols) {
+            let xj = get(x, usize::from(*c));
+            *a = wa * xj;
+            *bb = w * xj;
+        }
+        for r in self.zero_rows.iter().take(self.zero_count) {
+            set(out, usize::from(*r), 0.0);
+        }
+        let written = if b.contiguous { P } else { b.rows };
+        for (chunk, rows) in b.row.chunks_exact(8).enumerate() {
+            let at = 8 * chunk;
+            let mut acc = [0.0; 8];
+            if w == 0.0 || w == 1.0 {
+                let (v, xv) = if w == 0.0 { (va, &xa) } else { (vb, &xb) };
+                for (cv, xj) in v.iter().zip(xv.iter()).take(b.cols) {
+                    if let Some(e) = cv.get(at..at + 8) {
+                        for (a, e) in acc.iter_mut().zip(e.iter()) {
+                            *a += *e * *xj;
+                        }
+                    }
+                }
+            } else {
+                let mut acc_b = [0.0; 8];
+                for ((ca, cb), (xj, xk)) in va.iter().zip(vb.iter()).zip(xa.iter().zip(xb.iter())).take(b.cols) {
+                    if let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) {
+                        for ((a, ab), (ea, eb)) in acc.iter_mut().zip(acc_b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
+                            *a += *ea * *xj;
+                            *ab += *eb * *xk;
+                        }
+                    }
+                }
+                for (a, ab) in acc.iter_mut().zip(acc_b.iter()) {
+                    *a += *ab;
+                }
+            }
+            for (r, y) in rows.iter().zip(acc.iter()).take(written.saturating_sub(at)) {
+                set(out, usize::from(*r), *y);
+            }
+        }
+        self.fixed_add(x, out);
+    }
+{%- if c.moves_skip_varying %}
+
+    /// One stage of a move's response m+ = A m + B_u held, x = [m; held; 0;
+    /// 0; 0], when no column that varies over the grid ever sees a move (the
+    /// generator checked): only the fixed entries act, on the rows they
+    /// write; every other row of `out` keeps the zero it starts with.
+    fn move_product(&self, x: &[Real; NX], out: &mut [Real; NX]) {
+        for r in self.fixed.row.iter().take(self.fixed.rows) {
+            set(out, usize::from(*r), 0.0);
+        }
+        for (r, _, _) in self.sparse.iter() {
+            set(out, r, 0.0);
+        }
+        self.fixed_add(x, out);
+    }
+{%- endif %}
+}
+{%- endif %}
+
 impl Controller {
     /// A controller that initialises itself, at rest, on its first sample.
     pub const fn new() -> Self {
@@ -543,12 +723,6 @@ impl Controller {
             rows: [0.0; NC * NV],
             bounds: [0.0; NC],
             solution: [0.0; NV],
-{%- if c.scheduled %}
-            stage: [0.0; NZ],
-            stage_next: [0.0; NZ],
-            moves: [[0.0; NZ]; M],
-            moves_next: [[0.0; NZ]; M],
-{%- endif %}
             last_good: [0.0; NY],
             good_age: [0; NY],
             last_raw: [0.0; NY],
@@ -625,6 +799,9 @@ impl Controller {
                 faults |= FAULT_REINITIALISED;
             }
             self.initialise(y, pla_pct, seg, w);
+{%- if c.theta_fixed %}
+            self.set_theta();
+{%- endif %}
             self.assemble_rows(seg, w);
 {%- if !c.scheduled %}
             self.set_hessian(seg, w);
@@ -846,58 +1023,30 @@ impl Controller {
         }
 {%- endif %}
     }
-
-    /// Predicted free clearance, its response to the moves, and the QP cost
-    /// over the moves (the slack's Hessian entry is 1: slack [mil] =
-    /// SLACK_SCALE x); x = [z_k|k; u_prev; s; 1; set point].
-    fn predict(&mut self, seg: usize, w: Real, x: &[Real; NX], rho: Real) {
-        self.gradient = [0.0; NV];
 {%- if c.scheduled %}
+
+    /// Stage i of the move responses (move j from stage j on: m_i+1 =
+    /// A(rho_i) m_i + B_u) and their clearance, row i of Θ (zero before a move's stage).
+    fn moves_stage(&mut self, i: usize, seg: usize, w: Real, clr: &RowAt, cur: &[[Real; NX]; M], next: &mut [[Real; NX]; M]) {
+        for (j, (mc, mn)) in cur.iter().zip(next.iter_mut()).enumerate() {
+            let response = if j <= i {
+{%- if c.moves_skip_varying %}
+                MODEL_ADVANCE.move_product(mc, mn);
+{%- else %}
+                MODEL_ADVANCE.stage_product(seg, w, mc, mn);
+{%- endif %}
+                MODEL_OUTPUT.row_value(clr, seg, w, mn)
+            } else {
+                0.0
+            };
+            set(&mut self.theta, i * M + j, response);
+        }
+    }
+
+    /// H = 2(Θ'QΘ + R) + command-step cost over the moves, 1 for the slack.
+    fn set_scheduled_hessian(&mut self) {
         self.hessian = [0.0; NV * NV];
         self.hessian[M * NV + M] = 1.0;
-        // quasi-LPV (eq. 6): each stage uses the model at the fan speed the
-        // previous stage predicts; beyond the current move nothing moves.
-        // A stage's x = [stage; u_prev; s; 1; -], a move response's [response; held; 0; 0; -].
-        let _ = (seg, w);
-        let (u_prev, sp) = (x[X_U], x[X_SETPOINT]);
-        let mut rho_i = rho;
-        let (mut xs, mut xm) = (*x, [0.0; NX]);
-        self.moves = [[0.0; NZ]; M];
-        for (a, b) in self.stage.iter_mut().zip(x.iter()) {
-            *a = *b;
-        }
-        let mut out = [0.0; MODEL_OUTPUT_ROWS];
-        for i in 0..P {
-            let (sg, wg) = locate(rho_i);
-            for (a, b) in xs.iter_mut().zip(self.stage.iter()) {
-                *a = *b;
-            }
-            MODEL_ADVANCE.product(sg, wg, &xs, &mut self.stage_next);
-            for (j, (dz, dz_next)) in self.moves.iter().zip(self.moves_next.iter_mut()).enumerate() {
-                for (a, b) in xm.iter_mut().zip(dz.iter()) {
-                    *a = *b;
-                }
-                xm[X_U] = if i >= j { 1.0 } else { 0.0 };
-                MODEL_ADVANCE.product(sg, wg, &xm, dz_next);
-            }
-            for (a, b) in xs.iter_mut().zip(self.stage_next.iter()) {
-                *a = *b;
-            }
-            MODEL_OUTPUT.product(sg, wg, &xs, &mut out);
-            set(&mut self.y_free, i, out[IDX_CLR]);
-            rho_i = out[IDX_XN2];
-            for (j, dz) in self.moves_next.iter().enumerate() {
-                for (a, b) in xm.iter_mut().zip(dz.iter()) {
-                    *a = *b;
-                }
-                xm[X_U] = if i >= j { 1.0 } else { 0.0 };
-                MODEL_OUTPUT.product(sg, wg, &xm, &mut out);
-                set(&mut self.theta, i * M + j, out[IDX_CLR]);
-            }
-            core::mem::swap(&mut self.stage, &mut self.stage_next);
-            core::mem::swap(&mut self.moves, &mut self.moves_next);
-        }
-        // H = 2(Θ'QΘ + R) + command-step cost, f = 2Θ'Q(Y_free − Y_ref) + cost of the held rate
         for a in 0..M {
             for b in 0..M {
                 let mut acc = 0.0;
@@ -906,6 +1055,69 @@ impl Controller {
                 }
                 set(&mut self.hessian, a * NV + b, 2.0 * acc + get(&MOVE_COST_H[0], a * M + b));
             }
+        }
+    }
+{%- if c.theta_fixed %}
+
+    /// Θ and H when a move's response meets no entry that varies over the
+    /// grid (`theta_fixed`): the same along every schedule, so computed once,
+    /// when the estimator starts, by the stage kernels the prediction would
+    /// run (at any grid segment: none of the entries used varies).
+    fn set_theta(&mut self) {
+        let clr = MODEL_OUTPUT.find_row(IDX_CLR);
+        let mut move_x = moves_start();
+        for i in 0..P {
+            let [a, b] = &mut move_x;
+            let (cur, next) = if i % 2 == 0 { (&*a, b) } else { (&*b, a) };
+            self.moves_stage(i, 0, 0.0, &clr, cur, next);
+        }
+        self.set_scheduled_hessian();
+    }
+{%- endif %}
+{%- endif %}
+
+    /// Predicted free clearance, its response to the moves, and the QP cost
+    /// over the moves (the slack's Hessian entry is 1: slack [mil] =
+    /// SLACK_SCALE x); x = [z_k|k; u_prev; s; 1; set point].
+    fn predict(&mut self, seg: usize, w: Real, x: &[Real; NX], rho: Real) {
+        self.gradient = [0.0; NV];
+{%- if c.scheduled %}
+        // quasi-LPV (eq. 6): each stage uses the model at the fan speed the
+        // previous stage predicts, z_i+1 = A(rho_i) z_i + [B_u B_v e] [u_prev; v; 1]
+{%- if c.theta_fixed %}
+        // (Θ, the same along every schedule, was computed when the estimator started: set_theta).
+{%- else %}
+        // and move j's response m_i+1 = A(rho_i) m_i + B_u held, held 1 from stage j on.
+{%- endif %}
+        // Current and next buffers swap roles each stage; rows NZ.. are never written.
+        let _ = w;
+        let (u_prev, sp) = (x[X_U], x[X_SETPOINT]);
+        let (clr, xn2) = (MODEL_OUTPUT.find_row(IDX_CLR), MODEL_OUTPUT.find_row(IDX_XN2));
+        // [z; u_prev; v; 1; set point]
+        let mut free_x = [*x; 2];
+{%- if !c.theta_fixed %}
+        let mut move_x = moves_start();
+{%- endif %}
+        let (mut rho_i, mut sg) = (rho, seg);
+        for i in 0..P {
+            let wg;
+            (sg, wg) = locate_near(rho_i, sg);
+            let [a, b] = &mut free_x;
+            let (cur, next) = if i % 2 == 0 { (&*a, b) } else { (&*b, a) };
+            MODEL_ADVANCE.stage_product(sg, wg, cur, next);
+            set(&mut self.y_free, i, MODEL_OUTPUT.row_value(&clr, sg, wg, next));
+            rho_i = MODEL_OUTPUT.row_value(&xn2, sg, wg, next);
+{%- if !c.theta_fixed %}
+            let [a, b] = &mut move_x;
+            let (cur, next) = if i % 2 == 0 { (&*a, b) } else { (&*b, a) };
+            self.moves_stage(i, sg, wg, &clr, cur, next);
+{%- endif %}
+        }
+{%- if !c.theta_fixed %}
+        self.set_scheduled_hessian();
+{%- endif %}
+        // f = 2Θ'Q(Y_free − Y_ref) + cost of the held rate
+        for a in 0..M {
             let mut acc = 0.0;
             for i in 0..P {
                 acc += Q_CLEARANCE * get(&self.theta, i * M + a) * (get(&self.y_free, i) - sp);

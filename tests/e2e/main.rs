@@ -11,6 +11,7 @@ mod fmu_pipeline;
 mod fmu_plants;
 mod fmu_round_trip;
 mod misra;
+mod scheduled;
 mod sil_fmpy;
 mod models_cli;
 mod simulate_cli;

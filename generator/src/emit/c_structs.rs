@@ -87,7 +87,7 @@ pub fn workspace(d: Dims) -> Vec<Field> {
 
 /// `<prefix>_state`: all mutable state of the controller.
 pub fn state(d: Dims) -> Vec<Field> {
-    let (nz, ny, nq, m, nv, nc) = (("NZ", d.nz), ("NY", d.ny), ("NQ", d.nq), ("M", d.m), ("NV", d.nv), ("NC", d.nc));
+    let (nz, ny, nq, nv, nc) = (("NZ", d.nz), ("NY", d.ny), ("NQ", d.nq), ("NV", d.nv), ("NC", d.nc));
     let real = |name, dims: &[(&'static str, usize)], comment| field(Elem::Real, name, dims, comment);
     let mut f = vec![
         field(Elem::Bool, "initialised", &[], ""),
@@ -111,14 +111,6 @@ pub fn state(d: Dims) -> Vec<Field> {
         real("bounds", &[nc], ""),
         real("solution", &[nv], ""),
     ]);
-    if d.scheduled {
-        f.extend([
-            real("stage", &[nz], ""),
-            real("stage_next", &[nz], ""),
-            real("moves", &[m, nz], ""),
-            real("moves_next", &[m, nz], ""),
-        ]);
-    }
     f.extend([
         real("last_good", &[ny], "input screening: last accepted value per channel"),
         real("last_raw", &[ny], "last raw value per channel"),

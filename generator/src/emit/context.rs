@@ -158,12 +158,18 @@ pub struct Context {
     pub rate_based: bool,
     pub scheduled: bool,
     pub has_rate_limit: bool,
-    /// The move part of the QP rows (−Θ) changes between steps: scheduled, or a frozen Θ that varies over the grid.
+    /// The move part of the QP rows (−Θ) changes between steps: scheduled (unless `theta_fixed`), or a frozen Θ that varies over the grid.
     pub move_response_varies: bool,
-    /// The QP Hessian changes between steps: scheduled, or a frozen H that varies over the grid.
+    /// The QP Hessian changes between steps: scheduled (unless `theta_fixed`), or a frozen H that varies over the grid.
     pub hessian_varies: bool,
     /// PLA goes through the first-order filter (its weight is below 1).
     pub pla_filtered: bool,
+    /// Scheduled mode: a move's response never meets an entry of MODEL_ADVANCE that varies
+    /// over the grid (`move_columns`), so its stages need only the fixed entries.
+    pub moves_skip_varying: bool,
+    /// Scheduled mode: nor does its clearance output, so the response to the moves Θ (and H)
+    /// is the same along any schedule: computed once, when the estimator starts.
+    pub theta_fixed: bool,
     pub nz: usize,
     pub n: usize,
     pub ny: usize,
@@ -323,6 +329,30 @@ fn pad_rows(rows: &[usize], padded: usize, contiguous: bool) -> String {
 }
 
 /// Sorted distinct rows and columns of some entries.
+/// The columns a move's response can be nonzero in: the input column `x_u`
+/// of a time update [A B_u ...] (one matrix per grid point) and the states it
+/// reaches, the closure of B_u's nonzero rows under A's nonzero pattern at
+/// any point. Outside them a move's response is exactly zero.
+fn move_columns(per_point: &[DMatrix<f64>], x_u: usize) -> Vec<usize> {
+    let Some(first) = per_point.first() else { return vec![x_u] };
+    let nonzero = |i: usize, j: usize| per_point.iter().any(|p| p[(i, j)] != 0.0);
+    let mut reached = vec![x_u];
+    loop {
+        let more: Vec<usize> =
+            (0..first.nrows()).filter(|i| !reached.contains(i) && reached.iter().any(|&j| nonzero(*i, j))).collect();
+        if more.is_empty() {
+            return reached;
+        }
+        reached.extend(more);
+    }
+}
+
+/// Whether every entry of `rows` × `cols` is the same at every grid point.
+fn constant_over_grid(per_point: &[DMatrix<f64>], rows: &[usize], cols: &[usize]) -> bool {
+    let Some(first) = per_point.first() else { return true };
+    rows.iter().all(|&i| cols.iter().all(|&j| per_point.iter().all(|p| p[(i, j)] == first[(i, j)])))
+}
+
 fn span(entries: &[(usize, usize)]) -> (Vec<usize>, Vec<usize>) {
     let mut rows: Vec<usize> = entries.iter().map(|e| e.0).collect();
     let mut cols: Vec<usize> = entries.iter().map(|e| e.1).collect();
@@ -579,29 +609,40 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
     let x_names: Vec<String> =
         z_names.iter().cloned().chain([u_name.into(), v_name.into(), "one".into(), "setpoint_mil".into()]).collect();
     let clr: Vec<String> = (1..=p).map(|i| format!("clr_{i}_mil")).collect();
+    let advance: Vec<DMatrix<f64>> = pts
+        .iter()
+        .map(|g| {
+            let d = &g.discrete;
+            side_by_side(nz, nx, &[(0, &d.a), (x_u, &d.b_u), (x_v, &d.b_v), (x_one, &column(&d.e))])
+        })
+        .collect();
+    // scheduled mode: what a move's response meets (the clearance actuator does not drive the
+    // engine states in the shipped models, so it meets only entries fixed over the grid)
+    let move_cols = move_columns(&advance, x_u);
+    let moves_skip_varying = constant_over_grid(&advance, &(0..nz).collect::<Vec<_>>(), &move_cols);
     b.matrix_into(
         "MODEL_ADVANCE",
         "Time update [A B_u B_v e] (NZ x NX) per grid point: z+ = A z + B_u u + B_v v + e, x = [z; u; v; 1; -] \
          (u = command rate u' [mil/s] for R-LPV, command [mil] for Jacobian; v = PLA rate [%/s] for R-LPV, PLA [%] for Jacobian).",
         (z_names.clone(), x_names.clone()),
-        &pts.iter()
-            .map(|g| {
-                let d = &g.discrete;
-                side_by_side(nz, nx, &[(0, &d.a), (x_u, &d.b_u), (x_v, &d.b_v), (x_one, &column(&d.e))])
-            })
-            .collect::<Vec<_>>(),
+        &advance,
         false,
     );
+    let output: Vec<DMatrix<f64>> = pts
+        .iter()
+        .map(|g| {
+            let d = &g.discrete;
+            side_by_side(ny, nx, &[(0, &d.c), (x_u, &d.d_u), (x_v, &d.d_v), (x_one, &column(&d.f))])
+        })
+        .collect();
+    // ... and if the clearance output of a move's response is fixed over the grid too, the
+    // response to the moves (Theta) does not depend on the schedule at all
+    let theta_fixed = moves_skip_varying && constant_over_grid(&output, &[t.clearance], &move_cols);
     b.matrix(
         "MODEL_OUTPUT",
         "Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].",
         (t.output_names.clone(), x_names.clone()),
-        &pts.iter()
-            .map(|g| {
-                let d = &g.discrete;
-                side_by_side(ny, nx, &[(0, &d.c), (x_u, &d.d_u), (x_v, &d.d_v), (x_one, &column(&d.f))])
-            })
-            .collect::<Vec<_>>(),
+        &output,
     );
     b.matrix(
         "KALMAN_M",
@@ -762,9 +803,13 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
         rate_based: t.model_kind == ModelKind::Rlpv,
         scheduled,
         has_rate_limit: rate_limit.is_some(),
-        move_response_varies: scheduled || b.matrices.iter().any(|t| t.name == "THETA" && t.varying.cols > 0),
+        move_response_varies: (scheduled && !theta_fixed)
+            || b.matrices.iter().any(|t| t.name == "THETA" && t.varying.cols > 0),
         pla_filtered: t.pla_filter_alpha < 1.0,
-        hessian_varies: scheduled || b.matrices.iter().any(|t| t.name == "HESS" && t.varying.cols > 0),
+        moves_skip_varying,
+        theta_fixed: scheduled && theta_fixed,
+        hessian_varies: (scheduled && !theta_fixed)
+            || b.matrices.iter().any(|t| t.name == "HESS" && t.varying.cols > 0),
         nz,
         n,
         ny,
@@ -858,6 +903,54 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 3-state time update [A B_u] at two grid points: state 0 (the
+    /// "engine") varies over the grid, states 1, 2 (the "actuator") do not.
+    fn two_points(actuator_drives_engine: bool) -> Vec<DMatrix<f64>> {
+        (0..2)
+            .map(|g| {
+                let mut m = DMatrix::zeros(3, 4);
+                m[(0, 0)] = 0.9 - 0.1 * g as f64; // varies
+                m[(1, 1)] = 0.5;
+                m[(2, 1)] = 0.2;
+                m[(2, 2)] = 1.0;
+                m[(1, 3)] = 1.0; // B_u drives state 1
+                if actuator_drives_engine {
+                    m[(0, 2)] = 0.3;
+                }
+                m
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_moves_reach_is_the_closure_of_the_input_column_under_the_nonzero_pattern() {
+        let mut reach = move_columns(&two_points(false), 3);
+        reach.sort_unstable();
+        assert_eq!(reach, vec![1, 2, 3], "B_u reaches state 1, which reaches state 2; nothing reaches state 0");
+        let advance = two_points(false);
+        assert!(constant_over_grid(&advance, &[0, 1, 2], &reach), "the move never meets the varying entry");
+        // once the actuator drives the engine state, the move meets the entry that varies
+        let coupled = two_points(true);
+        let mut reach = move_columns(&coupled, 3);
+        reach.sort_unstable();
+        assert_eq!(reach, vec![0, 1, 2, 3]);
+        assert!(!constant_over_grid(&coupled, &[0, 1, 2], &reach));
+    }
+
+    #[test]
+    fn every_shipped_model_keeps_the_moves_away_from_the_varying_entries() {
+        // the shipped configs in scheduled mode take the cheap move path and a fixed Theta
+        for name in ["transient-hydraulic", "flight-hydraulic", "flight-thermal-fast"] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(format!("{name}.toml"));
+            let mut cfg = Config::load(&path).unwrap();
+            cfg.model.prediction = PredictionMode::Scheduled;
+            let t = ControllerTables::build(&cfg, cfg.model.kind).unwrap();
+            let c = context(&cfg, &t, true);
+            assert!(c.moves_skip_varying && c.theta_fixed, "{name}");
+            assert!(!c.hessian_varies && !c.move_response_varies, "{name}: H and -Theta are written once");
+        }
+    }
 
     fn numbers(s: &str) -> Vec<f64> {
         s.split(", ").map(|v| v.parse().unwrap()).collect()

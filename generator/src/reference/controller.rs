@@ -9,7 +9,6 @@ use crate::config::{ModelKind, PredictionMode};
 use crate::design::fault_policy::{
     FAULT_CHANNEL_BITS, FAULT_PLA, FAULT_REINITIALISED, FAULT_RHO_OUTSIDE_GRID, InputMonitor,
 };
-use crate::design::lpv;
 use crate::design::predict;
 use crate::design::tables::{ControllerTables, FrozenTable};
 use crate::reference::estimator::Estimator;
@@ -107,10 +106,79 @@ pub fn interpolate_frozen(t: &ControllerTables, rho_rpm: f64) -> FrozenTable {
     }
 }
 
-/// Condense online along the predicted fan speed (the `scheduled` mode).
+/// Condense online along the predicted fan speed (the `scheduled` mode),
+/// evaluated at the state. Each stage uses the discrete model interpolated
+/// at the fan speed the previous stage predicts, with the moves taken as zero
+/// for the schedule (as `lpv::scheduled_stages`). The schedule depends on z,
+/// so the prediction is needed at this z only: the free response
+/// ζ_i+1 = A_i ζ_i + E_i s + c_i from ζ_0 = z, and each move's response
+/// μ_i+1 = A_i μ_i (+ B_i at the move's stage), give the free outputs and Θ
+/// that `predict::condense` of those stages gives as Ψ z + Φ s + k and Θ, with
+/// one vector per move instead of a map over z (1 + m matrix-vector products
+/// a stage instead of a (nz + 1) × (nz + m + 3) product). The table holds them
+/// evaluated: Ψ = 0, Φ = 0 and k the free outputs at (z, s).
 pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>, s: f64) -> FrozenTable {
-    let stages = lpv::scheduled_stages(&|r| t.model_at(r), t.schedule, rho_rpm, z, s, t.p, &t.predicted_outputs);
-    let c = predict::condense(&stages, t.m).expect("stage dimensions come from validated tables");
+    let (p, m, nz) = (t.p, t.m, t.nz);
+    let rows = &t.predicted_outputs;
+    let ny = rows.len();
+    let u_prev = z[nz];
+    let mut free = z.rows(0, nz).into_owned();
+    // move j's response [state; held input] (zero before its stage)
+    let mut moves: Vec<(DVector<f64>, f64)> = vec![(DVector::zeros(nz), 0.0); m];
+    let mut k = DVector::zeros(p * ny);
+    let mut theta = DMatrix::zeros(p * ny, m);
+    let mut rho = rho_rpm;
+    // the model at a stage's fan speed, mixed in place as `DiscreteModel::between` mixes it
+    let (grid, last) = (t.grid(), t.points.len() - 1);
+    let mut model = t.points[0].discrete.clone();
+    for i in 0..p {
+        let at = grid.locate(rho);
+        let (a, b, w) = (&t.points[at.index].discrete, &t.points[(at.index + 1).min(last)].discrete, at.weight);
+        let mix_m = |out: &mut DMatrix<f64>, x: &DMatrix<f64>, y: &DMatrix<f64>| {
+            out.zip_zip_apply(x, y, |o, x, y| *o = x * (1.0 - w) + y * w)
+        };
+        let mix_v = |out: &mut DVector<f64>, x: &DVector<f64>, y: &DVector<f64>| {
+            out.zip_zip_apply(x, y, |o, x, y| *o = x * (1.0 - w) + y * w)
+        };
+        mix_m(&mut model.a, &a.a, &b.a);
+        mix_m(&mut model.b_u, &a.b_u, &b.b_u);
+        mix_m(&mut model.b_v, &a.b_v, &b.b_v);
+        mix_v(&mut model.e, &a.e, &b.e);
+        mix_m(&mut model.c, &a.c, &b.c);
+        mix_m(&mut model.d_u, &a.d_u, &b.d_u);
+        mix_m(&mut model.d_v, &a.d_v, &b.d_v);
+        mix_v(&mut model.f, &a.f, &b.f);
+        free = &model.a * &free + &model.b_u * u_prev + &model.b_v * s + &model.e;
+        let y = &model.c * &free + &model.d_u * u_prev + &model.d_v * s + &model.f;
+        for (r, &row) in rows.iter().enumerate() {
+            k[i * ny + r] = y[row];
+        }
+        rho = y[t.schedule];
+        for (j, (state, held)) in moves.iter_mut().enumerate() {
+            if j == i {
+                *held = 1.0;
+            }
+            if j <= i {
+                *state = &model.a * &*state + &model.b_u * *held;
+                let y = &model.c * &*state + &model.d_u * *held;
+                for (r, &row) in rows.iter().enumerate() {
+                    theta[(i * ny + r, j)] = y[row];
+                }
+            }
+        }
+    }
+    let c = predict::Condensed {
+        p,
+        m,
+        ny,
+        nz: nz + 1,
+        nu: 1,
+        ns: 1,
+        psi: DMatrix::zeros(p * ny, nz + 1),
+        theta,
+        phi: DMatrix::zeros(p * ny, 1),
+        k,
+    };
     let q = DVector::from_iterator(t.p * t.q_predicted.len(), (0..t.p).flat_map(|_| t.q_predicted.iter().copied()));
     let mut qp = predict::qp_maps(&c, &q, &t.layout.move_weights).expect("weights come from a validated config");
     t.layout.add_command_step_cost(&mut qp);

@@ -325,3 +325,45 @@ fn with_the_rate_state_the_estimator_learns_a_ramp_and_predicts_it_over_the_hori
         }
     }
 }
+
+#[test]
+fn the_reference_scheduled_prediction_is_the_condensation_of_its_stages_at_the_state() {
+    // the evaluated prediction (one vector per move) against the full maps of
+    // `predict::condense` over the same scheduled stages, applied to (z, s)
+    for kind in [ModelKind::Rlpv, ModelKind::Jacobian] {
+        let t = tables(kind);
+        let p = &t.points[2];
+        let mut z = DVector::zeros(t.nz + 1);
+        let s = match kind {
+            ModelKind::Rlpv => {
+                z.rows_mut(t.n, t.ny).copy_from(&p.linear.y0);
+                z[0] = 800.0; // rpm/s fan acceleration: the schedule moves up the grid
+                z[t.nz] = 30.0; // a held command rate
+                15.0
+            }
+            ModelKind::Jacobian => {
+                z.rows_mut(0, t.n).copy_from(&p.linear.x0);
+                z[0] += 300.0;
+                z[t.nz] = p.linear.u0;
+                p.pla_pct + 5.0
+            }
+        };
+        let stages = lpv::scheduled_stages(&|r| t.model_at(r), t.schedule, p.rho_rpm, &z, s, t.p, &t.predicted_outputs);
+        let c = predict::condense(&stages, t.m).unwrap();
+        let free_maps = &c.psi * &z + &c.phi * s + &c.k;
+        let e = mpcgen::reference::controller::scheduled_prediction(&t, p.rho_rpm, &z, s);
+        let free = &e.psi * &z + &e.phi * s + &e.k;
+        let scale = free_maps.amax().max(1.0);
+        assert!((&free - &free_maps).amax() <= 1e-9 * scale, "{kind:?}: free response");
+        assert!((&e.theta - &c.theta).amax() <= 1e-9 * c.theta.amax(), "{kind:?}: theta");
+        // the QP gradient at (z, s, set point) from the maps of the full condensation
+        let q = DVector::from_iterator(t.p, std::iter::repeat_n(t.q_predicted[0], t.p));
+        let mut qp = predict::qp_maps(&c, &q, &t.layout.move_weights).unwrap();
+        t.layout.add_command_step_cost(&mut qp);
+        let y_ref = DVector::from_element(t.p, t.clearance_setpoint_mil);
+        let g_maps = &qp.grad_z * &z + &qp.grad_s * s + &qp.grad_k + &qp.grad_ref * &y_ref;
+        let g = &e.grad_z * &z + &e.grad_s * s + &e.grad_k + &e.grad_ref * &y_ref;
+        assert!((&g - &g_maps).amax() <= 1e-9 * g_maps.amax().max(1.0), "{kind:?}: gradient");
+        assert!((&e.hessian - &qp.hessian).amax() <= 1e-12 * qp.hessian.amax(), "{kind:?}: hessian");
+    }
+}
