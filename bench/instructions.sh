@@ -30,7 +30,7 @@ need python3 "apt-get install -y python3"
 
 SCENARIOS="${BENCH_SCENARIOS:-snap-accel takeoff thrust-reverse aircraft-stall}"
 REF_SCENARIOS="${BENCH_REFERENCE_SCENARIOS:-aircraft-stall}"
-REF_FN="mpcgen::reference::ReferenceController::step_applying"
+REF_FN="mpcgen::reference::controller::ReferenceController::step_applying"
 
 build_mpcgen
 mapfile -t CONFIGS < <(configs_or_shipped "$@")
