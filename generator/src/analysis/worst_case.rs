@@ -232,12 +232,17 @@ impl QpInput {
 
 /// Iterations of the emitted routine (uncapped) on `input`'s QP from the warm start `rows`.
 pub fn iterations(t: &ControllerTables, input: &QpInput, rows: &[usize], ws: &mut qp::QpWorkspace) -> u32 {
+    iterations_on(&input.qp(t), rows, ws)
+}
+
+/// Iterations of the emitted routine (uncapped) on `qp` from the warm start `rows`.
+fn iterations_on(qp: &QpData, rows: &[usize], ws: &mut qp::QpWorkspace) -> u32 {
     let mut warm = qp::QpActiveSet::new();
     for (slot, &r) in warm.idx.iter_mut().zip(rows) {
         *slot = r;
     }
     warm.n = rows.len().min(NV);
-    solve(&input.qp(t), &mut warm, ws, UNCAPPED).0.iterations
+    solve(qp, &mut warm, ws, UNCAPPED).0.iterations
 }
 
 /// The QP at a state; `command_mil` is the command applied over the last sample.
@@ -412,12 +417,28 @@ fn search_space(t: &ControllerTables, reached: &(Vec<f64>, Vec<f64>)) -> Space {
     Space { lo, hi, rows: t.layout.rows(true), max_rows: t.m + 1 }
 }
 
+/// Inputs whose QP the falsification search keeps.
+const RECENT_QPS: usize = 4;
+
 /// The falsification search with `budget` QP solves (`None`: budget 0 or no samples).
 fn falsify_worst(t: &ControllerTables, tally: &Tally, budget: usize, ws: &mut qp::QpWorkspace) -> Option<Falsified> {
     let space = search_space(t, tally.reached.as_ref()?);
     let seeds: Vec<Candidate> = tally.seeds.iter().map(|s| s.at.clone()).collect();
+    // the QPs of the last few inputs: a third of the moves change the warm rows alone, and the
+    // QP (its prediction most of all, in `scheduled` mode) depends on the input only
+    let mut recent: Vec<(Vec<f64>, QpData)> = Vec::with_capacity(RECENT_QPS);
     let found = falsify::maximise(&space, &seeds, budget, FALSIFY_RNG_SEED, |c| {
-        iterations(t, &QpInput::at(t, &c.x), &c.rows, ws)
+        let k = match recent.iter().position(|(x, _)| *x == c.x) {
+            Some(k) => k,
+            None => {
+                if recent.len() == RECENT_QPS {
+                    recent.remove(0);
+                }
+                recent.push((c.x.clone(), QpInput::at(t, &c.x).qp(t)));
+                recent.len() - 1
+            }
+        };
+        iterations_on(&recent[k].1, &c.rows, ws)
     })?;
     Some(Falsified {
         iterations: found.value,

@@ -128,41 +128,59 @@ pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>
     let mut k = DVector::zeros(p * ny);
     let mut theta = DMatrix::zeros(p * ny, m);
     let mut rho = rho_rpm;
-    // the model at a stage's fan speed, mixed in place as `DiscreteModel::between` mixes it
+    // each stage blends the two grid points' time updates, (1 − w) M_s x + w M_s+1 x (the mix
+    // of `DiscreteModel::between` applied to x), the outputs only at the rows the prediction
+    // reads and the schedule. No allocation in the loop and no work for the zero entries of x
+    // (a move's response is zero outside the states its input reaches): this runs for every
+    // sampled step of `mpcgen build` (worst-case estimate, falsification) of a scheduled config.
     let (grid, last) = (t.grid(), t.points.len() - 1);
-    let mut model = t.points[0].discrete.clone();
+    let mut next = DVector::zeros(nz);
     for i in 0..p {
         let at = grid.locate(rho);
         let (a, b, w) = (&t.points[at.index].discrete, &t.points[(at.index + 1).min(last)].discrete, at.weight);
-        let mix_m = |out: &mut DMatrix<f64>, x: &DMatrix<f64>, y: &DMatrix<f64>| {
-            out.zip_zip_apply(x, y, |o, x, y| *o = x * (1.0 - w) + y * w)
+        let points = [(a, 1.0 - w), (b, w)];
+        // next = A x + B_u u + (B_v s + e) affine at this stage (A by column: a slice per x_j)
+        let advance = |next: &mut DVector<f64>, x: &DVector<f64>, u: f64, affine: f64| {
+            let out = next.as_mut_slice();
+            out.fill(0.0);
+            let mut add = |col: &[f64], k: f64| out.iter_mut().zip(col).for_each(|(o, c)| *o += k * c);
+            for &(d, wd) in points.iter().filter(|p| p.1 != 0.0) {
+                for (j, &xj) in x.iter().enumerate().filter(|(_, xj)| **xj != 0.0) {
+                    add(&d.a.as_slice()[j * nz..(j + 1) * nz], wd * xj);
+                }
+                add(d.b_u.as_slice(), wd * u);
+                if affine != 0.0 {
+                    add(d.b_v.as_slice(), wd * s);
+                    add(d.e.as_slice(), wd);
+                }
+            }
         };
-        let mix_v = |out: &mut DVector<f64>, x: &DVector<f64>, y: &DVector<f64>| {
-            out.zip_zip_apply(x, y, |o, x, y| *o = x * (1.0 - w) + y * w)
+        // output row r of [C D_u D_v f] for state x, held input u (C by column: row r strided)
+        let output = |r: usize, x: &DVector<f64>, u: f64, affine: f64| -> f64 {
+            points
+                .iter()
+                .map(|&(d, wd)| {
+                    let c = d.c.as_slice();
+                    let cx: f64 = x.iter().zip(c[r..].iter().step_by(d.c.nrows())).map(|(xj, cj)| xj * cj).sum();
+                    wd * (cx + d.d_u[(r, 0)] * u + (d.d_v[(r, 0)] * s + d.f[r]) * affine)
+                })
+                .sum()
         };
-        mix_m(&mut model.a, &a.a, &b.a);
-        mix_m(&mut model.b_u, &a.b_u, &b.b_u);
-        mix_m(&mut model.b_v, &a.b_v, &b.b_v);
-        mix_v(&mut model.e, &a.e, &b.e);
-        mix_m(&mut model.c, &a.c, &b.c);
-        mix_m(&mut model.d_u, &a.d_u, &b.d_u);
-        mix_m(&mut model.d_v, &a.d_v, &b.d_v);
-        mix_v(&mut model.f, &a.f, &b.f);
-        free = &model.a * &free + &model.b_u * u_prev + &model.b_v * s + &model.e;
-        let y = &model.c * &free + &model.d_u * u_prev + &model.d_v * s + &model.f;
+        advance(&mut next, &free, u_prev, 1.0);
+        std::mem::swap(&mut free, &mut next);
         for (r, &row) in rows.iter().enumerate() {
-            k[i * ny + r] = y[row];
+            k[i * ny + r] = output(row, &free, u_prev, 1.0);
         }
-        rho = y[t.schedule];
+        rho = output(t.schedule, &free, u_prev, 1.0);
         for (j, (state, held)) in moves.iter_mut().enumerate() {
             if j == i {
                 *held = 1.0;
             }
             if j <= i {
-                *state = &model.a * &*state + &model.b_u * *held;
-                let y = &model.c * &*state + &model.d_u * *held;
+                advance(&mut next, state, *held, 0.0);
+                std::mem::swap(state, &mut next);
                 for (r, &row) in rows.iter().enumerate() {
-                    theta[(i * ny + r, j)] = y[row];
+                    theta[(i * ny + r, j)] = output(row, state, *held, 0.0);
                 }
             }
         }
