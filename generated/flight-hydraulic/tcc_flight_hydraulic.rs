@@ -1747,6 +1747,8 @@ impl Default for QpWorkspace {
     }
 }
 
+// Reads and writes out of range are no-ops (read as 0), never panics; the loops bound nv and
+// |W| with `.min(NV_MAX)` (always true, checked on entry) so the compiler can drop the checks.
 #[inline(always)]
 fn rd(a: &[Real], i: usize) -> Real {
     match a.get(i) {
@@ -1851,8 +1853,8 @@ fn solve_unconstrained(ws: &mut QpWorkspace, f: &[Real], nv: usize) {
 /// Border the active-set factor with row j: fills cm, cs, ck, cl and returns
 /// (nonsingular, d_new).  Does not modify the factor.
 fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real) -> bool {
-    let nv = p.nv;
-    let nw = ws.nw;
+    let nv = p.nv.min(NV_MAX);
+    let nw = ws.nw.min(NV_MAX);
     for i in 0..nv {
         let mut a = rd(p.g, i * p.nc + j);
         for k in 0..i {
@@ -1889,7 +1891,7 @@ fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real)
 
 /// d_k = w_j − g_jᵀz_u for row j in slot k of W (it moves with f and w; the factor does not).
 fn set_distance(ws: &mut QpWorkspace, p: &QpProblem<'_>, k: usize, j: usize) {
-    let nv = p.nv;
+    let nv = p.nv.min(NV_MAX);
     let mut gz: Real = 0.0;
     for t in 0..nv {
         gz += rd(p.g, t * p.nc + j) * rd(&ws.zu, t);
@@ -1904,8 +1906,8 @@ fn holds(ws: &QpWorkspace, act: &QpActiveSet) -> bool {
 
 /// Append candidate row j (after a successful `candidate`) with multiplier lam_j.
 fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
-    let nv = p.nv;
-    let nw = ws.nw;
+    let nv = p.nv.min(NV_MAX);
+    let nw = ws.nw.min(NV_MAX);
     if nw >= NV_MAX {
         return;
     }
@@ -1934,7 +1936,8 @@ fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
 
 /// Remove slot r from W and downdate the factor of K_W.
 fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
-    let nw = ws.nw;
+    let nv = nv.min(NV_MAX);
+    let nw = ws.nw.min(NV_MAX);
     if r >= nw {
         return;
     }
@@ -2002,7 +2005,7 @@ fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
 
 /// K_W λ* = −d_W.
 fn solve_lam_star(ws: &mut QpWorkspace) {
-    for i in 0..ws.nw {
+    for i in 0..ws.nw.min(NV_MAX) {
         let v = -rd(&ws.dw, i);
         wr(&mut ws.lam_star, i, v);
     }
@@ -2014,8 +2017,8 @@ fn solve_lam_star(ws: &mut QpWorkspace) {
 /// that the rounding error of the large terms of z is not repeated).  False if z is not
 /// finite.
 fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
-    let nv = p.nv;
-    for k in 0..ws.nw {
+    let nv = p.nv.min(NV_MAX);
+    for k in 0..ws.nw.min(NV_MAX) {
         let j = ws.idx.get(k).copied().unwrap_or(0);
         let mut a: Real = 0.0;
         for t in 0..nv {
@@ -2024,7 +2027,7 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
         wr(&mut ws.lam_star, k, a - rd(p.w, j));
     }
     solve_k_in_place(ws);
-    let nw = ws.nw;
+    let nw = ws.nw.min(NV_MAX);
     for k in 0..nw {
         let v = rd(&ws.lam, k) + rd(&ws.lam_star, k);
         wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
@@ -2055,7 +2058,7 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
 
 /// lam_star ← K_W⁻¹ lam_star.
 fn solve_k_in_place(ws: &mut QpWorkspace) {
-    let nw = ws.nw;
+    let nw = ws.nw.min(NV_MAX);
     for i in 0..nw {
         let mut a = rd(&ws.lam_star, i);
         for c in 0..i {
@@ -2079,7 +2082,8 @@ fn solve_k_in_place(ws: &mut QpWorkspace) {
 
 /// z = z_u + L⁻ᵀ v,  v = −Σ_k λ_k s_k.  Returns false if z is not finite.
 fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
-    let nw = ws.nw;
+    let nv = nv.min(NV_MAX);
+    let nw = ws.nw.min(NV_MAX);
     for t in 0..nv {
         let mut a: Real = 0.0;
         for k in 0..nw {
@@ -2165,15 +2169,19 @@ fn row_kjj(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize) -> Real {
 fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
     let mut best = p.nc;
     let mut best_r: Real = 0.0;
-    for j0 in (0..p.nc).step_by(8) {
-        let n = if p.nc - j0 < 8 { p.nc - j0 } else { 8 };
+    let nc = p.nc.min(NC_MAX);
+    let mut j0 = 0;
+    while j0 < nc {
+        let n = if nc - j0 < 8 { nc - j0 } else { 8 };
         let mut res = [0.0; 8];
+        let chunk = j0;
+        j0 += 8;
         // tol (1 + |w_j|) ≥ tol: eight rows within tol of their bounds need no threshold
-        if !(residuals(p, &ws.z, j0, n, tol, &mut res) > tol) {
+        if !(residuals(p, &ws.z, chunk, n, tol, &mut res) > tol) {
             continue;
         }
         for (q, r) in res.iter().enumerate().take(n) {
-            let (j, r) = (j0 + q, *r);
+            let (j, r) = (chunk + q, *r);
             let wj = rd(p.w, j);
             if ws.in_w.get(j).copied().unwrap_or(true) || !(r > tol) {
                 continue;
@@ -2242,9 +2250,10 @@ pub fn qp_solve(
     act: &mut QpActiveSet,
     z: &mut [Real],
 ) -> QpOutcome {
-    let nv = p.nv;
+    let nv = p.nv.min(NV_MAX);
     let nc = p.nc;
-    let sizes_ok = (1..=NV_MAX).contains(&nv)
+    // p.nv, not nv: an nv beyond NV_MAX is invalid input, not a smaller problem
+    let sizes_ok = (1..=NV_MAX).contains(&p.nv)
         && nc <= NC_MAX
         && z.len() >= nv
         && p.h.len() >= nv * nv
@@ -2314,7 +2323,7 @@ pub fn qp_solve(
                 continue;
             }
             // dependent: null vector (p, 1), p = −L_K⁻ᵀ cl; tv holds x = −p
-            let nw = ws.nw;
+            let nw = ws.nw.min(NV_MAX);
             for ii in 0..nw {
                 let i = nw - 1 - ii;
                 let mut a = rd(&ws.cl, i);
@@ -2359,7 +2368,7 @@ pub fn qp_solve(
         }
 
         solve_lam_star(ws);
-        let nw = ws.nw;
+        let nw = ws.nw.min(NV_MAX);
         if !all_finite(&ws.lam_star, nw) {
             return fail(QpStatus::NumericalError, act, z);
         }
