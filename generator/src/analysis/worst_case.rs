@@ -33,10 +33,10 @@
 //! by a few near ties.
 
 use crate::analysis::falsify::{self, Candidate, Space};
-use crate::config::{Config, ModelKind};
+use crate::config::{Config, ModelKind, PredictionMode};
 use crate::design::tables::ControllerTables;
 use crate::emit::files::{Falsified, WorstCase};
-use crate::reference::controller::prediction_at;
+use crate::reference::controller::{prediction_at, scheduled_prediction_with};
 use crate::reference::estimator::Estimator;
 use crate::reference::mpc_qp::{self, QpData, QpInputs};
 use crate::sim;
@@ -247,7 +247,14 @@ fn iterations_on(qp: &QpData, rows: &[usize], ws: &mut qp::QpWorkspace) -> u32 {
 
 /// The QP at a state; `command_mil` is the command applied over the last sample.
 fn qp_at(t: &ControllerTables, z: &DVector<f64>, s: f64, rho: f64, command_mil: f64, setpoint_mil: f64) -> QpData {
-    let prediction = prediction_at(t, rho, z, s);
+    // a fixed Θ (`design::moves`) is every grid point's frozen Θ: the emitted controller forms
+    // it once, and so does this model of it (the free response alone is followed per state)
+    let prediction = match t.prediction {
+        PredictionMode::Scheduled if t.move_response.theta_fixed => {
+            scheduled_prediction_with(t, rho, z, s, Some(&t.points[0].frozen.theta))
+        }
+        _ => prediction_at(t, rho, z, s),
+    };
     mpc_qp::assemble(
         t,
         &QpInputs { prediction: &prediction, z, s, command_mil, setpoint_mil, clearance_constraint: true },

@@ -9,6 +9,7 @@ pub mod interp;
 pub mod kalman;
 pub mod linearize;
 pub mod lpv;
+pub mod moves;
 pub mod predict;
 pub mod qp_layout;
 pub mod tables;

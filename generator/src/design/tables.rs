@@ -9,6 +9,7 @@ use crate::design::interp::{Grid, GridError};
 use crate::design::kalman::{self, RiccatiError};
 use crate::design::linearize::{self, LinearPoint};
 use crate::design::lpv::{self, DiscreteModel};
+use crate::design::moves::MoveResponse;
 use crate::design::predict::{self, PredictError};
 use crate::design::qp_layout::QpLayout;
 use crate::plant::outputs::{Authority, Outputs};
@@ -149,6 +150,8 @@ pub struct ControllerTables {
     pub faults: crate::design::fault_policy::FaultPolicy,
     /// The structure of every sample's QP.
     pub layout: QpLayout,
+    /// What a move's response meets over the grid (`scheduled` mode: Θ fixed or not).
+    pub move_response: MoveResponse,
 }
 
 /// Why tables could not be built.
@@ -435,6 +438,8 @@ impl ControllerTables {
         }
         let state_names = model.state_names();
         let k = &config.constraints;
+        let move_response =
+            MoveResponse::of(&points.iter().map(|g| &g.discrete).collect::<Vec<_>>(), &predicted_outputs);
         Ok(ControllerTables {
             model_kind: kind,
             prediction: mc.prediction,
@@ -472,6 +477,7 @@ impl ControllerTables {
             measurement_covariance: v,
             riccati_residual_max: points.iter().map(|p| p.kalman.riccati_residual).fold(0.0, f64::max),
             kalman_spectral_radius_max: rho_max,
+            move_response,
             points,
             faults: fault_policy::FaultPolicy::resolve(config, outputs, &envelope),
             layout,

@@ -5,6 +5,7 @@
 //! what depends only on the config is a constant.
 
 use crate::config::{Config, Language, ModelKind, Precision, PredictionMode};
+use crate::design::moves::MoveResponse;
 use crate::design::tables::ControllerTables;
 use crate::emit::c_structs;
 use askama::Template;
@@ -165,7 +166,7 @@ pub struct Context {
     /// PLA goes through the first-order filter (its weight is below 1).
     pub pla_filtered: bool,
     /// Scheduled mode: a move's response never meets an entry of MODEL_ADVANCE that varies
-    /// over the grid (`move_columns`), so its stages need only the fixed entries.
+    /// over the grid (`design::moves`), so its stages need only the fixed entries.
     pub moves_skip_varying: bool,
     /// Scheduled mode: nor does its clearance output, so the response to the moves Θ (and H)
     /// is the same along any schedule: computed once, when the estimator starts.
@@ -329,30 +330,6 @@ fn pad_rows(rows: &[usize], padded: usize, contiguous: bool) -> String {
 }
 
 /// Sorted distinct rows and columns of some entries.
-/// The columns a move's response can be nonzero in: the input column `x_u`
-/// of a time update [A B_u ...] (one matrix per grid point) and the states it
-/// reaches, the closure of B_u's nonzero rows under A's nonzero pattern at
-/// any point. Outside them a move's response is exactly zero.
-fn move_columns(per_point: &[DMatrix<f64>], x_u: usize) -> Vec<usize> {
-    let Some(first) = per_point.first() else { return vec![x_u] };
-    let nonzero = |i: usize, j: usize| per_point.iter().any(|p| p[(i, j)] != 0.0);
-    let mut reached = vec![x_u];
-    loop {
-        let more: Vec<usize> =
-            (0..first.nrows()).filter(|i| !reached.contains(i) && reached.iter().any(|&j| nonzero(*i, j))).collect();
-        if more.is_empty() {
-            return reached;
-        }
-        reached.extend(more);
-    }
-}
-
-/// Whether every entry of `rows` × `cols` is the same at every grid point.
-fn constant_over_grid(per_point: &[DMatrix<f64>], rows: &[usize], cols: &[usize]) -> bool {
-    let Some(first) = per_point.first() else { return true };
-    rows.iter().all(|&i| cols.iter().all(|&j| per_point.iter().all(|p| p[(i, j)] == first[(i, j)])))
-}
-
 fn span(entries: &[(usize, usize)]) -> (Vec<usize>, Vec<usize>) {
     let mut rows: Vec<usize> = entries.iter().map(|e| e.0).collect();
     let mut cols: Vec<usize> = entries.iter().map(|e| e.1).collect();
@@ -616,10 +593,6 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             side_by_side(nz, nx, &[(0, &d.a), (x_u, &d.b_u), (x_v, &d.b_v), (x_one, &column(&d.e))])
         })
         .collect();
-    // scheduled mode: what a move's response meets (the clearance actuator does not drive the
-    // engine states in the shipped models, so it meets only entries fixed over the grid)
-    let move_cols = move_columns(&advance, x_u);
-    let moves_skip_varying = constant_over_grid(&advance, &(0..nz).collect::<Vec<_>>(), &move_cols);
     b.matrix_into(
         "MODEL_ADVANCE",
         "Time update [A B_u B_v e] (NZ x NX) per grid point: z+ = A z + B_u u + B_v v + e, x = [z; u; v; 1; -] \
@@ -635,9 +608,9 @@ pub fn context(config: &Config, t: &ControllerTables, c_language: bool) -> Conte
             side_by_side(ny, nx, &[(0, &d.c), (x_u, &d.d_u), (x_v, &d.d_v), (x_one, &column(&d.f))])
         })
         .collect();
-    // ... and if the clearance output of a move's response is fixed over the grid too, the
-    // response to the moves (Theta) does not depend on the schedule at all
-    let theta_fixed = moves_skip_varying && constant_over_grid(&output, &[t.clearance], &move_cols);
+    // scheduled mode: what a move's response meets (the clearance actuator does not drive the
+    // engine states in the shipped models, so it meets only entries fixed over the grid)
+    let MoveResponse { skips_varying: moves_skip_varying, theta_fixed } = t.move_response;
     b.matrix(
         "MODEL_OUTPUT",
         "Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].",
@@ -903,40 +876,6 @@ pub fn emit(config: &Config, t: &ControllerTables) -> Result<Emitted, askama::Er
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A 3-state time update [A B_u] at two grid points: state 0 (the
-    /// "engine") varies over the grid, states 1, 2 (the "actuator") do not.
-    fn two_points(actuator_drives_engine: bool) -> Vec<DMatrix<f64>> {
-        (0..2)
-            .map(|g| {
-                let mut m = DMatrix::zeros(3, 4);
-                m[(0, 0)] = 0.9 - 0.1 * g as f64; // varies
-                m[(1, 1)] = 0.5;
-                m[(2, 1)] = 0.2;
-                m[(2, 2)] = 1.0;
-                m[(1, 3)] = 1.0; // B_u drives state 1
-                if actuator_drives_engine {
-                    m[(0, 2)] = 0.3;
-                }
-                m
-            })
-            .collect()
-    }
-
-    #[test]
-    fn a_moves_reach_is_the_closure_of_the_input_column_under_the_nonzero_pattern() {
-        let mut reach = move_columns(&two_points(false), 3);
-        reach.sort_unstable();
-        assert_eq!(reach, vec![1, 2, 3], "B_u reaches state 1, which reaches state 2; nothing reaches state 0");
-        let advance = two_points(false);
-        assert!(constant_over_grid(&advance, &[0, 1, 2], &reach), "the move never meets the varying entry");
-        // once the actuator drives the engine state, the move meets the entry that varies
-        let coupled = two_points(true);
-        let mut reach = move_columns(&coupled, 3);
-        reach.sort_unstable();
-        assert_eq!(reach, vec![0, 1, 2, 3]);
-        assert!(!constant_over_grid(&coupled, &[0, 1, 2], &reach));
-    }
 
     #[test]
     fn every_shipped_model_keeps_the_moves_away_from_the_varying_entries() {

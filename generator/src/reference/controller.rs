@@ -118,7 +118,21 @@ pub fn interpolate_frozen(t: &ControllerTables, rho_rpm: f64) -> FrozenTable {
 /// a stage instead of a (nz + 1) × (nz + m + 3) product). The table holds them
 /// evaluated: Ψ = 0, Φ = 0 and k the free outputs at (z, s).
 pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>, s: f64) -> FrozenTable {
-    let (p, m, nz) = (t.p, t.m, t.nz);
+    scheduled_prediction_with(t, rho_rpm, z, s, None)
+}
+
+/// [`scheduled_prediction`] with the response to the moves `theta` given (`None`: condensed
+/// here). With `t.move_response.theta_fixed` it is the same along every schedule, and a caller
+/// that predicts at many states condenses it once and passes it, as the emitted controller does.
+pub fn scheduled_prediction_with(
+    t: &ControllerTables,
+    rho_rpm: f64,
+    z: &DVector<f64>,
+    s: f64,
+    theta_given: Option<&DMatrix<f64>>,
+) -> FrozenTable {
+    let (p, nz) = (t.p, t.nz);
+    let m = if theta_given.is_some() { 0 } else { t.m };
     let rows = &t.predicted_outputs;
     let ny = rows.len();
     let u_prev = z[nz];
@@ -187,14 +201,14 @@ pub fn scheduled_prediction(t: &ControllerTables, rho_rpm: f64, z: &DVector<f64>
     }
     let c = predict::Condensed {
         p,
-        m,
+        m: t.m,
         ny,
         nz: nz + 1,
         nu: 1,
         ns: 1,
         psi: DMatrix::zeros(p * ny, nz + 1),
-        theta,
         phi: DMatrix::zeros(p * ny, 1),
+        theta: theta_given.map_or(theta, DMatrix::clone),
         k,
     };
     let q = DVector::from_iterator(t.p * t.q_predicted.len(), (0..t.p).flat_map(|_| t.q_predicted.iter().copied()));

@@ -367,3 +367,51 @@ fn the_reference_scheduled_prediction_is_the_condensation_of_its_stages_at_the_s
         assert!((&e.hessian - &qp.hessian).amax() <= 1e-12 * qp.hessian.amax(), "{kind:?}: hessian");
     }
 }
+
+#[test]
+fn a_fixed_move_response_is_every_grid_points_frozen_theta_along_any_schedule() {
+    // the proof of `design::moves` against the full condensation: where it finds Θ fixed, the
+    // scheduled Θ at states that sweep the schedule over the grid is each point's frozen Θ, and
+    // the prediction given that Θ (what `mpcgen build` models) is the full one
+    for kind in [ModelKind::Rlpv, ModelKind::Jacobian] {
+        let t = tables(kind);
+        assert!(
+            t.move_response.skips_varying && t.move_response.theta_fixed,
+            "{kind:?}: the actuator drives no engine state"
+        );
+        for (g, point) in t.points.iter().enumerate() {
+            let mut z = DVector::zeros(t.nz + 1);
+            let s = match kind {
+                ModelKind::Rlpv => {
+                    z.rows_mut(t.n, t.ny).copy_from(&point.linear.y0);
+                    z[0] = if g % 2 == 0 { 800.0 } else { -800.0 }; // rpm/s: up or down the grid
+                    z[t.nz] = 30.0;
+                    15.0
+                }
+                ModelKind::Jacobian => {
+                    z.rows_mut(0, t.n).copy_from(&point.linear.x0);
+                    z[t.nz] = point.linear.u0;
+                    point.pla_pct
+                }
+            };
+            let full = mpcgen::reference::controller::scheduled_prediction(&t, point.rho_rpm, &z, s);
+            for other in &t.points {
+                let d = (&full.theta - &other.frozen.theta).amax();
+                assert!(
+                    d <= 1e-12 * full.theta.amax(),
+                    "{kind:?} at point {g}: theta differs from a frozen one by {d:e}"
+                );
+            }
+            let given = mpcgen::reference::controller::scheduled_prediction_with(
+                &t,
+                point.rho_rpm,
+                &z,
+                s,
+                Some(&t.points[0].frozen.theta),
+            );
+            assert_eq!(given.k, full.k, "{kind:?} at point {g}: the free response is the same computation");
+            assert!((&given.hessian - &full.hessian).amax() <= 1e-12 * full.hessian.amax(), "{kind:?}: hessian");
+            assert!((&given.grad_z - &full.grad_z).amax() <= 1e-12 * full.grad_z.amax().max(1.0), "{kind:?}: gradient");
+        }
+    }
+}
