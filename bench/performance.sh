@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the measured tables of docs/performance.md from the bench scripts.
 #
-#   bench/performance.sh           run the benches below, then rewrite the page (~45 min on 2 cores)
+#   bench/performance.sh           run the benches below, then rewrite the page (~15 min on 2 cores)
 #   bench/performance.sh --page    rewrite the page from the reports of the last run
 #
 # Runs, each into $OUT/performance/ (reports copied to bench/results/now/):
@@ -10,6 +10,7 @@
 #                    growth in p, m and the scheduled prediction, one change at a time
 #   qp-*.txt         bench/qp_compare.sh on the transient (with Clarabel) and flight-hydraulic QPs
 #   footprint.txt    bench/footprint.sh on configs/*.toml
+#   commands.txt     bench/commands.sh on configs/*.toml: the commands against the code before
 #   build-times.txt  user + system CPU seconds of `mpcgen build` of each scheduled variant
 # and bench/performance_page.py fills the <!-- perf:NAME --> spans of the page from them and from
 # bench/results/before/ (the same scripts on the code before issue 18, commit 996931e).
@@ -28,6 +29,7 @@ if [ "${1:-}" != "--page" ]; then
     BENCH_OUT="$PERF/qp-transient" "$BENCH/qp_compare.sh" "$ROOT/configs/transient-hydraulic.toml" >/dev/null
     BENCH_OUT="$PERF/qp-flight" BENCH_CLARABEL_SCENARIOS=none "$BENCH/qp_compare.sh" "$ROOT/configs/flight-hydraulic.toml" >/dev/null
     BENCH_OUT="$PERF/footprint" "$BENCH/footprint.sh" >/dev/null
+    BENCH_OUT="$PERF/commands" "$BENCH/commands.sh" >/dev/null
     for config in "$BENCH"/configs/paper-scheduled-*.toml; do
         /usr/bin/time -f "$(config_name "$config") %U %S" -o "$PERF/time.txt" \
             "$MPCGEN" build "$config" --out "$PERF/build/$(config_name "$config")" >/dev/null
@@ -39,6 +41,7 @@ if [ "${1:-}" != "--page" ]; then
     cp "$PERF/qp-transient/qp_compare.txt" "$NOW/qp-transient.txt"
     cp "$PERF/qp-flight/qp_compare.txt" "$NOW/qp-flight.txt"
     cp "$PERF/footprint/footprint.txt" "$NOW/footprint.txt"
+    cp "$PERF/commands/commands.txt" "$NOW/commands.txt"
     cp "$PERF/build-times.txt" "$NOW/build-times.txt"
 fi
 [ -f "$NOW/shipped.txt" ] || die "no reports in $NOW: run bench/performance.sh without --page first"

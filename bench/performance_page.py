@@ -6,7 +6,8 @@
 Both dirs hold the reports bench/performance.sh collects: shipped.txt and
 variants.txt (bench/instructions.sh), qp-transient.txt and qp-flight.txt
 (bench/qp_compare.sh), footprint.txt (bench/footprint.sh), build-times.txt
-(CPU seconds of mpcgen build); the multiply-add floor is read from generated/<config>/*.c
+(CPU seconds of mpcgen build), commands.txt (bench/commands.sh: this code's
+commands against the code before); the multiply-add floor is read from generated/<config>/*.c
 (what the generator emits, the code the shipped counts were taken on).
 Every number on the page comes from these files; the targets are issue 18's.
 """
@@ -54,6 +55,19 @@ def build_times(path):
     if not p.exists():
         return {}
     return {f[0]: float(f[1]) for f in (line.split() for line in p.read_text().splitlines()) if len(f) == 2}
+
+
+def commands(path):
+    """{config: (steps, largest |dcommand| [mil], steps with another iteration count)} of a commands.txt."""
+    out = {}
+    if not pathlib.Path(path).exists():
+        raise SystemExit(f"error: no {path}: run bench/commands.sh (bench/performance.sh runs it)")
+    for line in pathlib.Path(path).read_text().splitlines():
+        f = line.split()
+        if len(f) == 5 and f[2].isdigit():
+            steps, d, k = out.get(f[0], (0, 0.0, 0))
+            out[f[0]] = (steps + int(f[2]), max(d, float(f[3])), k + int(f[4]))
+    return out
 
 
 def multiply_adds(c_file):
@@ -200,6 +214,14 @@ def main():
         flash = f"{fmt(fpc['tables'])} + {fmt(fpc['flash'] - fpc['tables'])}" if fpc else ""
         rows.append(f"| {c} | {fmt(macs)} | {fmt(now[(c, 'c')]['median'])} | {now[(c, 'c')]['median'] / macs:.2f} | {flash} |")
     spans["floors"] = "\n".join(rows)
+
+    rows = ["| config | steps (four scenarios) | largest \\|command now − before\\| [mil] | steps with another QP iteration count |",
+            "|---|---|---|---|"]
+    cmd = commands(now_dir / "commands.txt")
+    for c in sorted(cmd, key=lambda c: (not c.startswith("transient"), c)):
+        steps, d, k = cmd[c]
+        rows.append(f"| {c} | {fmt(steps)} | {d:.1e} | {k} |")
+    spans["commands"] = "\n".join(rows)
 
     page = page_path.read_text()
     for name, body in spans.items():

@@ -5,7 +5,9 @@
  *
  * Build: gcc -std=c99 -O2 -DCTL_PREFIX=<prefix> -I<generated dir> step_driver.c <prefix>.c
  * Feed (stdin), one step a line: XN2_rpm WF_kg_s T5_K CLR_mil XACT_mil UACT_mil PLA_pct
- * Prints a checksum of the commands so that nothing is optimised away.
+ * Prints a checksum of the commands so that nothing is optimised away; with
+ * -DBENCH_PRINT_COMMANDS also every step's command [mil] and QP iterations
+ * (bench/commands.sh compares two generators' controllers with them).
  */
 #include <stdio.h>
 
@@ -33,6 +35,9 @@ int main(void)
         }
         out = CTL(_step)(&controller, y, (CTL(_real))v[6], NULL);
         checksum += (double)out.command_mil + (double)out.qp_iterations;
+#ifdef BENCH_PRINT_COMMANDS
+        printf("%.17g %d\n", (double)out.command_mil, out.qp_iterations);
+#endif
         steps++;
     }
     printf("%ld steps, checksum %.6f\n", steps, checksum);

@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# The commands of two generators' controllers on the same measurements: an optimisation of the
+# emitted code may change no command beyond the QP tolerance.
+#
+#   bench/commands.sh [config.toml ...]        (default: every configs/*.toml)
+#
+# Environment:
+#   BENCH_BEFORE     the other generator's commit (default 996931e, the code before issue 18)
+#   BENCH_SCENARIOS  as bench/instructions.sh
+#
+# Per config and scenario the reference closed loop (mpcgen simulate --dump-qp) records the
+# measurements; the generated C of this checkout and of BENCH_BEFORE (each built from its own
+# commit's version of the config, gcc -std=c99 -O2) replays them through bench/step_driver.c
+# printing every command, and the report gives the largest |command now - command before| [mil]
+# and the number of steps whose QP iteration count differs.
+set -euo pipefail
+source "$(dirname "$0")/lib.sh"
+
+need gcc "apt-get install -y gcc"
+need git "apt-get install -y git"
+need python3 "apt-get install -y python3"
+
+BEFORE="${BENCH_BEFORE:-996931e}"
+SCENARIOS="${BENCH_SCENARIOS:-snap-accel takeoff thrust-reverse aircraft-stall}"
+git -C "$ROOT" rev-parse --verify -q "$BEFORE^{commit}" >/dev/null || die "BENCH_BEFORE=$BEFORE is not a commit of $ROOT"
+
+build_mpcgen
+mapfile -t CONFIGS < <(configs_or_shipped "$@")
+
+# the other generator: its commit's tree (git archive: no worktree left registered), its own target dir
+src="$OUT/commands/before-src"
+if [ "$(cat "$src/.commit" 2>/dev/null)" != "$(git -C "$ROOT" rev-parse "$BEFORE")" ]; then
+    rm -rf "$src" && mkdir -p "$src"
+    git -C "$ROOT" archive "$BEFORE" | tar -x -C "$src"
+    git -C "$ROOT" rev-parse "$BEFORE" >"$src/.commit"
+fi
+echo "building mpcgen of $BEFORE (release) ..." >&2
+cargo build --release -q -p mpcgen --manifest-path "$src/Cargo.toml" --target-dir "$OUT/commands/before-target" ||
+    die "cargo build of $BEFORE failed"
+BEFORE_MPCGEN="$OUT/commands/before-target/release/mpcgen"
+
+report="$OUT/commands.txt"
+{
+    echo "# commands of the generated C (f64, gcc -std=c99 -O2): this checkout against $BEFORE, scenarios: $SCENARIOS"
+    printf '%-28s %-15s %6s %22s %20s\n' config scenario steps max_abs_dcommand_mil steps_iterations_differ
+} >"$report"
+for config in "${CONFIGS[@]}"; do
+    name="$(config_name "$config")"
+    work="$OUT/commands/$name"
+    rm -rf "$work" && mkdir -p "$work"
+    before_config="$config"
+    rel="${config#"$ROOT"/}"
+    [ "$rel" != "$config" ] && [ -f "$src/$rel" ] && before_config="$src/$rel"
+    for side in now before; do
+        gen="$work/$side"
+        if [ "$side" = now ]; then
+            generate "$config" "$gen"
+        else
+            mkdir -p "$gen"
+            "$BEFORE_MPCGEN" build "$before_config" --out "$gen" >/dev/null || die "$BEFORE: mpcgen build $before_config failed"
+        fi
+        prefix="$(prefix_of "$gen")"
+        gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -DBENCH_PRINT_COMMANDS -DCTL_PREFIX="$prefix" -I"$gen" \
+            "$BENCH/step_driver.c" "$gen/$prefix.c" -o "$work/step_$side" || die "gcc failed on $gen/$prefix.c"
+    done
+    for scenario in $SCENARIOS; do
+        run="$work/$scenario"
+        mkdir -p "$run"
+        echo "$name / $scenario: closed loop with the reference, then both generators' C ..." >&2
+        "$MPCGEN" simulate "$config" --scenario "$scenario" --controller rlpv --out "$run/sim" \
+            --dump-qp "$run/qp.jsonl" >/dev/null || die "mpcgen simulate $config --scenario $scenario failed"
+        python3 "$BENCH/dump_feed.py" "$run/qp.jsonl" >"$run/feed.txt"
+        for side in now before; do
+            "$work/step_$side" <"$run/feed.txt" | grep -v checksum >"$run/$side.txt"
+        done
+        python3 - "$run/now.txt" "$run/before.txt" "$name" "$scenario" >>"$report" <<'EOF'
+import sys
+now, before = ([l.split() for l in open(p)] for p in sys.argv[1:3])
+if len(now) != len(before) or not now:
+    raise SystemExit(f"error: {sys.argv[3]} / {sys.argv[4]}: {len(now)} commands now, {len(before)} before")
+d = max(abs(float(a[0]) - float(b[0])) for a, b in zip(now, before))
+k = sum(a[1] != b[1] for a, b in zip(now, before))
+print(f"{sys.argv[3]:<28} {sys.argv[4]:<15} {len(now):>6} {d:>22.3g} {k:>20}")
+EOF
+    done
+done
+cat "$report"
