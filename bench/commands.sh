@@ -67,9 +67,7 @@ for config in "${CONFIGS[@]}"; do
         run="$work/$scenario"
         mkdir -p "$run"
         echo "$name / $scenario: closed loop with the reference, then both generators' C ..." >&2
-        "$MPCGEN" simulate "$config" --scenario "$scenario" --controller rlpv --out "$run/sim" \
-            --dump-qp "$run/qp.jsonl" >/dev/null || die "mpcgen simulate $config --scenario $scenario failed"
-        python3 "$BENCH/dump_feed.py" "$run/qp.jsonl" >"$run/feed.txt"
+        record_feed "$config" "$scenario" "$run"
         for side in now before; do
             "$work/step_$side" <"$run/feed.txt" | grep -v checksum >"$run/$side.txt"
         done

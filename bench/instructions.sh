@@ -63,9 +63,7 @@ for config in "${CONFIGS[@]}"; do
         run="$work/$scenario"
         mkdir -p "$run"
         echo "$name / $scenario: closed loop with the reference, dumping its QPs ..." >&2
-        "$MPCGEN" simulate "$config" --scenario "$scenario" --controller rlpv --out "$run/sim" \
-            --dump-qp "$run/qp.jsonl" >/dev/null || die "mpcgen simulate $config --scenario $scenario failed"
-        python3 "$BENCH/dump_feed.py" "$run/qp.jsonl" >"$run/feed.txt"
+        record_feed "$config" "$scenario" "$run"
         steps="$(wc -l <"$run/feed.txt")"
         echo "$name / $scenario: $steps steps through generated C and Rust under callgrind ..." >&2
         callgrind_per_call "${prefix}_step" "$run/c" "$run/feed.txt" "$work/step_c"

@@ -72,3 +72,11 @@ callgrind_per_call() {
     python3 "$BENCH/callgrind_calls.py" "$dir/cg" >"$dir/counts.txt" || die "cannot read the dumps in $dir/cg"
     rm -rf "$dir/cg"
 }
+
+# record_feed <config> <scenario> <run dir>: the reference closed loop's QPs (<run dir>/qp.jsonl)
+# and its measurements, one step a line (<run dir>/feed.txt), for the drivers to replay
+record_feed() {
+    "$MPCGEN" simulate "$1" --scenario "$2" --controller rlpv --out "$3/sim" --dump-qp "$3/qp.jsonl" >/dev/null ||
+        die "mpcgen simulate $1 --scenario $2 failed"
+    python3 "$BENCH/dump_feed.py" "$3/qp.jsonl" >"$3/feed.txt"
+}
