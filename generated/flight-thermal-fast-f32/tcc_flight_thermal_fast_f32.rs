@@ -2111,9 +2111,10 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
 fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &mut [Real; 8]) -> Real {
     if n == 8 {
         let mut acc = [0.0; 8];
-        for t in 0..p.nv {
-            let zt = rd(z, t);
-            if let Some(g) = p.g.get(t * p.nc + j0..t * p.nc + j0 + 8) {
+        // G by column, each column exactly nc long: the rows' range check is the same for every
+        // column (j0 + 8 <= nc), and the compiler takes it out of the loop
+        for (col, &zt) in p.g.chunks_exact(p.nc.max(1)).zip(z.get(..p.nv).unwrap_or(&[])) {
+            if let Some(g) = col.get(j0..j0 + 8) {
                 for (acc, g) in acc.iter_mut().zip(g.iter()) {
                     *acc += *g * zt;
                 }
@@ -2177,7 +2178,7 @@ fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
         if !(residuals(p, &ws.z, chunk, n, tol, &mut res) > tol) {
             continue;
         }
-        for (q, r) in res.iter().enumerate().take(n) {
+        for (q, r) in res.get(..n).unwrap_or(&[]).iter().enumerate() {
             let (j, r) = (chunk + q, *r);
             let wj = rd(p.w, j);
             if ws.in_w.get(j).copied().unwrap_or(true) || !(r > tol) {
