@@ -409,7 +409,6 @@ static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_residuals(const {{ c.prefix }}_q
 {
     {{ c.prefix }}_qp_real top = tol;
     int t;
-    int q;
     if (n == 8) {
         {{ c.prefix }}_qp_real a0 = {{ c.prefix_upper }}_QP_ZERO;
         {{ c.prefix }}_qp_real a1 = {{ c.prefix_upper }}_QP_ZERO;
@@ -449,6 +448,7 @@ static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_residuals(const {{ c.prefix }}_q
         top = (r[6] > top) ? r[6] : top;
         top = (r[7] > top) ? r[7] : top;
     } else {
+        int q;
         for (q = 0; q < n; q++) {
             {{ c.prefix }}_qp_real acc = {{ c.prefix_upper }}_QP_ZERO;
             for (t = 0; t < p->nv; t++) {
@@ -594,7 +594,6 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     int nc;
     int i;
     int k;
-    int nwarm;
     int iters;
     int pending;
     {{ c.prefix }}_qp_real lam_pending;
@@ -637,11 +636,11 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
             ws->lam[k] = {{ c.prefix_upper }}_QP_ZERO;
         }
     } else {
+        const int nwarm = (as->n < {{ c.prefix_upper }}_QP_NV_MAX) ? as->n : {{ c.prefix_upper }}_QP_NV_MAX;
         for (i = 0; i < {{ c.prefix_upper }}_QP_NC_MAX; i++) {
             ws->in_w[i] = false;
         }
         ws->nw = 0;
-        nwarm = (as->n < {{ c.prefix_upper }}_QP_NV_MAX) ? as->n : {{ c.prefix_upper }}_QP_NV_MAX;
         for (k = 0; k < nwarm; k++) {
             const int j = as->idx[k];
             if ((j >= 0) && (j < nc) && !ws->in_w[j] && {{ c.prefix }}_qp_candidate(ws, p, j, set->pivot_tol)) {

@@ -1189,7 +1189,6 @@ static tcc_flight_hydraulic_degraded_qp_real tcc_flight_hydraulic_degraded_qp_re
 {
     tcc_flight_hydraulic_degraded_qp_real top = tol;
     int t;
-    int q;
     if (n == 8) {
         tcc_flight_hydraulic_degraded_qp_real a0 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
         tcc_flight_hydraulic_degraded_qp_real a1 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
@@ -1229,6 +1228,7 @@ static tcc_flight_hydraulic_degraded_qp_real tcc_flight_hydraulic_degraded_qp_re
         top = (r[6] > top) ? r[6] : top;
         top = (r[7] > top) ? r[7] : top;
     } else {
+        int q;
         for (q = 0; q < n; q++) {
             tcc_flight_hydraulic_degraded_qp_real acc = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
             for (t = 0; t < p->nv; t++) {
@@ -1367,7 +1367,6 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
     int nc;
     int i;
     int k;
-    int nwarm;
     int iters;
     int pending;
     tcc_flight_hydraulic_degraded_qp_real lam_pending;
@@ -1410,11 +1409,11 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
             ws->lam[k] = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
         }
     } else {
+        const int nwarm = (as->n < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX) ? as->n : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX;
         for (i = 0; i < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC_MAX; i++) {
             ws->in_w[i] = false;
         }
         ws->nw = 0;
-        nwarm = (as->n < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX) ? as->n : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX;
         for (k = 0; k < nwarm; k++) {
             const int j = as->idx[k];
             if ((j >= 0) && (j < nc) && !ws->in_w[j] && tcc_flight_hydraulic_degraded_qp_candidate(ws, p, j, set->pivot_tol)) {

@@ -2018,8 +2018,9 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
     for k in 0..ws.nw.min(NV_MAX) {
         let j = ws.idx.get(k).copied().unwrap_or(0);
         let mut a: Real = 0.0;
-        for t in 0..nv {
-            a += rd(p.g, t * p.nc + j) * rd(&ws.z, t);
+        // row j of G by column: every nc-th entry from j
+        for (g, z) in p.g.get(j..).unwrap_or(&[]).iter().step_by(p.nc.max(1)).zip(ws.z.iter().take(nv)) {
+            a += *g * *z;
         }
         wr(&mut ws.lam_star, k, a - rd(p.w, j));
     }
@@ -2031,16 +2032,19 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
     }
     for t in 0..nv {
         let mut a: Real = 0.0;
-        for k in 0..nw {
-            a += rd(&ws.lam_star, k) * rd(&ws.s, ix(k, t));
+        // column t of S (row-major, NV_MAX a row)
+        for (l, s) in ws.lam_star.iter().take(nw).zip(ws.s.get(t..).unwrap_or(&[]).iter().step_by(NV_MAX)) {
+            a += *l * *s;
         }
         wr(&mut ws.tv, t, -a);
     }
     for ii in 0..nv {
         let i = nv - 1 - ii;
         let mut a = rd(&ws.tv, i);
-        for c in (i + 1)..nv {
-            a -= rd(&ws.lh, ix(c, i)) * rd(&ws.tv, c);
+        // column i of L below the diagonal against tv[i+1..nv]
+        let below = ws.lh.get(ix(i + 1, i)..).unwrap_or(&[]).iter().step_by(NV_MAX);
+        for (l, t) in below.zip(ws.tv.get(i + 1..nv).unwrap_or(&[])) {
+            a -= *l * *t;
         }
         wr(&mut ws.tv, i, a);
     }
@@ -2083,16 +2087,19 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
     let nw = ws.nw.min(NV_MAX);
     for t in 0..nv {
         let mut a: Real = 0.0;
-        for k in 0..nw {
-            a += rd(&ws.lam, k) * rd(&ws.s, ix(k, t));
+        // column t of S (row-major, NV_MAX a row)
+        for (l, s) in ws.lam.iter().take(nw).zip(ws.s.get(t..).unwrap_or(&[]).iter().step_by(NV_MAX)) {
+            a += *l * *s;
         }
         wr(&mut ws.tv, t, -a);
     }
     for ii in 0..nv {
         let i = nv - 1 - ii;
         let mut a = rd(&ws.tv, i);
-        for c in (i + 1)..nv {
-            a -= rd(&ws.lh, ix(c, i)) * rd(&ws.tv, c);
+        // column i of L below the diagonal against tv[i+1..nv]
+        let below = ws.lh.get(ix(i + 1, i)..).unwrap_or(&[]).iter().step_by(NV_MAX);
+        for (l, t) in below.zip(ws.tv.get(i + 1..nv).unwrap_or(&[])) {
+            a -= *l * *t;
         }
         wr(&mut ws.tv, i, a);
     }

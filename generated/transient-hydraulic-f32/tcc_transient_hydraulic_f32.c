@@ -1182,7 +1182,6 @@ static tcc_transient_hydraulic_f32_qp_real tcc_transient_hydraulic_f32_qp_residu
 {
     tcc_transient_hydraulic_f32_qp_real top = tol;
     int t;
-    int q;
     if (n == 8) {
         tcc_transient_hydraulic_f32_qp_real a0 = TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO;
         tcc_transient_hydraulic_f32_qp_real a1 = TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO;
@@ -1222,6 +1221,7 @@ static tcc_transient_hydraulic_f32_qp_real tcc_transient_hydraulic_f32_qp_residu
         top = (r[6] > top) ? r[6] : top;
         top = (r[7] > top) ? r[7] : top;
     } else {
+        int q;
         for (q = 0; q < n; q++) {
             tcc_transient_hydraulic_f32_qp_real acc = TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO;
             for (t = 0; t < p->nv; t++) {
@@ -1360,7 +1360,6 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
     int nc;
     int i;
     int k;
-    int nwarm;
     int iters;
     int pending;
     tcc_transient_hydraulic_f32_qp_real lam_pending;
@@ -1403,11 +1402,11 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
             ws->lam[k] = TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO;
         }
     } else {
+        const int nwarm = (as->n < TCC_TRANSIENT_HYDRAULIC_F32_QP_NV_MAX) ? as->n : TCC_TRANSIENT_HYDRAULIC_F32_QP_NV_MAX;
         for (i = 0; i < TCC_TRANSIENT_HYDRAULIC_F32_QP_NC_MAX; i++) {
             ws->in_w[i] = false;
         }
         ws->nw = 0;
-        nwarm = (as->n < TCC_TRANSIENT_HYDRAULIC_F32_QP_NV_MAX) ? as->n : TCC_TRANSIENT_HYDRAULIC_F32_QP_NV_MAX;
         for (k = 0; k < nwarm; k++) {
             const int j = as->idx[k];
             if ((j >= 0) && (j < nc) && !ws->in_w[j] && tcc_transient_hydraulic_f32_qp_candidate(ws, p, j, set->pivot_tol)) {
