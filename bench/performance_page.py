@@ -13,7 +13,9 @@ Every number on the page comes from these files; the targets are issue 18's.
 """
 import pathlib
 import re
+import subprocess
 import sys
+import tempfile
 
 FLASH_TARGET_B = 48 * 1024
 
@@ -77,13 +79,30 @@ def multiply_adds(c_file):
     text = pathlib.Path(c_file).read_text()
     total = 0
     for name in ("MODEL_ADVANCE", "MODEL_OUTPUT", "KALMAN_M", "PREDICTION"):
-        m = re.search(r"static const matrix " + name + r" = \{\s*\{[^}]*?, (\d+), (\d+), (\d+), (\d+), (\d+), \w+ \},"
-                      r"\s*\{[^}]*?, (\d+), (\d+), (\d+), (\d+), (\d+), \w+ \},\s*\w+, \w+, \w+, \w+, (\d+), (\d+)", text)
-        if m is None:
-            raise SystemExit(f"error: {c_file}: no matrix descriptor for {name}")
-        v = list(map(int, m.groups()))
-        total += 2 * v[1] * v[2] + v[6] * v[7] + v[10]
+        vr, vc, fr, fc, sparse = descriptor(text, name, c_file)
+        total += 2 * vr * vc + fr * fc + sparse
     return total
+
+
+def descriptor(text, name, where):
+    """(varying rows, cols, fixed rows, cols, sparse entries) of one emitted matrix descriptor."""
+    m = re.search(r"static const matrix " + name + r" = \{\s*\{[^}]*?, (\d+), (\d+), (\d+), (\d+), (\d+), \w+ \},"
+                  r"\s*\{[^}]*?, (\d+), (\d+), (\d+), (\d+), (\d+), \w+ \},\s*\w+, \w+, \w+, \w+, (\d+), (\d+)", text)
+    if m is None:
+        raise SystemExit(f"error: {where}: no matrix descriptor for {name}")
+    v = list(map(int, m.groups()))
+    return v[1], v[2], v[6], v[7], v[10]
+
+
+def stage_multiply_adds(config):
+    """Multiply-adds of one stage of the scheduled prediction's free response: MODEL_ADVANCE with
+    its varying block blended from two grid points, of the C that `mpcgen build` emits for config."""
+    mpcgen = pathlib.Path(__file__).resolve().parent.parent / "target" / "release" / "mpcgen"
+    with tempfile.TemporaryDirectory() as out:
+        subprocess.run([str(mpcgen), "build", str(config), "--out", out], check=True, stdout=subprocess.DEVNULL)
+        c_file = next(pathlib.Path(out).glob("*.c"))
+        vr, vc, fr, fc, sparse = descriptor(c_file.read_text(), "MODEL_ADVANCE", c_file)
+    return 2 * vr * vc + fr * fc + sparse
 
 
 def fmt(x):
@@ -203,17 +222,34 @@ def main():
     spans["targets"] = "\n".join(rows)
 
     # floors: what the arithmetic needs
-    rows = ["| config | table multiply-adds per step | C median | median / multiply-adds | flash floor: f32 tables + code at -Os | ",
-            "|---|---|---|---|---|"]
+    root = pathlib.Path(__file__).resolve().parent.parent
+    rows = ["| config | table multiply-adds per step | C median | median / multiply-adds | QP rows × variables | "
+            "flash: f32 tables + code at -Os |",
+            "|---|---|---|---|---|---|"]
     for c in configs:
-        gen = sorted((pathlib.Path(__file__).resolve().parent.parent / "generated" / c).glob("*.c"))
+        gen = sorted((root / "generated" / c).glob("*.c"))
         if not gen:
             continue
         macs = multiply_adds(gen[0])
+        n = now[(c, "c")]
         fpc = fp_now.get((c, "-Os"))
         flash = f"{fmt(fpc['tables'])} + {fmt(fpc['flash'] - fpc['tables'])}" if fpc else ""
-        rows.append(f"| {c} | {fmt(macs)} | {fmt(now[(c, 'c')]['median'])} | {now[(c, 'c')]['median'] / macs:.2f} | {flash} |")
+        rows.append(f"| {c} | {fmt(macs)} | {fmt(n['median'])} | {n['median'] / macs:.2f} | {n['rows']} × {n['m'] + 1} | {flash} |")
     spans["floors"] = "\n".join(rows)
+
+    # the scheduled prediction's floor: its stage kernel per horizon step
+    rows = ["| p | stage multiply-adds (`MODEL_ADVANCE`, blended) | scheduled − frozen C median, per stage | "
+            "per stage at 4× frozen | instructions per multiply-add that needs |",
+            "|---|---|---|---|---|"]
+    for p, frozen in frozen_of.items():
+        s_name = f"paper-scheduled-p{p}"
+        if (s_name, "c") not in var_now:
+            continue
+        macs = stage_multiply_adds(root / "bench" / "configs" / f"{s_name}.toml")
+        extra = (var_now[(s_name, "c")]["median"] - var_now[(frozen, "c")]["median"]) / p
+        budget = 3 * var_now[(frozen, "c")]["median"] / p
+        rows.append(f"| {p} | {fmt(macs)} | {fmt(extra)} | {fmt(budget)} | {budget / macs:.2f} |")
+    spans["scheduled-floor"] = "\n".join(rows)
 
     rows = ["| config | steps (four scenarios) | largest \\|command now − before\\| [mil] | steps with another QP iteration count |",
             "|---|---|---|---|"]
