@@ -94,6 +94,21 @@ def descriptor(text, name, where):
     return v[1], v[2], v[6], v[7], v[10]
 
 
+def matrix_bytes(c_file, real_bytes=4):
+    """(bytes of the entries every matrix table must hold: each varying entry per grid point, each
+    fixed and sparse entry once; bytes as stored, with the pad rows of the chunks of eight)."""
+    text = pathlib.Path(c_file).read_text()
+    held = stored = 0
+    for m in re.finditer(r"static const matrix (\w+) = \{", text):
+        vr, vc, fr, fc, sparse = descriptor(text, m.group(1), c_file)
+        points, stride_v, stride_f = re.search(
+            r"static const matrix " + m.group(1) + r" = \{\s*\{[^}]*?, (\d+), \d+, \d+, \d+, (\d+), \w+ \},"
+            r"\s*\{[^}]*?, \d+, \d+, \d+, \d+, (\d+), \w+ \}", text).groups()
+        held += int(points) * vr * vc + fr * fc + sparse
+        stored += int(points) * int(stride_v) + int(stride_f) + sparse
+    return held * real_bytes, stored * real_bytes
+
+
 def stage_multiply_adds(config):
     """Multiply-adds of one stage of the scheduled prediction's free response: MODEL_ADVANCE with
     its varying block blended from two grid points, of the C that `mpcgen build` emits for config."""
@@ -224,8 +239,8 @@ def main():
     # floors: what the arithmetic needs
     root = pathlib.Path(__file__).resolve().parent.parent
     rows = ["| config | table multiply-adds per step | C median | median / multiply-adds | QP rows × variables | "
-            "flash: f32 tables + code at -Os |",
-            "|---|---|---|---|---|---|"]
+            "flash: f32 tables + code at -Os | f32 matrix entries held / stored [B] |",
+            "|---|---|---|---|---|---|---|"]
     for c in configs:
         gen = sorted((root / "generated" / c).glob("*.c"))
         if not gen:
@@ -234,7 +249,10 @@ def main():
         n = now[(c, "c")]
         fpc = fp_now.get((c, "-Os"))
         flash = f"{fmt(fpc['tables'])} + {fmt(fpc['flash'] - fpc['tables'])}" if fpc else ""
-        rows.append(f"| {c} | {fmt(macs)} | {fmt(n['median'])} | {n['median'] / macs:.2f} | {n['rows']} × {n['m'] + 1} | {flash} |")
+        f32 = sorted((root / "generated" / f"{c}-f32").glob("*.c"))
+        held = "{} / {}".format(*map(fmt, matrix_bytes(f32[0]))) if f32 else ""
+        rows.append(f"| {c} | {fmt(macs)} | {fmt(n['median'])} | {n['median'] / macs:.2f} | {n['rows']} × {n['m'] + 1} | "
+                    f"{flash} | {held} |")
     spans["floors"] = "\n".join(rows)
 
     # the scheduled prediction's floor: its stage kernel per horizon step
