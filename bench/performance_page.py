@@ -257,8 +257,8 @@ def main():
 
     # the scheduled prediction's floor: its stage kernel per horizon step
     rows = ["| p | stage multiply-adds (`MODEL_ADVANCE`, blended) | scheduled − frozen C median, per stage | "
-            "per stage at 4× frozen | instructions per multiply-add that needs |",
-            "|---|---|---|---|---|"]
+            "per multiply-add | per stage at 4× frozen | per multiply-add that needs |",
+            "|---|---|---|---|---|---|"]
     for p, frozen in frozen_of.items():
         s_name = f"paper-scheduled-p{p}"
         if (s_name, "c") not in var_now:
@@ -266,7 +266,7 @@ def main():
         macs = stage_multiply_adds(root / "bench" / "configs" / f"{s_name}.toml")
         extra = (var_now[(s_name, "c")]["median"] - var_now[(frozen, "c")]["median"]) / p
         budget = 3 * var_now[(frozen, "c")]["median"] / p
-        rows.append(f"| {p} | {fmt(macs)} | {fmt(extra)} | {fmt(budget)} | {budget / macs:.2f} |")
+        rows.append(f"| {p} | {fmt(macs)} | {fmt(extra)} | {extra / macs:.2f} | {fmt(budget)} | {budget / macs:.2f} |")
     spans["scheduled-floor"] = "\n".join(rows)
 
     rows = ["| config | steps (four scenarios) | largest \\|command now − before\\| [mil] | steps with another QP iteration count |",
