@@ -2118,14 +2118,13 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
 fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &mut [Real; 8]) -> Real {
     if n == 8 {
         let mut acc = [0.0; 8];
-        // G by column, each column exactly nc long: the rows' range check is the same for every
-        // column (j0 + 8 <= nc), and the compiler takes it out of the loop
-        for (col, &zt) in p.g.chunks_exact(p.nc.max(1)).zip(z.get(..p.nv).unwrap_or(&[])) {
-            if let Some(g) = col.get(j0..j0 + 8) {
-                for (acc, g) in acc.iter_mut().zip(g.iter()) {
-                    *acc += *g * zt;
-                }
-            }
+        let zs = z.get(..p.nv).unwrap_or(&[]);
+        // the controller's problems fill the workspace: with the constant stride the compiler
+        // knows every column's length
+        if p.nc == NC_MAX {
+            column_sums(p.g, NC_MAX.max(1), zs, j0, &mut acc);
+        } else {
+            column_sums(p.g, p.nc.max(1), zs, j0, &mut acc);
         }
         if let Some(w) = p.w.get(j0..j0 + 8) {
             for ((r, acc), w) in r.iter_mut().zip(acc.iter()).zip(w.iter()) {
@@ -2144,6 +2143,20 @@ fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &
             top = if *rq > top { *rq } else { top };
         }
         top
+    }
+}
+
+/// acc[q] += Σ_t g[t·stride + j0 + q] z_t for the eight rows from j0 (G by column, `stride`
+/// entries a column): each column exactly `stride` long, so the rows' range check is the same
+/// for every column and leaves the loop.
+#[inline(always)]
+fn column_sums(g: &[Real], stride: usize, zs: &[Real], j0: usize, acc: &mut [Real; 8]) {
+    for (col, &zt) in g.chunks_exact(stride).zip(zs) {
+        if let Some(g) = col.get(j0..j0 + 8) {
+            for (acc, g) in acc.iter_mut().zip(g.iter()) {
+                *acc += *g * zt;
+            }
+        }
     }
 }
 
