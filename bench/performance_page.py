@@ -225,8 +225,11 @@ def main():
     rr = [(now[(c, 'rust')]['median'] / now[(c, 'c')]['median'], now[(c, 'rust')]['worst'] / now[(c, 'c')]['worst'], c)
           for c in configs]
     rm, rw = max(r[0] for r in rr), max(r[1] for r in rr)
+    vr = [(var_now[(c, 'rust')]['median'] / var_now[(c, 'c')]['median'], var_now[(c, 'rust')]['worst'] / var_now[(c, 'c')]['worst'])
+          for c in order if "scheduled" not in c]
     rows.append(f"| generated Rust ≤ 1.1× the C, median and worst (every shipped config; the largest) | "
-                f"{rm:.2f}× / {rw:.2f}× ({max(rr, key=lambda r: r[1])[2]}) | {verdict(rm <= 1.1 and rw <= 1.1)} |")
+                f"{rm:.2f}× / {rw:.2f}× ({max(rr, key=lambda r: r[1])[2]}; the frozen bench variants up to "
+                f"{max(v[0] for v in vr):.2f}× / {max(v[1] for v in vr):.2f}×) | {verdict(rm <= 1.1 and rw <= 1.1)} |")
     fq = qps["flight"][0]
     wm, wmean = fq["emitted-warm"]["median"] / fq["daqp-solve"]["median"], fq["emitted-warm"]["mean"] / fq["daqp-solve"]["mean"]
     rows.append(f"| emitted QP warm ≤ 1.0× DAQP's solve phase, median and mean, flight QPs | {wm:.2f}× / {wmean:.2f}× | "
