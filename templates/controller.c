@@ -466,13 +466,10 @@ static void product(const matrix *t, int seg, real w, const real *x, real *out)
 
 /* (scheduled prediction) The sizes of MODEL_ADVANCE's blocks, for the stage kernels. */
 {%- for t in c.matrices %}{% if t.name == "MODEL_ADVANCE" %}
-#define ADV_V_COLS {{ t.varying.cols }}
-#define ADV_V_STORED_COLS {{ t.varying.stored_cols }}
 #define ADV_V_PADDED {{ t.varying.padded }}
 /* stored rows the varying block writes: all of a run, else the real ones */
 #define ADV_V_WRITTEN {% if t.varying.contiguous %}{{ t.varying.padded }}{% else %}{{ t.varying.rows }}{% endif %}
 #define ADV_F_ROWS {{ t.fixed.rows }}
-#define ADV_F_COLS {{ t.fixed.cols }}
 #define ADV_F_PADDED {{ t.fixed.padded }}
 {%- endif %}{% endfor %}
 
@@ -492,45 +489,17 @@ static int locate_near(real rho, int near, real *w)
 }
 
 /* out += (F + S) x for MODEL_ADVANCE's fixed block and sparse entries, eight block rows at a
- * time (their sums in locals across the columns, as block_product), pad rows skipped. A stage
- * vector x = [z; u; v; 1; set point] is NX long; only out[0 .. NZ) is written. */
+ * time (chunk_one, as block_product), pad rows skipped. A stage vector x = [z; u; v; 1; set
+ * point] is NX long; only out[0 .. NZ) is written. */
 static void advance_fixed_add(const real x[NX], real out[NX])
 {
+    const block *b = &MODEL_ADVANCE.fixed;
     int r;
-    int j;
     int k;
-    int n;
     for (r = 0; r < ADV_F_PADDED; r += 8) {
         real y[8];
-        real a0 = (real)0;
-        real a1 = (real)0;
-        real a2 = (real)0;
-        real a3 = (real)0;
-        real a4 = (real)0;
-        real a5 = (real)0;
-        real a6 = (real)0;
-        real a7 = (real)0;
-        for (j = 0; j < ADV_F_COLS; j++) {
-            const real *e = &MODEL_ADVANCE_FIXED[0][j][r];
-            const real xj = x[MODEL_ADVANCE_FIXED_COL[j]];
-            a0 += e[0] * xj;
-            a1 += e[1] * xj;
-            a2 += e[2] * xj;
-            a3 += e[3] * xj;
-            a4 += e[4] * xj;
-            a5 += e[5] * xj;
-            a6 += e[6] * xj;
-            a7 += e[7] * xj;
-        }
-        y[0] = a0;
-        y[1] = a1;
-        y[2] = a2;
-        y[3] = a3;
-        y[4] = a4;
-        y[5] = a5;
-        y[6] = a6;
-        y[7] = a7;
-        n = ((ADV_F_ROWS - r) < 8) ? (ADV_F_ROWS - r) : 8;
+        const int n = ((ADV_F_ROWS - r) < 8) ? (ADV_F_ROWS - r) : 8;
+        chunk_one(b, &b->values[r], x, y);
         for (k = 0; k < n; k++) {
             out[MODEL_ADVANCE_FIXED_ROW[r + k]] += y[k];
         }
@@ -561,127 +530,29 @@ static void write_chunk(int r, const real y[8], real out[NX])
     }
 }
 
-/* The varying rows at one grid point: out = V xv. */
-static void varying_one(const real (*v)[ADV_V_PADDED], const real xv[], real out[NX])
-{
-    int r;
-    int j;
-    for (r = 0; r < ADV_V_PADDED; r += 8) {
-        real y[8];
-        real a0 = (real)0;
-        real a1 = (real)0;
-        real a2 = (real)0;
-        real a3 = (real)0;
-        real a4 = (real)0;
-        real a5 = (real)0;
-        real a6 = (real)0;
-        real a7 = (real)0;
-        for (j = 0; j < ADV_V_COLS; j++) {
-            const real *e = &v[j][r];
-            const real xj = xv[j];
-            a0 += e[0] * xj;
-            a1 += e[1] * xj;
-            a2 += e[2] * xj;
-            a3 += e[3] * xj;
-            a4 += e[4] * xj;
-            a5 += e[5] * xj;
-            a6 += e[6] * xj;
-            a7 += e[7] * xj;
-        }
-        y[0] = a0;
-        y[1] = a1;
-        y[2] = a2;
-        y[3] = a3;
-        y[4] = a4;
-        y[5] = a5;
-        y[6] = a6;
-        y[7] = a7;
-        write_chunk(r, y, out);
-    }
-}
-
-/* The varying rows between two grid points: out = V_s xa + V_s+1 xb, one sum per point added at the end. */
-static void varying_two(const real (*va)[ADV_V_PADDED], const real (*vb)[ADV_V_PADDED], const real xa[], const real xb[], real out[NX])
-{
-    int r;
-    int j;
-    for (r = 0; r < ADV_V_PADDED; r += 8) {
-        real y[8];
-        real a0 = (real)0;
-        real a1 = (real)0;
-        real a2 = (real)0;
-        real a3 = (real)0;
-        real a4 = (real)0;
-        real a5 = (real)0;
-        real a6 = (real)0;
-        real a7 = (real)0;
-        real b0 = (real)0;
-        real b1 = (real)0;
-        real b2 = (real)0;
-        real b3 = (real)0;
-        real b4 = (real)0;
-        real b5 = (real)0;
-        real b6 = (real)0;
-        real b7 = (real)0;
-        for (j = 0; j < ADV_V_COLS; j++) {
-            const real *ea = &va[j][r];
-            const real *eb = &vb[j][r];
-            const real xj = xa[j];
-            const real xk = xb[j];
-            a0 += ea[0] * xj;
-            a1 += ea[1] * xj;
-            a2 += ea[2] * xj;
-            a3 += ea[3] * xj;
-            a4 += ea[4] * xj;
-            a5 += ea[5] * xj;
-            a6 += ea[6] * xj;
-            a7 += ea[7] * xj;
-            b0 += eb[0] * xk;
-            b1 += eb[1] * xk;
-            b2 += eb[2] * xk;
-            b3 += eb[3] * xk;
-            b4 += eb[4] * xk;
-            b5 += eb[5] * xk;
-            b6 += eb[6] * xk;
-            b7 += eb[7] * xk;
-        }
-        y[0] = a0 + b0;
-        y[1] = a1 + b1;
-        y[2] = a2 + b2;
-        y[3] = a3 + b3;
-        y[4] = a4 + b4;
-        y[5] = a5 + b5;
-        y[6] = a6 + b6;
-        y[7] = a7 + b7;
-        write_chunk(r, y, out);
-    }
-}
-
-/* One stage of a predicted state, out[0 .. NZ) = MODEL_ADVANCE(rho) x (the rows product writes).
- * The blend of the two grid points' products goes through x, (1 - w) V_s x + w V_s+1 x =
- * V_s ((1 - w) x) + V_s+1 (w x): one pass over both points' entries, two sums per row added at
- * the end; at a grid point (w 0 or 1, e.g. at the grid's ends) only that point's are read. */
+/* One stage of a predicted state, out[0 .. NZ) = MODEL_ADVANCE(rho) x: product's sums (the same
+ * chunk kernels, the same blend, one grid point's at w = 0 or 1) into the rows of a stage vector,
+ * whose entries NZ .. are its inputs and never written. */
 static void stage_advance(int seg, real w, const real x[NX], real out[NX])
 {
-    real xa[ADV_V_STORED_COLS];
-    real xb[ADV_V_STORED_COLS];
-    const real wa = (real)1 - w;
-    int j;
+    const block *b = &MODEL_ADVANCE.varying;
+    const bool blend = (w > (real)0) && (w < (real)1);
+    const real *vs = &b->values[seg * b->stride];
+    const real *vb = &vs[b->stride];
+    const real *va = (!blend && (w >= (real)1)) ? vb : vs;
+    int r;
     int k;
-    for (j = 0; j < ADV_V_COLS; j++) {
-        const real xj = x[MODEL_ADVANCE_VARYING_COL[j]];
-        xa[j] = wa * xj;
-        xb[j] = w * xj;
-    }
     for (k = 0; k < MODEL_ADVANCE.zero_count; k++) {
         out[MODEL_ADVANCE_ZERO_ROWS[k]] = (real)0;
     }
-    if (w == (real)0) {
-        varying_one(MODEL_ADVANCE_VARYING[seg], xa, out);
-    } else if (w == (real)1) {
-        varying_one(MODEL_ADVANCE_VARYING[seg + 1], xb, out);
-    } else {
-        varying_two(MODEL_ADVANCE_VARYING[seg], MODEL_ADVANCE_VARYING[seg + 1], xa, xb, out);
+    for (r = 0; r < ADV_V_PADDED; r += 8) {
+        real y[8];
+        if (blend) {
+            chunk_blend(b, &va[r], &vb[r], w, x, y);
+        } else {
+            chunk_one(b, &va[r], x, y);
+        }
+        write_chunk(r, y, out);
     }
     advance_fixed_add(x, out);
 }

@@ -421,6 +421,42 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
     fn around(&self, seg: usize) -> Option<(&Columns<C, P>, &Columns<C, P>)> {
         if G > 1 { Some((self.values.get(seg)?, self.values.get(seg + 1)?)) } else { self.values.first().map(|v| (v, v)) }
     }
+
+    /// The values a product reads around a segment, as `(a, b, blend)`: between the grid points
+    /// (0 < w < 1) the sums of both are blended; at a grid point (w 0 or 1: the grid's ends,
+    /// where the schedule is clamped) only that one's, `a`, are formed.
+    fn at_weight(&self, seg: usize, w: Real) -> Option<(&Columns<C, P>, &Columns<C, P>, bool)> {
+        let (vs, vb) = self.around(seg)?;
+        let blend = G > 1 && w > 0.0 && w < 1.0;
+        Some((if G > 1 && !blend && w >= 1.0 { vb } else { vs }, vb, blend))
+    }
+
+    /// As the C: the sums of stored rows `at .. at + 8` over the columns, held in locals,
+    /// of `va`'s values, or blended with `vb`'s as (1 − w) a + w b.
+    #[inline(always)]
+    fn chunk_sums(&self, va: &Columns<C, P>, vb: &Columns<C, P>, blend: bool, w: Real, at: usize, x: &[Real]) -> [Real; 8] {
+        let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
+        for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
+            let xj = get(x, usize::from(*c));
+            let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
+            if blend {
+                for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
+                    *a += *ea * xj;
+                    *b += *eb * xj;
+                }
+            } else {
+                for (a, ea) in a.iter_mut().zip(ea.iter()) {
+                    *a += *ea * xj;
+                }
+            }
+        }
+        if blend {
+            for (a, b) in a.iter_mut().zip(b.iter()) {
+                *a = lerp(*a, *b, w);
+            }
+        }
+        a
+    }
 }
 
 impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P> {
@@ -428,31 +464,9 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
     /// columns; a varying block writes them, a fixed block adds them. At w = 0
     /// or 1 (a grid point) the blend is that one grid point's product.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
-        let Some((vs, vb)) = self.around(seg) else { return };
-        let blend = G > 1 && w > 0.0 && w < 1.0;
-        let va = if G > 1 && !blend && w >= 1.0 { vb } else { vs };
+        let Some((va, vb, blend)) = self.at_weight(seg, w) else { return };
         for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
-            let at = 8 * chunk;
-            let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
-            for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
-                let xj = get(x, usize::from(*c));
-                let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
-                if blend {
-                    for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
-                        *a += *ea * xj;
-                        *b += *eb * xj;
-                    }
-                } else {
-                    for (a, ea) in a.iter_mut().zip(ea.iter()) {
-                        *a += *ea * xj;
-                    }
-                }
-            }
-            if blend {
-                for (a, b) in a.iter_mut().zip(b.iter()) {
-                    *a = lerp(*a, *b, w);
-                }
-            }
+            let a = self.chunk_sums(va, vb, blend, w, 8 * chunk, x);
             let first = rows.first().map_or(0, |r| usize::from(*r));
             if self.contiguous {
                 if let Some(run) = out.get_mut(first..first + 8) {
@@ -613,15 +627,7 @@ impl<const C: usize, const P: usize, const FC: usize, const FP: usize, const K: 
         let Some(f) = b.values.first() else { return };
         for (chunk, rows) in b.row.chunks_exact(8).enumerate() {
             let at = 8 * chunk;
-            let mut acc = [0.0; 8];
-            for (cf, c) in f.iter().zip(b.col.iter()).take(b.cols) {
-                let xj = get(x, usize::from(*c));
-                if let Some(e) = cf.get(at..at + 8) {
-                    for (a, e) in acc.iter_mut().zip(e.iter()) {
-                        *a += *e * xj;
-                    }
-                }
-            }
+            let acc = b.chunk_sums(f, f, false, 0.0, at, x);
             for (r, y) in rows.iter().zip(acc.iter()).take(b.rows.saturating_sub(at)) {
                 if let Some(o) = out.get_mut(usize::from(*r)) {
                     *o += *y;
@@ -635,51 +641,19 @@ impl<const C: usize, const P: usize, const FC: usize, const FP: usize, const K: 
         }
     }
 
-    /// One stage of a predicted state, out[..NZ] = T(rho) x (the rows the
-    /// product writes). The blend of the two grid points' products goes
-    /// through x, (1 − w) V_s x + w V_s+1 x = V_s ((1 − w) x) + V_s+1 (w x):
-    /// one pass over both points' entries, two sums per row added at the end;
-    /// at a grid point (w 0 or 1, e.g. at the grid's ends) only that point's are read.
+    /// One stage of a predicted state, out[..NZ] = T(rho) x: the product's sums (the same
+    /// chunk sums, the same blend) into the rows of a stage vector, whose entries NZ.. are its
+    /// inputs and never written.
     fn stage_product(&self, seg: usize, w: Real, x: &[Real; NX], out: &mut [Real; NX]) {
         let b = &self.varying;
-        let (Some(va), Some(vb)) = (b.values.get(seg), b.values.get(seg + 1)) else { return };
-        let (mut xa, mut xb) = ([0.0; C], [0.0; C]);
-        let wa = 1.0 - w;
-        for ((a, bb), c) in xa.iter_mut().zip(xb.iter_mut()).zip(b.col.iter()).take(b.cols) {
-            let xj = get(x, usize::from(*c));
-            *a = wa * xj;
-            *bb = w * xj;
-        }
+        let Some((va, vb, blend)) = b.at_weight(seg, w) else { return };
         for r in self.zero_rows.iter().take(self.zero_count) {
             set(out, usize::from(*r), 0.0);
         }
         let written = if b.contiguous { P } else { b.rows };
         for (chunk, rows) in b.row.chunks_exact(8).enumerate() {
             let at = 8 * chunk;
-            let mut acc = [0.0; 8];
-            if w == 0.0 || w == 1.0 {
-                let (v, xv) = if w == 0.0 { (va, &xa) } else { (vb, &xb) };
-                for (cv, xj) in v.iter().zip(xv.iter()).take(b.cols) {
-                    if let Some(e) = cv.get(at..at + 8) {
-                        for (a, e) in acc.iter_mut().zip(e.iter()) {
-                            *a += *e * *xj;
-                        }
-                    }
-                }
-            } else {
-                let mut acc_b = [0.0; 8];
-                for ((ca, cb), (xj, xk)) in va.iter().zip(vb.iter()).zip(xa.iter().zip(xb.iter())).take(b.cols) {
-                    if let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) {
-                        for ((a, ab), (ea, eb)) in acc.iter_mut().zip(acc_b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
-                            *a += *ea * *xj;
-                            *ab += *eb * *xk;
-                        }
-                    }
-                }
-                for (a, ab) in acc.iter_mut().zip(acc_b.iter()) {
-                    *a += *ab;
-                }
-            }
+            let acc = b.chunk_sums(va, vb, blend, w, at, x);
             for (r, y) in rows.iter().zip(acc.iter()).take(written.saturating_sub(at)) {
                 set(out, usize::from(*r), *y);
             }

@@ -1049,6 +1049,42 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
     fn around(&self, seg: usize) -> Option<(&Columns<C, P>, &Columns<C, P>)> {
         if G > 1 { Some((self.values.get(seg)?, self.values.get(seg + 1)?)) } else { self.values.first().map(|v| (v, v)) }
     }
+
+    /// The values a product reads around a segment, as `(a, b, blend)`: between the grid points
+    /// (0 < w < 1) the sums of both are blended; at a grid point (w 0 or 1: the grid's ends,
+    /// where the schedule is clamped) only that one's, `a`, are formed.
+    fn at_weight(&self, seg: usize, w: Real) -> Option<(&Columns<C, P>, &Columns<C, P>, bool)> {
+        let (vs, vb) = self.around(seg)?;
+        let blend = G > 1 && w > 0.0 && w < 1.0;
+        Some((if G > 1 && !blend && w >= 1.0 { vb } else { vs }, vb, blend))
+    }
+
+    /// As the C: the sums of stored rows `at .. at + 8` over the columns, held in locals,
+    /// of `va`'s values, or blended with `vb`'s as (1 − w) a + w b.
+    #[inline(always)]
+    fn chunk_sums(&self, va: &Columns<C, P>, vb: &Columns<C, P>, blend: bool, w: Real, at: usize, x: &[Real]) -> [Real; 8] {
+        let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
+        for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
+            let xj = get(x, usize::from(*c));
+            let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
+            if blend {
+                for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
+                    *a += *ea * xj;
+                    *b += *eb * xj;
+                }
+            } else {
+                for (a, ea) in a.iter_mut().zip(ea.iter()) {
+                    *a += *ea * xj;
+                }
+            }
+        }
+        if blend {
+            for (a, b) in a.iter_mut().zip(b.iter()) {
+                *a = lerp(*a, *b, w);
+            }
+        }
+        a
+    }
 }
 
 impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P> {
@@ -1056,31 +1092,9 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
     /// columns; a varying block writes them, a fixed block adds them. At w = 0
     /// or 1 (a grid point) the blend is that one grid point's product.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
-        let Some((vs, vb)) = self.around(seg) else { return };
-        let blend = G > 1 && w > 0.0 && w < 1.0;
-        let va = if G > 1 && !blend && w >= 1.0 { vb } else { vs };
+        let Some((va, vb, blend)) = self.at_weight(seg, w) else { return };
         for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
-            let at = 8 * chunk;
-            let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
-            for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
-                let xj = get(x, usize::from(*c));
-                let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
-                if blend {
-                    for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
-                        *a += *ea * xj;
-                        *b += *eb * xj;
-                    }
-                } else {
-                    for (a, ea) in a.iter_mut().zip(ea.iter()) {
-                        *a += *ea * xj;
-                    }
-                }
-            }
-            if blend {
-                for (a, b) in a.iter_mut().zip(b.iter()) {
-                    *a = lerp(*a, *b, w);
-                }
-            }
+            let a = self.chunk_sums(va, vb, blend, w, 8 * chunk, x);
             let first = rows.first().map_or(0, |r| usize::from(*r));
             if self.contiguous {
                 if let Some(run) = out.get_mut(first..first + 8) {
