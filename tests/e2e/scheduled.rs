@@ -3,8 +3,8 @@
 //! Rust, fed the same takeoff, print their QP (H, f, G, w) every step → the
 //! two agree bitwise, and their QP is the reference controller's, which
 //! condenses the interpolated models along the predicted schedule by its own
-//! code (`reference::controller::scheduled_prediction`: nalgebra products of
-//! the stage matrices), not by the emitted stage kernels.
+//! code (`reference::controller::scheduled_prediction`, checked against
+//! `predict::condense` in `models.rs`), not by the emitted stage kernels.
 
 use crate::any_config::feed_line;
 use mpcgen::config::Config;

@@ -132,15 +132,16 @@ pub fn scheduled_prediction_with(
     theta_given: Option<&DMatrix<f64>>,
 ) -> FrozenTable {
     let (p, nz) = (t.p, t.nz);
-    let m = if theta_given.is_some() { 0 } else { t.m };
+    // the moves whose response is condensed here (none when Θ is given)
+    let condensed_moves = if theta_given.is_some() { 0 } else { t.m };
     let rows = &t.predicted_outputs;
     let ny = rows.len();
     let u_prev = z[nz];
     let mut free = z.rows(0, nz).into_owned();
     // move j's response [state; held input] (zero before its stage)
-    let mut moves: Vec<(DVector<f64>, f64)> = vec![(DVector::zeros(nz), 0.0); m];
+    let mut moves: Vec<(DVector<f64>, f64)> = vec![(DVector::zeros(nz), 0.0); condensed_moves];
     let mut k = DVector::zeros(p * ny);
-    let mut theta = DMatrix::zeros(p * ny, m);
+    let mut theta = DMatrix::zeros(p * ny, condensed_moves);
     let mut rho = rho_rpm;
     // each stage blends the two grid points' time updates, (1 − w) M_s x + w M_s+1 x (the mix
     // of `DiscreteModel::between` applied to x), the outputs only at the rows the prediction
@@ -153,8 +154,8 @@ pub fn scheduled_prediction_with(
         let at = grid.locate(rho);
         let (a, b, w) = (&t.points[at.index].discrete, &t.points[(at.index + 1).min(last)].discrete, at.weight);
         let points = [(a, 1.0 - w), (b, w)];
-        // next = A x + B_u u + (B_v s + e) affine at this stage (A by column: a slice per x_j)
-        let advance = |next: &mut DVector<f64>, x: &DVector<f64>, u: f64, affine: f64| {
+        // next = A x + B_u u (+ B_v s + e, the affine part, for the free response) at this stage (A by column: a slice per x_j)
+        let advance = |next: &mut DVector<f64>, x: &DVector<f64>, u: f64, affine: bool| {
             let out = next.as_mut_slice();
             out.fill(0.0);
             let mut add = |col: &[f64], k: f64| out.iter_mut().zip(col).for_each(|(o, c)| *o += k * c);
@@ -163,38 +164,39 @@ pub fn scheduled_prediction_with(
                     add(&d.a.as_slice()[j * nz..(j + 1) * nz], wd * xj);
                 }
                 add(d.b_u.as_slice(), wd * u);
-                if affine != 0.0 {
+                if affine {
                     add(d.b_v.as_slice(), wd * s);
                     add(d.e.as_slice(), wd);
                 }
             }
         };
-        // output row r of [C D_u D_v f] for state x, held input u (C by column: row r strided)
-        let output = |r: usize, x: &DVector<f64>, u: f64, affine: f64| -> f64 {
+        // output row r of [C D_u (D_v f)] for state x, held input u (C by column: row r strided)
+        let output = |r: usize, x: &DVector<f64>, u: f64, affine: bool| -> f64 {
             points
                 .iter()
                 .map(|&(d, wd)| {
                     let c = d.c.as_slice();
                     let cx: f64 = x.iter().zip(c[r..].iter().step_by(d.c.nrows())).map(|(xj, cj)| xj * cj).sum();
-                    wd * (cx + d.d_u[(r, 0)] * u + (d.d_v[(r, 0)] * s + d.f[r]) * affine)
+                    let v_f = if affine { d.d_v[(r, 0)] * s + d.f[r] } else { 0.0 };
+                    wd * (cx + d.d_u[(r, 0)] * u + v_f)
                 })
                 .sum()
         };
-        advance(&mut next, &free, u_prev, 1.0);
+        advance(&mut next, &free, u_prev, true);
         std::mem::swap(&mut free, &mut next);
         for (r, &row) in rows.iter().enumerate() {
-            k[i * ny + r] = output(row, &free, u_prev, 1.0);
+            k[i * ny + r] = output(row, &free, u_prev, true);
         }
-        rho = output(t.schedule, &free, u_prev, 1.0);
+        rho = output(t.schedule, &free, u_prev, true);
         for (j, (state, held)) in moves.iter_mut().enumerate() {
             if j == i {
                 *held = 1.0;
             }
             if j <= i {
-                advance(&mut next, state, *held, 0.0);
+                advance(&mut next, state, *held, false);
                 std::mem::swap(state, &mut next);
                 for (r, &row) in rows.iter().enumerate() {
-                    theta[(i * ny + r, j)] = output(row, state, *held, 0.0);
+                    theta[(i * ny + r, j)] = output(row, state, *held, false);
                 }
             }
         }
