@@ -74,38 +74,50 @@ def commands(path):
 
 def multiply_adds(c_file):
     """Multiply-adds of one step's table products (MODEL_ADVANCE, MODEL_OUTPUT, KALMAN_M,
-    PREDICTION), read from the emitted matrix descriptors: a varying block is blended from two
-    grid points (2 rows x cols), a fixed block once (rows x cols), each sparse entry once."""
-    text = pathlib.Path(c_file).read_text()
-    total = 0
-    for name in ("MODEL_ADVANCE", "MODEL_OUTPUT", "KALMAN_M", "PREDICTION"):
-        vr, vc, fr, fc, sparse = descriptor(text, name, c_file)
-        total += 2 * vr * vc + fr * fc + sparse
-    return total
+    PREDICTION), read from the emitted matrix descriptors."""
+    return sum(product_multiply_adds(descriptor(c_file, name))
+               for name in ("MODEL_ADVANCE", "MODEL_OUTPUT", "KALMAN_M", "PREDICTION"))
 
 
-def descriptor(text, name, where):
-    """(varying rows, cols, fixed rows, cols, sparse entries) of one emitted matrix descriptor."""
-    m = re.search(r"static const matrix " + name + r" = \{\s*\{[^}]*?, (\d+), (\d+), (\d+), (\d+), (\d+), \w+ \},"
-                  r"\s*\{[^}]*?, (\d+), (\d+), (\d+), (\d+), (\d+), \w+ \},\s*\w+, \w+, \w+, \w+, (\d+), (\d+)", text)
-    if m is None:
-        raise SystemExit(f"error: {where}: no matrix descriptor for {name}")
-    v = list(map(int, m.groups()))
-    return v[1], v[2], v[6], v[7], v[10]
+DESCRIPTOR = re.compile(
+    r"static const matrix (\w+) = \{\s*\{[^}]*?, (\d+), (\d+), (\d+), (\d+), (\d+), \w+ \},"
+    r"\s*\{[^}]*?, (\d+), (\d+), (\d+), (\d+), (\d+), \w+ \},\s*\w+, \w+, \w+, \w+, (\d+), (\d+)")
+BLOCK_FIELDS = ("points", "rows", "cols", "padded", "stride")
+
+
+def descriptors(c_file):
+    """{name: {"varying": block, "fixed": block, "sparse": entries}} of every emitted matrix
+    descriptor, a block as {points, rows, cols, padded, stride}."""
+    out = {}
+    for m in DESCRIPTOR.finditer(pathlib.Path(c_file).read_text()):
+        v = list(map(int, m.groups()[1:]))
+        out[m.group(1)] = {"varying": dict(zip(BLOCK_FIELDS, v[0:5])), "fixed": dict(zip(BLOCK_FIELDS, v[5:10])),
+                           "sparse": v[10]}
+    return out
+
+
+def descriptor(c_file, name):
+    d = descriptors(c_file).get(name)
+    if d is None:
+        raise SystemExit(f"error: {c_file}: no matrix descriptor for {name}")
+    return d
+
+
+def product_multiply_adds(d):
+    """Multiply-adds of one product with a matrix table: a varying block blended from two grid
+    points (2 rows x cols), a fixed block once (rows x cols), each sparse entry once."""
+    v, f = d["varying"], d["fixed"]
+    return 2 * v["rows"] * v["cols"] + f["rows"] * f["cols"] + d["sparse"]
 
 
 def matrix_bytes(c_file, real_bytes=4):
     """(bytes of the entries every matrix table must hold: each varying entry per grid point, each
     fixed and sparse entry once; bytes as stored, with the pad rows of the chunks of eight)."""
-    text = pathlib.Path(c_file).read_text()
     held = stored = 0
-    for m in re.finditer(r"static const matrix (\w+) = \{", text):
-        vr, vc, fr, fc, sparse = descriptor(text, m.group(1), c_file)
-        points, stride_v, stride_f = re.search(
-            r"static const matrix " + m.group(1) + r" = \{\s*\{[^}]*?, (\d+), \d+, \d+, \d+, (\d+), \w+ \},"
-            r"\s*\{[^}]*?, \d+, \d+, \d+, \d+, (\d+), \w+ \}", text).groups()
-        held += int(points) * vr * vc + fr * fc + sparse
-        stored += int(points) * int(stride_v) + int(stride_f) + sparse
+    for d in descriptors(c_file).values():
+        v, f = d["varying"], d["fixed"]
+        held += v["points"] * v["rows"] * v["cols"] + f["rows"] * f["cols"] + d["sparse"]
+        stored += v["points"] * v["stride"] + f["stride"] + d["sparse"]
     return held * real_bytes, stored * real_bytes
 
 
@@ -115,9 +127,7 @@ def stage_multiply_adds(config):
     mpcgen = pathlib.Path(__file__).resolve().parent.parent / "target" / "release" / "mpcgen"
     with tempfile.TemporaryDirectory() as out:
         subprocess.run([str(mpcgen), "build", str(config), "--out", out], check=True, stdout=subprocess.DEVNULL)
-        c_file = next(pathlib.Path(out).glob("*.c"))
-        vr, vc, fr, fc, sparse = descriptor(c_file.read_text(), "MODEL_ADVANCE", c_file)
-    return 2 * vr * vc + fr * fc + sparse
+        return product_multiply_adds(descriptor(next(pathlib.Path(out).glob("*.c")), "MODEL_ADVANCE"))
 
 
 def fmt(x):
