@@ -969,9 +969,15 @@ fn locate(rho: Real) -> (usize, Real) {
     // first grid point above rho; the segment ends there
     let upper = g.iter().skip(1).position(|x| rho < *x).unwrap_or(NG - 2);
     let seg = if upper < NG - 1 { upper } else { NG - 2 };
+    (seg, segment_weight(seg, rho))
+}
+
+/// The weight of rho in segment `seg` of the grid, 0 for a degenerate segment.
+fn segment_weight(seg: usize, rho: Real) -> Real {
+    let g = &GRID_RHO_RPM[0];
     let (a, b) = (get(g, seg), get(g, seg + 1));
     let w = (rho - a) / (b - a);
-    (seg, if w.is_finite() { w } else { 0.0 })
+    if w.is_finite() { w } else { 0.0 }
 }
 
 /// Element of a slice, 0 outside it (never reached: every index is bounded by a constant).

@@ -1586,12 +1586,19 @@ static real lerp(real a, real b, real w)
 }
 
 /* Grid segment and weight for a fan speed, clamped outside the grid (NaN takes the first point). */
+/* The weight of rho in segment seg of the grid, 0 for a degenerate segment. */
+static real segment_weight(int seg, real rho)
+{
+    const real *g = GRID_RHO_RPM[0];
+    const real ww = (rho - g[seg]) / (g[seg + 1] - g[seg]);
+    return is_finite(ww) ? ww : (real)0;
+}
+
 static int locate(real rho, real *w)
 {
     const real *g = GRID_RHO_RPM[0];
     int seg = 0;
     int k;
-    real ww;
     if (!(rho > g[0])) {
         *w = (real)0;
         return 0;
@@ -1606,8 +1613,7 @@ static int locate(real rho, real *w)
             break;
         }
     }
-    ww = (rho - g[seg]) / (g[seg + 1] - g[seg]);
-    *w = is_finite(ww) ? ww : (real)0;
+    *w = segment_weight(seg, rho);
     return seg;
 }
 
