@@ -160,6 +160,15 @@ static const matrix {{ t.name }} = {
 };
 {%- endfor %}
 
+/* Loops that run a few times each, a known number of times or at most the QP's size: GCC (8 and
+ * later) and clang unroll them under this pragma, which -O2 alone does not (it grows the code). Not
+ * at -Os, nor for other compilers, which compile the same loops as they are. */
+#if (defined(__clang__) || (defined(__GNUC__) && (__GNUC__ >= 8))) && !defined(__OPTIMIZE_SIZE__)
+#define {{ c.prefix_upper }}_UNROLL _Pragma("GCC unroll 16")
+#else
+#define {{ c.prefix_upper }}_UNROLL
+#endif
+
 /* ---- the explicit QP routine ---- */
 {% include "qp_core.c" %}
 /* ---- the controller ---- */
@@ -461,8 +470,12 @@ static void product(const matrix *t, int seg, real w, const real *x, real *out)
     for (i = 0; i < t->zero_count; i++) {
         out[t->zero_rows[i]] = (real)0;
     }
-    block_product(&t->varying, seg, w, x, out);
-    block_product(&t->fixed, seg, w, x, out);
+    if (t->varying.rows > 0) {
+        block_product(&t->varying, seg, w, x, out);
+    }
+    if (t->fixed.rows > 0) {
+        block_product(&t->fixed, seg, w, x, out);
+    }
     for (i = 0; i < t->sparse_entries; i++) {
         out[t->sparse_row[i]] += t->sparse[i] * x[t->sparse_col[i]];
     }

@@ -78,6 +78,8 @@ pub const NZV: usize = {{ c.nzv }};
 pub const NV: usize = {{ c.nv }};
 /// QP inequality rows.
 pub const NC: usize = {{ c.nc }};
+/// The QP routine solves this controller's QPs only, all of exactly NV × NC.
+const QP_EXACT_SIZE: bool = true;
 /// Clearance rows of the QP (first in the row order).
 pub const N_CLR_ROWS: usize = {{ c.n_clr_rows }};
 /// Horizon stages whose command the stroke rows bound (two rows each): the

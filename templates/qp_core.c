@@ -18,12 +18,18 @@
  *  - A row whose bordered pivot is <= pivot_tol*K_jj (or |W| = nv) is linearly
  *    dependent: a dual step along the null vector (p, 1) removes a blocking row
  *    and the add is retried; no blocking row means infeasible.
- * All constants are written as casts so that {{ c.prefix }}_qp_real may be float.
+ * All constants are written as casts so that {{ c.prefix }}_qp_real may be float. The sizes are
+ * this controller's, compiled in, and the short loops over the variables and the working set
+ * carry {{ c.prefix_upper }}_UNROLL (controller.c says where it applies).
  */
 
 #define {{ c.prefix_upper }}_QP_ZERO (({{ c.prefix }}_qp_real)0)
 #define {{ c.prefix_upper }}_QP_ONE (({{ c.prefix }}_qp_real)1)
 #define {{ c.prefix_upper }}_QP_IX(i, j) (((i) * {{ c.prefix_upper }}_QP_NV_MAX) + (j))
+/* The controller's QPs have exactly its size ({{ c.prefix }}_qp_solve refuses any other as INVALID_INPUT):
+ * the sizes are constants, so that a compiler knows the trip count of every loop over them. */
+#define {{ c.prefix_upper }}_QP_NV {{ c.prefix_upper }}_QP_NV_MAX
+#define {{ c.prefix_upper }}_QP_NC {{ c.prefix_upper }}_QP_NC_MAX
 
 static bool {{ c.prefix }}_qp_isfinite({{ c.prefix }}_qp_real x)
 {
@@ -60,6 +66,7 @@ static bool {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{
     int k;
     {{ c.prefix }}_qp_real hmax = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix }}_qp_real thr;
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         const {{ c.prefix }}_qp_real hii = h[(i * nv) + i];
         if (hii > hmax) {
@@ -67,13 +74,16 @@ static bool {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{
         }
     }
     thr = pd_tol * hmax;
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         {{ c.prefix }}_qp_real hii;
         {{ c.prefix }}_qp_real d;
         {{ c.prefix }}_qp_real di;
         bool ok;
+        {{ c.prefix_upper }}_UNROLL
         for (j = 0; j < i; j++) {
             {{ c.prefix }}_qp_real a = h[(i * nv) + j];
+            {{ c.prefix_upper }}_UNROLL
             for (k = 0; k < j; k++) {
                 a -= ws->tv[k] * ws->lh[{{ c.prefix_upper }}_QP_IX(j, k)];
             }
@@ -82,6 +92,7 @@ static bool {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{
         }
         hii = h[(i * nv) + i];
         d = hii;
+        {{ c.prefix_upper }}_UNROLL
         for (k = 0; k < i; k++) {
             d -= ws->tv[k] * ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)];
         }
@@ -104,18 +115,23 @@ static void {{ c.prefix }}_qp_solve_unconstrained({{ c.prefix }}_qp_workspace *w
     int i;
     int k;
     int c;
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         {{ c.prefix }}_qp_real a = -f[i];
+        {{ c.prefix_upper }}_UNROLL
         for (k = 0; k < i; k++) {
             a -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * ws->zu[k];
         }
         ws->zu[i] = a;
     }
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         ws->zu[i] = ws->zu[i] * ws->dinv[i];
     }
+    {{ c.prefix_upper }}_UNROLL
     for (i = nv - 1; i >= 0; i--) {
         {{ c.prefix }}_qp_real a = ws->zu[i];
+        {{ c.prefix_upper }}_UNROLL
         for (c = i + 1; c < nv; c++) {
             a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->zu[c];
         }
@@ -125,7 +141,7 @@ static void {{ c.prefix }}_qp_solve_unconstrained({{ c.prefix }}_qp_workspace *w
 
 static bool {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j, {{ c.prefix }}_qp_real pivot_tol)
 {
-    const int nv = p->nv;
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     const int nw = ws->nw;
     int i;
     int k;
@@ -133,14 +149,17 @@ static bool {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {
     int c;
     {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix }}_qp_real dnew;
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
-        {{ c.prefix }}_qp_real a = p->G[(i * p->nc) + j];
+        {{ c.prefix }}_qp_real a = p->G[(i * {{ c.prefix_upper }}_QP_NC) + j];
+        {{ c.prefix_upper }}_UNROLL
         for (k = 0; k < i; k++) {
             a -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * ws->cm[k];
         }
         ws->cm[i] = a;
         ws->cs[i] = a * ws->dinv[i];
     }
+    {{ c.prefix_upper }}_UNROLL
     for (t = 0; (t + 1) < nv; t += 2) {
         kjj += ws->cm[t] * ws->cs[t];
         kjj += ws->cm[t + 1] * ws->cs[t + 1];
@@ -148,28 +167,36 @@ static bool {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {
     if (t < nv) {
         kjj += ws->cm[t] * ws->cs[t];
     }
-    for (k = 0; k < nw; k++) {
-        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        for (t = 0; (t + 1) < nv; t += 2) {
-            a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
-            a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t + 1)] * ws->cs[t + 1];
+    {{ c.prefix_upper }}_UNROLL
+    for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+        if (k < nw) {
+            {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
+            {{ c.prefix_upper }}_UNROLL
+            for (t = 0; (t + 1) < nv; t += 2) {
+                a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
+                a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t + 1)] * ws->cs[t + 1];
+            }
+            if (t < nv) {
+                a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
+            }
+            ws->ck[k] = a;
         }
-        if (t < nv) {
-            a += ws->m[{{ c.prefix_upper }}_QP_IX(k, t)] * ws->cs[t];
-        }
-        ws->ck[k] = a;
     }
     dnew = kjj;
-    for (i = 0; i < nw; i++) {
-        {{ c.prefix }}_qp_real a = ws->ck[i];
-        {{ c.prefix }}_qp_real l;
-        for (c = 0; c < i; c++) {
-            a -= ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)] * ws->tv[c];
+    {{ c.prefix_upper }}_UNROLL
+    for (i = 0; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
+        if (i < nw) {
+            {{ c.prefix }}_qp_real a = ws->ck[i];
+            {{ c.prefix }}_qp_real l;
+            {{ c.prefix_upper }}_UNROLL
+            for (c = 0; c < i; c++) {
+                a -= ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)] * ws->tv[c];
+            }
+            ws->tv[i] = a;
+            l = a * ws->dkinv[i];
+            ws->cl[i] = l;
+            dnew -= l * a;
         }
-        ws->tv[i] = a;
-        l = a * ws->dkinv[i];
-        ws->cl[i] = l;
-        dnew -= l * a;
     }
     if (nw < {{ c.prefix_upper }}_QP_NV_MAX) {
         ws->dk[nw] = dnew;
@@ -181,11 +208,12 @@ static bool {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {
 /* d_k = w_j - g_j'z_u for row j in slot k of W (it moves with f and w; the factor does not). */
 static void {{ c.prefix }}_qp_set_distance({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int k, int j)
 {
-    const int nv = p->nv;
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     int t;
     {{ c.prefix }}_qp_real gz = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix_upper }}_UNROLL
     for (t = 0; t < nv; t++) {
-        gz += p->G[(t * p->nc) + j] * ws->zu[t];
+        gz += p->G[(t * {{ c.prefix_upper }}_QP_NC) + j] * ws->zu[t];
     }
     ws->dw[k] = p->w[j] - gz;
 }
@@ -203,7 +231,7 @@ static bool {{ c.prefix }}_qp_holds(const {{ c.prefix }}_qp_workspace *ws, const
 
 static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j, {{ c.prefix }}_qp_real lam_j)
 {
-    const int nv = p->nv;
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     const int nw = ws->nw;
     int c;
     int t;
@@ -211,11 +239,15 @@ static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c
     if (nw >= {{ c.prefix_upper }}_QP_NV_MAX) {
         return;
     }
-    for (c = 0; c < nw; c++) {
-        ws->lk[{{ c.prefix_upper }}_QP_IX(nw, c)] = ws->cl[c];
+    {{ c.prefix_upper }}_UNROLL
+    for (c = 0; c < {{ c.prefix_upper }}_QP_NV_MAX; c++) {
+        if (c < nw) {
+            ws->lk[{{ c.prefix_upper }}_QP_IX(nw, c)] = ws->cl[c];
+        }
     }
     dnew = ws->dk[nw];
     ws->dkinv[nw] = {{ c.prefix_upper }}_QP_ONE / dnew;
+    {{ c.prefix_upper }}_UNROLL
     for (t = 0; t < nv; t++) {
         ws->m[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cm[t];
         ws->s[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cs[t];
@@ -240,45 +272,59 @@ static void {{ c.prefix }}_qp_remove({{ c.prefix }}_qp_workspace *ws, int nv, in
         return;
     }
     ws->in_w[ws->idx[r]] = false;
-    for (i = r + 1; i < nw; i++) {
-        ws->tv[i - r - 1] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, r)];
+    {{ c.prefix_upper }}_UNROLL
+    for (i = r + 1; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
+        if (i < nw) {
+            ws->tv[i - r - 1] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, r)];
+        }
     }
     alpha = ws->dk[r];
-    for (i = r + 1; i < nw; i++) {
-        for (c = 0; c < i; c++) {
-            {{ c.prefix }}_qp_real v = ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)];
-            if (c < r) {
-                ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c)] = v;
-            } else if (c > r) {
-                ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c - 1)] = v;
-            } else {
-                /* column r: the removed row's, dropped */
+    {{ c.prefix_upper }}_UNROLL
+    for (i = r + 1; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
+        if (i < nw) {
+            {{ c.prefix_upper }}_UNROLL
+            for (c = 0; c < i; c++) {
+                {{ c.prefix }}_qp_real v = ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)];
+                if (c < r) {
+                    ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c)] = v;
+                } else if (c > r) {
+                    ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c - 1)] = v;
+                } else {
+                    /* column r: the removed row's, dropped */
+                }
             }
+            ws->dk[i - 1] = ws->dk[i];
+            ws->dkinv[i - 1] = ws->dkinv[i];
+            ws->lam[i - 1] = ws->lam[i];
+            ws->dw[i - 1] = ws->dw[i];
+            {{ c.prefix_upper }}_UNROLL
+            for (t = 0; t < nv; t++) {
+                ws->m[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->m[{{ c.prefix_upper }}_QP_IX(i, t)];
+                ws->s[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->s[{{ c.prefix_upper }}_QP_IX(i, t)];
+            }
+            ws->idx[i - 1] = ws->idx[i];
         }
-        ws->dk[i - 1] = ws->dk[i];
-        ws->dkinv[i - 1] = ws->dkinv[i];
-        ws->lam[i - 1] = ws->lam[i];
-        ws->dw[i - 1] = ws->dw[i];
-        for (t = 0; t < nv; t++) {
-            ws->m[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->m[{{ c.prefix_upper }}_QP_IX(i, t)];
-            ws->s[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->s[{{ c.prefix_upper }}_QP_IX(i, t)];
-        }
-        ws->idx[i - 1] = ws->idx[i];
     }
     n = nw - 1;
-    for (jj = r; jj < n; jj++) {
-        const {{ c.prefix }}_qp_real pj = ws->tv[jj - r];
-        const {{ c.prefix }}_qp_real dj = ws->dk[jj];
-        const {{ c.prefix }}_qp_real dbar = dj + ((alpha * pj) * pj);
-        const {{ c.prefix }}_qp_real q = {{ c.prefix_upper }}_QP_ONE / dbar;
-        const {{ c.prefix }}_qp_real beta = (pj * alpha) * q;
-        alpha = (dj * alpha) * q;
-        ws->dk[jj] = dbar;
-        ws->dkinv[jj] = q;
-        for (i = jj + 1; i < n; i++) {
-            const {{ c.prefix }}_qp_real tw = ws->tv[i - r] - (pj * ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)]);
-            ws->tv[i - r] = tw;
-            ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] + (beta * tw);
+    {{ c.prefix_upper }}_UNROLL
+    for (jj = r; jj < {{ c.prefix_upper }}_QP_NV_MAX; jj++) {
+        if (jj < n) {
+            const {{ c.prefix }}_qp_real pj = ws->tv[jj - r];
+            const {{ c.prefix }}_qp_real dj = ws->dk[jj];
+            const {{ c.prefix }}_qp_real dbar = dj + ((alpha * pj) * pj);
+            const {{ c.prefix }}_qp_real q = {{ c.prefix_upper }}_QP_ONE / dbar;
+            const {{ c.prefix }}_qp_real beta = (pj * alpha) * q;
+            alpha = (dj * alpha) * q;
+            ws->dk[jj] = dbar;
+            ws->dkinv[jj] = q;
+            {{ c.prefix_upper }}_UNROLL
+            for (i = jj + 1; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
+                if (i < n) {
+                    const {{ c.prefix }}_qp_real tw = ws->tv[i - r] - (pj * ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)]);
+                    ws->tv[i - r] = tw;
+                    ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] + (beta * tw);
+                }
+            }
         }
     }
     ws->nw = n;
@@ -288,9 +334,13 @@ static void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws);
 
 static void {{ c.prefix }}_qp_solve_lam_star({{ c.prefix }}_qp_workspace *ws)
 {
+    const int nw = ws->nw;
     int i;
-    for (i = 0; i < ws->nw; i++) {
-        ws->lam_star[i] = -ws->dw[i];
+    {{ c.prefix_upper }}_UNROLL
+    for (i = 0; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
+        if (i < nw) {
+            ws->lam_star[i] = -ws->dw[i];
+        }
     }
     {{ c.prefix }}_qp_solve_k_in_place(ws);
 }
@@ -300,45 +350,58 @@ static void {{ c.prefix }}_qp_solve_lam_star({{ c.prefix }}_qp_workspace *ws)
  * Returns false if z is not finite. */
 static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p)
 {
-    const int nv = p->nv;
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     int k;
     int t;
     int i;
     int c;
-    int nw;
+    const int nw = ws->nw;
     bool ok = true;
-    for (k = 0; k < ws->nw; k++) {
-        const int j = ws->idx[k];
-        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        for (t = 0; (t + 1) < nv; t += 2) {
-            a += p->G[(t * p->nc) + j] * ws->z[t];
-            a += p->G[((t + 1) * p->nc) + j] * ws->z[t + 1];
+    {{ c.prefix_upper }}_UNROLL
+    for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+        if (k < nw) {
+            const int j = ws->idx[k];
+            {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
+            {{ c.prefix_upper }}_UNROLL
+            for (t = 0; (t + 1) < nv; t += 2) {
+                a += p->G[(t * {{ c.prefix_upper }}_QP_NC) + j] * ws->z[t];
+                a += p->G[((t + 1) * {{ c.prefix_upper }}_QP_NC) + j] * ws->z[t + 1];
+            }
+            if (t < nv) {
+                a += p->G[(t * {{ c.prefix_upper }}_QP_NC) + j] * ws->z[t];
+            }
+            ws->lam_star[k] = a - p->w[j];
         }
-        if (t < nv) {
-            a += p->G[(t * p->nc) + j] * ws->z[t];
-        }
-        ws->lam_star[k] = a - p->w[j];
     }
     {{ c.prefix }}_qp_solve_k_in_place(ws);
-    nw = ws->nw;
-    for (k = 0; k < nw; k++) {
-        const {{ c.prefix }}_qp_real v = ws->lam[k] + ws->lam_star[k];
-        ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix_upper }}_UNROLL
+    for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+        if (k < nw) {
+            const {{ c.prefix }}_qp_real v = ws->lam[k] + ws->lam_star[k];
+            ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
+        }
     }
+    {{ c.prefix_upper }}_UNROLL
     for (t = 0; t < nv; t++) {
         {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        for (k = 0; k < nw; k++) {
-            a += ws->lam_star[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
+        {{ c.prefix_upper }}_UNROLL
+        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+            if (k < nw) {
+                a += ws->lam_star[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
+            }
         }
         ws->tv[t] = -a;
     }
+    {{ c.prefix_upper }}_UNROLL
     for (i = nv - 1; i >= 0; i--) {
         {{ c.prefix }}_qp_real a = ws->tv[i];
+        {{ c.prefix_upper }}_UNROLL
         for (c = i + 1; c < nv; c++) {
             a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
         }
         ws->tv[i] = a;
     }
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         const {{ c.prefix }}_qp_real v = ws->z[i] + ws->tv[i];
         ok = ok && {{ c.prefix }}_qp_isfinite(v);
@@ -352,22 +415,37 @@ static void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws)
     const int nw = ws->nw;
     int i;
     int c;
-    for (i = 0; i < nw; i++) {
-        {{ c.prefix }}_qp_real a = ws->lam_star[i];
-        for (c = 0; c < i; c++) {
-            a -= ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)] * ws->lam_star[c];
+    int ii;
+    {{ c.prefix_upper }}_UNROLL
+    for (i = 0; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
+        if (i < nw) {
+            {{ c.prefix }}_qp_real a = ws->lam_star[i];
+            {{ c.prefix_upper }}_UNROLL
+            for (c = 0; c < i; c++) {
+                a -= ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)] * ws->lam_star[c];
+            }
+            ws->lam_star[i] = a;
         }
-        ws->lam_star[i] = a;
     }
-    for (i = 0; i < nw; i++) {
-        ws->lam_star[i] = ws->lam_star[i] * ws->dkinv[i];
-    }
-    for (i = nw - 1; i >= 0; i--) {
-        {{ c.prefix }}_qp_real a = ws->lam_star[i];
-        for (c = i + 1; c < nw; c++) {
-            a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->lam_star[c];
+    {{ c.prefix_upper }}_UNROLL
+    for (i = 0; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
+        if (i < nw) {
+            ws->lam_star[i] = ws->lam_star[i] * ws->dkinv[i];
         }
-        ws->lam_star[i] = a;
+    }
+    {{ c.prefix_upper }}_UNROLL
+    for (ii = 0; ii < {{ c.prefix_upper }}_QP_NV_MAX; ii++) {
+        i = (nw - 1) - ii;
+        if (i >= 0) {
+            {{ c.prefix }}_qp_real a = ws->lam_star[i];
+            {{ c.prefix_upper }}_UNROLL
+            for (c = i + 1; c < {{ c.prefix_upper }}_QP_NV_MAX; c++) {
+                if (c < nw) {
+                    a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->lam_star[c];
+                }
+            }
+            ws->lam_star[i] = a;
+        }
     }
 }
 
@@ -379,20 +457,27 @@ static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws, in
     int i;
     int c;
     bool ok = true;
+    {{ c.prefix_upper }}_UNROLL
     for (t = 0; t < nv; t++) {
         {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        for (k = 0; k < nw; k++) {
-            a += ws->lam[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
+        {{ c.prefix_upper }}_UNROLL
+        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+            if (k < nw) {
+                a += ws->lam[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
+            }
         }
         ws->tv[t] = -a;
     }
+    {{ c.prefix_upper }}_UNROLL
     for (i = nv - 1; i >= 0; i--) {
         {{ c.prefix }}_qp_real a = ws->tv[i];
+        {{ c.prefix_upper }}_UNROLL
         for (c = i + 1; c < nv; c++) {
             a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
         }
         ws->tv[i] = a;
     }
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         const {{ c.prefix }}_qp_real v = ws->zu[i] + ws->tv[i];
         ok = ok && {{ c.prefix }}_qp_isfinite(v);
@@ -404,59 +489,76 @@ static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws, in
 /* r[q] = g_j'z - w_j for the n <= 8 rows j = j0 .. j0 + n - 1 (G by column), each sum in order
  * over the columns, eight rows in locals (which a compiler may hold in registers and pair into
  * SIMD operations); returns the largest r[q] above tol, or tol (a NaN never counts). */
+/* r[0..8) = g_j'z - w_j for the eight rows from j0 (G by column), each sum in order over the columns
+ * in a local (which a compiler may hold in registers and pair into SIMD operations); returns the
+ * largest r[q] above top, or top (a NaN never counts). */
+static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_rows8(const {{ c.prefix }}_qp_problem *p, const {{ c.prefix }}_qp_real *z, int j0, {{ c.prefix }}_qp_real top, {{ c.prefix }}_qp_real *r)
+{
+    const {{ c.prefix }}_qp_real *g = &p->G[j0];
+    const {{ c.prefix }}_qp_real *w = &p->w[j0];
+    {{ c.prefix }}_qp_real m = top;
+    int t;
+    {{ c.prefix }}_qp_real a0 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real a1 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real a2 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real a3 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real a4 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real a5 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real a6 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix }}_qp_real a7 = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix_upper }}_UNROLL
+    for (t = 0; t < {{ c.prefix_upper }}_QP_NV; t++) {
+        const {{ c.prefix }}_qp_real zt = z[t];
+        a0 += g[0] * zt;
+        a1 += g[1] * zt;
+        a2 += g[2] * zt;
+        a3 += g[3] * zt;
+        a4 += g[4] * zt;
+        a5 += g[5] * zt;
+        a6 += g[6] * zt;
+        a7 += g[7] * zt;
+        g = &g[{{ c.prefix_upper }}_QP_NC];
+    }
+    r[0] = a0 - w[0];
+    r[1] = a1 - w[1];
+    r[2] = a2 - w[2];
+    r[3] = a3 - w[3];
+    r[4] = a4 - w[4];
+    r[5] = a5 - w[5];
+    r[6] = a6 - w[6];
+    r[7] = a7 - w[7];
+    m = (r[0] > m) ? r[0] : m;
+    m = (r[1] > m) ? r[1] : m;
+    m = (r[2] > m) ? r[2] : m;
+    m = (r[3] > m) ? r[3] : m;
+    m = (r[4] > m) ? r[4] : m;
+    m = (r[5] > m) ? r[5] : m;
+    m = (r[6] > m) ? r[6] : m;
+    m = (r[7] > m) ? r[7] : m;
+    return m;
+}
+
+/* r[q] = g_j'z - w_j for the n rows j = j0 .. j0 + n - 1: eight at a time, the rest one by one, each
+ * sum in order over the columns. Returns the largest r[q] above tol, or tol. */
 static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_residuals(const {{ c.prefix }}_qp_problem *p, const {{ c.prefix }}_qp_real *z, int j0, int n, {{ c.prefix }}_qp_real tol,
                                      {{ c.prefix }}_qp_real *r)
 {
     {{ c.prefix }}_qp_real top = tol;
     int t;
-    if (n == 8) {
-        {{ c.prefix }}_qp_real a0 = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix }}_qp_real a1 = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix }}_qp_real a2 = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix }}_qp_real a3 = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix }}_qp_real a4 = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix }}_qp_real a5 = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix }}_qp_real a6 = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix }}_qp_real a7 = {{ c.prefix_upper }}_QP_ZERO;
-        const {{ c.prefix }}_qp_real *w = &p->w[j0];
-        for (t = 0; t < p->nv; t++) {
-            const {{ c.prefix }}_qp_real *g = &p->G[(t * p->nc) + j0];
-            const {{ c.prefix }}_qp_real zt = z[t];
-            a0 += g[0] * zt;
-            a1 += g[1] * zt;
-            a2 += g[2] * zt;
-            a3 += g[3] * zt;
-            a4 += g[4] * zt;
-            a5 += g[5] * zt;
-            a6 += g[6] * zt;
-            a7 += g[7] * zt;
+    int q = 0;
+    while ((q + 8) <= n) {
+        top = {{ c.prefix }}_qp_rows8(p, z, j0 + q, top, &r[q]);
+        q += 8;
+    }
+    while (q < n) {
+        {{ c.prefix }}_qp_real acc = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix_upper }}_UNROLL
+        for (t = 0; t < {{ c.prefix_upper }}_QP_NV; t++) {
+            acc += p->G[(t * {{ c.prefix_upper }}_QP_NC) + j0 + q] * z[t];
         }
-        r[0] = a0 - w[0];
-        r[1] = a1 - w[1];
-        r[2] = a2 - w[2];
-        r[3] = a3 - w[3];
-        r[4] = a4 - w[4];
-        r[5] = a5 - w[5];
-        r[6] = a6 - w[6];
-        r[7] = a7 - w[7];
-        top = (r[0] > top) ? r[0] : top;
-        top = (r[1] > top) ? r[1] : top;
-        top = (r[2] > top) ? r[2] : top;
-        top = (r[3] > top) ? r[3] : top;
-        top = (r[4] > top) ? r[4] : top;
-        top = (r[5] > top) ? r[5] : top;
-        top = (r[6] > top) ? r[6] : top;
-        top = (r[7] > top) ? r[7] : top;
-    } else {
-        int q;
-        for (q = 0; q < n; q++) {
-            {{ c.prefix }}_qp_real acc = {{ c.prefix_upper }}_QP_ZERO;
-            for (t = 0; t < p->nv; t++) {
-                acc += p->G[(t * p->nc) + j0 + q] * z[t];
-            }
-            r[q] = acc - p->w[j0 + q];
-            top = (r[q] > top) ? r[q] : top;
-        }
+        r[q] = acc - p->w[j0 + q];
+        top = (r[q] > top) ? r[q] : top;
+        q++;
     }
     return top;
 }
@@ -466,13 +568,20 @@ static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_residuals(const {{ c.prefix }}_q
 static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_row_kjj({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j)
 {
     if (!ws->kjj_known[j]) {
-        const int nv = p->nv;
+        const int nv = {{ c.prefix_upper }}_QP_NV;
         {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
         {{ c.prefix }}_qp_real y[{{ c.prefix_upper }}_QP_NV_MAX];
         int i;
         int k;
+        /* y[k] is written before it is read; the zeros tell static analysis so */
+        {{ c.prefix_upper }}_UNROLL
         for (i = 0; i < nv; i++) {
-            {{ c.prefix }}_qp_real a2 = p->G[(i * p->nc) + j];
+            y[i] = {{ c.prefix_upper }}_QP_ZERO;
+        }
+        {{ c.prefix_upper }}_UNROLL
+        for (i = 0; i < nv; i++) {
+            {{ c.prefix }}_qp_real a2 = p->G[(i * {{ c.prefix_upper }}_QP_NC) + j];
+            {{ c.prefix_upper }}_UNROLL
             for (k = 0; k < i; k++) {
                 a2 -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * y[k];
             }
@@ -489,24 +598,26 @@ static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_row_kjj({{ c.prefix }}_qp_worksp
  * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none. */
 static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, {{ c.prefix }}_qp_real tol)
 {
-    int best = p->nc;
+    int best = {{ c.prefix_upper }}_QP_NC;
     {{ c.prefix }}_qp_real best_r = {{ c.prefix_upper }}_QP_ZERO;
     int j0;
-    for (j0 = 0; j0 < p->nc; j0 += 8) {
-        {{ c.prefix }}_qp_real res[8];
-        const int n = ((p->nc - j0) < 8) ? (p->nc - j0) : 8;
+    for (j0 = 0; j0 < {{ c.prefix_upper }}_QP_NC; j0 += 16) {
+        {{ c.prefix }}_qp_real res[16];
+        const int left = {{ c.prefix_upper }}_QP_NC - j0;
+        const int n = (left < 16) ? left : 16;
         int q;
-        /* tol (1 + |w_j|) >= tol: eight rows within tol of their bounds need no threshold */
+        /* tol (1 + |w_j|) >= tol: rows within tol of their bounds need no threshold */
         if (!({{ c.prefix }}_qp_residuals(p, ws->z, j0, n, tol, res) > tol)) {
             continue;
         }
         for (q = 0; q < n; q++) {
             const int j = j0 + q;
-            const {{ c.prefix }}_qp_real wj = p->w[j];
             const {{ c.prefix }}_qp_real r = res[q];
-            if (ws->in_w[j] || !(r > tol)) {
+            {{ c.prefix }}_qp_real wj;
+            if ((!(r > tol)) || ws->in_w[j]) {
                 continue;
             }
+            wj = p->w[j];
             if (r > (tol * ({{ c.prefix_upper }}_QP_ONE + ((wj < {{ c.prefix_upper }}_QP_ZERO) ? -wj : wj)))) {
                 const {{ c.prefix }}_qp_real kjj = {{ c.prefix }}_qp_row_kjj(ws, p, j);
                 {{ c.prefix }}_qp_real sc;
@@ -514,7 +625,7 @@ static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, cons
                     return j; /* violated zero row: adding it proves infeasibility */
                 }
                 sc = (r * r) / kjj;
-                if ((best == p->nc) || (sc > best_r)) {
+                if ((best == {{ c.prefix_upper }}_QP_NC) || (sc > best_r)) {
                     best = j;
                     best_r = sc;
                 }
@@ -530,10 +641,12 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_finish({{ c.prefix }}_qp_statu
     const {{ c.prefix }}_qp_real *src = (st == {{ c.prefix_upper }}_QP_OPTIMAL) ? ws->z : ws->zr;
     int i;
     int k;
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         z[i] = src[i];
     }
     as->n = ws->nw;
+    {{ c.prefix_upper }}_UNROLL
     for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
         const bool on = k < ws->nw;
         as->idx[k] = on ? ws->idx[k] : 0;
@@ -548,6 +661,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_fail({{ c.prefix }}_qp_status 
 {
     if ((z != NULL) && (nv >= 1) && (nv <= {{ c.prefix_upper }}_QP_NV_MAX)) {
         int i;
+        {{ c.prefix_upper }}_UNROLL
         for (i = 0; i < nv; i++) {
             z[i] = {{ c.prefix_upper }}_QP_ZERO;
         }
@@ -600,17 +714,19 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     if ((p == NULL) || (set == NULL) || (ws == NULL) || (as == NULL) || (z == NULL) || (iterations == NULL)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_INVALID_INPUT, (p != NULL) ? p->nv : 0, as, z, iterations);
     }
-    nv = p->nv;
-    nc = p->nc;
-    if ((nv < 1) || (nv > {{ c.prefix_upper }}_QP_NV_MAX) || (nc < 0) || (nc > {{ c.prefix_upper }}_QP_NC_MAX) || (p->H == NULL) ||
-        (p->f == NULL) || ((nc > 0) && ((p->G == NULL) || (p->w == NULL))) || (set->max_iter < 0) || (set->refine_steps < 0) ||
-        !{{ c.prefix }}_qp_tol_ok(set->primal_tol) || !{{ c.prefix }}_qp_tol_ok(set->dual_tol) ||
+    nv = {{ c.prefix_upper }}_QP_NV;
+    nc = {{ c.prefix_upper }}_QP_NC;
+    if ((p->nv != nv) || (p->nc != nc)) {
+        return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_INVALID_INPUT, p->nv, as, z, iterations);
+    }
+    if ((p->H == NULL) || (p->f == NULL) || (p->G == NULL) || (p->w == NULL) || (set->max_iter < 0) ||
+        (set->refine_steps < 0) || !{{ c.prefix }}_qp_tol_ok(set->primal_tol) || !{{ c.prefix }}_qp_tol_ok(set->dual_tol) ||
         !{{ c.prefix }}_qp_tol_ok(set->pivot_tol) || !{{ c.prefix }}_qp_tol_ok(set->pd_tol)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_INVALID_INPUT, nv, as, z, iterations);
     }
     if (!((p->matrices_finite ||
-           ({{ c.prefix }}_qp_all_finite(p->H, nv * nv) && ((nc == 0) || {{ c.prefix }}_qp_all_finite(p->G, nc * nv)))) &&
-          {{ c.prefix }}_qp_all_finite(p->f, nv) && ((nc == 0) || {{ c.prefix }}_qp_all_finite(p->w, nc)))) {
+           ({{ c.prefix }}_qp_all_finite(p->H, nv * nv) && {{ c.prefix }}_qp_all_finite(p->G, nc * nv))) &&
+          {{ c.prefix }}_qp_all_finite(p->f, nv) && {{ c.prefix }}_qp_all_finite(p->w, nc))) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
     if (!p->h_factored && !{{ c.prefix }}_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
@@ -620,6 +736,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     if (!{{ c.prefix }}_qp_all_finite(ws->zu, nv)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
     }
+    {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         ws->zr[i] = ws->zu[i];
         ws->z[i] = ws->zu[i];
@@ -631,9 +748,12 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     }
     if (p->factor_kept && p->h_factored && {{ c.prefix }}_qp_holds(ws, as)) {
         /* the factor of K_W and the rows' m, s are those of this same H and G: only d_W is new */
-        for (k = 0; k < ws->nw; k++) {
-            {{ c.prefix }}_qp_set_distance(ws, p, k, ws->idx[k]);
-            ws->lam[k] = {{ c.prefix_upper }}_QP_ZERO;
+        const int held = ws->nw;
+        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+            if (k < held) {
+                {{ c.prefix }}_qp_set_distance(ws, p, k, ws->idx[k]);
+                ws->lam[k] = {{ c.prefix_upper }}_QP_ZERO;
+            }
         }
     } else {
         const int nwarm = (as->n < {{ c.prefix_upper }}_QP_NV_MAX) ? as->n : {{ c.prefix_upper }}_QP_NV_MAX;
@@ -658,6 +778,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         {{ c.prefix }}_qp_real alpha;
         if (pending < nc) {
             int c;
+            int ii;
             if (iters >= set->max_iter) {
                 return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
             }
@@ -668,25 +789,35 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
                 continue;
             }
             nw = ws->nw;
-            for (i = nw - 1; i >= 0; i--) {
-                {{ c.prefix }}_qp_real a = ws->cl[i];
-                for (c = i + 1; c < nw; c++) {
-                    a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+            {{ c.prefix_upper }}_UNROLL
+            for (ii = 0; ii < {{ c.prefix_upper }}_QP_NV_MAX; ii++) {
+                i = (nw - 1) - ii;
+                if (i >= 0) {
+                    {{ c.prefix }}_qp_real a = ws->cl[i];
+                    {{ c.prefix_upper }}_UNROLL
+                    for (c = i + 1; c < {{ c.prefix_upper }}_QP_NV_MAX; c++) {
+                        if (c < nw) {
+                            a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+                        }
+                    }
+                    ws->tv[i] = a;
                 }
-                ws->tv[i] = a;
             }
             if (!{{ c.prefix }}_qp_all_finite(ws->tv, nw)) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             r = nw;
             alpha = {{ c.prefix_upper }}_QP_ZERO;
-            for (k = 0; k < nw; k++) {
-                const {{ c.prefix }}_qp_real x = ws->tv[k];
-                if (x > {{ c.prefix_upper }}_QP_ZERO) {
-                    const {{ c.prefix }}_qp_real ratio = ws->lam[k] / x;
-                    if ((r == nw) || (ratio < alpha)) {
-                        r = k;
-                        alpha = ratio;
+            {{ c.prefix_upper }}_UNROLL
+            for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+                if (k < nw) {
+                    const {{ c.prefix }}_qp_real x = ws->tv[k];
+                    if (x > {{ c.prefix_upper }}_QP_ZERO) {
+                        const {{ c.prefix }}_qp_real ratio = ws->lam[k] / x;
+                        if ((r == nw) || (ratio < alpha)) {
+                            r = k;
+                            alpha = ratio;
+                        }
                     }
                 }
             }
@@ -696,9 +827,12 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
             if (!{{ c.prefix }}_qp_isfinite(alpha)) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
-            for (k = 0; k < nw; k++) {
-                const {{ c.prefix }}_qp_real v = ws->lam[k] - (alpha * ws->tv[k]);
-                ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
+            {{ c.prefix_upper }}_UNROLL
+            for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+                if (k < nw) {
+                    const {{ c.prefix }}_qp_real v = ws->lam[k] - (alpha * ws->tv[k]);
+                    ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
+                }
             }
             ws->lam[r] = {{ c.prefix_upper }}_QP_ZERO;
             lam_pending += alpha;
@@ -717,22 +851,28 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         }
         r = nw;
         alpha = {{ c.prefix_upper }}_QP_ZERO;
-        for (k = 0; k < nw; k++) {
-            const {{ c.prefix }}_qp_real ls = ws->lam_star[k];
-            if (ls < -set->dual_tol) {
-                const {{ c.prefix }}_qp_real l = ws->lam[k];
-                const {{ c.prefix }}_qp_real ratio = l / (l - ls);
-                if ((r == nw) || (ratio < alpha)) {
-                    r = k;
-                    alpha = ratio;
+        {{ c.prefix_upper }}_UNROLL
+        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+            if (k < nw) {
+                const {{ c.prefix }}_qp_real ls = ws->lam_star[k];
+                if (ls < -set->dual_tol) {
+                    const {{ c.prefix }}_qp_real l = ws->lam[k];
+                    const {{ c.prefix }}_qp_real ratio = l / (l - ls);
+                    if ((r == nw) || (ratio < alpha)) {
+                        r = k;
+                        alpha = ratio;
+                    }
                 }
             }
         }
         if (r == nw) {
             int j;
-            for (k = 0; k < nw; k++) {
-                const {{ c.prefix }}_qp_real ls = ws->lam_star[k];
-                ws->lam[k] = (ls > {{ c.prefix_upper }}_QP_ZERO) ? ls : {{ c.prefix_upper }}_QP_ZERO;
+            {{ c.prefix_upper }}_UNROLL
+            for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+                if (k < nw) {
+                    const {{ c.prefix }}_qp_real ls = ws->lam_star[k];
+                    ws->lam[k] = (ls > {{ c.prefix_upper }}_QP_ZERO) ? ls : {{ c.prefix_upper }}_QP_ZERO;
+                }
             }
             if (!{{ c.prefix }}_qp_compute_primal(ws, nv)) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
@@ -742,6 +882,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
                     return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
                 }
             }
+            {{ c.prefix_upper }}_UNROLL
             for (i = 0; i < nv; i++) {
                 ws->zr[i] = ws->z[i];
             }
@@ -756,10 +897,13 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         if (iters >= set->max_iter) {
             return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
         }
-        for (k = 0; k < nw; k++) {
-            const {{ c.prefix }}_qp_real l = ws->lam[k];
-            const {{ c.prefix }}_qp_real v = l + (alpha * (ws->lam_star[k] - l));
-            ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix_upper }}_UNROLL
+        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+            if (k < nw) {
+                const {{ c.prefix }}_qp_real l = ws->lam[k];
+                const {{ c.prefix }}_qp_real v = l + (alpha * (ws->lam_star[k] - l));
+                ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
+            }
         }
         ws->lam[r] = {{ c.prefix_upper }}_QP_ZERO;
         if (!{{ c.prefix }}_qp_all_finite(ws->lam, nw)) {

@@ -23,7 +23,8 @@ typedef struct {
 } {{ c.prefix }}_qp_settings;
 
 typedef struct {
-    int nv;
+    int nv; /* = {{ c.prefix_upper }}_QP_NV_MAX and nc = {{ c.prefix_upper }}_QP_NC_MAX: the routine solves this
+               controller's QPs, whose sizes it compiles in (any other is INVALID_INPUT) */
     int nc;
     const {{ c.prefix }}_qp_real *H; /* nv x nv by row (only j <= i read) */
     const {{ c.prefix }}_qp_real *f;

@@ -777,6 +777,15 @@ static const matrix HESS = {
     HESS_SPARSE, HESS_SPARSE_ROW, HESS_SPARSE_COL, HESS_ZERO_ROWS, 0, 8
 };
 
+/* Loops that run a few times each, a known number of times or at most the QP's size: GCC (8 and
+ * later) and clang unroll them under this pragma, which -O2 alone does not (it grows the code). Not
+ * at -Os, nor for other compilers, which compile the same loops as they are. */
+#if (defined(__clang__) || (defined(__GNUC__) && (__GNUC__ >= 8))) && !defined(__OPTIMIZE_SIZE__)
+#define TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL _Pragma("GCC unroll 16")
+#else
+#define TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+#endif
+
 /* ---- the explicit QP routine ---- */
 /*
  * Dense dual active-set QP solver, square-root free (types in the header).
@@ -798,12 +807,18 @@ static const matrix HESS = {
  *  - A row whose bordered pivot is <= pivot_tol*K_jj (or |W| = nv) is linearly
  *    dependent: a dual step along the null vector (p, 1) removes a blocking row
  *    and the add is retried; no blocking row means infeasible.
- * All constants are written as casts so that tcc_flight_hydraulic_degraded_qp_real may be float.
+ * All constants are written as casts so that tcc_flight_hydraulic_degraded_qp_real may be float. The sizes are
+ * this controller's, compiled in, and the short loops over the variables and the working set
+ * carry TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL (controller.c says where it applies).
  */
 
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO ((tcc_flight_hydraulic_degraded_qp_real)0)
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ONE ((tcc_flight_hydraulic_degraded_qp_real)1)
 #define TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, j) (((i) * TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX) + (j))
+/* The controller's QPs have exactly its size (tcc_flight_hydraulic_degraded_qp_solve refuses any other as INVALID_INPUT):
+ * the sizes are constants, so that a compiler knows the trip count of every loop over them. */
+#define TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX
+#define TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC_MAX
 
 static bool tcc_flight_hydraulic_degraded_qp_isfinite(tcc_flight_hydraulic_degraded_qp_real x)
 {
@@ -840,6 +855,7 @@ static bool tcc_flight_hydraulic_degraded_qp_factor_h(tcc_flight_hydraulic_degra
     int k;
     tcc_flight_hydraulic_degraded_qp_real hmax = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
     tcc_flight_hydraulic_degraded_qp_real thr;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
         const tcc_flight_hydraulic_degraded_qp_real hii = h[(i * nv) + i];
         if (hii > hmax) {
@@ -847,13 +863,16 @@ static bool tcc_flight_hydraulic_degraded_qp_factor_h(tcc_flight_hydraulic_degra
         }
     }
     thr = pd_tol * hmax;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
         tcc_flight_hydraulic_degraded_qp_real hii;
         tcc_flight_hydraulic_degraded_qp_real d;
         tcc_flight_hydraulic_degraded_qp_real di;
         bool ok;
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (j = 0; j < i; j++) {
             tcc_flight_hydraulic_degraded_qp_real a = h[(i * nv) + j];
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
             for (k = 0; k < j; k++) {
                 a -= ws->tv[k] * ws->lh[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(j, k)];
             }
@@ -862,6 +881,7 @@ static bool tcc_flight_hydraulic_degraded_qp_factor_h(tcc_flight_hydraulic_degra
         }
         hii = h[(i * nv) + i];
         d = hii;
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (k = 0; k < i; k++) {
             d -= ws->tv[k] * ws->lh[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, k)];
         }
@@ -884,18 +904,23 @@ static void tcc_flight_hydraulic_degraded_qp_solve_unconstrained(tcc_flight_hydr
     int i;
     int k;
     int c;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
         tcc_flight_hydraulic_degraded_qp_real a = -f[i];
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (k = 0; k < i; k++) {
             a -= ws->lh[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, k)] * ws->zu[k];
         }
         ws->zu[i] = a;
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
         ws->zu[i] = ws->zu[i] * ws->dinv[i];
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = nv - 1; i >= 0; i--) {
         tcc_flight_hydraulic_degraded_qp_real a = ws->zu[i];
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (c = i + 1; c < nv; c++) {
             a -= ws->lh[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(c, i)] * ws->zu[c];
         }
@@ -905,7 +930,7 @@ static void tcc_flight_hydraulic_degraded_qp_solve_unconstrained(tcc_flight_hydr
 
 static bool tcc_flight_hydraulic_degraded_qp_candidate(tcc_flight_hydraulic_degraded_qp_workspace *ws, const tcc_flight_hydraulic_degraded_qp_problem *p, int j, tcc_flight_hydraulic_degraded_qp_real pivot_tol)
 {
-    const int nv = p->nv;
+    const int nv = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV;
     const int nw = ws->nw;
     int i;
     int k;
@@ -913,14 +938,17 @@ static bool tcc_flight_hydraulic_degraded_qp_candidate(tcc_flight_hydraulic_degr
     int c;
     tcc_flight_hydraulic_degraded_qp_real kjj = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
     tcc_flight_hydraulic_degraded_qp_real dnew;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
-        tcc_flight_hydraulic_degraded_qp_real a = p->G[(i * p->nc) + j];
+        tcc_flight_hydraulic_degraded_qp_real a = p->G[(i * TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC) + j];
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (k = 0; k < i; k++) {
             a -= ws->lh[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, k)] * ws->cm[k];
         }
         ws->cm[i] = a;
         ws->cs[i] = a * ws->dinv[i];
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (t = 0; (t + 1) < nv; t += 2) {
         kjj += ws->cm[t] * ws->cs[t];
         kjj += ws->cm[t + 1] * ws->cs[t + 1];
@@ -928,28 +956,36 @@ static bool tcc_flight_hydraulic_degraded_qp_candidate(tcc_flight_hydraulic_degr
     if (t < nv) {
         kjj += ws->cm[t] * ws->cs[t];
     }
-    for (k = 0; k < nw; k++) {
-        tcc_flight_hydraulic_degraded_qp_real a = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        for (t = 0; (t + 1) < nv; t += 2) {
-            a += ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t)] * ws->cs[t];
-            a += ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t + 1)] * ws->cs[t + 1];
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+        if (k < nw) {
+            tcc_flight_hydraulic_degraded_qp_real a = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (t = 0; (t + 1) < nv; t += 2) {
+                a += ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t)] * ws->cs[t];
+                a += ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t + 1)] * ws->cs[t + 1];
+            }
+            if (t < nv) {
+                a += ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t)] * ws->cs[t];
+            }
+            ws->ck[k] = a;
         }
-        if (t < nv) {
-            a += ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t)] * ws->cs[t];
-        }
-        ws->ck[k] = a;
     }
     dnew = kjj;
-    for (i = 0; i < nw; i++) {
-        tcc_flight_hydraulic_degraded_qp_real a = ws->ck[i];
-        tcc_flight_hydraulic_degraded_qp_real l;
-        for (c = 0; c < i; c++) {
-            a -= ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, c)] * ws->tv[c];
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (i = 0; i < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; i++) {
+        if (i < nw) {
+            tcc_flight_hydraulic_degraded_qp_real a = ws->ck[i];
+            tcc_flight_hydraulic_degraded_qp_real l;
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (c = 0; c < i; c++) {
+                a -= ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, c)] * ws->tv[c];
+            }
+            ws->tv[i] = a;
+            l = a * ws->dkinv[i];
+            ws->cl[i] = l;
+            dnew -= l * a;
         }
-        ws->tv[i] = a;
-        l = a * ws->dkinv[i];
-        ws->cl[i] = l;
-        dnew -= l * a;
     }
     if (nw < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX) {
         ws->dk[nw] = dnew;
@@ -961,11 +997,12 @@ static bool tcc_flight_hydraulic_degraded_qp_candidate(tcc_flight_hydraulic_degr
 /* d_k = w_j - g_j'z_u for row j in slot k of W (it moves with f and w; the factor does not). */
 static void tcc_flight_hydraulic_degraded_qp_set_distance(tcc_flight_hydraulic_degraded_qp_workspace *ws, const tcc_flight_hydraulic_degraded_qp_problem *p, int k, int j)
 {
-    const int nv = p->nv;
+    const int nv = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV;
     int t;
     tcc_flight_hydraulic_degraded_qp_real gz = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (t = 0; t < nv; t++) {
-        gz += p->G[(t * p->nc) + j] * ws->zu[t];
+        gz += p->G[(t * TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC) + j] * ws->zu[t];
     }
     ws->dw[k] = p->w[j] - gz;
 }
@@ -983,7 +1020,7 @@ static bool tcc_flight_hydraulic_degraded_qp_holds(const tcc_flight_hydraulic_de
 
 static void tcc_flight_hydraulic_degraded_qp_append(tcc_flight_hydraulic_degraded_qp_workspace *ws, const tcc_flight_hydraulic_degraded_qp_problem *p, int j, tcc_flight_hydraulic_degraded_qp_real lam_j)
 {
-    const int nv = p->nv;
+    const int nv = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV;
     const int nw = ws->nw;
     int c;
     int t;
@@ -991,11 +1028,15 @@ static void tcc_flight_hydraulic_degraded_qp_append(tcc_flight_hydraulic_degrade
     if (nw >= TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX) {
         return;
     }
-    for (c = 0; c < nw; c++) {
-        ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(nw, c)] = ws->cl[c];
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (c = 0; c < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; c++) {
+        if (c < nw) {
+            ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(nw, c)] = ws->cl[c];
+        }
     }
     dnew = ws->dk[nw];
     ws->dkinv[nw] = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ONE / dnew;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (t = 0; t < nv; t++) {
         ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(nw, t)] = ws->cm[t];
         ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(nw, t)] = ws->cs[t];
@@ -1020,45 +1061,59 @@ static void tcc_flight_hydraulic_degraded_qp_remove(tcc_flight_hydraulic_degrade
         return;
     }
     ws->in_w[ws->idx[r]] = false;
-    for (i = r + 1; i < nw; i++) {
-        ws->tv[i - r - 1] = ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, r)];
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (i = r + 1; i < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; i++) {
+        if (i < nw) {
+            ws->tv[i - r - 1] = ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, r)];
+        }
     }
     alpha = ws->dk[r];
-    for (i = r + 1; i < nw; i++) {
-        for (c = 0; c < i; c++) {
-            tcc_flight_hydraulic_degraded_qp_real v = ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, c)];
-            if (c < r) {
-                ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i - 1, c)] = v;
-            } else if (c > r) {
-                ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i - 1, c - 1)] = v;
-            } else {
-                /* column r: the removed row's, dropped */
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (i = r + 1; i < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; i++) {
+        if (i < nw) {
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (c = 0; c < i; c++) {
+                tcc_flight_hydraulic_degraded_qp_real v = ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, c)];
+                if (c < r) {
+                    ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i - 1, c)] = v;
+                } else if (c > r) {
+                    ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i - 1, c - 1)] = v;
+                } else {
+                    /* column r: the removed row's, dropped */
+                }
             }
+            ws->dk[i - 1] = ws->dk[i];
+            ws->dkinv[i - 1] = ws->dkinv[i];
+            ws->lam[i - 1] = ws->lam[i];
+            ws->dw[i - 1] = ws->dw[i];
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (t = 0; t < nv; t++) {
+                ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i - 1, t)] = ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, t)];
+                ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i - 1, t)] = ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, t)];
+            }
+            ws->idx[i - 1] = ws->idx[i];
         }
-        ws->dk[i - 1] = ws->dk[i];
-        ws->dkinv[i - 1] = ws->dkinv[i];
-        ws->lam[i - 1] = ws->lam[i];
-        ws->dw[i - 1] = ws->dw[i];
-        for (t = 0; t < nv; t++) {
-            ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i - 1, t)] = ws->m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, t)];
-            ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i - 1, t)] = ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, t)];
-        }
-        ws->idx[i - 1] = ws->idx[i];
     }
     n = nw - 1;
-    for (jj = r; jj < n; jj++) {
-        const tcc_flight_hydraulic_degraded_qp_real pj = ws->tv[jj - r];
-        const tcc_flight_hydraulic_degraded_qp_real dj = ws->dk[jj];
-        const tcc_flight_hydraulic_degraded_qp_real dbar = dj + ((alpha * pj) * pj);
-        const tcc_flight_hydraulic_degraded_qp_real q = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ONE / dbar;
-        const tcc_flight_hydraulic_degraded_qp_real beta = (pj * alpha) * q;
-        alpha = (dj * alpha) * q;
-        ws->dk[jj] = dbar;
-        ws->dkinv[jj] = q;
-        for (i = jj + 1; i < n; i++) {
-            const tcc_flight_hydraulic_degraded_qp_real tw = ws->tv[i - r] - (pj * ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, jj)]);
-            ws->tv[i - r] = tw;
-            ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, jj)] = ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, jj)] + (beta * tw);
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (jj = r; jj < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; jj++) {
+        if (jj < n) {
+            const tcc_flight_hydraulic_degraded_qp_real pj = ws->tv[jj - r];
+            const tcc_flight_hydraulic_degraded_qp_real dj = ws->dk[jj];
+            const tcc_flight_hydraulic_degraded_qp_real dbar = dj + ((alpha * pj) * pj);
+            const tcc_flight_hydraulic_degraded_qp_real q = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ONE / dbar;
+            const tcc_flight_hydraulic_degraded_qp_real beta = (pj * alpha) * q;
+            alpha = (dj * alpha) * q;
+            ws->dk[jj] = dbar;
+            ws->dkinv[jj] = q;
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (i = jj + 1; i < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; i++) {
+                if (i < n) {
+                    const tcc_flight_hydraulic_degraded_qp_real tw = ws->tv[i - r] - (pj * ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, jj)]);
+                    ws->tv[i - r] = tw;
+                    ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, jj)] = ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, jj)] + (beta * tw);
+                }
+            }
         }
     }
     ws->nw = n;
@@ -1068,9 +1123,13 @@ static void tcc_flight_hydraulic_degraded_qp_solve_k_in_place(tcc_flight_hydraul
 
 static void tcc_flight_hydraulic_degraded_qp_solve_lam_star(tcc_flight_hydraulic_degraded_qp_workspace *ws)
 {
+    const int nw = ws->nw;
     int i;
-    for (i = 0; i < ws->nw; i++) {
-        ws->lam_star[i] = -ws->dw[i];
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (i = 0; i < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; i++) {
+        if (i < nw) {
+            ws->lam_star[i] = -ws->dw[i];
+        }
     }
     tcc_flight_hydraulic_degraded_qp_solve_k_in_place(ws);
 }
@@ -1080,45 +1139,58 @@ static void tcc_flight_hydraulic_degraded_qp_solve_lam_star(tcc_flight_hydraulic
  * Returns false if z is not finite. */
 static bool tcc_flight_hydraulic_degraded_qp_refine(tcc_flight_hydraulic_degraded_qp_workspace *ws, const tcc_flight_hydraulic_degraded_qp_problem *p)
 {
-    const int nv = p->nv;
+    const int nv = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV;
     int k;
     int t;
     int i;
     int c;
-    int nw;
+    const int nw = ws->nw;
     bool ok = true;
-    for (k = 0; k < ws->nw; k++) {
-        const int j = ws->idx[k];
-        tcc_flight_hydraulic_degraded_qp_real a = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        for (t = 0; (t + 1) < nv; t += 2) {
-            a += p->G[(t * p->nc) + j] * ws->z[t];
-            a += p->G[((t + 1) * p->nc) + j] * ws->z[t + 1];
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+        if (k < nw) {
+            const int j = ws->idx[k];
+            tcc_flight_hydraulic_degraded_qp_real a = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (t = 0; (t + 1) < nv; t += 2) {
+                a += p->G[(t * TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC) + j] * ws->z[t];
+                a += p->G[((t + 1) * TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC) + j] * ws->z[t + 1];
+            }
+            if (t < nv) {
+                a += p->G[(t * TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC) + j] * ws->z[t];
+            }
+            ws->lam_star[k] = a - p->w[j];
         }
-        if (t < nv) {
-            a += p->G[(t * p->nc) + j] * ws->z[t];
-        }
-        ws->lam_star[k] = a - p->w[j];
     }
     tcc_flight_hydraulic_degraded_qp_solve_k_in_place(ws);
-    nw = ws->nw;
-    for (k = 0; k < nw; k++) {
-        const tcc_flight_hydraulic_degraded_qp_real v = ws->lam[k] + ws->lam_star[k];
-        ws->lam[k] = (v > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? v : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+        if (k < nw) {
+            const tcc_flight_hydraulic_degraded_qp_real v = ws->lam[k] + ws->lam_star[k];
+            ws->lam[k] = (v > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? v : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+        }
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (t = 0; t < nv; t++) {
         tcc_flight_hydraulic_degraded_qp_real a = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        for (k = 0; k < nw; k++) {
-            a += ws->lam_star[k] * ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t)];
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+        for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+            if (k < nw) {
+                a += ws->lam_star[k] * ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t)];
+            }
         }
         ws->tv[t] = -a;
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = nv - 1; i >= 0; i--) {
         tcc_flight_hydraulic_degraded_qp_real a = ws->tv[i];
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (c = i + 1; c < nv; c++) {
             a -= ws->lh[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(c, i)] * ws->tv[c];
         }
         ws->tv[i] = a;
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
         const tcc_flight_hydraulic_degraded_qp_real v = ws->z[i] + ws->tv[i];
         ok = ok && tcc_flight_hydraulic_degraded_qp_isfinite(v);
@@ -1132,22 +1204,37 @@ static void tcc_flight_hydraulic_degraded_qp_solve_k_in_place(tcc_flight_hydraul
     const int nw = ws->nw;
     int i;
     int c;
-    for (i = 0; i < nw; i++) {
-        tcc_flight_hydraulic_degraded_qp_real a = ws->lam_star[i];
-        for (c = 0; c < i; c++) {
-            a -= ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, c)] * ws->lam_star[c];
+    int ii;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (i = 0; i < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; i++) {
+        if (i < nw) {
+            tcc_flight_hydraulic_degraded_qp_real a = ws->lam_star[i];
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (c = 0; c < i; c++) {
+                a -= ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, c)] * ws->lam_star[c];
+            }
+            ws->lam_star[i] = a;
         }
-        ws->lam_star[i] = a;
     }
-    for (i = 0; i < nw; i++) {
-        ws->lam_star[i] = ws->lam_star[i] * ws->dkinv[i];
-    }
-    for (i = nw - 1; i >= 0; i--) {
-        tcc_flight_hydraulic_degraded_qp_real a = ws->lam_star[i];
-        for (c = i + 1; c < nw; c++) {
-            a -= ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(c, i)] * ws->lam_star[c];
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (i = 0; i < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; i++) {
+        if (i < nw) {
+            ws->lam_star[i] = ws->lam_star[i] * ws->dkinv[i];
         }
-        ws->lam_star[i] = a;
+    }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (ii = 0; ii < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; ii++) {
+        i = (nw - 1) - ii;
+        if (i >= 0) {
+            tcc_flight_hydraulic_degraded_qp_real a = ws->lam_star[i];
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (c = i + 1; c < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; c++) {
+                if (c < nw) {
+                    a -= ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(c, i)] * ws->lam_star[c];
+                }
+            }
+            ws->lam_star[i] = a;
+        }
     }
 }
 
@@ -1159,20 +1246,27 @@ static bool tcc_flight_hydraulic_degraded_qp_compute_primal(tcc_flight_hydraulic
     int i;
     int c;
     bool ok = true;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (t = 0; t < nv; t++) {
         tcc_flight_hydraulic_degraded_qp_real a = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        for (k = 0; k < nw; k++) {
-            a += ws->lam[k] * ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t)];
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+        for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+            if (k < nw) {
+                a += ws->lam[k] * ws->s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(k, t)];
+            }
         }
         ws->tv[t] = -a;
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = nv - 1; i >= 0; i--) {
         tcc_flight_hydraulic_degraded_qp_real a = ws->tv[i];
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (c = i + 1; c < nv; c++) {
             a -= ws->lh[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(c, i)] * ws->tv[c];
         }
         ws->tv[i] = a;
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
         const tcc_flight_hydraulic_degraded_qp_real v = ws->zu[i] + ws->tv[i];
         ok = ok && tcc_flight_hydraulic_degraded_qp_isfinite(v);
@@ -1184,59 +1278,76 @@ static bool tcc_flight_hydraulic_degraded_qp_compute_primal(tcc_flight_hydraulic
 /* r[q] = g_j'z - w_j for the n <= 8 rows j = j0 .. j0 + n - 1 (G by column), each sum in order
  * over the columns, eight rows in locals (which a compiler may hold in registers and pair into
  * SIMD operations); returns the largest r[q] above tol, or tol (a NaN never counts). */
+/* r[0..8) = g_j'z - w_j for the eight rows from j0 (G by column), each sum in order over the columns
+ * in a local (which a compiler may hold in registers and pair into SIMD operations); returns the
+ * largest r[q] above top, or top (a NaN never counts). */
+static tcc_flight_hydraulic_degraded_qp_real tcc_flight_hydraulic_degraded_qp_rows8(const tcc_flight_hydraulic_degraded_qp_problem *p, const tcc_flight_hydraulic_degraded_qp_real *z, int j0, tcc_flight_hydraulic_degraded_qp_real top, tcc_flight_hydraulic_degraded_qp_real *r)
+{
+    const tcc_flight_hydraulic_degraded_qp_real *g = &p->G[j0];
+    const tcc_flight_hydraulic_degraded_qp_real *w = &p->w[j0];
+    tcc_flight_hydraulic_degraded_qp_real m = top;
+    int t;
+    tcc_flight_hydraulic_degraded_qp_real a0 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    tcc_flight_hydraulic_degraded_qp_real a1 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    tcc_flight_hydraulic_degraded_qp_real a2 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    tcc_flight_hydraulic_degraded_qp_real a3 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    tcc_flight_hydraulic_degraded_qp_real a4 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    tcc_flight_hydraulic_degraded_qp_real a5 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    tcc_flight_hydraulic_degraded_qp_real a6 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    tcc_flight_hydraulic_degraded_qp_real a7 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+    for (t = 0; t < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV; t++) {
+        const tcc_flight_hydraulic_degraded_qp_real zt = z[t];
+        a0 += g[0] * zt;
+        a1 += g[1] * zt;
+        a2 += g[2] * zt;
+        a3 += g[3] * zt;
+        a4 += g[4] * zt;
+        a5 += g[5] * zt;
+        a6 += g[6] * zt;
+        a7 += g[7] * zt;
+        g = &g[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC];
+    }
+    r[0] = a0 - w[0];
+    r[1] = a1 - w[1];
+    r[2] = a2 - w[2];
+    r[3] = a3 - w[3];
+    r[4] = a4 - w[4];
+    r[5] = a5 - w[5];
+    r[6] = a6 - w[6];
+    r[7] = a7 - w[7];
+    m = (r[0] > m) ? r[0] : m;
+    m = (r[1] > m) ? r[1] : m;
+    m = (r[2] > m) ? r[2] : m;
+    m = (r[3] > m) ? r[3] : m;
+    m = (r[4] > m) ? r[4] : m;
+    m = (r[5] > m) ? r[5] : m;
+    m = (r[6] > m) ? r[6] : m;
+    m = (r[7] > m) ? r[7] : m;
+    return m;
+}
+
+/* r[q] = g_j'z - w_j for the n rows j = j0 .. j0 + n - 1: eight at a time, the rest one by one, each
+ * sum in order over the columns. Returns the largest r[q] above tol, or tol. */
 static tcc_flight_hydraulic_degraded_qp_real tcc_flight_hydraulic_degraded_qp_residuals(const tcc_flight_hydraulic_degraded_qp_problem *p, const tcc_flight_hydraulic_degraded_qp_real *z, int j0, int n, tcc_flight_hydraulic_degraded_qp_real tol,
                                      tcc_flight_hydraulic_degraded_qp_real *r)
 {
     tcc_flight_hydraulic_degraded_qp_real top = tol;
     int t;
-    if (n == 8) {
-        tcc_flight_hydraulic_degraded_qp_real a0 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        tcc_flight_hydraulic_degraded_qp_real a1 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        tcc_flight_hydraulic_degraded_qp_real a2 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        tcc_flight_hydraulic_degraded_qp_real a3 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        tcc_flight_hydraulic_degraded_qp_real a4 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        tcc_flight_hydraulic_degraded_qp_real a5 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        tcc_flight_hydraulic_degraded_qp_real a6 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        tcc_flight_hydraulic_degraded_qp_real a7 = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        const tcc_flight_hydraulic_degraded_qp_real *w = &p->w[j0];
-        for (t = 0; t < p->nv; t++) {
-            const tcc_flight_hydraulic_degraded_qp_real *g = &p->G[(t * p->nc) + j0];
-            const tcc_flight_hydraulic_degraded_qp_real zt = z[t];
-            a0 += g[0] * zt;
-            a1 += g[1] * zt;
-            a2 += g[2] * zt;
-            a3 += g[3] * zt;
-            a4 += g[4] * zt;
-            a5 += g[5] * zt;
-            a6 += g[6] * zt;
-            a7 += g[7] * zt;
+    int q = 0;
+    while ((q + 8) <= n) {
+        top = tcc_flight_hydraulic_degraded_qp_rows8(p, z, j0 + q, top, &r[q]);
+        q += 8;
+    }
+    while (q < n) {
+        tcc_flight_hydraulic_degraded_qp_real acc = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+        for (t = 0; t < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV; t++) {
+            acc += p->G[(t * TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC) + j0 + q] * z[t];
         }
-        r[0] = a0 - w[0];
-        r[1] = a1 - w[1];
-        r[2] = a2 - w[2];
-        r[3] = a3 - w[3];
-        r[4] = a4 - w[4];
-        r[5] = a5 - w[5];
-        r[6] = a6 - w[6];
-        r[7] = a7 - w[7];
-        top = (r[0] > top) ? r[0] : top;
-        top = (r[1] > top) ? r[1] : top;
-        top = (r[2] > top) ? r[2] : top;
-        top = (r[3] > top) ? r[3] : top;
-        top = (r[4] > top) ? r[4] : top;
-        top = (r[5] > top) ? r[5] : top;
-        top = (r[6] > top) ? r[6] : top;
-        top = (r[7] > top) ? r[7] : top;
-    } else {
-        int q;
-        for (q = 0; q < n; q++) {
-            tcc_flight_hydraulic_degraded_qp_real acc = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-            for (t = 0; t < p->nv; t++) {
-                acc += p->G[(t * p->nc) + j0 + q] * z[t];
-            }
-            r[q] = acc - p->w[j0 + q];
-            top = (r[q] > top) ? r[q] : top;
-        }
+        r[q] = acc - p->w[j0 + q];
+        top = (r[q] > top) ? r[q] : top;
+        q++;
     }
     return top;
 }
@@ -1246,13 +1357,20 @@ static tcc_flight_hydraulic_degraded_qp_real tcc_flight_hydraulic_degraded_qp_re
 static tcc_flight_hydraulic_degraded_qp_real tcc_flight_hydraulic_degraded_qp_row_kjj(tcc_flight_hydraulic_degraded_qp_workspace *ws, const tcc_flight_hydraulic_degraded_qp_problem *p, int j)
 {
     if (!ws->kjj_known[j]) {
-        const int nv = p->nv;
+        const int nv = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV;
         tcc_flight_hydraulic_degraded_qp_real kjj = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
         tcc_flight_hydraulic_degraded_qp_real y[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX];
         int i;
         int k;
+        /* y[k] is written before it is read; the zeros tell static analysis so */
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (i = 0; i < nv; i++) {
-            tcc_flight_hydraulic_degraded_qp_real a2 = p->G[(i * p->nc) + j];
+            y[i] = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+        }
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+        for (i = 0; i < nv; i++) {
+            tcc_flight_hydraulic_degraded_qp_real a2 = p->G[(i * TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC) + j];
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
             for (k = 0; k < i; k++) {
                 a2 -= ws->lh[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(i, k)] * y[k];
             }
@@ -1269,24 +1387,26 @@ static tcc_flight_hydraulic_degraded_qp_real tcc_flight_hydraulic_degraded_qp_ro
  * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none. */
 static int tcc_flight_hydraulic_degraded_qp_most_violated(tcc_flight_hydraulic_degraded_qp_workspace *ws, const tcc_flight_hydraulic_degraded_qp_problem *p, tcc_flight_hydraulic_degraded_qp_real tol)
 {
-    int best = p->nc;
+    int best = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC;
     tcc_flight_hydraulic_degraded_qp_real best_r = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
     int j0;
-    for (j0 = 0; j0 < p->nc; j0 += 8) {
-        tcc_flight_hydraulic_degraded_qp_real res[8];
-        const int n = ((p->nc - j0) < 8) ? (p->nc - j0) : 8;
+    for (j0 = 0; j0 < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC; j0 += 16) {
+        tcc_flight_hydraulic_degraded_qp_real res[16];
+        const int left = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC - j0;
+        const int n = (left < 16) ? left : 16;
         int q;
-        /* tol (1 + |w_j|) >= tol: eight rows within tol of their bounds need no threshold */
+        /* tol (1 + |w_j|) >= tol: rows within tol of their bounds need no threshold */
         if (!(tcc_flight_hydraulic_degraded_qp_residuals(p, ws->z, j0, n, tol, res) > tol)) {
             continue;
         }
         for (q = 0; q < n; q++) {
             const int j = j0 + q;
-            const tcc_flight_hydraulic_degraded_qp_real wj = p->w[j];
             const tcc_flight_hydraulic_degraded_qp_real r = res[q];
-            if (ws->in_w[j] || !(r > tol)) {
+            tcc_flight_hydraulic_degraded_qp_real wj;
+            if ((!(r > tol)) || ws->in_w[j]) {
                 continue;
             }
+            wj = p->w[j];
             if (r > (tol * (TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ONE + ((wj < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? -wj : wj)))) {
                 const tcc_flight_hydraulic_degraded_qp_real kjj = tcc_flight_hydraulic_degraded_qp_row_kjj(ws, p, j);
                 tcc_flight_hydraulic_degraded_qp_real sc;
@@ -1294,7 +1414,7 @@ static int tcc_flight_hydraulic_degraded_qp_most_violated(tcc_flight_hydraulic_d
                     return j; /* violated zero row: adding it proves infeasibility */
                 }
                 sc = (r * r) / kjj;
-                if ((best == p->nc) || (sc > best_r)) {
+                if ((best == TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC) || (sc > best_r)) {
                     best = j;
                     best_r = sc;
                 }
@@ -1310,10 +1430,12 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
     const tcc_flight_hydraulic_degraded_qp_real *src = (st == TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_OPTIMAL) ? ws->z : ws->zr;
     int i;
     int k;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
         z[i] = src[i];
     }
     as->n = ws->nw;
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
         const bool on = k < ws->nw;
         as->idx[k] = on ? ws->idx[k] : 0;
@@ -1328,6 +1450,7 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
 {
     if ((z != NULL) && (nv >= 1) && (nv <= TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX)) {
         int i;
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
         for (i = 0; i < nv; i++) {
             z[i] = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
         }
@@ -1373,17 +1496,19 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
     if ((p == NULL) || (set == NULL) || (ws == NULL) || (as == NULL) || (z == NULL) || (iterations == NULL)) {
         return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_INVALID_INPUT, (p != NULL) ? p->nv : 0, as, z, iterations);
     }
-    nv = p->nv;
-    nc = p->nc;
-    if ((nv < 1) || (nv > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX) || (nc < 0) || (nc > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC_MAX) || (p->H == NULL) ||
-        (p->f == NULL) || ((nc > 0) && ((p->G == NULL) || (p->w == NULL))) || (set->max_iter < 0) || (set->refine_steps < 0) ||
-        !tcc_flight_hydraulic_degraded_qp_tol_ok(set->primal_tol) || !tcc_flight_hydraulic_degraded_qp_tol_ok(set->dual_tol) ||
+    nv = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV;
+    nc = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NC;
+    if ((p->nv != nv) || (p->nc != nc)) {
+        return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_INVALID_INPUT, p->nv, as, z, iterations);
+    }
+    if ((p->H == NULL) || (p->f == NULL) || (p->G == NULL) || (p->w == NULL) || (set->max_iter < 0) ||
+        (set->refine_steps < 0) || !tcc_flight_hydraulic_degraded_qp_tol_ok(set->primal_tol) || !tcc_flight_hydraulic_degraded_qp_tol_ok(set->dual_tol) ||
         !tcc_flight_hydraulic_degraded_qp_tol_ok(set->pivot_tol) || !tcc_flight_hydraulic_degraded_qp_tol_ok(set->pd_tol)) {
         return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_INVALID_INPUT, nv, as, z, iterations);
     }
     if (!((p->matrices_finite ||
-           (tcc_flight_hydraulic_degraded_qp_all_finite(p->H, nv * nv) && ((nc == 0) || tcc_flight_hydraulic_degraded_qp_all_finite(p->G, nc * nv)))) &&
-          tcc_flight_hydraulic_degraded_qp_all_finite(p->f, nv) && ((nc == 0) || tcc_flight_hydraulic_degraded_qp_all_finite(p->w, nc)))) {
+           (tcc_flight_hydraulic_degraded_qp_all_finite(p->H, nv * nv) && tcc_flight_hydraulic_degraded_qp_all_finite(p->G, nc * nv))) &&
+          tcc_flight_hydraulic_degraded_qp_all_finite(p->f, nv) && tcc_flight_hydraulic_degraded_qp_all_finite(p->w, nc))) {
         return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
     if (!p->h_factored && !tcc_flight_hydraulic_degraded_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
@@ -1393,6 +1518,7 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
     if (!tcc_flight_hydraulic_degraded_qp_all_finite(ws->zu, nv)) {
         return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NUMERICAL_ERROR, nv, as, z, iterations);
     }
+    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
     for (i = 0; i < nv; i++) {
         ws->zr[i] = ws->zu[i];
         ws->z[i] = ws->zu[i];
@@ -1404,9 +1530,12 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
     }
     if (p->factor_kept && p->h_factored && tcc_flight_hydraulic_degraded_qp_holds(ws, as)) {
         /* the factor of K_W and the rows' m, s are those of this same H and G: only d_W is new */
-        for (k = 0; k < ws->nw; k++) {
-            tcc_flight_hydraulic_degraded_qp_set_distance(ws, p, k, ws->idx[k]);
-            ws->lam[k] = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+        const int held = ws->nw;
+        for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+            if (k < held) {
+                tcc_flight_hydraulic_degraded_qp_set_distance(ws, p, k, ws->idx[k]);
+                ws->lam[k] = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+            }
         }
     } else {
         const int nwarm = (as->n < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX) ? as->n : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX;
@@ -1431,6 +1560,7 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
         tcc_flight_hydraulic_degraded_qp_real alpha;
         if (pending < nc) {
             int c;
+            int ii;
             if (iters >= set->max_iter) {
                 return tcc_flight_hydraulic_degraded_qp_finish(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
             }
@@ -1441,25 +1571,35 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
                 continue;
             }
             nw = ws->nw;
-            for (i = nw - 1; i >= 0; i--) {
-                tcc_flight_hydraulic_degraded_qp_real a = ws->cl[i];
-                for (c = i + 1; c < nw; c++) {
-                    a -= ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(c, i)] * ws->tv[c];
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (ii = 0; ii < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; ii++) {
+                i = (nw - 1) - ii;
+                if (i >= 0) {
+                    tcc_flight_hydraulic_degraded_qp_real a = ws->cl[i];
+                    TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+                    for (c = i + 1; c < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; c++) {
+                        if (c < nw) {
+                            a -= ws->lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_IX(c, i)] * ws->tv[c];
+                        }
+                    }
+                    ws->tv[i] = a;
                 }
-                ws->tv[i] = a;
             }
             if (!tcc_flight_hydraulic_degraded_qp_all_finite(ws->tv, nw)) {
                 return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             r = nw;
             alpha = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-            for (k = 0; k < nw; k++) {
-                const tcc_flight_hydraulic_degraded_qp_real x = ws->tv[k];
-                if (x > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) {
-                    const tcc_flight_hydraulic_degraded_qp_real ratio = ws->lam[k] / x;
-                    if ((r == nw) || (ratio < alpha)) {
-                        r = k;
-                        alpha = ratio;
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+                if (k < nw) {
+                    const tcc_flight_hydraulic_degraded_qp_real x = ws->tv[k];
+                    if (x > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) {
+                        const tcc_flight_hydraulic_degraded_qp_real ratio = ws->lam[k] / x;
+                        if ((r == nw) || (ratio < alpha)) {
+                            r = k;
+                            alpha = ratio;
+                        }
                     }
                 }
             }
@@ -1469,9 +1609,12 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
             if (!tcc_flight_hydraulic_degraded_qp_isfinite(alpha)) {
                 return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
-            for (k = 0; k < nw; k++) {
-                const tcc_flight_hydraulic_degraded_qp_real v = ws->lam[k] - (alpha * ws->tv[k]);
-                ws->lam[k] = (v > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? v : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+                if (k < nw) {
+                    const tcc_flight_hydraulic_degraded_qp_real v = ws->lam[k] - (alpha * ws->tv[k]);
+                    ws->lam[k] = (v > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? v : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+                }
             }
             ws->lam[r] = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
             lam_pending += alpha;
@@ -1490,22 +1633,28 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
         }
         r = nw;
         alpha = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
-        for (k = 0; k < nw; k++) {
-            const tcc_flight_hydraulic_degraded_qp_real ls = ws->lam_star[k];
-            if (ls < -set->dual_tol) {
-                const tcc_flight_hydraulic_degraded_qp_real l = ws->lam[k];
-                const tcc_flight_hydraulic_degraded_qp_real ratio = l / (l - ls);
-                if ((r == nw) || (ratio < alpha)) {
-                    r = k;
-                    alpha = ratio;
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+        for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+            if (k < nw) {
+                const tcc_flight_hydraulic_degraded_qp_real ls = ws->lam_star[k];
+                if (ls < -set->dual_tol) {
+                    const tcc_flight_hydraulic_degraded_qp_real l = ws->lam[k];
+                    const tcc_flight_hydraulic_degraded_qp_real ratio = l / (l - ls);
+                    if ((r == nw) || (ratio < alpha)) {
+                        r = k;
+                        alpha = ratio;
+                    }
                 }
             }
         }
         if (r == nw) {
             int j;
-            for (k = 0; k < nw; k++) {
-                const tcc_flight_hydraulic_degraded_qp_real ls = ws->lam_star[k];
-                ws->lam[k] = (ls > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? ls : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+            for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+                if (k < nw) {
+                    const tcc_flight_hydraulic_degraded_qp_real ls = ws->lam_star[k];
+                    ws->lam[k] = (ls > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? ls : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+                }
             }
             if (!tcc_flight_hydraulic_degraded_qp_compute_primal(ws, nv)) {
                 return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NUMERICAL_ERROR, nv, as, z, iterations);
@@ -1515,6 +1664,7 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
                     return tcc_flight_hydraulic_degraded_qp_fail(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NUMERICAL_ERROR, nv, as, z, iterations);
                 }
             }
+            TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
             for (i = 0; i < nv; i++) {
                 ws->zr[i] = ws->z[i];
             }
@@ -1529,10 +1679,13 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
         if (iters >= set->max_iter) {
             return tcc_flight_hydraulic_degraded_qp_finish(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
         }
-        for (k = 0; k < nw; k++) {
-            const tcc_flight_hydraulic_degraded_qp_real l = ws->lam[k];
-            const tcc_flight_hydraulic_degraded_qp_real v = l + (alpha * (ws->lam_star[k] - l));
-            ws->lam[k] = (v > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? v : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+        TCC_FLIGHT_HYDRAULIC_DEGRADED_UNROLL
+        for (k = 0; k < TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX; k++) {
+            if (k < nw) {
+                const tcc_flight_hydraulic_degraded_qp_real l = ws->lam[k];
+                const tcc_flight_hydraulic_degraded_qp_real v = l + (alpha * (ws->lam_star[k] - l));
+                ws->lam[k] = (v > TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO) ? v : TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
+            }
         }
         ws->lam[r] = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
         if (!tcc_flight_hydraulic_degraded_qp_all_finite(ws->lam, nw)) {
@@ -1836,8 +1989,12 @@ static void product(const matrix *t, int seg, real w, const real *x, real *out)
     for (i = 0; i < t->zero_count; i++) {
         out[t->zero_rows[i]] = (real)0;
     }
-    block_product(&t->varying, seg, w, x, out);
-    block_product(&t->fixed, seg, w, x, out);
+    if (t->varying.rows > 0) {
+        block_product(&t->varying, seg, w, x, out);
+    }
+    if (t->fixed.rows > 0) {
+        block_product(&t->fixed, seg, w, x, out);
+    }
     for (i = 0; i < t->sparse_entries; i++) {
         out[t->sparse_row[i]] += t->sparse[i] * x[t->sparse_col[i]];
     }

@@ -55,7 +55,8 @@ typedef struct {
 } tcc_flight_thermal_slow_f32_qp_settings;
 
 typedef struct {
-    int nv;
+    int nv; /* = TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX and nc = TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC_MAX: the routine solves this
+               controller's QPs, whose sizes it compiles in (any other is INVALID_INPUT) */
     int nc;
     const tcc_flight_thermal_slow_f32_qp_real *H; /* nv x nv by row (only j <= i read) */
     const tcc_flight_thermal_slow_f32_qp_real *f;

@@ -78,6 +78,8 @@ pub const NZV: usize = 22;
 pub const NV: usize = 3;
 /// QP inequality rows.
 pub const NC: usize = 25;
+/// The QP routine solves this controller's QPs only, all of exactly NV × NC.
+const QP_EXACT_SIZE: bool = true;
 /// Clearance rows of the QP (first in the row order).
 pub const N_CLR_ROWS: usize = 20;
 /// Horizon stages whose command the stroke rows bound (two rows each): the
@@ -1535,7 +1537,8 @@ mod qp {
 //! Dense dual active-set QP solver (Goldfarb–Idnani / DAQP family), square-root free.
 //!
 //! Solves   minimise ½ zᵀ H z + fᵀ z   subject to   G z ≤ w   (row-wise)
-//! for small dense strictly convex problems (nv ≤ NV_MAX variables, nc ≤ NC_MAX rows).
+//! for small dense strictly convex problems (nv ≤ NV_MAX variables, nc ≤ NC_MAX rows;
+//! exactly NV_MAX and NC_MAX in an emitted controller, see `EXACT`).
 //!
 //! # Algorithm
 //! * H = L D Lᵀ (unit lower L, diagonal D > 0, no square roots).  With
@@ -1589,6 +1592,10 @@ use super::Real;
 pub const NV_MAX: usize = super::NV;
 /// Maximum number of inequality rows (this controller's exact size).
 pub const NC_MAX: usize = super::NC;
+/// The problems have exactly NV_MAX variables and NC_MAX rows (an emitted controller's, which
+/// `qp_solve` refuses otherwise): the sizes are constants, so that the compiler knows the trip
+/// count of every loop over them.  Off where one routine solves QPs of many sizes (the generator).
+const EXACT: bool = super::QP_EXACT_SIZE;
 
 const IS_F64: bool = core::mem::size_of::<Real>() == 8;
 pub const DEFAULT_PRIMAL_TOL: Real = if IS_F64 { 1e-9 } else { 1e-5 };
@@ -1666,6 +1673,20 @@ pub struct QpProblem<'a> {
     /// `h` and `g` are those of the workspace's last call (and `h_factored` holds):
     /// a warm start equal to the working set it left keeps that set's factor.
     pub factor_kept: bool,
+}
+
+impl QpProblem<'_> {
+    /// The variable count the loops run over (NV_MAX when `EXACT`).
+    #[inline(always)]
+    fn nv(&self) -> usize {
+        if EXACT { NV_MAX } else { self.nv.min(NV_MAX) }
+    }
+
+    /// The row count the loops run over (NC_MAX when `EXACT`).
+    #[inline(always)]
+    fn nc(&self) -> usize {
+        if EXACT { NC_MAX } else { self.nc }
+    }
 }
 
 /// Working set, in and out.  On entry `idx[0..n]` is the warm start (n = 0: cold start;
@@ -1865,10 +1886,10 @@ fn solve_unconstrained(ws: &mut QpWorkspace, f: &[Real], nv: usize) {
 /// Border the active-set factor with row j: fills cm, cs, ck, cl and returns
 /// (nonsingular, d_new).  Does not modify the factor.
 fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real) -> bool {
-    let nv = p.nv.min(NV_MAX);
+    let nv = p.nv();
     let nw = ws.nw.min(NV_MAX);
     for i in 0..nv {
-        let mut a = rd(p.g, i * p.nc + j);
+        let mut a = rd(p.g, i * p.nc() + j);
         for k in 0..i {
             a -= rd(&ws.lh, ix(i, k)) * rd(&ws.cm, k);
         }
@@ -1879,7 +1900,10 @@ fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real)
     for t in 0..nv {
         kjj += rd(&ws.cm, t) * rd(&ws.cs, t);
     }
-    for k in 0..nw {
+    for k in 0..NV_MAX {
+        if k >= nw {
+            break;
+        }
         let mut a: Real = 0.0;
         for t in 0..nv {
             a += rd(&ws.m, ix(k, t)) * rd(&ws.cs, t);
@@ -1887,7 +1911,10 @@ fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real)
         wr(&mut ws.ck, k, a);
     }
     let mut dnew = kjj;
-    for i in 0..nw {
+    for i in 0..NV_MAX {
+        if i >= nw {
+            break;
+        }
         let mut a = rd(&ws.ck, i);
         for c in 0..i {
             a -= rd(&ws.lk, ix(i, c)) * rd(&ws.tv, c);
@@ -1903,10 +1930,10 @@ fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real)
 
 /// d_k = w_j − g_jᵀz_u for row j in slot k of W (it moves with f and w; the factor does not).
 fn set_distance(ws: &mut QpWorkspace, p: &QpProblem<'_>, k: usize, j: usize) {
-    let nv = p.nv.min(NV_MAX);
+    let nv = p.nv();
     let mut gz: Real = 0.0;
     for t in 0..nv {
-        gz += rd(p.g, t * p.nc + j) * rd(&ws.zu, t);
+        gz += rd(p.g, t * p.nc() + j) * rd(&ws.zu, t);
     }
     wr(&mut ws.dw, k, rd(p.w, j) - gz);
 }
@@ -1918,7 +1945,7 @@ fn holds(ws: &QpWorkspace, act: &QpActiveSet) -> bool {
 
 /// Append candidate row j (after a successful `candidate`) with multiplier lam_j.
 fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
-    let nv = p.nv.min(NV_MAX);
+    let nv = p.nv();
     let nw = ws.nw.min(NV_MAX);
     if nw >= NV_MAX {
         return;
@@ -2017,7 +2044,11 @@ fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
 
 /// K_W λ* = −d_W.
 fn solve_lam_star(ws: &mut QpWorkspace) {
-    for i in 0..ws.nw.min(NV_MAX) {
+    let nw = ws.nw.min(NV_MAX);
+    for i in 0..NV_MAX {
+        if i >= nw {
+            break;
+        }
         let v = -rd(&ws.dw, i);
         wr(&mut ws.lam_star, i, v);
     }
@@ -2029,19 +2060,25 @@ fn solve_lam_star(ws: &mut QpWorkspace) {
 /// that the rounding error of the large terms of z is not repeated).  False if z is not
 /// finite.
 fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
-    let nv = p.nv.min(NV_MAX);
-    for k in 0..ws.nw.min(NV_MAX) {
+    let nv = p.nv();
+    let nw = ws.nw.min(NV_MAX);
+    for k in 0..NV_MAX {
+        if k >= nw {
+            break;
+        }
         let j = ws.idx.get(k).copied().unwrap_or(0);
         let mut a: Real = 0.0;
         // row j of G by column: every nc-th entry from j
-        for (g, z) in p.g.get(j..).unwrap_or(&[]).iter().step_by(p.nc.max(1)).zip(ws.z.iter().take(nv)) {
+        for (g, z) in p.g.get(j..).unwrap_or(&[]).iter().step_by(p.nc().max(1)).zip(ws.z.iter().take(nv)) {
             a += *g * *z;
         }
         wr(&mut ws.lam_star, k, a - rd(p.w, j));
     }
     solve_k_in_place(ws);
-    let nw = ws.nw.min(NV_MAX);
-    for k in 0..nw {
+    for k in 0..NV_MAX {
+        if k >= nw {
+            break;
+        }
         let v = rd(&ws.lam, k) + rd(&ws.lam_star, k);
         wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
     }
@@ -2075,7 +2112,10 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
 /// lam_star ← K_W⁻¹ lam_star.
 fn solve_k_in_place(ws: &mut QpWorkspace) {
     let nw = ws.nw.min(NV_MAX);
-    for i in 0..nw {
+    for i in 0..NV_MAX {
+        if i >= nw {
+            break;
+        }
         let mut a = rd(&ws.lam_star, i);
         for c in 0..i {
             a -= rd(&ws.lk, ix(i, c)) * rd(&ws.lam_star, c);
@@ -2086,7 +2126,10 @@ fn solve_k_in_place(ws: &mut QpWorkspace) {
         let a = rd(&ws.lam_star, i) * rd(&ws.dkinv, i);
         wr(&mut ws.lam_star, i, a);
     }
-    for ii in 0..nw {
+    for ii in 0..NV_MAX {
+        if ii >= nw {
+            break;
+        }
         let i = nw - 1 - ii;
         let mut a = rd(&ws.lam_star, i);
         for c in (i + 1)..nw {
@@ -2127,47 +2170,65 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
     ok
 }
 
-/// r[q] = g_jᵀz − w_j for the n ≤ 8 rows j = j0 .. j0 + n − 1 (G by column), as the C:
-/// each sum in order over the columns, eight rows in locals; returns the largest r[q]
-/// above tol, or tol (a NaN never counts).
-fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &mut [Real; 8]) -> Real {
-    if n == 8 {
+/// r[q] = g_jᵀz − w_j for the n ≤ 16 rows j = j0 .. j0 + n − 1 (G by column), the same
+/// sums as the C, each in order over the columns: sixteen or eight rows at a time in locals
+/// (the C takes eight at a time, which its compilers keep in registers), the rest one by
+/// one; returns the largest r[q] above tol, or tol (a NaN never counts).
+fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &mut [Real; 16]) -> Real {
+    let zs = z.get(..p.nv()).unwrap_or(&[]);
+    let mut top = tol;
+    let mut q0 = 0;
+    if n == 16 {
+        let mut acc = [0.0; 16];
+        row_sums(p, zs, j0, &mut acc);
+        top = minus_bounds(p.w, j0, &acc, r, top);
+        q0 = 16;
+    } else if n >= 8 {
         let mut acc = [0.0; 8];
-        let zs = z.get(..p.nv).unwrap_or(&[]);
-        // the controller's problems fill the workspace: with the constant stride the compiler
-        // knows every column's length
-        if p.nc == NC_MAX {
-            column_sums(p.g, NC_MAX.max(1), zs, j0, &mut acc);
-        } else {
-            column_sums(p.g, p.nc.max(1), zs, j0, &mut acc);
+        row_sums(p, zs, j0, &mut acc);
+        top = minus_bounds(p.w, j0, &acc, r, top);
+        q0 = 8;
+    }
+    for (q, rq) in r.iter_mut().enumerate().take(n).skip(q0) {
+        let mut acc: Real = 0.0;
+        for t in 0..p.nv() {
+            acc += rd(p.g, t * p.nc() + j0 + q) * rd(z, t);
         }
-        if let Some(w) = p.w.get(j0..j0 + 8) {
-            for ((r, acc), w) in r.iter_mut().zip(acc.iter()).zip(w.iter()) {
-                *r = *acc - *w;
-            }
+        *rq = acc - rd(p.w, j0 + q);
+        top = if *rq > top { *rq } else { top };
+    }
+    top
+}
+
+/// r[q] = acc[q] − w[j0 + q] for the N rows of acc; returns the largest above top.
+#[inline(always)]
+fn minus_bounds<const N: usize>(w: &[Real], j0: usize, acc: &[Real; N], r: &mut [Real; 16], top: Real) -> Real {
+    if let Some(w) = w.get(j0..j0 + N) {
+        for ((r, acc), w) in r.iter_mut().zip(acc.iter()).zip(w.iter()) {
+            *r = *acc - *w;
         }
-        r.iter().fold(tol, |top, &rq| if rq > top { rq } else { top })
+    }
+    r.iter().take(N).fold(top, |top, &rq| if rq > top { rq } else { top })
+}
+
+/// The column sums of the N rows from j0: the controller's problems fill the workspace, and
+/// with the constant stride the compiler knows every column's length.
+#[inline(always)]
+fn row_sums<const N: usize>(p: &QpProblem<'_>, zs: &[Real], j0: usize, acc: &mut [Real; N]) {
+    if p.nc() == NC_MAX {
+        column_sums(p.g, NC_MAX.max(1), zs, j0, acc);
     } else {
-        let mut top = tol;
-        for (q, rq) in r.iter_mut().enumerate().take(n) {
-            let mut acc: Real = 0.0;
-            for t in 0..p.nv {
-                acc += rd(p.g, t * p.nc + j0 + q) * rd(z, t);
-            }
-            *rq = acc - rd(p.w, j0 + q);
-            top = if *rq > top { *rq } else { top };
-        }
-        top
+        column_sums(p.g, p.nc().max(1), zs, j0, acc);
     }
 }
 
-/// acc[q] += Σ_t g[t·stride + j0 + q] z_t for the eight rows from j0 (G by column, `stride`
+/// acc[q] += Σ_t g[t·stride + j0 + q] z_t for the N rows from j0 (G by column, `stride`
 /// entries a column): each column exactly `stride` long, so the rows' range check is the same
 /// for every column and leaves the loop.
 #[inline(always)]
-fn column_sums(g: &[Real], stride: usize, zs: &[Real], j0: usize, acc: &mut [Real; 8]) {
+fn column_sums<const N: usize>(g: &[Real], stride: usize, zs: &[Real], j0: usize, acc: &mut [Real; N]) {
     for (col, &zt) in g.chunks_exact(stride).zip(zs) {
-        if let Some(g) = col.get(j0..j0 + 8) {
+        if let Some(g) = col.get(j0..j0 + N) {
             for (acc, g) in acc.iter_mut().zip(g.iter()) {
                 *acc += *g * zt;
             }
@@ -2181,8 +2242,8 @@ fn row_kjj(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize) -> Real {
     if !ws.kjj_known.get(j).copied().unwrap_or(false) {
         let mut kjj: Real = 0.0;
         let mut y: [Real; NV_MAX] = [0.0; NV_MAX];
-        for i in 0..p.nv {
-            let mut a2 = rd(p.g, i * p.nc + j);
+        for i in 0..p.nv() {
+            let mut a2 = rd(p.g, i * p.nc() + j);
             for k in 0..i {
                 a2 -= rd(&ws.lh, ix(i, k)) * rd(&y, k);
             }
@@ -2200,32 +2261,36 @@ fn row_kjj(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize) -> Real {
 /// The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the
 /// one with the largest r_j² / K_jj (the dual gain of adding it alone); nc if none.
 fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
-    let mut best = p.nc;
+    let mut best = p.nc();
     let mut best_r: Real = 0.0;
-    let nc = p.nc.min(NC_MAX);
+    let nc = p.nc().min(NC_MAX);
     let mut j0 = 0;
     while j0 < nc {
-        let n = if nc - j0 < 8 { nc - j0 } else { 8 };
-        let mut res = [0.0; 8];
+        let n = if nc - j0 < 16 { nc - j0 } else { 16 };
+        let mut res = [0.0; 16];
         let chunk = j0;
-        j0 += 8;
-        // tol (1 + |w_j|) ≥ tol: eight rows within tol of their bounds need no threshold
+        j0 += 16;
+        // tol (1 + |w_j|) ≥ tol: rows within tol of their bounds need no threshold
         if !(residuals(p, &ws.z, chunk, n, tol, &mut res) > tol) {
             continue;
         }
-        for (q, r) in res.get(..n).unwrap_or(&[]).iter().enumerate() {
-            let (j, r) = (chunk + q, *r);
-            let wj = rd(p.w, j);
-            if ws.in_w.get(j).copied().unwrap_or(true) || !(r > tol) {
+        // the rows violated by more than tol, one bit each, taken in order
+        let mut over = res.iter().take(n).enumerate().fold(0u32, |m, (q, r)| if *r > tol { m | (1 << q) } else { m });
+        while over != 0 {
+            let q = over.trailing_zeros() as usize;
+            over &= over - 1;
+            let (j, r) = (chunk + q, rd(&res, q));
+            if ws.in_w.get(j).copied().unwrap_or(true) {
                 continue;
             }
+            let wj = rd(p.w, j);
             if r > tol * (1.0 + if wj < 0.0 { -wj } else { wj }) {
                 let kjj = row_kjj(ws, p, j);
                 if kjj <= 0.0 || kjj.is_nan() {
                     return j; // violated zero row: adding it proves infeasibility
                 }
                 let sc = r * r / kjj;
-                if best == p.nc || sc > best_r {
+                if best == p.nc() || sc > best_r {
                     best = j;
                     best_r = sc;
                 }
@@ -2283,10 +2348,11 @@ pub fn qp_solve(
     act: &mut QpActiveSet,
     z: &mut [Real],
 ) -> QpOutcome {
-    let nv = p.nv.min(NV_MAX);
-    let nc = p.nc;
+    let nv = p.nv();
+    let nc = p.nc();
     // p.nv, not nv: an nv beyond NV_MAX is invalid input, not a smaller problem
-    let sizes_ok = (1..=NV_MAX).contains(&p.nv)
+    let sizes_ok = (!EXACT || (p.nv == NV_MAX && p.nc == NC_MAX))
+        && (1..=NV_MAX).contains(&p.nv)
         && nc <= NC_MAX
         && z.len() >= nv
         && p.h.len() >= nv * nv

@@ -49,6 +49,8 @@ pub type Real = f64;
 pub const NV: usize = 11;
 /// Largest row count: p ≤ MAX_HORIZON_P (clearance and both stroke rows), 2m rate rows, the slack row.
 pub const NC: usize = 3 * crate::config::MAX_HORIZON_P + 2 * crate::config::MAX_HORIZON_M + 1;
+/// The routine solves QPs of every size up to NV × NC here.
+const QP_EXACT_SIZE: bool = false;
 
 /// The emitted QP routine, compiled for the generator (`rustfmt::skip`: the
 /// template is formatted as it is emitted, not by this crate's `cargo fmt`).
