@@ -345,6 +345,37 @@ static void {{ c.prefix }}_qp_solve_lam_star({{ c.prefix }}_qp_workspace *ws)
     {{ c.prefix }}_qp_solve_k_in_place(ws);
 }
 
+/* tv = L^-T (-sum_k lam_k s_k) = L^-T (-D^-1 M_W' lam): the primal step of the multipliers lam over W. */
+static void {{ c.prefix }}_qp_direction({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *lam)
+{
+    const int nv = {{ c.prefix_upper }}_QP_NV;
+    const int nw = ws->nw;
+    int t;
+    int k;
+    int i;
+    int c;
+    {{ c.prefix_upper }}_UNROLL
+    for (t = 0; t < nv; t++) {
+        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
+        {{ c.prefix_upper }}_UNROLL
+        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+            if (k < nw) {
+                a += lam[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
+            }
+        }
+        ws->tv[t] = -a;
+    }
+    {{ c.prefix_upper }}_UNROLL
+    for (i = nv - 1; i >= 0; i--) {
+        {{ c.prefix }}_qp_real a = ws->tv[i];
+        {{ c.prefix_upper }}_UNROLL
+        for (c = i + 1; c < nv; c++) {
+            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
+        }
+        ws->tv[i] = a;
+    }
+}
+
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
  * lambda <- max(lambda + d, 0), z <- z - H^-1 G_W' d (as a correction).
  * Returns false if z is not finite. */
@@ -354,7 +385,6 @@ static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c
     int k;
     int t;
     int i;
-    int c;
     const int nw = ws->nw;
     bool ok = true;
     {{ c.prefix_upper }}_UNROLL
@@ -381,26 +411,7 @@ static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c
             ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
         }
     }
-    {{ c.prefix_upper }}_UNROLL
-    for (t = 0; t < nv; t++) {
-        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix_upper }}_UNROLL
-        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
-            if (k < nw) {
-                a += ws->lam_star[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
-            }
-        }
-        ws->tv[t] = -a;
-    }
-    {{ c.prefix_upper }}_UNROLL
-    for (i = nv - 1; i >= 0; i--) {
-        {{ c.prefix }}_qp_real a = ws->tv[i];
-        {{ c.prefix_upper }}_UNROLL
-        for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
-        }
-        ws->tv[i] = a;
-    }
+    {{ c.prefix }}_qp_direction(ws, ws->lam_star);
     {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         const {{ c.prefix }}_qp_real v = ws->z[i] + ws->tv[i];
@@ -451,32 +462,9 @@ static void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws)
 
 static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws, int nv)
 {
-    const int nw = ws->nw;
-    int t;
-    int k;
     int i;
-    int c;
     bool ok = true;
-    {{ c.prefix_upper }}_UNROLL
-    for (t = 0; t < nv; t++) {
-        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix_upper }}_UNROLL
-        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
-            if (k < nw) {
-                a += ws->lam[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
-            }
-        }
-        ws->tv[t] = -a;
-    }
-    {{ c.prefix_upper }}_UNROLL
-    for (i = nv - 1; i >= 0; i--) {
-        {{ c.prefix }}_qp_real a = ws->tv[i];
-        {{ c.prefix_upper }}_UNROLL
-        for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
-        }
-        ws->tv[i] = a;
-    }
+    {{ c.prefix }}_qp_direction(ws, ws->lam);
     {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         const {{ c.prefix }}_qp_real v = ws->zu[i] + ws->tv[i];
@@ -486,9 +474,6 @@ static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws, in
     return ok;
 }
 
-/* r[q] = g_j'z - w_j for the n <= 8 rows j = j0 .. j0 + n - 1 (G by column), each sum in order
- * over the columns, eight rows in locals (which a compiler may hold in registers and pair into
- * SIMD operations); returns the largest r[q] above tol, or tol (a NaN never counts). */
 /* r[0..8) = g_j'z - w_j for the eight rows from j0 (G by column), each sum in order over the columns
  * in a local (which a compiler may hold in registers and pair into SIMD operations); returns the
  * largest r[q] above top, or top (a NaN never counts). */

@@ -2090,24 +2090,7 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
         let v = rd(&ws.lam, k) + rd(&ws.lam_star, k);
         wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
     }
-    for t in 0..nv {
-        let mut a: Real = 0.0;
-        // column t of S (row-major, NV_MAX a row)
-        for (l, s) in ws.lam_star.iter().take(nw).zip(ws.s.get(t..).unwrap_or(&[]).iter().step_by(NV_MAX)) {
-            a += *l * *s;
-        }
-        wr(&mut ws.tv, t, -a);
-    }
-    for ii in 0..nv {
-        let i = nv - 1 - ii;
-        let mut a = rd(&ws.tv, i);
-        // column i of L below the diagonal against tv[i+1..nv]
-        let below = ws.lh.get(ix(i + 1, i)..).unwrap_or(&[]).iter().step_by(NV_MAX);
-        for (l, t) in below.zip(ws.tv.get(i + 1..nv).unwrap_or(&[])) {
-            a -= *l * *t;
-        }
-        wr(&mut ws.tv, i, a);
-    }
+    direction(&mut ws.tv, &ws.lh, &ws.s, &ws.lam_star, nv, nw);
     let mut ok = true;
     for i in 0..nv {
         let v = rd(&ws.z, i) + rd(&ws.tv, i);
@@ -2147,28 +2130,35 @@ fn solve_k_in_place(ws: &mut QpWorkspace) {
     }
 }
 
+/// tv = L⁻ᵀ(−Σ_k λ_k s_k) = L⁻ᵀ(−D⁻¹ M_Wᵀ λ): the primal step of the multipliers `lam`
+/// over W (S's columns and L's by stride: one range check per loop).
+#[inline(always)]
+fn direction(tv: &mut [Real; NV_MAX], lh: &[Real; NN], s: &[Real; NN], lam: &[Real; NV_MAX], nv: usize, nw: usize) {
+    for t in 0..nv {
+        let mut a: Real = 0.0;
+        // column t of S (row-major, NV_MAX a row)
+        for (l, s) in lam.iter().take(nw).zip(s.get(t..).unwrap_or(&[]).iter().step_by(NV_MAX)) {
+            a += *l * *s;
+        }
+        wr(tv, t, -a);
+    }
+    for ii in 0..nv {
+        let i = nv - 1 - ii;
+        let mut a = rd(tv, i);
+        // column i of L below the diagonal against tv[i+1..nv]
+        let below = lh.get(ix(i + 1, i)..).unwrap_or(&[]).iter().step_by(NV_MAX);
+        for (l, t) in below.zip(tv.get(i + 1..nv).unwrap_or(&[])) {
+            a -= *l * *t;
+        }
+        wr(tv, i, a);
+    }
+}
+
 /// z = z_u + L⁻ᵀ v,  v = −Σ_k λ_k s_k.  Returns false if z is not finite.
 fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
     let nv = nv.min(NV_MAX);
     let nw = ws.nw.min(NV_MAX);
-    for t in 0..nv {
-        let mut a: Real = 0.0;
-        // column t of S (row-major, NV_MAX a row)
-        for (l, s) in ws.lam.iter().take(nw).zip(ws.s.get(t..).unwrap_or(&[]).iter().step_by(NV_MAX)) {
-            a += *l * *s;
-        }
-        wr(&mut ws.tv, t, -a);
-    }
-    for ii in 0..nv {
-        let i = nv - 1 - ii;
-        let mut a = rd(&ws.tv, i);
-        // column i of L below the diagonal against tv[i+1..nv]
-        let below = ws.lh.get(ix(i + 1, i)..).unwrap_or(&[]).iter().step_by(NV_MAX);
-        for (l, t) in below.zip(ws.tv.get(i + 1..nv).unwrap_or(&[])) {
-            a -= *l * *t;
-        }
-        wr(&mut ws.tv, i, a);
-    }
+    direction(&mut ws.tv, &ws.lh, &ws.s, &ws.lam, nv, nw);
     let mut ok = true;
     for i in 0..nv {
         let v = rd(&ws.zu, i) + rd(&ws.tv, i);

@@ -1134,6 +1134,37 @@ static void tcc_flight_hydraulic_qp_solve_lam_star(tcc_flight_hydraulic_qp_works
     tcc_flight_hydraulic_qp_solve_k_in_place(ws);
 }
 
+/* tv = L^-T (-sum_k lam_k s_k) = L^-T (-D^-1 M_W' lam): the primal step of the multipliers lam over W. */
+static void tcc_flight_hydraulic_qp_direction(tcc_flight_hydraulic_qp_workspace *ws, const tcc_flight_hydraulic_qp_real *lam)
+{
+    const int nv = TCC_FLIGHT_HYDRAULIC_QP_NV;
+    const int nw = ws->nw;
+    int t;
+    int k;
+    int i;
+    int c;
+    TCC_FLIGHT_HYDRAULIC_UNROLL
+    for (t = 0; t < nv; t++) {
+        tcc_flight_hydraulic_qp_real a = TCC_FLIGHT_HYDRAULIC_QP_ZERO;
+        TCC_FLIGHT_HYDRAULIC_UNROLL
+        for (k = 0; k < TCC_FLIGHT_HYDRAULIC_QP_NV_MAX; k++) {
+            if (k < nw) {
+                a += lam[k] * ws->s[TCC_FLIGHT_HYDRAULIC_QP_IX(k, t)];
+            }
+        }
+        ws->tv[t] = -a;
+    }
+    TCC_FLIGHT_HYDRAULIC_UNROLL
+    for (i = nv - 1; i >= 0; i--) {
+        tcc_flight_hydraulic_qp_real a = ws->tv[i];
+        TCC_FLIGHT_HYDRAULIC_UNROLL
+        for (c = i + 1; c < nv; c++) {
+            a -= ws->lh[TCC_FLIGHT_HYDRAULIC_QP_IX(c, i)] * ws->tv[c];
+        }
+        ws->tv[i] = a;
+    }
+}
+
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
  * lambda <- max(lambda + d, 0), z <- z - H^-1 G_W' d (as a correction).
  * Returns false if z is not finite. */
@@ -1143,7 +1174,6 @@ static bool tcc_flight_hydraulic_qp_refine(tcc_flight_hydraulic_qp_workspace *ws
     int k;
     int t;
     int i;
-    int c;
     const int nw = ws->nw;
     bool ok = true;
     TCC_FLIGHT_HYDRAULIC_UNROLL
@@ -1170,26 +1200,7 @@ static bool tcc_flight_hydraulic_qp_refine(tcc_flight_hydraulic_qp_workspace *ws
             ws->lam[k] = (v > TCC_FLIGHT_HYDRAULIC_QP_ZERO) ? v : TCC_FLIGHT_HYDRAULIC_QP_ZERO;
         }
     }
-    TCC_FLIGHT_HYDRAULIC_UNROLL
-    for (t = 0; t < nv; t++) {
-        tcc_flight_hydraulic_qp_real a = TCC_FLIGHT_HYDRAULIC_QP_ZERO;
-        TCC_FLIGHT_HYDRAULIC_UNROLL
-        for (k = 0; k < TCC_FLIGHT_HYDRAULIC_QP_NV_MAX; k++) {
-            if (k < nw) {
-                a += ws->lam_star[k] * ws->s[TCC_FLIGHT_HYDRAULIC_QP_IX(k, t)];
-            }
-        }
-        ws->tv[t] = -a;
-    }
-    TCC_FLIGHT_HYDRAULIC_UNROLL
-    for (i = nv - 1; i >= 0; i--) {
-        tcc_flight_hydraulic_qp_real a = ws->tv[i];
-        TCC_FLIGHT_HYDRAULIC_UNROLL
-        for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[TCC_FLIGHT_HYDRAULIC_QP_IX(c, i)] * ws->tv[c];
-        }
-        ws->tv[i] = a;
-    }
+    tcc_flight_hydraulic_qp_direction(ws, ws->lam_star);
     TCC_FLIGHT_HYDRAULIC_UNROLL
     for (i = 0; i < nv; i++) {
         const tcc_flight_hydraulic_qp_real v = ws->z[i] + ws->tv[i];
@@ -1240,32 +1251,9 @@ static void tcc_flight_hydraulic_qp_solve_k_in_place(tcc_flight_hydraulic_qp_wor
 
 static bool tcc_flight_hydraulic_qp_compute_primal(tcc_flight_hydraulic_qp_workspace *ws, int nv)
 {
-    const int nw = ws->nw;
-    int t;
-    int k;
     int i;
-    int c;
     bool ok = true;
-    TCC_FLIGHT_HYDRAULIC_UNROLL
-    for (t = 0; t < nv; t++) {
-        tcc_flight_hydraulic_qp_real a = TCC_FLIGHT_HYDRAULIC_QP_ZERO;
-        TCC_FLIGHT_HYDRAULIC_UNROLL
-        for (k = 0; k < TCC_FLIGHT_HYDRAULIC_QP_NV_MAX; k++) {
-            if (k < nw) {
-                a += ws->lam[k] * ws->s[TCC_FLIGHT_HYDRAULIC_QP_IX(k, t)];
-            }
-        }
-        ws->tv[t] = -a;
-    }
-    TCC_FLIGHT_HYDRAULIC_UNROLL
-    for (i = nv - 1; i >= 0; i--) {
-        tcc_flight_hydraulic_qp_real a = ws->tv[i];
-        TCC_FLIGHT_HYDRAULIC_UNROLL
-        for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[TCC_FLIGHT_HYDRAULIC_QP_IX(c, i)] * ws->tv[c];
-        }
-        ws->tv[i] = a;
-    }
+    tcc_flight_hydraulic_qp_direction(ws, ws->lam);
     TCC_FLIGHT_HYDRAULIC_UNROLL
     for (i = 0; i < nv; i++) {
         const tcc_flight_hydraulic_qp_real v = ws->zu[i] + ws->tv[i];
@@ -1275,9 +1263,6 @@ static bool tcc_flight_hydraulic_qp_compute_primal(tcc_flight_hydraulic_qp_works
     return ok;
 }
 
-/* r[q] = g_j'z - w_j for the n <= 8 rows j = j0 .. j0 + n - 1 (G by column), each sum in order
- * over the columns, eight rows in locals (which a compiler may hold in registers and pair into
- * SIMD operations); returns the largest r[q] above tol, or tol (a NaN never counts). */
 /* r[0..8) = g_j'z - w_j for the eight rows from j0 (G by column), each sum in order over the columns
  * in a local (which a compiler may hold in registers and pair into SIMD operations); returns the
  * largest r[q] above top, or top (a NaN never counts). */
