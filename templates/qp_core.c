@@ -39,7 +39,7 @@ static bool {{ c.prefix }}_qp_isfinite({{ c.prefix }}_qp_real x)
 
 /* x - x is 0 for a finite x and NaN for inf or NaN, so the sums below are NaN exactly when an
  * entry is not finite: no branch per entry, and four sums a compiler may pair into SIMD operations. */
-static bool {{ c.prefix }}_qp_all_finite(const {{ c.prefix }}_qp_real *a, int n)
+static inline bool {{ c.prefix }}_qp_all_finite(const {{ c.prefix }}_qp_real *a, int n)
 {
     {{ c.prefix }}_qp_real s0 = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix }}_qp_real s1 = {{ c.prefix_upper }}_QP_ZERO;
@@ -330,7 +330,7 @@ static void {{ c.prefix }}_qp_remove({{ c.prefix }}_qp_workspace *ws, int nv, in
     ws->nw = n;
 }
 
-static void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws);
+static inline void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws);
 
 static void {{ c.prefix }}_qp_solve_lam_star({{ c.prefix }}_qp_workspace *ws)
 {
@@ -421,7 +421,7 @@ static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c
     return ok;
 }
 
-static void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws)
+static inline void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws)
 {
     const int nw = ws->nw;
     int i;

@@ -1809,6 +1809,7 @@ const fn ix(i: usize, j: usize) -> usize {
 
 /// x − x is 0 for a finite x and NaN for inf or NaN, so the sums are NaN
 /// exactly when an entry is not finite (as the C: no branch per entry).
+#[inline(always)]
 fn all_finite(a: &[Real], n: usize) -> bool {
     let a = a.get(..n).unwrap_or(a);
     let mut s: [Real; 4] = [0.0; 4];
@@ -2269,8 +2270,9 @@ fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
         if !(residuals(p, &ws.z, chunk, n, tol, &mut res) > tol) {
             continue;
         }
-        // the rows violated by more than tol, one bit each, taken in order
-        let mut over = res.iter().take(n).enumerate().fold(0u32, |m, (q, r)| if *r > tol { m | (1 << q) } else { m });
+        // the rows violated by more than tol, one bit each, taken in order (the entries past
+        // n stay 0, which tol ≥ 0 never counts)
+        let mut over = res.iter().enumerate().fold(0u32, |m, (q, r)| m | (u32::from(*r > tol) << q));
         while over != 0 {
             let q = over.trailing_zeros() as usize;
             over &= over - 1;

@@ -821,7 +821,7 @@ static bool tcc_transient_hydraulic_f32_qp_isfinite(tcc_transient_hydraulic_f32_
 
 /* x - x is 0 for a finite x and NaN for inf or NaN, so the sums below are NaN exactly when an
  * entry is not finite: no branch per entry, and four sums a compiler may pair into SIMD operations. */
-static bool tcc_transient_hydraulic_f32_qp_all_finite(const tcc_transient_hydraulic_f32_qp_real *a, int n)
+static inline bool tcc_transient_hydraulic_f32_qp_all_finite(const tcc_transient_hydraulic_f32_qp_real *a, int n)
 {
     tcc_transient_hydraulic_f32_qp_real s0 = TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO;
     tcc_transient_hydraulic_f32_qp_real s1 = TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO;
@@ -1112,7 +1112,7 @@ static void tcc_transient_hydraulic_f32_qp_remove(tcc_transient_hydraulic_f32_qp
     ws->nw = n;
 }
 
-static void tcc_transient_hydraulic_f32_qp_solve_k_in_place(tcc_transient_hydraulic_f32_qp_workspace *ws);
+static inline void tcc_transient_hydraulic_f32_qp_solve_k_in_place(tcc_transient_hydraulic_f32_qp_workspace *ws);
 
 static void tcc_transient_hydraulic_f32_qp_solve_lam_star(tcc_transient_hydraulic_f32_qp_workspace *ws)
 {
@@ -1203,7 +1203,7 @@ static bool tcc_transient_hydraulic_f32_qp_refine(tcc_transient_hydraulic_f32_qp
     return ok;
 }
 
-static void tcc_transient_hydraulic_f32_qp_solve_k_in_place(tcc_transient_hydraulic_f32_qp_workspace *ws)
+static inline void tcc_transient_hydraulic_f32_qp_solve_k_in_place(tcc_transient_hydraulic_f32_qp_workspace *ws)
 {
     const int nw = ws->nw;
     int i;
@@ -1810,8 +1810,8 @@ static void chunk_blend(const block *b, const real *ca, const real *cb, real w, 
     y[7] = lerp(a7, b7, w);
 }
 
-/* y[0..16) = the sums of two chunks of one grid point (values ca), as chunk_blend. */
-static void chunk_pair(const block *b, const real *ca, const real *x, real *y)
+/* y, y2 = the sums of two chunks of one grid point (values ca), as chunk_blend. */
+static void chunk_pair(const block *b, const real *ca, const real *x, real *y, real *y2)
 {
     real a0 = (real)0;
     real a1 = (real)0;
@@ -1859,14 +1859,14 @@ static void chunk_pair(const block *b, const real *ca, const real *x, real *y)
     y[5] = a5;
     y[6] = a6;
     y[7] = a7;
-    y[8] = b0;
-    y[9] = b1;
-    y[10] = b2;
-    y[11] = b3;
-    y[12] = b4;
-    y[13] = b5;
-    y[14] = b6;
-    y[15] = b7;
+    y2[0] = b0;
+    y2[1] = b1;
+    y2[2] = b2;
+    y2[3] = b3;
+    y2[4] = b4;
+    y2[5] = b5;
+    y2[6] = b6;
+    y2[7] = b7;
 }
 
 /* y[0..8) = the sums of one chunk of one grid point (values ca), as chunk_blend. */
@@ -1904,6 +1904,39 @@ static void chunk_one(const block *b, const real *ca, const real *x, real *y)
     y[7] = a7;
 }
 
+/* Chunk sums y[0..8) into out at the block's stored rows r .. r+8: a varying block writes them, a
+ * fixed block adds them. */
+static inline void chunk_store(const block *b, int r, bool writes, const real *y, real *out)
+{
+    const unsigned short *row = &b->row[r];
+    int j;
+    if (b->contiguous) {
+        real *o = &out[row[0]];
+        if (writes) {
+            TCC_TRANSIENT_HYDRAULIC_F32_UNROLL
+            for (j = 0; j < 8; j++) {
+                o[j] = y[j];
+            }
+        } else {
+            TCC_TRANSIENT_HYDRAULIC_F32_UNROLL
+            for (j = 0; j < 8; j++) {
+                o[j] += y[j];
+            }
+        }
+    } else if (writes) {
+        /* downwards: a pad row names the first row of its chunk, which is written last */
+        TCC_TRANSIENT_HYDRAULIC_F32_UNROLL
+        for (j = 7; j >= 0; j--) {
+            out[row[j]] = y[j];
+        }
+    } else {
+        TCC_TRANSIENT_HYDRAULIC_F32_UNROLL
+        for (j = 0; j < 8; j++) {
+            out[row[j]] += y[j];
+        }
+    }
+}
+
 /* The block's product with x into out[row[r]]: a varying block blends the products of the two
  * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x, and writes them; a fixed block
  * has one and adds it. At w = 0 or 1 (a grid point: the grid's ends, where the schedule is
@@ -1919,49 +1952,28 @@ static void block_product(const block *b, int seg, real w, const real *x, real *
     const real *va = (writes && !blend && (w >= (real)1)) ? vb : vs;
     int r = 0;
     while (r < b->rows) {
-        real y[16];
-        int n = 8;
-        int q;
+        real y[8];
+        real y2[8];
         if (blend) {
             chunk_blend(b, &va[r], &vb[r], w, x, y);
+            chunk_store(b, r, writes, y, out);
+            r += 8;
         } else if ((r + 8) < b->rows) {
-            n = 16;
-            chunk_pair(b, &va[r], x, y);
+            chunk_pair(b, &va[r], x, y, y2);
+            chunk_store(b, r, writes, y, out);
+            chunk_store(b, r + 8, writes, y2, out);
+            r += 16;
         } else {
             chunk_one(b, &va[r], x, y);
+            chunk_store(b, r, writes, y, out);
+            r += 8;
         }
-        for (q = 0; q < n; q += 8) {
-            const unsigned short *row = &b->row[r + q];
-            const real *yq = &y[q];
-            int j;
-            if (b->contiguous) {
-                real *o = &out[row[0]];
-                if (writes) {
-                    for (j = 0; j < 8; j++) {
-                        o[j] = yq[j];
-                    }
-                } else {
-                    for (j = 0; j < 8; j++) {
-                        o[j] += yq[j];
-                    }
-                }
-            } else if (writes) {
-                /* downwards: a pad row names the first row of its chunk, which is written last */
-                for (j = 7; j >= 0; j--) {
-                    out[row[j]] = yq[j];
-                }
-            } else {
-                for (j = 0; j < 8; j++) {
-                    out[row[j]] += yq[j];
-                }
-            }
-        }
-        r += n;
     }
 }
 
-/* out[0 .. rows) = T(rho) x for a matrix table (out holds <name>_ROWS rows). */
-static void product(const matrix *t, int seg, real w, const real *x, real *out)
+/* out[0 .. rows) = T(rho) x for a matrix table (out holds <name>_ROWS rows); inline, so that the
+ * table's constant sizes reach its loops. */
+static inline void product(const matrix *t, int seg, real w, const real *x, real *out)
 {
     int i;
     for (i = 0; i < t->zero_count; i++) {
