@@ -162,11 +162,14 @@ static const matrix {{ t.name }} = {
 
 /* Loops that run a few times each, a known number of times or at most the QP's size: GCC (8 and
  * later) and clang unroll them under this pragma, which -O2 alone does not (it grows the code). Not
- * at -Os, nor for other compilers, which compile the same loops as they are. */
+ * at -Os, nor for other compilers, which compile the same loops as they are; define
+ * {{ c.prefix_upper }}_UNROLL empty (-D{{ c.prefix_upper }}_UNROLL=) to keep the code small at -O2 too. */
+#ifndef {{ c.prefix_upper }}_UNROLL
 #if (defined(__clang__) || (defined(__GNUC__) && (__GNUC__ >= 8))) && !defined(__OPTIMIZE_SIZE__)
 #define {{ c.prefix_upper }}_UNROLL _Pragma("GCC unroll 16")
 #else
 #define {{ c.prefix_upper }}_UNROLL
+#endif
 #endif
 
 /* ---- the explicit QP routine ---- */

@@ -776,11 +776,14 @@ static const matrix HESS = {
 
 /* Loops that run a few times each, a known number of times or at most the QP's size: GCC (8 and
  * later) and clang unroll them under this pragma, which -O2 alone does not (it grows the code). Not
- * at -Os, nor for other compilers, which compile the same loops as they are. */
+ * at -Os, nor for other compilers, which compile the same loops as they are; define
+ * TCC_FLIGHT_THERMAL_FAST_F32_UNROLL empty (-DTCC_FLIGHT_THERMAL_FAST_F32_UNROLL=) to keep the code small at -O2 too. */
+#ifndef TCC_FLIGHT_THERMAL_FAST_F32_UNROLL
 #if (defined(__clang__) || (defined(__GNUC__) && (__GNUC__ >= 8))) && !defined(__OPTIMIZE_SIZE__)
 #define TCC_FLIGHT_THERMAL_FAST_F32_UNROLL _Pragma("GCC unroll 16")
 #else
 #define TCC_FLIGHT_THERMAL_FAST_F32_UNROLL
+#endif
 #endif
 
 /* ---- the explicit QP routine ---- */
