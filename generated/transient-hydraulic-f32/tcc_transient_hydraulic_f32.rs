@@ -2138,10 +2138,11 @@ fn direction(tv: &mut [Real; NV_MAX], lh: &[Real; NN], s: &[Real; NN], lam: &[Re
     for ii in 0..nv {
         let i = nv - 1 - ii;
         let mut a = rd(tv, i);
-        // column i of L below the diagonal against tv[i+1..nv]
-        let below = lh.get(ix(i + 1, i)..).unwrap_or(&[]).iter().step_by(NV_MAX);
-        for (l, t) in below.zip(tv.get(i + 1..nv).unwrap_or(&[])) {
-            a -= *l * *t;
+        for c in (i + 1)..NV_MAX {
+            if c >= nv {
+                break;
+            }
+            a -= rd(lh, ix(c, i)) * rd(tv, c);
         }
         wr(tv, i, a);
     }
