@@ -110,11 +110,65 @@ static bool {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{
     return true;
 }
 
+/* y = L^-1 g_j, g_j the column j of G' (row j of G): forward substitution with the factor of H. */
+static inline void {{ c.prefix }}_qp_forward_g(const {{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j, {{ c.prefix }}_qp_real *y)
+{
+    int i;
+    int k;
+    {{ c.prefix_upper }}_UNROLL
+    for (i = 0; i < {{ c.prefix_upper }}_QP_NV; i++) {
+        {{ c.prefix }}_qp_real a = p->G[(i * {{ c.prefix_upper }}_QP_NC) + j];
+        {{ c.prefix_upper }}_UNROLL
+        for (k = 0; k < i; k++) {
+            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * y[k];
+        }
+        y[i] = a;
+    }
+}
+
+/* x <- L^-T x in place: back substitution with the factor of H. */
+static inline void {{ c.prefix }}_qp_back_h(const {{ c.prefix }}_qp_workspace *ws, {{ c.prefix }}_qp_real *x)
+{
+    int i;
+    int c;
+    {{ c.prefix_upper }}_UNROLL
+    for (i = {{ c.prefix_upper }}_QP_NV - 1; i >= 0; i--) {
+        {{ c.prefix }}_qp_real a = x[i];
+        {{ c.prefix_upper }}_UNROLL
+        for (c = i + 1; c < {{ c.prefix_upper }}_QP_NV; c++) {
+            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * x[c];
+        }
+        x[i] = a;
+    }
+}
+
+/* x <- L_K^-T x in place over the |W| = nw rows of the working set: back substitution with the
+ * factor of K_W. */
+static inline void {{ c.prefix }}_qp_back_k(const {{ c.prefix }}_qp_workspace *ws, {{ c.prefix }}_qp_real *x)
+{
+    const int nw = ws->nw;
+    int ii;
+    int c;
+    {{ c.prefix_upper }}_UNROLL
+    for (ii = 0; ii < {{ c.prefix_upper }}_QP_NV_MAX; ii++) {
+        const int i = (nw - 1) - ii;
+        if (i >= 0) {
+            {{ c.prefix }}_qp_real a = x[i];
+            {{ c.prefix_upper }}_UNROLL
+            for (c = i + 1; c < {{ c.prefix_upper }}_QP_NV_MAX; c++) {
+                if (c < nw) {
+                    a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * x[c];
+                }
+            }
+            x[i] = a;
+        }
+    }
+}
+
 static void {{ c.prefix }}_qp_solve_unconstrained({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *f, int nv)
 {
     int i;
     int k;
-    int c;
     {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         {{ c.prefix }}_qp_real a = -f[i];
@@ -128,15 +182,7 @@ static void {{ c.prefix }}_qp_solve_unconstrained({{ c.prefix }}_qp_workspace *w
     for (i = 0; i < nv; i++) {
         ws->zu[i] = ws->zu[i] * ws->dinv[i];
     }
-    {{ c.prefix_upper }}_UNROLL
-    for (i = nv - 1; i >= 0; i--) {
-        {{ c.prefix }}_qp_real a = ws->zu[i];
-        {{ c.prefix_upper }}_UNROLL
-        for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->zu[c];
-        }
-        ws->zu[i] = a;
-    }
+    {{ c.prefix }}_qp_back_h(ws, ws->zu);
 }
 
 static bool {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, int j, {{ c.prefix }}_qp_real pivot_tol)
@@ -149,15 +195,10 @@ static bool {{ c.prefix }}_qp_candidate({{ c.prefix }}_qp_workspace *ws, const {
     int c;
     {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix }}_qp_real dnew;
+    {{ c.prefix }}_qp_forward_g(ws, p, j, ws->cm);
     {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
-        {{ c.prefix }}_qp_real a = p->G[(i * {{ c.prefix_upper }}_QP_NC) + j];
-        {{ c.prefix_upper }}_UNROLL
-        for (k = 0; k < i; k++) {
-            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * ws->cm[k];
-        }
-        ws->cm[i] = a;
-        ws->cs[i] = a * ws->dinv[i];
+        ws->cs[i] = ws->cm[i] * ws->dinv[i];
     }
     {{ c.prefix_upper }}_UNROLL
     for (t = 0; (t + 1) < nv; t += 2) {
@@ -352,8 +393,6 @@ static void {{ c.prefix }}_qp_direction({{ c.prefix }}_qp_workspace *ws, const {
     const int nw = ws->nw;
     int t;
     int k;
-    int i;
-    int c;
     {{ c.prefix_upper }}_UNROLL
     for (t = 0; t < nv; t++) {
         {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
@@ -365,15 +404,7 @@ static void {{ c.prefix }}_qp_direction({{ c.prefix }}_qp_workspace *ws, const {
         }
         ws->tv[t] = -a;
     }
-    {{ c.prefix_upper }}_UNROLL
-    for (i = nv - 1; i >= 0; i--) {
-        {{ c.prefix }}_qp_real a = ws->tv[i];
-        {{ c.prefix_upper }}_UNROLL
-        for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
-        }
-        ws->tv[i] = a;
-    }
+    {{ c.prefix }}_qp_back_h(ws, ws->tv);
 }
 
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
@@ -426,7 +457,6 @@ static inline void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspac
     const int nw = ws->nw;
     int i;
     int c;
-    int ii;
     {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
         if (i < nw) {
@@ -444,20 +474,7 @@ static inline void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspac
             ws->lam_star[i] = ws->lam_star[i] * ws->dkinv[i];
         }
     }
-    {{ c.prefix_upper }}_UNROLL
-    for (ii = 0; ii < {{ c.prefix_upper }}_QP_NV_MAX; ii++) {
-        i = (nw - 1) - ii;
-        if (i >= 0) {
-            {{ c.prefix }}_qp_real a = ws->lam_star[i];
-            {{ c.prefix_upper }}_UNROLL
-            for (c = i + 1; c < {{ c.prefix_upper }}_QP_NV_MAX; c++) {
-                if (c < nw) {
-                    a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->lam_star[c];
-                }
-            }
-            ws->lam_star[i] = a;
-        }
-    }
+    {{ c.prefix }}_qp_back_k(ws, ws->lam_star);
 }
 
 static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws, int nv)
@@ -557,21 +574,15 @@ static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_row_kjj({{ c.prefix }}_qp_worksp
         {{ c.prefix }}_qp_real kjj = {{ c.prefix_upper }}_QP_ZERO;
         {{ c.prefix }}_qp_real y[{{ c.prefix_upper }}_QP_NV_MAX];
         int i;
-        int k;
-        /* y[k] is written before it is read; the zeros tell static analysis so */
+        /* forward_g writes y[k] before it reads it; the zeros tell static analysis so */
         {{ c.prefix_upper }}_UNROLL
         for (i = 0; i < nv; i++) {
             y[i] = {{ c.prefix_upper }}_QP_ZERO;
         }
+        {{ c.prefix }}_qp_forward_g(ws, p, j, y);
         {{ c.prefix_upper }}_UNROLL
         for (i = 0; i < nv; i++) {
-            {{ c.prefix }}_qp_real a2 = p->G[(i * {{ c.prefix_upper }}_QP_NC) + j];
-            {{ c.prefix_upper }}_UNROLL
-            for (k = 0; k < i; k++) {
-                a2 -= ws->lh[{{ c.prefix_upper }}_QP_IX(i, k)] * y[k];
-            }
-            y[i] = a2;
-            kjj += (a2 * a2) * ws->dinv[i];
+            kjj += (y[i] * y[i]) * ws->dinv[i];
         }
         ws->kjj[j] = kjj;
         ws->kjj_known[j] = true;
@@ -762,8 +773,6 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         int r;
         {{ c.prefix }}_qp_real alpha;
         if (pending < nc) {
-            int c;
-            int ii;
             if (iters >= set->max_iter) {
                 return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
             }
@@ -775,19 +784,12 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
             }
             nw = ws->nw;
             {{ c.prefix_upper }}_UNROLL
-            for (ii = 0; ii < {{ c.prefix_upper }}_QP_NV_MAX; ii++) {
-                i = (nw - 1) - ii;
-                if (i >= 0) {
-                    {{ c.prefix }}_qp_real a = ws->cl[i];
-                    {{ c.prefix_upper }}_UNROLL
-                    for (c = i + 1; c < {{ c.prefix_upper }}_QP_NV_MAX; c++) {
-                        if (c < nw) {
-                            a -= ws->lk[{{ c.prefix_upper }}_QP_IX(c, i)] * ws->tv[c];
-                        }
-                    }
-                    ws->tv[i] = a;
+            for (i = 0; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
+                if (i < nw) {
+                    ws->tv[i] = ws->cl[i];
                 }
             }
+            {{ c.prefix }}_qp_back_k(ws, ws->tv);
             if (!{{ c.prefix }}_qp_all_finite(ws->tv, nw)) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }

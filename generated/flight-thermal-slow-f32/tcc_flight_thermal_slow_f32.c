@@ -899,11 +899,65 @@ static bool tcc_flight_thermal_slow_f32_qp_factor_h(tcc_flight_thermal_slow_f32_
     return true;
 }
 
+/* y = L^-1 g_j, g_j the column j of G' (row j of G): forward substitution with the factor of H. */
+static inline void tcc_flight_thermal_slow_f32_qp_forward_g(const tcc_flight_thermal_slow_f32_qp_workspace *ws, const tcc_flight_thermal_slow_f32_qp_problem *p, int j, tcc_flight_thermal_slow_f32_qp_real *y)
+{
+    int i;
+    int k;
+    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
+    for (i = 0; i < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV; i++) {
+        tcc_flight_thermal_slow_f32_qp_real a = p->G[(i * TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC) + j];
+        TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
+        for (k = 0; k < i; k++) {
+            a -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, k)] * y[k];
+        }
+        y[i] = a;
+    }
+}
+
+/* x <- L^-T x in place: back substitution with the factor of H. */
+static inline void tcc_flight_thermal_slow_f32_qp_back_h(const tcc_flight_thermal_slow_f32_qp_workspace *ws, tcc_flight_thermal_slow_f32_qp_real *x)
+{
+    int i;
+    int c;
+    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
+    for (i = TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV - 1; i >= 0; i--) {
+        tcc_flight_thermal_slow_f32_qp_real a = x[i];
+        TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
+        for (c = i + 1; c < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV; c++) {
+            a -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(c, i)] * x[c];
+        }
+        x[i] = a;
+    }
+}
+
+/* x <- L_K^-T x in place over the |W| = nw rows of the working set: back substitution with the
+ * factor of K_W. */
+static inline void tcc_flight_thermal_slow_f32_qp_back_k(const tcc_flight_thermal_slow_f32_qp_workspace *ws, tcc_flight_thermal_slow_f32_qp_real *x)
+{
+    const int nw = ws->nw;
+    int ii;
+    int c;
+    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
+    for (ii = 0; ii < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; ii++) {
+        const int i = (nw - 1) - ii;
+        if (i >= 0) {
+            tcc_flight_thermal_slow_f32_qp_real a = x[i];
+            TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
+            for (c = i + 1; c < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; c++) {
+                if (c < nw) {
+                    a -= ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(c, i)] * x[c];
+                }
+            }
+            x[i] = a;
+        }
+    }
+}
+
 static void tcc_flight_thermal_slow_f32_qp_solve_unconstrained(tcc_flight_thermal_slow_f32_qp_workspace *ws, const tcc_flight_thermal_slow_f32_qp_real *f, int nv)
 {
     int i;
     int k;
-    int c;
     TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
     for (i = 0; i < nv; i++) {
         tcc_flight_thermal_slow_f32_qp_real a = -f[i];
@@ -917,15 +971,7 @@ static void tcc_flight_thermal_slow_f32_qp_solve_unconstrained(tcc_flight_therma
     for (i = 0; i < nv; i++) {
         ws->zu[i] = ws->zu[i] * ws->dinv[i];
     }
-    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-    for (i = nv - 1; i >= 0; i--) {
-        tcc_flight_thermal_slow_f32_qp_real a = ws->zu[i];
-        TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-        for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(c, i)] * ws->zu[c];
-        }
-        ws->zu[i] = a;
-    }
+    tcc_flight_thermal_slow_f32_qp_back_h(ws, ws->zu);
 }
 
 static bool tcc_flight_thermal_slow_f32_qp_candidate(tcc_flight_thermal_slow_f32_qp_workspace *ws, const tcc_flight_thermal_slow_f32_qp_problem *p, int j, tcc_flight_thermal_slow_f32_qp_real pivot_tol)
@@ -938,15 +984,10 @@ static bool tcc_flight_thermal_slow_f32_qp_candidate(tcc_flight_thermal_slow_f32
     int c;
     tcc_flight_thermal_slow_f32_qp_real kjj = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO;
     tcc_flight_thermal_slow_f32_qp_real dnew;
+    tcc_flight_thermal_slow_f32_qp_forward_g(ws, p, j, ws->cm);
     TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
     for (i = 0; i < nv; i++) {
-        tcc_flight_thermal_slow_f32_qp_real a = p->G[(i * TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC) + j];
-        TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-        for (k = 0; k < i; k++) {
-            a -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, k)] * ws->cm[k];
-        }
-        ws->cm[i] = a;
-        ws->cs[i] = a * ws->dinv[i];
+        ws->cs[i] = ws->cm[i] * ws->dinv[i];
     }
     TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
     for (t = 0; (t + 1) < nv; t += 2) {
@@ -1141,8 +1182,6 @@ static void tcc_flight_thermal_slow_f32_qp_direction(tcc_flight_thermal_slow_f32
     const int nw = ws->nw;
     int t;
     int k;
-    int i;
-    int c;
     TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
     for (t = 0; t < nv; t++) {
         tcc_flight_thermal_slow_f32_qp_real a = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO;
@@ -1154,15 +1193,7 @@ static void tcc_flight_thermal_slow_f32_qp_direction(tcc_flight_thermal_slow_f32
         }
         ws->tv[t] = -a;
     }
-    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-    for (i = nv - 1; i >= 0; i--) {
-        tcc_flight_thermal_slow_f32_qp_real a = ws->tv[i];
-        TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-        for (c = i + 1; c < nv; c++) {
-            a -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(c, i)] * ws->tv[c];
-        }
-        ws->tv[i] = a;
-    }
+    tcc_flight_thermal_slow_f32_qp_back_h(ws, ws->tv);
 }
 
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
@@ -1215,7 +1246,6 @@ static inline void tcc_flight_thermal_slow_f32_qp_solve_k_in_place(tcc_flight_th
     const int nw = ws->nw;
     int i;
     int c;
-    int ii;
     TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
     for (i = 0; i < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; i++) {
         if (i < nw) {
@@ -1233,20 +1263,7 @@ static inline void tcc_flight_thermal_slow_f32_qp_solve_k_in_place(tcc_flight_th
             ws->lam_star[i] = ws->lam_star[i] * ws->dkinv[i];
         }
     }
-    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-    for (ii = 0; ii < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; ii++) {
-        i = (nw - 1) - ii;
-        if (i >= 0) {
-            tcc_flight_thermal_slow_f32_qp_real a = ws->lam_star[i];
-            TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-            for (c = i + 1; c < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; c++) {
-                if (c < nw) {
-                    a -= ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(c, i)] * ws->lam_star[c];
-                }
-            }
-            ws->lam_star[i] = a;
-        }
-    }
+    tcc_flight_thermal_slow_f32_qp_back_k(ws, ws->lam_star);
 }
 
 static bool tcc_flight_thermal_slow_f32_qp_compute_primal(tcc_flight_thermal_slow_f32_qp_workspace *ws, int nv)
@@ -1346,21 +1363,15 @@ static tcc_flight_thermal_slow_f32_qp_real tcc_flight_thermal_slow_f32_qp_row_kj
         tcc_flight_thermal_slow_f32_qp_real kjj = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO;
         tcc_flight_thermal_slow_f32_qp_real y[TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX];
         int i;
-        int k;
-        /* y[k] is written before it is read; the zeros tell static analysis so */
+        /* forward_g writes y[k] before it reads it; the zeros tell static analysis so */
         TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
         for (i = 0; i < nv; i++) {
             y[i] = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO;
         }
+        tcc_flight_thermal_slow_f32_qp_forward_g(ws, p, j, y);
         TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
         for (i = 0; i < nv; i++) {
-            tcc_flight_thermal_slow_f32_qp_real a2 = p->G[(i * TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC) + j];
-            TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-            for (k = 0; k < i; k++) {
-                a2 -= ws->lh[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, k)] * y[k];
-            }
-            y[i] = a2;
-            kjj += (a2 * a2) * ws->dinv[i];
+            kjj += (y[i] * y[i]) * ws->dinv[i];
         }
         ws->kjj[j] = kjj;
         ws->kjj_known[j] = true;
@@ -1544,8 +1555,6 @@ static tcc_flight_thermal_slow_f32_qp_status tcc_flight_thermal_slow_f32_qp_solv
         int r;
         tcc_flight_thermal_slow_f32_qp_real alpha;
         if (pending < nc) {
-            int c;
-            int ii;
             if (iters >= set->max_iter) {
                 return tcc_flight_thermal_slow_f32_qp_finish(TCC_FLIGHT_THERMAL_SLOW_F32_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
             }
@@ -1557,19 +1566,12 @@ static tcc_flight_thermal_slow_f32_qp_status tcc_flight_thermal_slow_f32_qp_solv
             }
             nw = ws->nw;
             TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-            for (ii = 0; ii < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; ii++) {
-                i = (nw - 1) - ii;
-                if (i >= 0) {
-                    tcc_flight_thermal_slow_f32_qp_real a = ws->cl[i];
-                    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-                    for (c = i + 1; c < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; c++) {
-                        if (c < nw) {
-                            a -= ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(c, i)] * ws->tv[c];
-                        }
-                    }
-                    ws->tv[i] = a;
+            for (i = 0; i < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; i++) {
+                if (i < nw) {
+                    ws->tv[i] = ws->cl[i];
                 }
             }
+            tcc_flight_thermal_slow_f32_qp_back_k(ws, ws->tv);
             if (!tcc_flight_thermal_slow_f32_qp_all_finite(ws->tv, nw)) {
                 return tcc_flight_thermal_slow_f32_qp_fail(TCC_FLIGHT_THERMAL_SLOW_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }

@@ -1866,6 +1866,52 @@ fn factor_h(ws: &mut QpWorkspace, h: &[Real], nv: usize, pd_tol: Real) -> bool {
     true
 }
 
+/// y = L⁻¹ g_j, g_j the column j of Gᵀ (row j of G): forward substitution with the factor of H.
+#[inline(always)]
+fn forward_g(lh: &[Real; NN], p: &QpProblem<'_>, j: usize, y: &mut [Real; NV_MAX]) {
+    for i in 0..p.nv() {
+        let mut a = rd(p.g, i * p.nc() + j);
+        for k in 0..i {
+            a -= rd(lh, ix(i, k)) * rd(y, k);
+        }
+        wr(y, i, a);
+    }
+}
+
+/// x ← L⁻ᵀ x in place over the first nv entries: back substitution with the factor of H (the
+/// inner loop runs to NV_MAX with an exit, so that every index is provably in range).
+#[inline(always)]
+fn back_h(lh: &[Real; NN], x: &mut [Real; NV_MAX], nv: usize) {
+    for ii in 0..nv {
+        let i = nv - 1 - ii;
+        let mut a = rd(x, i);
+        for c in (i + 1)..NV_MAX {
+            if c >= nv {
+                break;
+            }
+            a -= rd(lh, ix(c, i)) * rd(x, c);
+        }
+        wr(x, i, a);
+    }
+}
+
+/// x ← L_K⁻ᵀ x in place over the nw rows of the working set: back substitution with the factor
+/// of K_W.
+#[inline(always)]
+fn back_k(lk: &[Real; NN], x: &mut [Real; NV_MAX], nw: usize) {
+    for ii in 0..NV_MAX {
+        if ii >= nw {
+            break;
+        }
+        let i = nw - 1 - ii;
+        let mut a = rd(x, i);
+        for c in (i + 1)..nw {
+            a -= rd(lk, ix(c, i)) * rd(x, c);
+        }
+        wr(x, i, a);
+    }
+}
+
 /// z_u = −H⁻¹ f.
 fn solve_unconstrained(ws: &mut QpWorkspace, f: &[Real], nv: usize) {
     for i in 0..nv {
@@ -1879,14 +1925,7 @@ fn solve_unconstrained(ws: &mut QpWorkspace, f: &[Real], nv: usize) {
         let a = rd(&ws.zu, i) * rd(&ws.dinv, i);
         wr(&mut ws.zu, i, a);
     }
-    for ii in 0..nv {
-        let i = nv - 1 - ii;
-        let mut a = rd(&ws.zu, i);
-        for c in (i + 1)..nv {
-            a -= rd(&ws.lh, ix(c, i)) * rd(&ws.zu, c);
-        }
-        wr(&mut ws.zu, i, a);
-    }
+    back_h(&ws.lh, &mut ws.zu, nv);
 }
 
 /// Border the active-set factor with row j: fills cm, cs, ck, cl and returns
@@ -1894,13 +1933,10 @@ fn solve_unconstrained(ws: &mut QpWorkspace, f: &[Real], nv: usize) {
 fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real) -> bool {
     let nv = p.nv();
     let nw = ws.nw.min(NV_MAX);
+    forward_g(&ws.lh, p, j, &mut ws.cm);
     for i in 0..nv {
-        let mut a = rd(p.g, i * p.nc() + j);
-        for k in 0..i {
-            a -= rd(&ws.lh, ix(i, k)) * rd(&ws.cm, k);
-        }
-        wr(&mut ws.cm, i, a);
-        wr(&mut ws.cs, i, a * rd(&ws.dinv, i));
+        let a = rd(&ws.cm, i) * rd(&ws.dinv, i);
+        wr(&mut ws.cs, i, a);
     }
     let mut kjj: Real = 0.0;
     for t in 0..nv {
@@ -2115,17 +2151,7 @@ fn solve_k_in_place(ws: &mut QpWorkspace) {
         let a = rd(&ws.lam_star, i) * rd(&ws.dkinv, i);
         wr(&mut ws.lam_star, i, a);
     }
-    for ii in 0..NV_MAX {
-        if ii >= nw {
-            break;
-        }
-        let i = nw - 1 - ii;
-        let mut a = rd(&ws.lam_star, i);
-        for c in (i + 1)..nw {
-            a -= rd(&ws.lk, ix(c, i)) * rd(&ws.lam_star, c);
-        }
-        wr(&mut ws.lam_star, i, a);
-    }
+    back_k(&ws.lk, &mut ws.lam_star, nw);
 }
 
 /// tv = L⁻ᵀ(−Σ_k λ_k s_k) = L⁻ᵀ(−D⁻¹ M_Wᵀ λ): the primal step of the multipliers `lam`
@@ -2140,17 +2166,7 @@ fn direction(tv: &mut [Real; NV_MAX], lh: &[Real; NN], s: &[Real; NN], lam: &[Re
         }
         wr(tv, t, -a);
     }
-    for ii in 0..nv {
-        let i = nv - 1 - ii;
-        let mut a = rd(tv, i);
-        for c in (i + 1)..NV_MAX {
-            if c >= nv {
-                break;
-            }
-            a -= rd(lh, ix(c, i)) * rd(tv, c);
-        }
-        wr(tv, i, a);
-    }
+    back_h(lh, tv, nv);
 }
 
 /// z = z_u + L⁻ᵀ v,  v = −Σ_k λ_k s_k.  Returns false if z is not finite.
@@ -2239,13 +2255,9 @@ fn row_kjj(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize) -> Real {
     if !ws.kjj_known.get(j).copied().unwrap_or(false) {
         let mut kjj: Real = 0.0;
         let mut y: [Real; NV_MAX] = [0.0; NV_MAX];
-        for i in 0..p.nv() {
-            let mut a2 = rd(p.g, i * p.nc() + j);
-            for k in 0..i {
-                a2 -= rd(&ws.lh, ix(i, k)) * rd(&y, k);
-            }
-            wr(&mut y, i, a2);
-            kjj += a2 * a2 * rd(&ws.dinv, i);
+        forward_g(&ws.lh, p, j, &mut y);
+        for (y, d) in y.iter().zip(ws.dinv.iter()).take(p.nv()) {
+            kjj += *y * *y * *d;
         }
         wr(&mut ws.kjj, j, kjj);
         if let Some(known) = ws.kjj_known.get_mut(j) {
@@ -2421,14 +2433,8 @@ pub fn qp_solve(
             }
             // dependent: null vector (p, 1), p = −L_K⁻ᵀ cl; tv holds x = −p
             let nw = ws.nw.min(NV_MAX);
-            for ii in 0..nw {
-                let i = nw - 1 - ii;
-                let mut a = rd(&ws.cl, i);
-                for c in (i + 1)..nw {
-                    a -= rd(&ws.lk, ix(c, i)) * rd(&ws.tv, c);
-                }
-                wr(&mut ws.tv, i, a);
-            }
+            ws.tv = ws.cl;
+            back_k(&ws.lk, &mut ws.tv, nw);
             if !all_finite(&ws.tv, nw) {
                 return fail(QpStatus::NumericalError, act, z);
             }
