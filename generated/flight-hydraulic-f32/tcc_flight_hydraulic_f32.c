@@ -1735,7 +1735,6 @@ static real lerp(real a, real b, real w)
     return (((real)1 - w) * a) + (w * b);
 }
 
-/* Grid segment and weight for a fan speed, clamped outside the grid (NaN takes the first point). */
 /* The weight of rho in segment seg of the grid, 0 for a degenerate segment. */
 static real segment_weight(int seg, real rho)
 {
@@ -1744,6 +1743,7 @@ static real segment_weight(int seg, real rho)
     return is_finite(ww) ? ww : (real)0;
 }
 
+/* Grid segment and weight for a fan speed, clamped outside the grid (NaN takes the first point). */
 static int locate(real rho, real *w)
 {
     const real *g = GRID_RHO_RPM[0];
@@ -1949,6 +1949,19 @@ static inline void chunk_store(const block *b, int r, bool writes, const real *y
     }
 }
 
+/* The values a product of the block reads around segment seg, into *va and *vb; true if their sums
+ * are blended (a varying block between two grid points, 0 < w < 1). At a grid point (w 0 or 1:
+ * the grid's ends, where the schedule is clamped) only *va's are formed; a fixed block has one. */
+static inline bool at_weight(const block *b, int seg, real w, const real **va, const real **vb)
+{
+    const bool writes = b->grid_points > 1;
+    const bool blend = writes && (w > (real)0) && (w < (real)1);
+    const real *vs = &b->values[writes ? (seg * b->stride) : 0];
+    *vb = writes ? &vs[b->stride] : vs;
+    *va = (writes && !blend && (w >= (real)1)) ? *vb : vs;
+    return blend;
+}
+
 /* The block's product with x into out[row[r]]: a varying block blends the products of the two
  * grid points around the segment, (1 - w) B_seg x + w B_seg+1 x, and writes them; a fixed block
  * has one and adds it. At w = 0 or 1 (a grid point: the grid's ends, where the schedule is
@@ -1958,10 +1971,9 @@ static inline void chunk_store(const block *b, int r, bool writes, const real *y
 static void block_product(const block *b, int seg, real w, const real *x, real *out)
 {
     const bool writes = b->grid_points > 1;
-    const bool blend = writes && (w > (real)0) && (w < (real)1);
-    const real *vs = &b->values[writes ? (seg * b->stride) : 0];
-    const real *vb = writes ? &vs[b->stride] : vs;
-    const real *va = (writes && !blend && (w >= (real)1)) ? vb : vs;
+    const real *va;
+    const real *vb;
+    const bool blend = at_weight(b, seg, w, &va, &vb);
     int r = 0;
     while (r < b->rows) {
         real y[8];
