@@ -6,8 +6,8 @@
 #
 # Runs, each into $OUT/performance/ (reports copied to bench/results/now/):
 #   shipped.txt      bench/instructions.sh on configs/*.toml (four scenarios, reference on aircraft-stall)
-#   variants.txt     bench/instructions.sh on the paper case and bench/configs/*.toml, takeoff only:
-#                    growth in p, m and the scheduled prediction, one change at a time
+#   variants.txt     bench/instructions.sh on the paper case and bench/configs/*.toml (four scenarios,
+#                    no reference): growth in p, m and the scheduled prediction, one change at a time
 #   qp-*.txt         bench/qp_compare.sh on the transient (with Clarabel) and flight-hydraulic QPs
 #   footprint.txt    bench/footprint.sh on configs/*.toml
 #   commands.txt     bench/commands.sh on configs/*.toml: the commands against the code before
@@ -24,7 +24,7 @@ if [ "${1:-}" != "--page" ]; then
     need python3 "apt-get install -y python3"
     rm -rf "$PERF" && mkdir -p "$PERF"
     BENCH_OUT="$PERF/shipped" "$BENCH/instructions.sh" >/dev/null
-    BENCH_OUT="$PERF/variants" BENCH_SCENARIOS=takeoff BENCH_REFERENCE_SCENARIOS=none \
+    BENCH_OUT="$PERF/variants" BENCH_REFERENCE_SCENARIOS=none \
         "$BENCH/instructions.sh" "$ROOT/configs/transient-hydraulic.toml" "$BENCH"/configs/*.toml >/dev/null
     BENCH_OUT="$PERF/qp-transient" "$BENCH/qp_compare.sh" "$ROOT/configs/transient-hydraulic.toml" >/dev/null
     BENCH_OUT="$PERF/qp-flight" BENCH_CLARABEL_SCENARIOS=none "$BENCH/qp_compare.sh" "$ROOT/configs/flight-hydraulic.toml" >/dev/null

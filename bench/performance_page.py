@@ -31,6 +31,13 @@ def instructions(path):
     return out
 
 
+def scenarios(path):
+    """The scenarios a report ran ("takeoff", or "four scenarios" for the default four)."""
+    head = pathlib.Path(path).read_text().splitlines()[0]
+    names = head.split("scenarios: ", 1)[1].split(";")[0].split()
+    return "four scenarios" if len(names) == 4 else ", ".join(names)
+
+
 def qp(path):
     """{solver: {median, p99, worst, mean}} of one config's qp_compare.txt."""
     out = {}
@@ -146,6 +153,9 @@ def main():
     now_dir, before_dir, page_path = map(pathlib.Path, sys.argv[1:4])
     now, before = instructions(now_dir / "shipped.txt"), instructions(before_dir / "shipped.txt")
     var_now, var_before = instructions(now_dir / "variants.txt"), instructions(before_dir / "variants.txt")
+    var_scen = scenarios(now_dir / "variants.txt")
+    if scenarios(before_dir / "variants.txt") != var_scen:
+        raise SystemExit("the variants before and now ran different scenarios")
     fp_now, fp_before = footprint(now_dir / "footprint.txt"), footprint(before_dir / "footprint.txt")
     bt_now, bt_before = build_times(now_dir / "build-times.txt"), build_times(before_dir / "build-times.txt")
     qps = {case: (qp(now_dir / f"qp-{case}.txt"), qp(before_dir / f"qp-{case}.txt")) for case in ("transient", "flight")}
@@ -166,7 +176,7 @@ def main():
     spans["instructions"] = "\n".join(rows)
 
     order = sorted({c for c, _ in var_now}, key=lambda c: (("scheduled" in c), var_now[(c, "c")]["m"], var_now[(c, "c")]["p"]))
-    rows = ["| config (p, m, rows), takeoff | C before median / worst | C now median / worst | now worst / median | Rust now median / worst | Rust / C (median, worst) |",
+    rows = [f"| config (p, m, rows), {var_scen} | C before median / worst | C now median / worst | now worst / median | Rust now median / worst | Rust / C (median, worst) |",
             "|---|---|---|---|---|---|"]
     for c in order:
         n, b, r = var_now[(c, "c")], var_before.get((c, "c")), var_now[(c, "rust")]
@@ -176,9 +186,9 @@ def main():
                     f"{ratio(r['median'], n['median'])}, {ratio(r['worst'], n['worst'])} |")
     spans["variants"] = "\n".join(rows)
 
-    # scheduled against frozen at the same p (takeoff)
+    # scheduled against frozen at the same p
     frozen_of = {20: "transient-hydraulic", 50: "paper-p50", 100: "paper-p100"}
-    rows = ["| p | frozen C median (takeoff) | scheduled C median before → now | scheduled / frozen before → now | `mpcgen build` CPU s before → now |",
+    rows = [f"| p | frozen C median ({var_scen}) | scheduled C median before → now | scheduled / frozen before → now | `mpcgen build` CPU s before → now |",
             "|---|---|---|---|---|"]
     sched_ratio = {}
     for p, frozen in frozen_of.items():
@@ -224,7 +234,7 @@ def main():
                 f"{verdict(fm <= 10000 and fw <= 30000)} |")
     m_sweep = [c for c in order if "scheduled" not in c and var_now[(c, "c")]["p"] == 50]
     spread = max(var_now[(c, "c")]["worst"] / var_now[(c, "c")]["median"] for c in m_sweep)
-    rows.append(f"| worst ≤ 3× median, m ≤ 10 at p = 50 (C, takeoff; the largest) | {spread:.2f}× | {verdict(spread <= 3.0)} |")
+    rows.append(f"| worst ≤ 3× median, m ≤ 10 at p = 50 (C, {var_scen}; the largest) | {spread:.2f}× | {verdict(spread <= 3.0)} |")
     sr = ", ".join(f"{sched_ratio[p]:.2f}× at p = {p}" for p in (20, 50) if p in sched_ratio)
     rows.append(f"| `scheduled` ≤ 4× `frozen` at p = 20 and 50 | {sr} | "
                 f"{verdict(all(sched_ratio.get(p, 99) <= 4.0 for p in (20, 50)))} |")
