@@ -1600,6 +1600,8 @@ use super::Real;
 pub const NV_MAX: usize = super::NV;
 /// Maximum number of inequality rows (this controller's exact size).
 pub const NC_MAX: usize = super::NC;
+/// Rows of the scan's last chunk of sixteen (0: the chunks come out even).
+const TAIL_ROWS: usize = NC_MAX % 16;
 /// The problems have exactly NV_MAX variables and NC_MAX rows (an emitted controller's, which
 /// `qp_solve` refuses otherwise): the sizes are constants, so that the compiler knows the trip
 /// count of every loop over them.  Off where one routine solves QPs of many sizes (the generator).
@@ -2194,6 +2196,13 @@ fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &
     let zs = z.get(..p.nv()).unwrap_or(&[]);
     let mut top = tol;
     let mut q0 = 0;
+    if EXACT && n == TAIL_ROWS && TAIL_ROWS > 0 && TAIL_ROWS < 8 {
+        // the controller's last chunk, short and of constant size: all its sums in locals
+        // (one by one, each of its rows would take a range check per term)
+        let mut acc = [0.0; TAIL_ROWS];
+        row_sums(p, zs, j0, &mut acc);
+        return minus_bounds(p.w, j0, &acc, r, top);
+    }
     if n == 16 {
         let mut acc = [0.0; 16];
         row_sums(p, zs, j0, &mut acc);
