@@ -121,7 +121,7 @@ const X_ONE: usize = NZ + 2;
 const X_SETPOINT: usize = NZ + 3;
 
 /// A dense block of a matrix table: per grid point (`G` = 1 for a fixed
-/// block) `C` columns of `P` stored rows; stored row r is matrix row
+/// block, or an empty one) `C` columns of `P` stored rows; stored row r is matrix row
 /// `row[r]`, column j matrix column `col[j]`, of which the first `rows` rows
 /// and `cols` columns are real (C has no empty arrays; a pad row is zero and
 /// names the block's first row).
@@ -190,7 +190,7 @@ Block {
 /// Rows of the output of a product with `{{ t.name }}`.
 pub const {{ t.name }}_ROWS: usize = {{ t.stored_rows }};
 /// {{ t.doc }}
-pub static {{ t.name }}: Matrix<Block<NG, {{ t.varying.stored_cols }}, {{ t.varying.padded }}>, Block<1, {{ t.fixed.stored_cols }}, {{ t.fixed.padded }}>, Sparse<{{ t.sparse.entries }}>, {% if t.zero_count > 0 %}{{ t.zero_count }}{% else %}1{% endif %}> = Matrix {
+pub static {{ t.name }}: Matrix<Block<{{ t.varying.grid_points }}, {{ t.varying.stored_cols }}, {{ t.varying.padded }}>, Block<1, {{ t.fixed.stored_cols }}, {{ t.fixed.padded }}>, Sparse<{{ t.sparse.entries }}>, {% if t.zero_count > 0 %}{{ t.zero_count }}{% else %}1{% endif %}> = Matrix {
     rows: {{ t.rows }},
     cols: {{ t.cols }},
     zero_count: {{ t.zero_count }},
@@ -583,8 +583,8 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
 
 /// The scheduled prediction's kernels (as the C). A stage vector x = [z; u;
 /// v; 1; set point] is NX long; a kernel writes only out[..NZ].
-impl<const C: usize, const P: usize, const FC: usize, const FP: usize, const K: usize, const Z: usize>
-    Matrix<Block<NG, C, P>, Block<1, FC, FP>, Sparse<K>, Z>
+impl<const G: usize, const C: usize, const P: usize, const FC: usize, const FP: usize, const K: usize, const Z: usize>
+    Matrix<Block<G, C, P>, Block<1, FC, FP>, Sparse<K>, Z>
 {
     fn find_row(&self, row: usize) -> RowAt {
         let rows = || self.sparse.row.iter().take(self.sparse.entries);

@@ -135,8 +135,9 @@ static const real MAX_STEP[1][6] = {
     { 1330.6378089696868, 1.1001396414125053, 214.82927937370715, 64.86576356480487, 50.0, 50.0 },
 };
 
-/* A dense block of a matrix table: per grid point (1 for a fixed block) `cols` columns of
- * `padded` stored rows; stored row r is matrix row row[r], column j matrix column col[j]. */
+/* A dense block of a matrix table: per grid point (1 for a fixed or an empty block) `cols`
+ * columns of `padded` stored rows; stored row r is matrix row row[r], column j matrix column
+ * col[j]. */
 typedef struct {
     const real *values; /* [grid points][stored columns][padded] */
     const unsigned short *row;
@@ -346,44 +347,20 @@ static const matrix MODEL_ADVANCE = {
 };
 /* Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
-static const real MODEL_OUTPUT_VARYING[9][1][8] = {
+static const real MODEL_OUTPUT_VARYING[1][1][1] = {
     {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+        { 0.0 },
     },
 };
-static const unsigned short MODEL_OUTPUT_VARYING_ROW[8] = { 0, 0, 0, 0, 0, 0, 0, 0 };
+static const unsigned short MODEL_OUTPUT_VARYING_ROW[1] = { 0 };
 static const unsigned short MODEL_OUTPUT_VARYING_COL[1] = { 0 };
 /* Entries equal at every grid point, per column (0 rows x 0 columns). */
-static const real MODEL_OUTPUT_FIXED[1][1][8] = {
+static const real MODEL_OUTPUT_FIXED[1][1][1] = {
     {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+        { 0.0 },
     },
 };
-static const unsigned short MODEL_OUTPUT_FIXED_ROW[8] = { 0, 0, 0, 0, 0, 0, 0, 0 };
+static const unsigned short MODEL_OUTPUT_FIXED_ROW[1] = { 0 };
 static const unsigned short MODEL_OUTPUT_FIXED_COL[1] = { 0 };
 /* The other entries equal at every grid point (6), row by row, at _SPARSE_ROW[k], _SPARSE_COL[k]. */
 static const real MODEL_OUTPUT_SPARSE[6] = { 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 };
@@ -393,8 +370,8 @@ static const unsigned short MODEL_OUTPUT_SPARSE_COL[6] = { 13, 14, 15, 16, 17, 1
 static const unsigned short MODEL_OUTPUT_ZERO_ROWS[6] = { 0, 1, 2, 3, 4, 5 };
 #define MODEL_OUTPUT_ROWS 6
 static const matrix MODEL_OUTPUT = {
-    { &MODEL_OUTPUT_VARYING[0][0][0], MODEL_OUTPUT_VARYING_ROW, MODEL_OUTPUT_VARYING_COL, 9, 0, 0, 8, 8, false },
-    { &MODEL_OUTPUT_FIXED[0][0][0], MODEL_OUTPUT_FIXED_ROW, MODEL_OUTPUT_FIXED_COL, 1, 0, 0, 8, 8, false },
+    { &MODEL_OUTPUT_VARYING[0][0][0], MODEL_OUTPUT_VARYING_ROW, MODEL_OUTPUT_VARYING_COL, 1, 0, 0, 1, 1, false },
+    { &MODEL_OUTPUT_FIXED[0][0][0], MODEL_OUTPUT_FIXED_ROW, MODEL_OUTPUT_FIXED_COL, 1, 0, 0, 1, 1, false },
     MODEL_OUTPUT_SPARSE, MODEL_OUTPUT_SPARSE_ROW, MODEL_OUTPUT_SPARSE_COL, MODEL_OUTPUT_ZERO_ROWS, 6, 6
 };
 /* Steady-state Kalman measurement-update gain M (NZ x NY) per grid point: z_k|k = z_k|k-1 + M (y - y_predicted).
@@ -661,36 +638,12 @@ static const matrix PREDICTION = {
 };
 /* Frozen prediction: clearance response to the moves Theta (NQ x M) per grid point.
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
-static const real THETA_VARYING[9][1][8] = {
+static const real THETA_VARYING[1][1][1] = {
     {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+        { 0.0 },
     },
 };
-static const unsigned short THETA_VARYING_ROW[8] = { 0, 0, 0, 0, 0, 0, 0, 0 };
+static const unsigned short THETA_VARYING_ROW[1] = { 0 };
 static const unsigned short THETA_VARYING_COL[1] = { 0 };
 /* Entries equal at every grid point, per column (50 rows x 5 columns). */
 static const real THETA_FIXED[1][5][56] = {
@@ -712,42 +665,18 @@ static const unsigned short THETA_SPARSE_COL[1] = { 0 };
 static const unsigned short THETA_ZERO_ROWS[56] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55 };
 #define THETA_ROWS 56
 static const matrix THETA = {
-    { &THETA_VARYING[0][0][0], THETA_VARYING_ROW, THETA_VARYING_COL, 9, 0, 0, 8, 8, false },
+    { &THETA_VARYING[0][0][0], THETA_VARYING_ROW, THETA_VARYING_COL, 1, 0, 0, 1, 1, false },
     { &THETA_FIXED[0][0][0], THETA_FIXED_ROW, THETA_FIXED_COL, 1, 50, 5, 56, 280, true },
     THETA_SPARSE, THETA_SPARSE_ROW, THETA_SPARSE_COL, THETA_ZERO_ROWS, 0, 56
 };
 /* QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.
  * Entries that vary over the grid, per grid point and column (0 rows x 0 columns). */
-static const real HESS_VARYING[9][1][8] = {
+static const real HESS_VARYING[1][1][1] = {
     {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
-    },
-    {
-        { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 },
+        { 0.0 },
     },
 };
-static const unsigned short HESS_VARYING_ROW[8] = { 0, 0, 0, 0, 0, 0, 0, 0 };
+static const unsigned short HESS_VARYING_ROW[1] = { 0 };
 static const unsigned short HESS_VARYING_COL[1] = { 0 };
 /* Entries equal at every grid point, per column (5 rows x 5 columns). */
 static const real HESS_FIXED[1][5][8] = {
@@ -769,7 +698,7 @@ static const unsigned short HESS_SPARSE_COL[1] = { 0 };
 static const unsigned short HESS_ZERO_ROWS[8] = { 0, 1, 2, 3, 4, 5, 6, 7 };
 #define HESS_ROWS 8
 static const matrix HESS = {
-    { &HESS_VARYING[0][0][0], HESS_VARYING_ROW, HESS_VARYING_COL, 9, 0, 0, 8, 8, false },
+    { &HESS_VARYING[0][0][0], HESS_VARYING_ROW, HESS_VARYING_COL, 1, 0, 0, 1, 1, false },
     { &HESS_FIXED[0][0][0], HESS_FIXED_ROW, HESS_FIXED_COL, 1, 5, 5, 8, 40, true },
     HESS_SPARSE, HESS_SPARSE_ROW, HESS_SPARSE_COL, HESS_ZERO_ROWS, 0, 8
 };

@@ -152,7 +152,7 @@ const X_ONE: usize = NZ + 2;
 const X_SETPOINT: usize = NZ + 3;
 
 /// A dense block of a matrix table: per grid point (`G` = 1 for a fixed
-/// block) `C` columns of `P` stored rows; stored row r is matrix row
+/// block, or an empty one) `C` columns of `P` stored rows; stored row r is matrix row
 /// `row[r]`, column j matrix column `col[j]`, of which the first `rows` rows
 /// and `cols` columns are real (C has no empty arrays; a pad row is zero and
 /// names the block's first row).
@@ -220,7 +220,7 @@ pub static MAX_STEP: [[Real; 6]; 1] = [
 /// Rows of the output of a product with `MODEL_ADVANCE`.
 pub const MODEL_ADVANCE_ROWS: usize = 21;
 /// Time update [A B_u B_v e] (NZ x NX) per grid point: z+ = A z + B_u u + B_v v + e, x = [z; u; v; 1; -] (u = command rate u' [mil/s] for R-LPV, command [mil] for Jacobian; v = PLA rate [%/s] for R-LPV, PLA [%] for Jacobian).
-pub static MODEL_ADVANCE: Matrix<Block<NG, 14, 16>, Block<1, 4, 8>, Sparse<5>, 5> = Matrix {
+pub static MODEL_ADVANCE: Matrix<Block<9, 14, 16>, Block<1, 4, 8>, Sparse<5>, 5> = Matrix {
     rows: 21,
     cols: 25,
     zero_count: 5,
@@ -398,7 +398,7 @@ pub static MODEL_ADVANCE: Matrix<Block<NG, 14, 16>, Block<1, 4, 8>, Sparse<5>, 5
 /// Rows of the output of a product with `MODEL_OUTPUT`.
 pub const MODEL_OUTPUT_ROWS: usize = 6;
 /// Outputs [C D_u D_v f] (NY x NX) per grid point: y = C z + D_u u + D_v v + f, x = [z; u; v; 1; -].
-pub static MODEL_OUTPUT: Matrix<Block<NG, 1, 8>, Block<1, 1, 8>, Sparse<6>, 6> = Matrix {
+pub static MODEL_OUTPUT: Matrix<Block<1, 1, 1>, Block<1, 1, 1>, Sparse<6>, 6> = Matrix {
     rows: 6,
     cols: 25,
     zero_count: 6,
@@ -407,35 +407,11 @@ pub static MODEL_OUTPUT: Matrix<Block<NG, 1, 8>, Block<1, 1, 8>, Sparse<6>, 6> =
         rows: 0,
         cols: 0,
         contiguous: false,
-        row: [0, 0, 0, 0, 0, 0, 0, 0],
+        row: [0],
         col: [0],
         values: [
             [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0],
             ],
         ],
     },
@@ -443,11 +419,11 @@ pub static MODEL_OUTPUT: Matrix<Block<NG, 1, 8>, Block<1, 1, 8>, Sparse<6>, 6> =
         rows: 0,
         cols: 0,
         contiguous: false,
-        row: [0, 0, 0, 0, 0, 0, 0, 0],
+        row: [0],
         col: [0],
         values: [
             [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0],
             ],
         ],
     },
@@ -456,7 +432,7 @@ pub static MODEL_OUTPUT: Matrix<Block<NG, 1, 8>, Block<1, 1, 8>, Sparse<6>, 6> =
 /// Rows of the output of a product with `KALMAN_M`.
 pub const KALMAN_M_ROWS: usize = 28;
 /// Steady-state Kalman measurement-update gain M (NZ x NY) per grid point: z_k|k = z_k|k-1 + M (y - y_predicted).
-pub static KALMAN_M: Matrix<Block<NG, 5, 24>, Block<1, 1, 8>, Sparse<1>, 4> = Matrix {
+pub static KALMAN_M: Matrix<Block<9, 5, 24>, Block<1, 1, 8>, Sparse<1>, 4> = Matrix {
     rows: 21,
     cols: 6,
     zero_count: 4,
@@ -550,7 +526,7 @@ pub static KALMAN_M: Matrix<Block<NG, 5, 24>, Block<1, 1, 8>, Sparse<1>, 4> = Ma
 /// Rows of the output of a product with `PREDICTION`.
 pub const PREDICTION_ROWS: usize = 24;
 /// Frozen prediction and QP gradient ((NQ + M) x NX) per grid point, x = [z; u_prev; v; 1; set point]: rows 0 .. NQ-1 the free clearance CLR_1 .. CLR_P = Psi [z; u_prev] + Phi v + K, rows NQ .. NQ+M-1 the QP gradient over the moves G_z [z; u_prev] + G_s v + g_k + G_r set point.
-pub static PREDICTION: Matrix<Block<NG, 14, 24>, Block<1, 5, 24>, Sparse<2>, 1> = Matrix {
+pub static PREDICTION: Matrix<Block<9, 14, 24>, Block<1, 5, 24>, Sparse<2>, 1> = Matrix {
     rows: 22,
     cols: 25,
     zero_count: 0,
@@ -729,7 +705,7 @@ pub static PREDICTION: Matrix<Block<NG, 14, 24>, Block<1, 5, 24>, Sparse<2>, 1> 
 /// Rows of the output of a product with `THETA`.
 pub const THETA_ROWS: usize = 24;
 /// Frozen prediction: clearance response to the moves Theta (NQ x M) per grid point.
-pub static THETA: Matrix<Block<NG, 1, 8>, Block<1, 2, 24>, Sparse<1>, 24> = Matrix {
+pub static THETA: Matrix<Block<1, 1, 1>, Block<1, 2, 24>, Sparse<1>, 24> = Matrix {
     rows: 20,
     cols: 2,
     zero_count: 24,
@@ -738,35 +714,11 @@ pub static THETA: Matrix<Block<NG, 1, 8>, Block<1, 2, 24>, Sparse<1>, 24> = Matr
         rows: 0,
         cols: 0,
         contiguous: false,
-        row: [0, 0, 0, 0, 0, 0, 0, 0],
+        row: [0],
         col: [0],
         values: [
             [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0],
             ],
         ],
     },
@@ -788,7 +740,7 @@ pub static THETA: Matrix<Block<NG, 1, 8>, Block<1, 2, 24>, Sparse<1>, 24> = Matr
 /// Rows of the output of a product with `HESS`.
 pub const HESS_ROWS: usize = 8;
 /// QP Hessian over the moves 2(Theta' Q Theta + R) plus the command-step cost (M x M) per grid point.
-pub static HESS: Matrix<Block<NG, 1, 8>, Block<1, 2, 8>, Sparse<1>, 8> = Matrix {
+pub static HESS: Matrix<Block<1, 1, 1>, Block<1, 2, 8>, Sparse<1>, 8> = Matrix {
     rows: 2,
     cols: 2,
     zero_count: 8,
@@ -797,35 +749,11 @@ pub static HESS: Matrix<Block<NG, 1, 8>, Block<1, 2, 8>, Sparse<1>, 8> = Matrix 
         rows: 0,
         cols: 0,
         contiguous: false,
-        row: [0, 0, 0, 0, 0, 0, 0, 0],
+        row: [0],
         col: [0],
         values: [
             [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ],
-            [
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0],
             ],
         ],
     },

@@ -78,9 +78,13 @@ pub struct Block {
     /// Rows and columns of the matrix the block covers.
     pub rows: usize,
     pub cols: usize,
-    /// Stored rows per column (a multiple of 8, ≥ 8) and stored columns (≥ 1: C has no empty arrays).
+    /// Stored rows per column (a multiple of 8, ≥ 8; 1 for an empty block) and stored columns
+    /// (≥ 1: C has no empty arrays).
     pub padded: usize,
     pub stored_cols: usize,
+    /// Stored grid points: every grid point's for a varying block, one for a fixed block, and
+    /// one for an empty block (no product reads it: one zero stands for it).
+    pub grid_points: usize,
     /// The rows are consecutive: the product writes each chunk of eight as a run
     /// (the pad rows continue the run, into pad rows of the matrix if need be).
     pub contiguous: bool,
@@ -362,9 +366,11 @@ impl Builder {
         points: &[&DMatrix<f64>],
         keep: impl Fn(usize, usize) -> bool,
     ) -> Block {
-        let padded = rows.len().max(1).div_ceil(8) * 8;
+        let empty = rows.is_empty() || cols.is_empty();
+        let padded = if empty { 1 } else { rows.len().div_ceil(8) * 8 };
         let stored_cols = cols.len().max(1);
-        let values = points
+        let points = if empty { &points[..points.len().min(1)] } else { points };
+        let values: Vec<Vec<String>> = points
             .iter()
             .map(|m| {
                 (0..stored_cols)
@@ -385,6 +391,7 @@ impl Builder {
             cols: cols.len(),
             padded,
             stored_cols,
+            grid_points: values.len(),
             contiguous,
             row: pad_rows(rows, padded, contiguous),
             col: join((0..stored_cols).map(|j| cols.get(j).map_or(0, |&c| index(c)))),
@@ -900,6 +907,7 @@ mod tests {
         let mut m = DMatrix::zeros(t.rows, t.cols);
         for (b, point) in [(&t.varying, g), (&t.fixed, 0)] {
             let (rows, cols) = (numbers(&b.row), numbers(&b.col));
+            let point = point.min(b.grid_points - 1);
             for (j, column) in b.values[point].iter().enumerate().take(b.cols) {
                 for (r, v) in numbers(column).iter().enumerate().take(b.rows) {
                     m[(rows[r] as usize, cols[j] as usize)] += v;
@@ -945,6 +953,23 @@ mod tests {
         // flash: 3 points x 2 columns x 8 rows + 1 x 1 x 8 + one listed entry, their u16
         // indices, one (unused) zero-row index
         assert_eq!(t.bytes(8), (48 + 8 + 1) * 8 + 2 * (8 + 2) + 2 * (8 + 1) + 2 * 2 + 2);
+    }
+
+    #[test]
+    fn a_block_without_entries_stores_one_zero() {
+        // every entry equal at every grid point: the varying block is empty
+        let point = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]);
+        let points = vec![point.clone(), point.clone(), point];
+        let mut b = Builder { precision: Precision::F64, c: true, tables: vec![], matrices: vec![], dense: vec![] };
+        b.matrix("T", "test", (vec![], vec![]), &points);
+        let t = &b.matrices[0];
+        let v = &t.varying;
+        assert_eq!((v.rows, v.cols, v.grid_points, v.stored_cols, v.padded), (0, 0, 1, 1, 1));
+        assert_eq!((v.values.len(), numbers(&v.values[0][0])), (1, vec![0.0]));
+        assert_eq!(v.bytes(8), 8 + 2 * (1 + 1));
+        for (g, m) in points.iter().enumerate() {
+            assert_eq!(&reassemble(t, g), m, "grid point {g}");
+        }
     }
 
     #[test]
