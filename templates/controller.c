@@ -136,7 +136,7 @@ typedef struct {
 {% for t in c.matrices %}
 /* {{ t.doc }}
  * Entries that vary over the grid, per grid point and column ({{ t.varying.rows }} rows x {{ t.varying.cols }} columns). */
-static const real {{ t.name }}_VARYING[{{ t.varying.grid_points }}][{{ t.varying.stored_cols }}][{{ t.varying.padded }}] = {
+static const real {{ t.name }}_VARYING[{{ t.varying.grid_points() }}][{{ t.varying.stored_cols }}][{{ t.varying.padded }}] = {
 {%- call block_values(t.varying) %}{% endcall %}
 };
 static const unsigned short {{ t.name }}_VARYING_ROW[{{ t.varying.padded }}] = { {{ t.varying.row }} };
@@ -155,7 +155,7 @@ static const unsigned short {{ t.name }}_SPARSE_COL[{{ t.sparse.entries }}] = { 
 static const unsigned short {{ t.name }}_ZERO_ROWS[{% if t.zero_count > 0 %}{{ t.zero_count }}{% else %}1{% endif %}] = { {{ t.zero_rows }} };
 #define {{ t.name }}_ROWS {{ t.stored_rows }}
 static const matrix {{ t.name }} = {
-    { &{{ t.name }}_VARYING[0][0][0], {{ t.name }}_VARYING_ROW, {{ t.name }}_VARYING_COL, {{ t.varying.grid_points }}, {{ t.varying.rows }}, {{ t.varying.cols }}, {{ t.varying.padded }}, {{ t.varying.stored_cols * t.varying.padded }}, {% if t.varying.contiguous %}true{% else %}false{% endif %} },
+    { &{{ t.name }}_VARYING[0][0][0], {{ t.name }}_VARYING_ROW, {{ t.name }}_VARYING_COL, {{ t.varying.grid_points() }}, {{ t.varying.rows }}, {{ t.varying.cols }}, {{ t.varying.padded }}, {{ t.varying.stored_cols * t.varying.padded }}, {% if t.varying.contiguous %}true{% else %}false{% endif %} },
     { &{{ t.name }}_FIXED[0][0][0], {{ t.name }}_FIXED_ROW, {{ t.name }}_FIXED_COL, 1, {{ t.fixed.rows }}, {{ t.fixed.cols }}, {{ t.fixed.padded }}, {{ t.fixed.stored_cols * t.fixed.padded }}, {% if t.fixed.contiguous %}true{% else %}false{% endif %} },
     {{ t.name }}_SPARSE, {{ t.name }}_SPARSE_ROW, {{ t.name }}_SPARSE_COL, {{ t.name }}_ZERO_ROWS, {{ t.sparse.count }}, {{ t.zero_count }}
 };

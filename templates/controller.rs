@@ -190,7 +190,7 @@ Block {
 /// Rows of the output of a product with `{{ t.name }}`.
 pub const {{ t.name }}_ROWS: usize = {{ t.stored_rows }};
 /// {{ t.doc }}
-pub static {{ t.name }}: Matrix<Block<{{ t.varying.grid_points }}, {{ t.varying.stored_cols }}, {{ t.varying.padded }}>, Block<1, {{ t.fixed.stored_cols }}, {{ t.fixed.padded }}>, Sparse<{{ t.sparse.entries }}>, {% if t.zero_count > 0 %}{{ t.zero_count }}{% else %}1{% endif %}> = Matrix {
+pub static {{ t.name }}: Matrix<Block<{{ t.varying.grid_points() }}, {{ t.varying.stored_cols }}, {{ t.varying.padded }}>, Block<1, {{ t.fixed.stored_cols }}, {{ t.fixed.padded }}>, Sparse<{{ t.sparse.entries }}>, {% if t.zero_count > 0 %}{{ t.zero_count }}{% else %}1{% endif %}> = Matrix {
     rows: {{ t.rows }},
     cols: {{ t.cols }},
     zero_count: {{ t.zero_count }},

@@ -82,9 +82,6 @@ pub struct Block {
     /// (≥ 1: C has no empty arrays).
     pub padded: usize,
     pub stored_cols: usize,
-    /// Stored grid points: every grid point's for a varying block, one for a fixed block, and
-    /// one for an empty block (no product reads it: one zero stands for it).
-    pub grid_points: usize,
     /// The rows are consecutive: the product writes each chunk of eight as a run
     /// (the pad rows continue the run, into pad rows of the matrix if need be).
     pub contiguous: bool,
@@ -97,8 +94,14 @@ pub struct Block {
 }
 
 impl Block {
+    /// Stored grid points: every grid point's for a varying block, one for a fixed block, and
+    /// one for an empty block (no product reads it: one zero stands for it).
+    pub fn grid_points(&self) -> usize {
+        self.values.len()
+    }
+
     fn bytes(&self, real: usize) -> usize {
-        self.values.len() * self.stored_cols * self.padded * real + 2 * (self.padded + self.stored_cols)
+        self.grid_points() * self.stored_cols * self.padded * real + 2 * (self.padded + self.stored_cols)
     }
 }
 
@@ -370,7 +373,7 @@ impl Builder {
         let padded = if empty { 1 } else { rows.len().div_ceil(8) * 8 };
         let stored_cols = cols.len().max(1);
         let points = if empty { &points[..points.len().min(1)] } else { points };
-        let values: Vec<Vec<String>> = points
+        let values = points
             .iter()
             .map(|m| {
                 (0..stored_cols)
@@ -391,7 +394,6 @@ impl Builder {
             cols: cols.len(),
             padded,
             stored_cols,
-            grid_points: values.len(),
             contiguous,
             row: pad_rows(rows, padded, contiguous),
             col: join((0..stored_cols).map(|j| cols.get(j).map_or(0, |&c| index(c)))),
@@ -907,7 +909,7 @@ mod tests {
         let mut m = DMatrix::zeros(t.rows, t.cols);
         for (b, point) in [(&t.varying, g), (&t.fixed, 0)] {
             let (rows, cols) = (numbers(&b.row), numbers(&b.col));
-            let point = point.min(b.grid_points - 1);
+            let point = point.min(b.grid_points() - 1);
             for (j, column) in b.values[point].iter().enumerate().take(b.cols) {
                 for (r, v) in numbers(column).iter().enumerate().take(b.rows) {
                     m[(rows[r] as usize, cols[j] as usize)] += v;
@@ -964,7 +966,7 @@ mod tests {
         b.matrix("T", "test", (vec![], vec![]), &points);
         let t = &b.matrices[0];
         let v = &t.varying;
-        assert_eq!((v.rows, v.cols, v.grid_points, v.stored_cols, v.padded), (0, 0, 1, 1, 1));
+        assert_eq!((v.rows, v.cols, v.grid_points(), v.stored_cols, v.padded), (0, 0, 1, 1, 1));
         assert_eq!((v.values.len(), numbers(&v.values[0][0])), (1, vec![0.0]));
         assert_eq!(v.bytes(8), 8 + 2 * (1 + 1));
         for (g, m) in points.iter().enumerate() {
