@@ -2119,26 +2119,15 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
 /// one; returns the largest r[q] above tol, or tol (a NaN never counts).
 fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &mut [Real; 16]) -> Real {
     let zs = z.get(..p.nv()).unwrap_or(&[]);
-    let mut top = tol;
-    let mut q0 = 0;
     if EXACT && n == TAIL_ROWS && TAIL_ROWS > 0 && TAIL_ROWS < 8 {
         // the controller's last chunk, short and of constant size: all its sums in locals
         // (one by one, each of its rows would take a range check per term)
-        let mut acc = [0.0; TAIL_ROWS];
-        row_sums(p, zs, j0, &mut acc);
-        return minus_bounds(p.w, j0, &acc, r, top);
+        return chunk_residuals::<TAIL_ROWS>(p, zs, j0, tol, r);
     }
     if n == 16 {
-        let mut acc = [0.0; 16];
-        row_sums(p, zs, j0, &mut acc);
-        top = minus_bounds(p.w, j0, &acc, r, top);
-        q0 = 16;
-    } else if n >= 8 {
-        let mut acc = [0.0; 8];
-        row_sums(p, zs, j0, &mut acc);
-        top = minus_bounds(p.w, j0, &acc, r, top);
-        q0 = 8;
+        return chunk_residuals::<16>(p, zs, j0, tol, r);
     }
+    let (mut top, q0) = if n >= 8 { (chunk_residuals::<8>(p, zs, j0, tol, r), 8) } else { (tol, 0) };
     for (q, rq) in r.iter_mut().enumerate().take(n).skip(q0) {
         let mut acc: Real = 0.0;
         for t in 0..p.nv() {
@@ -2150,26 +2139,23 @@ fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &
     top
 }
 
-/// r[q] = acc[q] − w[j0 + q] for the N rows of acc; returns the largest above top.
+/// r[0..N) = g_jᵀz − w_j for the N rows from j0, their sums in locals across the columns;
+/// returns the largest above top. The controller's problems fill the workspace, and with the
+/// constant stride the compiler knows every column's length.
 #[inline(always)]
-fn minus_bounds<const N: usize>(w: &[Real], j0: usize, acc: &[Real; N], r: &mut [Real; 16], top: Real) -> Real {
-    if let Some(w) = w.get(j0..j0 + N) {
+fn chunk_residuals<const N: usize>(p: &QpProblem<'_>, zs: &[Real], j0: usize, top: Real, r: &mut [Real; 16]) -> Real {
+    let mut acc = [0.0; N];
+    if p.nc() == NC_MAX {
+        column_sums(p.g, NC_MAX.max(1), zs, j0, &mut acc);
+    } else {
+        column_sums(p.g, p.nc().max(1), zs, j0, &mut acc);
+    }
+    if let Some(w) = p.w.get(j0..j0 + N) {
         for ((r, acc), w) in r.iter_mut().zip(acc.iter()).zip(w.iter()) {
             *r = *acc - *w;
         }
     }
     r.iter().take(N).fold(top, |top, &rq| if rq > top { rq } else { top })
-}
-
-/// The column sums of the N rows from j0: the controller's problems fill the workspace, and
-/// with the constant stride the compiler knows every column's length.
-#[inline(always)]
-fn row_sums<const N: usize>(p: &QpProblem<'_>, zs: &[Real], j0: usize, acc: &mut [Real; N]) {
-    if p.nc() == NC_MAX {
-        column_sums(p.g, NC_MAX.max(1), zs, j0, acc);
-    } else {
-        column_sums(p.g, p.nc().max(1), zs, j0, acc);
-    }
 }
 
 /// acc[q] += Σ_t g[t·stride + j0 + q] z_t for the N rows from j0 (G by column, `stride`
