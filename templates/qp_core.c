@@ -59,8 +59,9 @@ static inline bool {{ c.prefix }}_qp_all_finite(const {{ c.prefix }}_qp_real *a,
     return s0 == s0;
 }
 
-static bool {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *h, int nv, {{ c.prefix }}_qp_real pd_tol)
+static bool {{ c.prefix }}_qp_factor_h({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *h, {{ c.prefix }}_qp_real pd_tol)
 {
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     int i;
     int j;
     int k;
@@ -165,8 +166,9 @@ static inline void {{ c.prefix }}_qp_back_k(const {{ c.prefix }}_qp_workspace *w
     }
 }
 
-static void {{ c.prefix }}_qp_solve_unconstrained({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *f, int nv)
+static void {{ c.prefix }}_qp_solve_unconstrained({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *f)
 {
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     int i;
     int k;
     {{ c.prefix_upper }}_UNROLL
@@ -300,8 +302,9 @@ static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c
     ws->nw = nw + 1;
 }
 
-static void {{ c.prefix }}_qp_remove({{ c.prefix }}_qp_workspace *ws, int nv, int r)
+static void {{ c.prefix }}_qp_remove({{ c.prefix }}_qp_workspace *ws, int r)
 {
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     const int nw = ws->nw;
     int i;
     int c;
@@ -477,8 +480,9 @@ static inline void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspac
     {{ c.prefix }}_qp_back_k(ws, ws->lam_star);
 }
 
-static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws, int nv)
+static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws)
 {
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     int i;
     bool ok = true;
     {{ c.prefix }}_qp_direction(ws, ws->lam);
@@ -631,9 +635,10 @@ static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, cons
     return best;
 }
 
-static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_finish({{ c.prefix }}_qp_status st, int iters, const {{ c.prefix }}_qp_workspace *ws, int nv,
+static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_finish({{ c.prefix }}_qp_status st, int iters, const {{ c.prefix }}_qp_workspace *ws,
                            {{ c.prefix }}_qp_active_set *as, {{ c.prefix }}_qp_real *z, int *iterations)
 {
+    const int nv = {{ c.prefix_upper }}_QP_NV;
     const {{ c.prefix }}_qp_real *src = (st == {{ c.prefix_upper }}_QP_OPTIMAL) ? ws->z : ws->zr;
     int i;
     int k;
@@ -725,10 +730,10 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
           {{ c.prefix }}_qp_all_finite(p->f, nv) && {{ c.prefix }}_qp_all_finite(p->w, nc))) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
-    if (!p->h_factored && !{{ c.prefix }}_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
+    if (!p->h_factored && !{{ c.prefix }}_qp_factor_h(ws, p->H, set->pd_tol)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NOT_CONVEX, nv, as, z, iterations);
     }
-    {{ c.prefix }}_qp_solve_unconstrained(ws, p->f, nv);
+    {{ c.prefix }}_qp_solve_unconstrained(ws, p->f);
     if (!{{ c.prefix }}_qp_all_finite(ws->zu, nv)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
     }
@@ -774,7 +779,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         {{ c.prefix }}_qp_real alpha;
         if (pending < nc) {
             if (iters >= set->max_iter) {
-                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, as, z, iterations);
             }
             if ({{ c.prefix }}_qp_candidate(ws, p, pending, set->pivot_tol)) {
                 {{ c.prefix }}_qp_append(ws, p, pending, lam_pending);
@@ -809,7 +814,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
                 }
             }
             if (r == nw) {
-                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_INFEASIBLE, iters, ws, nv, as, z, iterations);
+                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_INFEASIBLE, iters, ws, as, z, iterations);
             }
             if (!{{ c.prefix }}_qp_isfinite(alpha)) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
@@ -826,7 +831,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
             if (!({{ c.prefix }}_qp_all_finite(ws->lam, nw) && {{ c.prefix }}_qp_isfinite(lam_pending))) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
-            {{ c.prefix }}_qp_remove(ws, nv, r);
+            {{ c.prefix }}_qp_remove(ws, r);
             iters += 1;
             continue;
         }
@@ -861,7 +866,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
                     ws->lam[k] = (ls > {{ c.prefix_upper }}_QP_ZERO) ? ls : {{ c.prefix_upper }}_QP_ZERO;
                 }
             }
-            if (!{{ c.prefix }}_qp_compute_primal(ws, nv)) {
+            if (!{{ c.prefix }}_qp_compute_primal(ws)) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             for (i = 0; i < set->refine_steps; i++) {
@@ -875,14 +880,14 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
             }
             j = {{ c.prefix }}_qp_most_violated(ws, p, set->primal_tol);
             if (j >= nc) {
-                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_OPTIMAL, iters, ws, nv, as, z, iterations);
+                return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_OPTIMAL, iters, ws, as, z, iterations);
             }
             pending = j;
             lam_pending = {{ c.prefix_upper }}_QP_ZERO;
             continue;
         }
         if (iters >= set->max_iter) {
-            return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+            return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, as, z, iterations);
         }
         {{ c.prefix_upper }}_UNROLL
         for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
@@ -896,7 +901,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         if (!{{ c.prefix }}_qp_all_finite(ws->lam, nw)) {
             return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
-        {{ c.prefix }}_qp_remove(ws, nv, r);
+        {{ c.prefix }}_qp_remove(ws, r);
         iters += 1;
     }
 }

@@ -780,8 +780,9 @@ static inline bool tcc_flight_hydraulic_f32_qp_all_finite(const tcc_flight_hydra
     return s0 == s0;
 }
 
-static bool tcc_flight_hydraulic_f32_qp_factor_h(tcc_flight_hydraulic_f32_qp_workspace *ws, const tcc_flight_hydraulic_f32_qp_real *h, int nv, tcc_flight_hydraulic_f32_qp_real pd_tol)
+static bool tcc_flight_hydraulic_f32_qp_factor_h(tcc_flight_hydraulic_f32_qp_workspace *ws, const tcc_flight_hydraulic_f32_qp_real *h, tcc_flight_hydraulic_f32_qp_real pd_tol)
 {
+    const int nv = TCC_FLIGHT_HYDRAULIC_F32_QP_NV;
     int i;
     int j;
     int k;
@@ -886,8 +887,9 @@ static inline void tcc_flight_hydraulic_f32_qp_back_k(const tcc_flight_hydraulic
     }
 }
 
-static void tcc_flight_hydraulic_f32_qp_solve_unconstrained(tcc_flight_hydraulic_f32_qp_workspace *ws, const tcc_flight_hydraulic_f32_qp_real *f, int nv)
+static void tcc_flight_hydraulic_f32_qp_solve_unconstrained(tcc_flight_hydraulic_f32_qp_workspace *ws, const tcc_flight_hydraulic_f32_qp_real *f)
 {
+    const int nv = TCC_FLIGHT_HYDRAULIC_F32_QP_NV;
     int i;
     int k;
     TCC_FLIGHT_HYDRAULIC_F32_UNROLL
@@ -1021,8 +1023,9 @@ static void tcc_flight_hydraulic_f32_qp_append(tcc_flight_hydraulic_f32_qp_works
     ws->nw = nw + 1;
 }
 
-static void tcc_flight_hydraulic_f32_qp_remove(tcc_flight_hydraulic_f32_qp_workspace *ws, int nv, int r)
+static void tcc_flight_hydraulic_f32_qp_remove(tcc_flight_hydraulic_f32_qp_workspace *ws, int r)
 {
+    const int nv = TCC_FLIGHT_HYDRAULIC_F32_QP_NV;
     const int nw = ws->nw;
     int i;
     int c;
@@ -1198,8 +1201,9 @@ static inline void tcc_flight_hydraulic_f32_qp_solve_k_in_place(tcc_flight_hydra
     tcc_flight_hydraulic_f32_qp_back_k(ws, ws->lam_star);
 }
 
-static bool tcc_flight_hydraulic_f32_qp_compute_primal(tcc_flight_hydraulic_f32_qp_workspace *ws, int nv)
+static bool tcc_flight_hydraulic_f32_qp_compute_primal(tcc_flight_hydraulic_f32_qp_workspace *ws)
 {
+    const int nv = TCC_FLIGHT_HYDRAULIC_F32_QP_NV;
     int i;
     bool ok = true;
     tcc_flight_hydraulic_f32_qp_direction(ws, ws->lam);
@@ -1352,9 +1356,10 @@ static int tcc_flight_hydraulic_f32_qp_most_violated(tcc_flight_hydraulic_f32_qp
     return best;
 }
 
-static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_finish(tcc_flight_hydraulic_f32_qp_status st, int iters, const tcc_flight_hydraulic_f32_qp_workspace *ws, int nv,
+static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_finish(tcc_flight_hydraulic_f32_qp_status st, int iters, const tcc_flight_hydraulic_f32_qp_workspace *ws,
                            tcc_flight_hydraulic_f32_qp_active_set *as, tcc_flight_hydraulic_f32_qp_real *z, int *iterations)
 {
+    const int nv = TCC_FLIGHT_HYDRAULIC_F32_QP_NV;
     const tcc_flight_hydraulic_f32_qp_real *src = (st == TCC_FLIGHT_HYDRAULIC_F32_QP_OPTIMAL) ? ws->z : ws->zr;
     int i;
     int k;
@@ -1439,10 +1444,10 @@ static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_solve(cons
           tcc_flight_hydraulic_f32_qp_all_finite(p->f, nv) && tcc_flight_hydraulic_f32_qp_all_finite(p->w, nc))) {
         return tcc_flight_hydraulic_f32_qp_fail(TCC_FLIGHT_HYDRAULIC_F32_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
-    if (!p->h_factored && !tcc_flight_hydraulic_f32_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
+    if (!p->h_factored && !tcc_flight_hydraulic_f32_qp_factor_h(ws, p->H, set->pd_tol)) {
         return tcc_flight_hydraulic_f32_qp_fail(TCC_FLIGHT_HYDRAULIC_F32_QP_NOT_CONVEX, nv, as, z, iterations);
     }
-    tcc_flight_hydraulic_f32_qp_solve_unconstrained(ws, p->f, nv);
+    tcc_flight_hydraulic_f32_qp_solve_unconstrained(ws, p->f);
     if (!tcc_flight_hydraulic_f32_qp_all_finite(ws->zu, nv)) {
         return tcc_flight_hydraulic_f32_qp_fail(TCC_FLIGHT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
     }
@@ -1488,7 +1493,7 @@ static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_solve(cons
         tcc_flight_hydraulic_f32_qp_real alpha;
         if (pending < nc) {
             if (iters >= set->max_iter) {
-                return tcc_flight_hydraulic_f32_qp_finish(TCC_FLIGHT_HYDRAULIC_F32_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+                return tcc_flight_hydraulic_f32_qp_finish(TCC_FLIGHT_HYDRAULIC_F32_QP_ITERATION_LIMIT, iters, ws, as, z, iterations);
             }
             if (tcc_flight_hydraulic_f32_qp_candidate(ws, p, pending, set->pivot_tol)) {
                 tcc_flight_hydraulic_f32_qp_append(ws, p, pending, lam_pending);
@@ -1523,7 +1528,7 @@ static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_solve(cons
                 }
             }
             if (r == nw) {
-                return tcc_flight_hydraulic_f32_qp_finish(TCC_FLIGHT_HYDRAULIC_F32_QP_INFEASIBLE, iters, ws, nv, as, z, iterations);
+                return tcc_flight_hydraulic_f32_qp_finish(TCC_FLIGHT_HYDRAULIC_F32_QP_INFEASIBLE, iters, ws, as, z, iterations);
             }
             if (!tcc_flight_hydraulic_f32_qp_isfinite(alpha)) {
                 return tcc_flight_hydraulic_f32_qp_fail(TCC_FLIGHT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
@@ -1540,7 +1545,7 @@ static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_solve(cons
             if (!(tcc_flight_hydraulic_f32_qp_all_finite(ws->lam, nw) && tcc_flight_hydraulic_f32_qp_isfinite(lam_pending))) {
                 return tcc_flight_hydraulic_f32_qp_fail(TCC_FLIGHT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
-            tcc_flight_hydraulic_f32_qp_remove(ws, nv, r);
+            tcc_flight_hydraulic_f32_qp_remove(ws, r);
             iters += 1;
             continue;
         }
@@ -1575,7 +1580,7 @@ static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_solve(cons
                     ws->lam[k] = (ls > TCC_FLIGHT_HYDRAULIC_F32_QP_ZERO) ? ls : TCC_FLIGHT_HYDRAULIC_F32_QP_ZERO;
                 }
             }
-            if (!tcc_flight_hydraulic_f32_qp_compute_primal(ws, nv)) {
+            if (!tcc_flight_hydraulic_f32_qp_compute_primal(ws)) {
                 return tcc_flight_hydraulic_f32_qp_fail(TCC_FLIGHT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             for (i = 0; i < set->refine_steps; i++) {
@@ -1589,14 +1594,14 @@ static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_solve(cons
             }
             j = tcc_flight_hydraulic_f32_qp_most_violated(ws, p, set->primal_tol);
             if (j >= nc) {
-                return tcc_flight_hydraulic_f32_qp_finish(TCC_FLIGHT_HYDRAULIC_F32_QP_OPTIMAL, iters, ws, nv, as, z, iterations);
+                return tcc_flight_hydraulic_f32_qp_finish(TCC_FLIGHT_HYDRAULIC_F32_QP_OPTIMAL, iters, ws, as, z, iterations);
             }
             pending = j;
             lam_pending = TCC_FLIGHT_HYDRAULIC_F32_QP_ZERO;
             continue;
         }
         if (iters >= set->max_iter) {
-            return tcc_flight_hydraulic_f32_qp_finish(TCC_FLIGHT_HYDRAULIC_F32_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+            return tcc_flight_hydraulic_f32_qp_finish(TCC_FLIGHT_HYDRAULIC_F32_QP_ITERATION_LIMIT, iters, ws, as, z, iterations);
         }
         TCC_FLIGHT_HYDRAULIC_F32_UNROLL
         for (k = 0; k < TCC_FLIGHT_HYDRAULIC_F32_QP_NV_MAX; k++) {
@@ -1610,7 +1615,7 @@ static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_solve(cons
         if (!tcc_flight_hydraulic_f32_qp_all_finite(ws->lam, nw)) {
             return tcc_flight_hydraulic_f32_qp_fail(TCC_FLIGHT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
-        tcc_flight_hydraulic_f32_qp_remove(ws, nv, r);
+        tcc_flight_hydraulic_f32_qp_remove(ws, r);
         iters += 1;
     }
 }

@@ -773,8 +773,9 @@ static inline bool tcc_transient_hydraulic_f32_qp_all_finite(const tcc_transient
     return s0 == s0;
 }
 
-static bool tcc_transient_hydraulic_f32_qp_factor_h(tcc_transient_hydraulic_f32_qp_workspace *ws, const tcc_transient_hydraulic_f32_qp_real *h, int nv, tcc_transient_hydraulic_f32_qp_real pd_tol)
+static bool tcc_transient_hydraulic_f32_qp_factor_h(tcc_transient_hydraulic_f32_qp_workspace *ws, const tcc_transient_hydraulic_f32_qp_real *h, tcc_transient_hydraulic_f32_qp_real pd_tol)
 {
+    const int nv = TCC_TRANSIENT_HYDRAULIC_F32_QP_NV;
     int i;
     int j;
     int k;
@@ -879,8 +880,9 @@ static inline void tcc_transient_hydraulic_f32_qp_back_k(const tcc_transient_hyd
     }
 }
 
-static void tcc_transient_hydraulic_f32_qp_solve_unconstrained(tcc_transient_hydraulic_f32_qp_workspace *ws, const tcc_transient_hydraulic_f32_qp_real *f, int nv)
+static void tcc_transient_hydraulic_f32_qp_solve_unconstrained(tcc_transient_hydraulic_f32_qp_workspace *ws, const tcc_transient_hydraulic_f32_qp_real *f)
 {
+    const int nv = TCC_TRANSIENT_HYDRAULIC_F32_QP_NV;
     int i;
     int k;
     TCC_TRANSIENT_HYDRAULIC_F32_UNROLL
@@ -1014,8 +1016,9 @@ static void tcc_transient_hydraulic_f32_qp_append(tcc_transient_hydraulic_f32_qp
     ws->nw = nw + 1;
 }
 
-static void tcc_transient_hydraulic_f32_qp_remove(tcc_transient_hydraulic_f32_qp_workspace *ws, int nv, int r)
+static void tcc_transient_hydraulic_f32_qp_remove(tcc_transient_hydraulic_f32_qp_workspace *ws, int r)
 {
+    const int nv = TCC_TRANSIENT_HYDRAULIC_F32_QP_NV;
     const int nw = ws->nw;
     int i;
     int c;
@@ -1191,8 +1194,9 @@ static inline void tcc_transient_hydraulic_f32_qp_solve_k_in_place(tcc_transient
     tcc_transient_hydraulic_f32_qp_back_k(ws, ws->lam_star);
 }
 
-static bool tcc_transient_hydraulic_f32_qp_compute_primal(tcc_transient_hydraulic_f32_qp_workspace *ws, int nv)
+static bool tcc_transient_hydraulic_f32_qp_compute_primal(tcc_transient_hydraulic_f32_qp_workspace *ws)
 {
+    const int nv = TCC_TRANSIENT_HYDRAULIC_F32_QP_NV;
     int i;
     bool ok = true;
     tcc_transient_hydraulic_f32_qp_direction(ws, ws->lam);
@@ -1345,9 +1349,10 @@ static int tcc_transient_hydraulic_f32_qp_most_violated(tcc_transient_hydraulic_
     return best;
 }
 
-static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_finish(tcc_transient_hydraulic_f32_qp_status st, int iters, const tcc_transient_hydraulic_f32_qp_workspace *ws, int nv,
+static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_finish(tcc_transient_hydraulic_f32_qp_status st, int iters, const tcc_transient_hydraulic_f32_qp_workspace *ws,
                            tcc_transient_hydraulic_f32_qp_active_set *as, tcc_transient_hydraulic_f32_qp_real *z, int *iterations)
 {
+    const int nv = TCC_TRANSIENT_HYDRAULIC_F32_QP_NV;
     const tcc_transient_hydraulic_f32_qp_real *src = (st == TCC_TRANSIENT_HYDRAULIC_F32_QP_OPTIMAL) ? ws->z : ws->zr;
     int i;
     int k;
@@ -1432,10 +1437,10 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
           tcc_transient_hydraulic_f32_qp_all_finite(p->f, nv) && tcc_transient_hydraulic_f32_qp_all_finite(p->w, nc))) {
         return tcc_transient_hydraulic_f32_qp_fail(TCC_TRANSIENT_HYDRAULIC_F32_QP_NON_FINITE_INPUT, nv, as, z, iterations);
     }
-    if (!p->h_factored && !tcc_transient_hydraulic_f32_qp_factor_h(ws, p->H, nv, set->pd_tol)) {
+    if (!p->h_factored && !tcc_transient_hydraulic_f32_qp_factor_h(ws, p->H, set->pd_tol)) {
         return tcc_transient_hydraulic_f32_qp_fail(TCC_TRANSIENT_HYDRAULIC_F32_QP_NOT_CONVEX, nv, as, z, iterations);
     }
-    tcc_transient_hydraulic_f32_qp_solve_unconstrained(ws, p->f, nv);
+    tcc_transient_hydraulic_f32_qp_solve_unconstrained(ws, p->f);
     if (!tcc_transient_hydraulic_f32_qp_all_finite(ws->zu, nv)) {
         return tcc_transient_hydraulic_f32_qp_fail(TCC_TRANSIENT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
     }
@@ -1481,7 +1486,7 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
         tcc_transient_hydraulic_f32_qp_real alpha;
         if (pending < nc) {
             if (iters >= set->max_iter) {
-                return tcc_transient_hydraulic_f32_qp_finish(TCC_TRANSIENT_HYDRAULIC_F32_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+                return tcc_transient_hydraulic_f32_qp_finish(TCC_TRANSIENT_HYDRAULIC_F32_QP_ITERATION_LIMIT, iters, ws, as, z, iterations);
             }
             if (tcc_transient_hydraulic_f32_qp_candidate(ws, p, pending, set->pivot_tol)) {
                 tcc_transient_hydraulic_f32_qp_append(ws, p, pending, lam_pending);
@@ -1516,7 +1521,7 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
                 }
             }
             if (r == nw) {
-                return tcc_transient_hydraulic_f32_qp_finish(TCC_TRANSIENT_HYDRAULIC_F32_QP_INFEASIBLE, iters, ws, nv, as, z, iterations);
+                return tcc_transient_hydraulic_f32_qp_finish(TCC_TRANSIENT_HYDRAULIC_F32_QP_INFEASIBLE, iters, ws, as, z, iterations);
             }
             if (!tcc_transient_hydraulic_f32_qp_isfinite(alpha)) {
                 return tcc_transient_hydraulic_f32_qp_fail(TCC_TRANSIENT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
@@ -1533,7 +1538,7 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
             if (!(tcc_transient_hydraulic_f32_qp_all_finite(ws->lam, nw) && tcc_transient_hydraulic_f32_qp_isfinite(lam_pending))) {
                 return tcc_transient_hydraulic_f32_qp_fail(TCC_TRANSIENT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
-            tcc_transient_hydraulic_f32_qp_remove(ws, nv, r);
+            tcc_transient_hydraulic_f32_qp_remove(ws, r);
             iters += 1;
             continue;
         }
@@ -1568,7 +1573,7 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
                     ws->lam[k] = (ls > TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO) ? ls : TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO;
                 }
             }
-            if (!tcc_transient_hydraulic_f32_qp_compute_primal(ws, nv)) {
+            if (!tcc_transient_hydraulic_f32_qp_compute_primal(ws)) {
                 return tcc_transient_hydraulic_f32_qp_fail(TCC_TRANSIENT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             for (i = 0; i < set->refine_steps; i++) {
@@ -1582,14 +1587,14 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
             }
             j = tcc_transient_hydraulic_f32_qp_most_violated(ws, p, set->primal_tol);
             if (j >= nc) {
-                return tcc_transient_hydraulic_f32_qp_finish(TCC_TRANSIENT_HYDRAULIC_F32_QP_OPTIMAL, iters, ws, nv, as, z, iterations);
+                return tcc_transient_hydraulic_f32_qp_finish(TCC_TRANSIENT_HYDRAULIC_F32_QP_OPTIMAL, iters, ws, as, z, iterations);
             }
             pending = j;
             lam_pending = TCC_TRANSIENT_HYDRAULIC_F32_QP_ZERO;
             continue;
         }
         if (iters >= set->max_iter) {
-            return tcc_transient_hydraulic_f32_qp_finish(TCC_TRANSIENT_HYDRAULIC_F32_QP_ITERATION_LIMIT, iters, ws, nv, as, z, iterations);
+            return tcc_transient_hydraulic_f32_qp_finish(TCC_TRANSIENT_HYDRAULIC_F32_QP_ITERATION_LIMIT, iters, ws, as, z, iterations);
         }
         TCC_TRANSIENT_HYDRAULIC_F32_UNROLL
         for (k = 0; k < TCC_TRANSIENT_HYDRAULIC_F32_QP_NV_MAX; k++) {
@@ -1603,7 +1608,7 @@ static tcc_transient_hydraulic_f32_qp_status tcc_transient_hydraulic_f32_qp_solv
         if (!tcc_transient_hydraulic_f32_qp_all_finite(ws->lam, nw)) {
             return tcc_transient_hydraulic_f32_qp_fail(TCC_TRANSIENT_HYDRAULIC_F32_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
-        tcc_transient_hydraulic_f32_qp_remove(ws, nv, r);
+        tcc_transient_hydraulic_f32_qp_remove(ws, r);
         iters += 1;
     }
 }
