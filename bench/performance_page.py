@@ -31,11 +31,14 @@ def instructions(path):
     return out
 
 
+FOUR_SCENARIOS = ["snap-accel", "takeoff", "thrust-reverse", "aircraft-stall"]  # bench/instructions.sh's default
+
+
 def scenarios(path):
-    """The scenarios a report ran ("takeoff", or "four scenarios" for the default four)."""
+    """The scenarios a report ran, as its header names them ("four scenarios" for the default four)."""
     head = pathlib.Path(path).read_text().splitlines()[0]
     names = head.split("scenarios: ", 1)[1].split(";")[0].split()
-    return "four scenarios" if len(names) == 4 else ", ".join(names)
+    return "four scenarios" if names == FOUR_SCENARIOS else ", ".join(names)
 
 
 def qp(path):
