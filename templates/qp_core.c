@@ -4,14 +4,14 @@
  * Algorithm (identical, operation by operation, to the Rust module):
  *  - H = L D L' (unit lower L, D > 0).  With z_u = -H^-1 f and
  *    v = L'(z - z_u) the QP is min 1/2 v'Dv s.t. M v <= d, m_i = L^-1 g_i,
- *    d_i = w_i - g_i'z_u (m_i computed when row i enters the working set W).
+ *    d_i = w_i - g_i'z_u (m_i and u_i = H^-1 g_i computed when row i enters the working set W).
  *  - K_W = M_W D^-1 M_W' = L_K D_K L_K' is updated by bordering on an add and
  *    by deleting a row/column plus a sqrt-free rank-one update (Gill, Golub,
  *    Murray, Saunders, method C1) on a remove.
  *  - Each pass solves K_W lambda* = -d_W.  If lambda* >= -dual_tol the primal
- *    (relaxed optimum over W) is formed, refined (refine_steps times: residual
- *    of the W rows in the original data, K d = r, lambda += d, z -= H^-1 G_W' d),
- *    and, among the violated rows, the one
+ *    (relaxed optimum over W, z = z_u - sum_k lambda_k u_k) is formed, refined
+ *    (refine_steps times: residual of the W rows in the original data, K d = r,
+ *    lambda += d, z -= sum_k d_k u_k), and, among the violated rows, the one
  *    with the largest r_j^2 / (g_j'H^-1 g_j) is added, or the routine stops
  *    optimal; otherwise a partial dual step is taken and the
  *    first multiplier reaching zero is removed.
@@ -293,8 +293,10 @@ static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c
     {{ c.prefix_upper }}_UNROLL
     for (t = 0; t < nv; t++) {
         ws->m[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cm[t];
-        ws->s[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cs[t];
+        ws->u[{{ c.prefix_upper }}_QP_IX(nw, t)] = ws->cs[t];
     }
+    /* u_j = L^-T D^-1 m_j = H^-1 g_j, once per add, so that no pass back-substitutes its primal */
+    {{ c.prefix }}_qp_back_h(ws, &ws->u[{{ c.prefix_upper }}_QP_IX(nw, 0)]);
     {{ c.prefix }}_qp_set_distance(ws, p, nw, j);
     ws->idx[nw] = j;
     ws->in_w[j] = true;
@@ -344,7 +346,7 @@ static void {{ c.prefix }}_qp_remove({{ c.prefix }}_qp_workspace *ws, int r)
             {{ c.prefix_upper }}_UNROLL
             for (t = 0; t < nv; t++) {
                 ws->m[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->m[{{ c.prefix_upper }}_QP_IX(i, t)];
-                ws->s[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->s[{{ c.prefix_upper }}_QP_IX(i, t)];
+                ws->u[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->u[{{ c.prefix_upper }}_QP_IX(i, t)];
             }
             ws->idx[i - 1] = ws->idx[i];
         }
@@ -389,7 +391,7 @@ static void {{ c.prefix }}_qp_solve_lam_star({{ c.prefix }}_qp_workspace *ws)
     {{ c.prefix }}_qp_solve_k_in_place(ws);
 }
 
-/* tv = L^-T (-sum_k lam_k s_k) = L^-T (-D^-1 M_W' lam): the primal step of the multipliers lam over W. */
+/* tv = -sum_k lam_k u_k = -H^-1 G_W' lam: the primal step of the multipliers lam over W. */
 static void {{ c.prefix }}_qp_direction({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *lam)
 {
     const int nv = {{ c.prefix_upper }}_QP_NV;
@@ -402,12 +404,11 @@ static void {{ c.prefix }}_qp_direction({{ c.prefix }}_qp_workspace *ws, const {
         {{ c.prefix_upper }}_UNROLL
         for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
             if (k < nw) {
-                a += lam[k] * ws->s[{{ c.prefix_upper }}_QP_IX(k, t)];
+                a += lam[k] * ws->u[{{ c.prefix_upper }}_QP_IX(k, t)];
             }
         }
         ws->tv[t] = -a;
     }
-    {{ c.prefix }}_qp_back_h(ws, ws->tv);
 }
 
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,

@@ -86,7 +86,7 @@ typedef struct {
     tcc_flight_hydraulic_degraded_qp_real dinv[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX];
     tcc_flight_hydraulic_degraded_qp_real zu[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX]; /* unconstrained minimiser */
     tcc_flight_hydraulic_degraded_qp_real m[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NN]; /* slot k: m_k = L^-1 g_k */
-    tcc_flight_hydraulic_degraded_qp_real s[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NN]; /* slot k: D^-1 m_k */
+    tcc_flight_hydraulic_degraded_qp_real u[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NN]; /* slot k: u_k = H^-1 g_k = L^-T D^-1 m_k */
     tcc_flight_hydraulic_degraded_qp_real dw[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX]; /* slot k: w_k - g_k'z_u */
     tcc_flight_hydraulic_degraded_qp_real lk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NN]; /* L of K_W, strict lower part */
     tcc_flight_hydraulic_degraded_qp_real dk[TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_NV_MAX]; /* D of K_W */

@@ -1472,13 +1472,14 @@ mod qp {
 //! * H = L D Lᵀ (unit lower L, diagonal D > 0, no square roots).  With
 //!   z_u = −H⁻¹ f and v = Lᵀ (z − z_u) the problem becomes the least-distance problem
 //!   min ½ vᵀ D v  s.t.  M v ≤ d,  with m_i = L⁻¹ g_i (row i of G, as a column) and
-//!   d_i = w_i − g_iᵀ z_u.  m_i is computed only when row i enters the working set W.
+//!   d_i = w_i − g_iᵀ z_u.  m_i and u_i = H⁻¹ g_i are computed only when row i enters the
+//!   working set W.
 //! * The dual over W needs K_W = M_W D⁻¹ M_Wᵀ (= G_W H⁻¹ G_Wᵀ).  K_W = L_K D_K L_Kᵀ is kept
 //!   factorised and updated by one row per add (bordering, O(|W|² + |W|·nv)) and per
 //!   remove (delete row/column, then a sqrt-free rank-one LDLᵀ update of the trailing
 //!   block, Gill–Golub–Murray–Saunders method C1; pivots only grow).
 //! * Each pass solves K_W λ* = −d_W.  If λ* ≥ −dual_tol: λ = max(λ*, 0), the primal
-//!   z = z_u + L⁻ᵀ(−D⁻¹ M_Wᵀ λ) is the exact minimiser of the QP relaxed to the rows in
+//!   z = z_u − Σ_k λ_k u_k = z_u + L⁻ᵀ(−D⁻¹ M_Wᵀ λ) is the exact minimiser of the QP relaxed to the rows in
 //!   W (followed by `refine_steps` (default 1) steps of iterative refinement: residual
 //!   of the W rows in the original data, K_W δ = r, λ += δ, z −= H⁻¹G_Wᵀδ as a
 //!   correction); among the violated rows j ∉ W (r_j = g_jᵀ z − w_j > primal_tol·(1 + |w_j|)) the
@@ -1652,7 +1653,7 @@ pub struct QpWorkspace {
     dinv: [Real; NV_MAX],
     zu: [Real; NV_MAX],  // unconstrained minimiser
     m: [Real; NN],       // slot k: m_k = L⁻¹ g_k
-    s: [Real; NN],       // slot k: D⁻¹ m_k
+    u: [Real; NN],       // slot k: u_k = H⁻¹ g_k = L⁻ᵀ D⁻¹ m_k
     dw: [Real; NV_MAX],  // slot k: d_k = w_k − g_kᵀ z_u
     lk: [Real; NN],      // L of K_W, strict lower part
     dk: [Real; NV_MAX],  // D of K_W
@@ -1681,7 +1682,7 @@ impl QpWorkspace {
             dinv: [0.0; NV_MAX],
             zu: [0.0; NV_MAX],
             m: [0.0; NN],
-            s: [0.0; NN],
+            u: [0.0; NN],
             dw: [0.0; NV_MAX],
             lk: [0.0; NN],
             dk: [0.0; NV_MAX],
@@ -1925,9 +1926,13 @@ fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
     wr(&mut ws.dkinv, nw, 1.0 / dnew);
     for t in 0..nv {
         let cm = rd(&ws.cm, t);
-        let cs = rd(&ws.cs, t);
         wr(&mut ws.m, ix(nw, t), cm);
-        wr(&mut ws.s, ix(nw, t), cs);
+    }
+    // u_j = L⁻ᵀ D⁻¹ m_j = H⁻¹ g_j, once per add, so that no pass back-substitutes its primal
+    let mut u = ws.cs;
+    back_h(&ws.lh, &mut u, nv);
+    for (t, v) in u.iter().enumerate().take(nv) {
+        wr(&mut ws.u, ix(nw, t), *v);
     }
     set_distance(ws, p, nw, j);
     if let Some(x) = ws.idx.get_mut(nw) {
@@ -1979,8 +1984,8 @@ fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
         for t in 0..nv {
             let v = rd(&ws.m, ix(i, t));
             wr(&mut ws.m, ix(i - 1, t), v);
-            let v = rd(&ws.s, ix(i, t));
-            wr(&mut ws.s, ix(i - 1, t), v);
+            let v = rd(&ws.u, ix(i, t));
+            wr(&mut ws.u, ix(i - 1, t), v);
         }
         if let Some(&v) = ws.idx.get(i) {
             if let Some(x) = ws.idx.get_mut(i - 1) {
@@ -2049,7 +2054,7 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
         let v = rd(&ws.lam, k) + rd(&ws.lam_star, k);
         wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
     }
-    direction(&mut ws.tv, &ws.lh, &ws.s, &ws.lam_star, nv, nw);
+    direction(&mut ws.tv, &ws.u, &ws.lam_star, nv, nw);
     let mut ok = true;
     for i in 0..nv {
         let v = rd(&ws.z, i) + rd(&ws.tv, i);
@@ -2079,26 +2084,25 @@ fn solve_k_in_place(ws: &mut QpWorkspace) {
     back_k(&ws.lk, &mut ws.lam_star, nw);
 }
 
-/// tv = L⁻ᵀ(−Σ_k λ_k s_k) = L⁻ᵀ(−D⁻¹ M_Wᵀ λ): the primal step of the multipliers `lam`
-/// over W (S's columns and L's by stride: one range check per loop).
+/// tv = −Σ_k λ_k u_k = −H⁻¹ G_Wᵀ λ: the primal step of the multipliers `lam` over W (U's
+/// columns by stride: one range check per loop).
 #[inline(always)]
-fn direction(tv: &mut [Real; NV_MAX], lh: &[Real; NN], s: &[Real; NN], lam: &[Real; NV_MAX], nv: usize, nw: usize) {
+fn direction(tv: &mut [Real; NV_MAX], u: &[Real; NN], lam: &[Real; NV_MAX], nv: usize, nw: usize) {
     for t in 0..nv {
         let mut a: Real = 0.0;
-        // column t of S (row-major, NV_MAX a row)
-        for (l, s) in lam.iter().take(nw).zip(s.get(t..).unwrap_or(&[]).iter().step_by(NV_MAX)) {
-            a += *l * *s;
+        // column t of U (row-major, NV_MAX a row)
+        for (l, u) in lam.iter().take(nw).zip(u.get(t..).unwrap_or(&[]).iter().step_by(NV_MAX)) {
+            a += *l * *u;
         }
         wr(tv, t, -a);
     }
-    back_h(lh, tv, nv);
 }
 
-/// z = z_u + L⁻ᵀ v,  v = −Σ_k λ_k s_k.  Returns false if z is not finite.
+/// z = z_u − Σ_k λ_k u_k.  Returns false if z is not finite.
 fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
     let nv = nv.min(NV_MAX);
     let nw = ws.nw.min(NV_MAX);
-    direction(&mut ws.tv, &ws.lh, &ws.s, &ws.lam, nv, nw);
+    direction(&mut ws.tv, &ws.u, &ws.lam, nv, nw);
     let mut ok = true;
     for i in 0..nv {
         let v = rd(&ws.zu, i) + rd(&ws.tv, i);

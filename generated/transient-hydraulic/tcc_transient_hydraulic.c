@@ -718,14 +718,14 @@ static const matrix HESS = {
  * Algorithm (identical, operation by operation, to the Rust module):
  *  - H = L D L' (unit lower L, D > 0).  With z_u = -H^-1 f and
  *    v = L'(z - z_u) the QP is min 1/2 v'Dv s.t. M v <= d, m_i = L^-1 g_i,
- *    d_i = w_i - g_i'z_u (m_i computed when row i enters the working set W).
+ *    d_i = w_i - g_i'z_u (m_i and u_i = H^-1 g_i computed when row i enters the working set W).
  *  - K_W = M_W D^-1 M_W' = L_K D_K L_K' is updated by bordering on an add and
  *    by deleting a row/column plus a sqrt-free rank-one update (Gill, Golub,
  *    Murray, Saunders, method C1) on a remove.
  *  - Each pass solves K_W lambda* = -d_W.  If lambda* >= -dual_tol the primal
- *    (relaxed optimum over W) is formed, refined (refine_steps times: residual
- *    of the W rows in the original data, K d = r, lambda += d, z -= H^-1 G_W' d),
- *    and, among the violated rows, the one
+ *    (relaxed optimum over W, z = z_u - sum_k lambda_k u_k) is formed, refined
+ *    (refine_steps times: residual of the W rows in the original data, K d = r,
+ *    lambda += d, z -= sum_k d_k u_k), and, among the violated rows, the one
  *    with the largest r_j^2 / (g_j'H^-1 g_j) is added, or the routine stops
  *    optimal; otherwise a partial dual step is taken and the
  *    first multiplier reaching zero is removed.
@@ -1007,8 +1007,10 @@ static void tcc_transient_hydraulic_qp_append(tcc_transient_hydraulic_qp_workspa
     TCC_TRANSIENT_HYDRAULIC_UNROLL
     for (t = 0; t < nv; t++) {
         ws->m[TCC_TRANSIENT_HYDRAULIC_QP_IX(nw, t)] = ws->cm[t];
-        ws->s[TCC_TRANSIENT_HYDRAULIC_QP_IX(nw, t)] = ws->cs[t];
+        ws->u[TCC_TRANSIENT_HYDRAULIC_QP_IX(nw, t)] = ws->cs[t];
     }
+    /* u_j = L^-T D^-1 m_j = H^-1 g_j, once per add, so that no pass back-substitutes its primal */
+    tcc_transient_hydraulic_qp_back_h(ws, &ws->u[TCC_TRANSIENT_HYDRAULIC_QP_IX(nw, 0)]);
     tcc_transient_hydraulic_qp_set_distance(ws, p, nw, j);
     ws->idx[nw] = j;
     ws->in_w[j] = true;
@@ -1058,7 +1060,7 @@ static void tcc_transient_hydraulic_qp_remove(tcc_transient_hydraulic_qp_workspa
             TCC_TRANSIENT_HYDRAULIC_UNROLL
             for (t = 0; t < nv; t++) {
                 ws->m[TCC_TRANSIENT_HYDRAULIC_QP_IX(i - 1, t)] = ws->m[TCC_TRANSIENT_HYDRAULIC_QP_IX(i, t)];
-                ws->s[TCC_TRANSIENT_HYDRAULIC_QP_IX(i - 1, t)] = ws->s[TCC_TRANSIENT_HYDRAULIC_QP_IX(i, t)];
+                ws->u[TCC_TRANSIENT_HYDRAULIC_QP_IX(i - 1, t)] = ws->u[TCC_TRANSIENT_HYDRAULIC_QP_IX(i, t)];
             }
             ws->idx[i - 1] = ws->idx[i];
         }
@@ -1103,7 +1105,7 @@ static void tcc_transient_hydraulic_qp_solve_lam_star(tcc_transient_hydraulic_qp
     tcc_transient_hydraulic_qp_solve_k_in_place(ws);
 }
 
-/* tv = L^-T (-sum_k lam_k s_k) = L^-T (-D^-1 M_W' lam): the primal step of the multipliers lam over W. */
+/* tv = -sum_k lam_k u_k = -H^-1 G_W' lam: the primal step of the multipliers lam over W. */
 static void tcc_transient_hydraulic_qp_direction(tcc_transient_hydraulic_qp_workspace *ws, const tcc_transient_hydraulic_qp_real *lam)
 {
     const int nv = TCC_TRANSIENT_HYDRAULIC_QP_NV;
@@ -1116,12 +1118,11 @@ static void tcc_transient_hydraulic_qp_direction(tcc_transient_hydraulic_qp_work
         TCC_TRANSIENT_HYDRAULIC_UNROLL
         for (k = 0; k < TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX; k++) {
             if (k < nw) {
-                a += lam[k] * ws->s[TCC_TRANSIENT_HYDRAULIC_QP_IX(k, t)];
+                a += lam[k] * ws->u[TCC_TRANSIENT_HYDRAULIC_QP_IX(k, t)];
             }
         }
         ws->tv[t] = -a;
     }
-    tcc_transient_hydraulic_qp_back_h(ws, ws->tv);
 }
 
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,

@@ -86,7 +86,7 @@ typedef struct {
     tcc_transient_hydraulic_qp_real dinv[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX];
     tcc_transient_hydraulic_qp_real zu[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* unconstrained minimiser */
     tcc_transient_hydraulic_qp_real m[TCC_TRANSIENT_HYDRAULIC_QP_NN]; /* slot k: m_k = L^-1 g_k */
-    tcc_transient_hydraulic_qp_real s[TCC_TRANSIENT_HYDRAULIC_QP_NN]; /* slot k: D^-1 m_k */
+    tcc_transient_hydraulic_qp_real u[TCC_TRANSIENT_HYDRAULIC_QP_NN]; /* slot k: u_k = H^-1 g_k = L^-T D^-1 m_k */
     tcc_transient_hydraulic_qp_real dw[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* slot k: w_k - g_k'z_u */
     tcc_transient_hydraulic_qp_real lk[TCC_TRANSIENT_HYDRAULIC_QP_NN]; /* L of K_W, strict lower part */
     tcc_transient_hydraulic_qp_real dk[TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX]; /* D of K_W */

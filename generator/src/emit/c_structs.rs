@@ -65,7 +65,7 @@ pub fn workspace(d: Dims) -> Vec<Field> {
         r("dinv", nv, ""),
         r("zu", nv, "unconstrained minimiser"),
         r("m", nn, "slot k: m_k = L^-1 g_k"),
-        r("s", nn, "slot k: D^-1 m_k"),
+        r("u", nn, "slot k: u_k = H^-1 g_k = L^-T D^-1 m_k"),
         r("dw", nv, "slot k: w_k - g_k'z_u"),
         r("lk", nn, "L of K_W, strict lower part"),
         r("dk", nv, "D of K_W"),
