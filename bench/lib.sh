@@ -80,3 +80,15 @@ record_feed() {
         die "mpcgen simulate $1 --scenario $2 failed"
     python3 "$BENCH/dump_feed.py" "$3/qp.jsonl" >"$3/feed.txt"
 }
+
+# daqp_python: the python of a venv under target/ with DAQP (PyPI `daqp`) and numpy, installed
+# there on first use (never into the repository); prints its path
+daqp_python() {
+    local venv="${BENCH_VENV:-$ROOT/target/bench/venv}"
+    if ! "$venv/bin/python" -c "import daqp, numpy" 2>/dev/null; then
+        echo "installing daqp and numpy into $venv ..." >&2
+        python3 -m venv "$venv" >&2 || die "python3 -m venv failed (apt-get install -y python3-venv)"
+        "$venv/bin/pip" install -q daqp numpy >&2 || die "pip install daqp numpy failed"
+    fi
+    echo "$venv/bin/python"
+}

@@ -7,7 +7,8 @@ Both dirs hold the reports bench/performance.sh collects: shipped.txt and
 variants.txt (bench/instructions.sh), qp-transient.txt and qp-flight.txt
 (bench/qp_compare.sh), footprint.txt (bench/footprint.sh), build-times.txt
 (CPU seconds of mpcgen build), commands.txt (bench/commands.sh: this code's
-commands against the code before); the multiply-add floor is read from generated/<config>/*.c
+commands against the code before), and in the now dir warm-path.txt (bench/warm_path.sh);
+the multiply-add floor is read from generated/<config>/*.c
 (what the generator emits, the code the shipped counts were taken on).
 Every number on the page comes from these files; the targets are issue 18's.
 """
@@ -79,6 +80,16 @@ def commands(path):
         if len(f) == 5 and f[2].isdigit():
             steps, d, k = out.get(f[0], (0, 0.0, 0))
             out[f[0]] = (steps + int(f[2]), max(d, float(f[3])), k + int(f[4]))
+    return out
+
+
+def warm_path(path):
+    """{config: (steps, most, at, daqp_there, set_change, daqp_most, daqp_cold_most)} of a warm-path.txt."""
+    out = {}
+    for line in pathlib.Path(path).read_text().splitlines():
+        f = line.split()
+        if len(f) == 8 and f[1].isdigit():
+            out[f[0]] = (int(f[1]), int(f[2]), f[3], int(f[4]), int(f[5]), int(f[6]), int(f[7]))
     return out
 
 
@@ -302,6 +313,18 @@ def main():
         steps, d, k = cmd[c]
         rows.append(f"| {c} | {fmt(steps)} | {d:.1e} | {k} |")
     spans["commands"] = "\n".join(rows)
+
+    rows = ["| config (p, m, rows) | steps | most changes, emitted QP warm | at (scenario:step) | DAQP warm there | "
+            "optimal set change there | most changes, DAQP warm / cold |",
+            "|---|---|---|---|---|---|---|"]
+    wp = warm_path(now_dir / "warm-path.txt")
+    for c in sorted(wp, key=lambda c: var_now[(c, "c")]["m"] if (c, "c") in var_now else 0):
+        steps, most, at, daqp_there, change, daqp_most, cold_most = wp[c]
+        n = var_now.get((c, "c"))
+        dims = f" ({n['p']}, {n['m']}, {n['rows']})" if n else ""
+        rows.append(f"| {c}{dims} | {fmt(steps)} | {most} | {at.replace(',', ', ')} | {daqp_there} | {change} | "
+                    f"{daqp_most} / {cold_most} |")
+    spans["warm-path"] = "\n".join(rows)
 
     page = page_path.read_text()
     for name, body in spans.items():

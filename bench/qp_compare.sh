@@ -35,14 +35,7 @@ need python3 "apt-get install -y python3 python3-venv"
 SCENARIOS="${BENCH_SCENARIOS:-aircraft-stall}"
 CLARABEL_SCENARIOS="${BENCH_CLARABEL_SCENARIOS:-aircraft-stall}"
 
-# DAQP and numpy into a venv under target/ (never into the repository)
-VENV="${BENCH_VENV:-$ROOT/target/bench/venv}"
-if ! "$VENV/bin/python" -c "import daqp, numpy" 2>/dev/null; then
-    echo "installing daqp and numpy into $VENV ..." >&2
-    python3 -m venv "$VENV" || die "python3 -m venv failed (apt-get install -y python3-venv)"
-    "$VENV/bin/pip" install -q daqp numpy || die "pip install daqp numpy failed"
-fi
-PY="$VENV/bin/python"
+PY="$(daqp_python)"
 DAQP_SO="$("$PY" -c 'import daqp; print(daqp.__file__)')"
 
 build_mpcgen
