@@ -1484,10 +1484,10 @@ mod qp {
 //!   remove (delete row/column, then a sqrt-free rank-one LDLᵀ update of the trailing
 //!   block, Gill–Golub–Murray–Saunders method C1; pivots only grow).
 //! * Each pass solves K_W λ* = −d_W.  If λ* ≥ −dual_tol: λ = max(λ*, 0), the primal
-//!   z = z_u − Σ_k λ_k u_k = z_u + L⁻ᵀ(−D⁻¹ M_Wᵀ λ) is the exact minimiser of the QP relaxed to the rows in
-//!   W (followed by `refine_steps` (default 1) steps of iterative refinement: residual
-//!   of the W rows in the original data, K_W δ = r, λ += δ, z −= H⁻¹G_Wᵀδ as a
-//!   correction); among the violated rows j ∉ W (r_j = g_jᵀ z − w_j > primal_tol·(1 + |w_j|)) the
+//!   z = z_u − Σ_k λ_k u_k = z_u + L⁻ᵀ(−D⁻¹ M_Wᵀ λ) is the exact minimiser of the QP
+//!   relaxed to the rows in W (followed by `refine_steps` (default 1) steps of iterative
+//!   refinement: residual of the W rows in the original data, K_W δ = r, λ += δ,
+//!   z −= Σ_k δ_k u_k as a correction); among the violated rows j ∉ W (r_j = g_jᵀ z − w_j > primal_tol·(1 + |w_j|)) the
 //!   one with the largest r_j² / (g_jᵀ H⁻¹ g_j) is added (the most violated in the H⁻¹
 //!   metric, sqrt-free), or the routine stops with `Optimal`.  Otherwise a partial dual step
 //!   λ ← λ + α(λ* − λ) is taken until the first λ_k hits 0 and row k is removed.

@@ -722,7 +722,8 @@ static const matrix HESS = {
  * Algorithm (identical, operation by operation, to the Rust module):
  *  - H = L D L' (unit lower L, D > 0).  With z_u = -H^-1 f and
  *    v = L'(z - z_u) the QP is min 1/2 v'Dv s.t. M v <= d, m_i = L^-1 g_i,
- *    d_i = w_i - g_i'z_u (m_i and u_i = H^-1 g_i computed when row i enters the working set W).
+ *    d_i = w_i - g_i'z_u (m_i and u_i = H^-1 g_i computed when row i enters the
+ *    working set W).
  *  - K_W = M_W D^-1 M_W' = L_K D_K L_K' is updated by bordering on an add and
  *    by deleting a row/column plus a sqrt-free rank-one update (Gill, Golub,
  *    Murray, Saunders, method C1) on a remove.
