@@ -59,9 +59,7 @@ for config in "${CONFIGS[@]}"; do
             mkdir -p "$gen"
             "$BEFORE_MPCGEN" build "$before_config" --out "$gen" >/dev/null || die "$BEFORE: mpcgen build $before_config failed"
         fi
-        prefix="$(prefix_of "$gen")"
-        gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -DBENCH_PRINT_COMMANDS -DCTL_PREFIX="$prefix" -I"$gen" \
-            "$BENCH/step_driver.c" "$gen/$prefix.c" -o "$work/step_$side" || die "gcc failed on $gen/$prefix.c"
+        command_driver "$gen" "$work/step_$side"
     done
     for scenario in $SCENARIOS; do
         run="$work/$scenario"
@@ -69,7 +67,7 @@ for config in "${CONFIGS[@]}"; do
         echo "$name / $scenario: closed loop with the reference, then both generators' C ..." >&2
         record_feed "$config" "$scenario" "$run"
         for side in now before; do
-            "$work/step_$side" <"$run/feed.txt" | grep -v checksum >"$run/$side.txt"
+            replay_commands "$work/step_$side" "$run/feed.txt" "$run/$side.txt"
         done
         python3 - "$run/now.txt" "$run/before.txt" "$name" "$scenario" >>"$report" <<'EOF'
 import sys

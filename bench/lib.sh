@@ -81,6 +81,21 @@ record_feed() {
     python3 "$BENCH/dump_feed.py" "$3/qp.jsonl" >"$3/feed.txt"
 }
 
+# command_driver <generated dir> <binary>: bench/step_driver.c built to print every step's
+# command [mil] and QP iterations (gcc -std=c99 -O2, as the validated code); replay a feed with
+# replay_commands
+command_driver() {
+    local gen="$1" prefix
+    prefix="$(prefix_of "$gen")"
+    gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -DBENCH_PRINT_COMMANDS -DCTL_PREFIX="$prefix" -I"$gen" \
+        "$BENCH/step_driver.c" "$gen/$prefix.c" -o "$2" || die "gcc failed on $gen/$prefix.c"
+}
+
+# replay_commands <binary> <feed> <out>: one "command_mil iterations" line per step of the feed
+replay_commands() {
+    "$1" <"$2" | grep -v checksum >"$3" || die "$1 failed on $2"
+}
+
 # daqp_python: the python of a venv under target/ with DAQP (PyPI `daqp`) and numpy, installed
 # there on first use (never into the repository); prints its path
 daqp_python() {

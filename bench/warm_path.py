@@ -32,8 +32,7 @@ def steps(run):
     lines = (run / "qp.jsonl").read_text().splitlines()
     if not lines or json.loads(lines[0]).get("kind") != "mpcgen-qp-dump":
         raise SystemExit(f"error: {run}/qp.jsonl: not an mpcgen QP dump")
-    emitted = [int(line.split()[1]) for line in (run / "commands.txt").read_text().splitlines()
-               if len(line.split()) == 2 and "steps" not in line]
+    emitted = [int(line.split()[1]) for line in (run / "commands.txt").read_text().splitlines()]
     dumped = [json.loads(line)["qp"] for line in lines[1:]]
     if len(emitted) != len(dumped):
         raise SystemExit(f"error: {run}: {len(dumped)} dumped steps, {len(emitted)} replayed")

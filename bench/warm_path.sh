@@ -36,14 +36,12 @@ for config in "${CONFIGS[@]}"; do
     work="$OUT/warm_path/$name"
     rm -rf "$work" && mkdir -p "$work"
     generate "$config" "$work/gen"
-    prefix="$(prefix_of "$work/gen")"
-    gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -DBENCH_PRINT_COMMANDS -DCTL_PREFIX="$prefix" -I"$work/gen" \
-        "$BENCH/step_driver.c" "$work/gen/$prefix.c" -o "$work/step_c" || die "$name: the C does not compile"
+    command_driver "$work/gen" "$work/step_c"
     runs=()
     for scenario in $SCENARIOS; do
         echo "$name / $scenario: closed loop with the reference, then the emitted C and DAQP ..." >&2
         record_feed "$config" "$scenario" "$work/$scenario"
-        "$work/step_c" <"$work/$scenario/feed.txt" >"$work/$scenario/commands.txt"
+        replay_commands "$work/step_c" "$work/$scenario/feed.txt" "$work/$scenario/commands.txt"
         runs+=("$work/$scenario")
     done
     "$PY" "$BENCH/warm_path.py" "$name" "${runs[@]}" >>"$report" || die "$name: warm_path.py failed"
