@@ -51,10 +51,7 @@ for config in "${CONFIGS[@]}"; do
     prefix="$(prefix_of "$gen")"
     dims="$(manifest_field "$gen/manifest.json" '" ".join(str(m["dimensions"][k]) for k in ("p", "m", "qp_rows"))')"
     echo "$name: p m rows = $dims, compiling drivers ..." >&2
-    # -z now: symbols bound at load, as rustc links by default; lazily bound, the first call of
-    # memcpy (which gcc makes of a copy loop) in a process would count the dynamic linker's work
-    gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -Wl,-z,now -DCTL_PREFIX="$prefix" -I"$gen" \
-        "$BENCH/step_driver.c" "$gen/$prefix.c" -o "$work/step_c" || die "gcc failed on $gen/$prefix.c"
+    step_driver "$gen" "$work/step_c"
     mkdir -p "$work/rust"
     cp "$BENCH/step_driver.rs" "$work/rust/main.rs"
     cp "$gen/$prefix.rs" "$work/rust/ctl.rs"

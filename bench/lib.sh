@@ -34,6 +34,21 @@ configs_or_shipped() {
     fi
 }
 
+# configs_or_default <default config ...> -- [config ...]: the configs after --, or the defaults
+configs_or_default() {
+    local defaults=()
+    while [ "$1" != "--" ]; do
+        defaults+=("$1")
+        shift
+    done
+    shift
+    if [ "$#" -gt 0 ]; then
+        configs_or_shipped "$@"
+    else
+        printf '%s\n' "${defaults[@]}"
+    fi
+}
+
 # config_name <config.toml>: the file stem
 config_name() {
     basename "$1" .toml
@@ -61,7 +76,8 @@ prefix_of() {
 # callgrind_per_call <fn> <dir> <stdin file> <command...>: run the command under
 # callgrind with collection on only inside <fn> and one dump after each call;
 # its stdout goes to <dir>/stdout.txt, the instructions of each call, one a
-# line in call order, to <dir>/counts.txt
+# line in call order, to <dir>/counts.txt; BENCH_KEEP_DUMPS=1 keeps the dumps
+# (<dir>/cg/cg.<pid>.<n>, call n) for bench/step_split.py
 callgrind_per_call() {
     local fn="$1" dir="$2" input="$3"
     shift 3
@@ -70,7 +86,7 @@ callgrind_per_call() {
         --callgrind-out-file="$dir/cg/cg.%p" "$@" <"$input" >"$dir/stdout.txt" 2>"$dir/valgrind.txt" ||
         die "callgrind run failed: $* (see $dir/valgrind.txt)"
     python3 "$BENCH/callgrind_calls.py" "$dir/cg" >"$dir/counts.txt" || die "cannot read the dumps in $dir/cg"
-    rm -rf "$dir/cg"
+    [ "${BENCH_KEEP_DUMPS:-}" = 1 ] || rm -rf "$dir/cg"
 }
 
 # record_feed <config> <scenario> <run dir>: the reference closed loop's QPs (<run dir>/qp.jsonl)
@@ -81,8 +97,24 @@ record_feed() {
     python3 "$BENCH/dump_feed.py" "$3/qp.jsonl" >"$3/feed.txt"
 }
 
-# command_driver <generated dir> <binary>: bench/step_driver.c built to print every step's
-# command [mil] and QP iterations (gcc -std=c99 -O2, as the validated code); replay a feed with
+# step_driver <generated dir> <binary> [gcc flags ...]: bench/step_driver.c with the generated C,
+# gcc -std=c99 -O2 as the validated code. -z now: symbols bound at load, as rustc links by default;
+# lazily bound, the first call of memcpy (which gcc makes of a copy loop) in a process would count
+# the dynamic linker's work
+step_driver() {
+    local gen="$1" binary="$2" prefix
+    shift 2
+    prefix="$(prefix_of "$gen")"
+    gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -Wl,-z,now "$@" -DCTL_PREFIX="$prefix" -I"$gen" \
+        "$BENCH/step_driver.c" "$gen/$prefix.c" -o "$binary" || die "gcc failed on $gen/$prefix.c"
+}
+
+# command_driver <generated dir> <binary>: the step driver built to print every step's command
+# [mil] and QP iterations; replay a feed with replay_commands
+command_driver() {
+    step_driver "$1" "$2" -DBENCH_PRINT_COMMANDS
+}
+
 # replay_commands
 command_driver() {
     local gen="$1" prefix

@@ -13,6 +13,8 @@
 #   commands.txt     bench/commands.sh on configs/*.toml: the commands against the code before
 #   warm-path.txt    bench/warm_path.sh on the m = 5 and m = 10 variants: the warm QP's most
 #                    active-set changes, the emitted routine against DAQP
+#   step-split.txt   bench/step_split.sh on the m = 5 and m = 10 variants and flight-thermal-slow:
+#                    the median and the costliest steps by part (table products, the QP's parts)
 #   build-times.txt  user + system CPU seconds of `mpcgen build` of each scheduled variant
 # and bench/performance_page.py fills the <!-- perf:NAME --> spans of the page from them and from
 # bench/results/before/ (the same scripts on the code before issue 18, commit 996931e).
@@ -33,6 +35,7 @@ if [ "${1:-}" != "--page" ]; then
     BENCH_OUT="$PERF/footprint" "$BENCH/footprint.sh" >/dev/null
     BENCH_OUT="$PERF/commands" "$BENCH/commands.sh" >/dev/null
     BENCH_OUT="$PERF/warm-path" "$BENCH/warm_path.sh" >/dev/null
+    BENCH_OUT="$PERF/step-split" "$BENCH/step_split.sh" >/dev/null
     for config in "$BENCH"/configs/paper-scheduled-*.toml; do
         /usr/bin/time -f "$(config_name "$config") %U %S" -o "$PERF/time.txt" \
             "$MPCGEN" build "$config" --out "$PERF/build/$(config_name "$config")" >/dev/null
@@ -46,6 +49,7 @@ if [ "${1:-}" != "--page" ]; then
     cp "$PERF/footprint/footprint.txt" "$NOW/footprint.txt"
     cp "$PERF/commands/commands.txt" "$NOW/commands.txt"
     cp "$PERF/warm-path/warm_path.txt" "$NOW/warm-path.txt"
+    cp "$PERF/step-split/step_split.txt" "$NOW/step-split.txt"
     cp "$PERF/build-times.txt" "$NOW/build-times.txt"
 fi
 [ -f "$NOW/shipped.txt" ] || die "no reports in $NOW: run bench/performance.sh without --page first"

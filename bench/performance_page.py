@@ -7,7 +7,8 @@ Both dirs hold the reports bench/performance.sh collects: shipped.txt and
 variants.txt (bench/instructions.sh), qp-transient.txt and qp-flight.txt
 (bench/qp_compare.sh), footprint.txt (bench/footprint.sh), build-times.txt
 (CPU seconds of mpcgen build), commands.txt (bench/commands.sh: this code's
-commands against the code before), and in the now dir warm-path.txt (bench/warm_path.sh);
+commands against the code before), and in the now dir warm-path.txt (bench/warm_path.sh) and
+step-split.txt (bench/step_split.sh);
 the multiply-add floor is read from generated/<config>/*.c
 (what the generator emits, the code the shipped counts were taken on).
 Every number on the page comes from these files; the targets are issue 18's.
@@ -91,6 +92,23 @@ def warm_path(path):
         if len(f) == 8 and f[1].isdigit():
             out[f[0]] = (int(f[1]), int(f[2]), f[3], int(f[4]), int(f[5]), int(f[6]), int(f[7]))
     return out
+
+
+STEP_PARTS = ("tables", "rest", "qp_scan", "qp_working_set", "qp_primal", "qp_checks", "qp_rest")
+
+
+def step_split(path):
+    """{config: [(step, role, instructions, changes, {part: Ir})]} of a step-split.txt."""
+    out = {}
+    for line in pathlib.Path(path).read_text().splitlines():
+        f = line.split()
+        if len(f) == 12 and f[2] in ("median", "worst"):
+            out.setdefault(f[0], []).append((f[1], f[2], int(f[3]), int(f[4]), dict(zip(STEP_PARTS, map(int, f[5:])))))
+    return out
+
+
+def qp_part(parts):
+    return sum(v for k, v in parts.items() if k.startswith("qp_"))
 
 
 def multiply_adds(c_file):
@@ -325,6 +343,34 @@ def main():
         rows.append(f"| {c}{dims} | {fmt(steps)} | {most} | {at.replace(',', ', ')} | {daqp_there} | {change} | "
                     f"{daqp_most} / {cold_most} |")
     spans["warm-path"] = "\n".join(rows)
+
+    split = step_split(now_dir / "step-split.txt")
+    rows = ["| config | step (scenario:step) | | instructions | QP changes | table products | rest of the step | "
+            "QP scan | QP working set | QP primal and refinement | QP checks | QP rest |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c, steps in split.items():
+        for step, role, n, changes, parts in steps:
+            rows.append(f"| {c} | {step} | {role} | {fmt(n)} | {changes} | " + " | ".join(fmt(parts[k]) for k in STEP_PARTS) + " |")
+    spans["step-split"] = "\n".join(rows)
+
+    # what worst <= 3x median needs of the QP: with the table products and the rest of each step as
+    # they are, F_w + k Q_w <= 3 (F_m + k Q_m) for every listed step above 3x
+    rows = ["| config | 3 × median | steps above it (of those listed) | QP at most, × today's (every step's) | "
+            "the costliest step with the median's table products |",
+            "|---|---|---|---|---|"]
+    for c, steps in split.items():
+        (_, _, med, _, mp), worst = steps[0], [s for s in steps if s[1] == "worst"]
+        if var_now.get((c, "c"), {}).get("p") != 50:
+            continue
+        fm, qm = med - qp_part(mp), qp_part(mp)
+        over = [s for s in worst if s[2] > 3 * med]
+        ks = [(3 * fm - (n - qp_part(p))) / (qp_part(p) - 3 * qm) for _, _, n, _, p in over]
+        k = f"{min(ks):.2f}" if over else "(none above)"
+        step, _, n, _, p = worst[0]
+        grid = n - (p["tables"] - mp["tables"])
+        rows.append(f"| {c} | {fmt(3 * med)} | {len(over)} of {len(worst)} | {k} | {fmt(grid)} ({step}, "
+                    f"{'within' if grid <= 3 * med else 'above'} 3×) |")
+    spans["m-spread-budget"] = "\n".join(rows)
 
     page = page_path.read_text()
     for name, body in spans.items():

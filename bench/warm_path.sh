@@ -22,11 +22,7 @@ need python3 "apt-get install -y python3 python3-venv"
 SCENARIOS="${BENCH_SCENARIOS:-snap-accel takeoff thrust-reverse aircraft-stall}"
 PY="$(daqp_python)"
 build_mpcgen
-if [ "$#" -gt 0 ]; then
-    mapfile -t CONFIGS < <(configs_or_shipped "$@")
-else
-    CONFIGS=("$BENCH/configs/paper-p50-m5.toml" "$BENCH/configs/paper-p50-m10.toml")
-fi
+mapfile -t CONFIGS < <(configs_or_default "$BENCH/configs/paper-p50-m5.toml" "$BENCH/configs/paper-p50-m10.toml" -- "$@")
 
 report="$OUT/warm_path.txt"
 mkdir -p "$OUT"
