@@ -392,7 +392,9 @@ static void {{ c.prefix }}_qp_solve_lam_star({{ c.prefix }}_qp_workspace *ws)
     {{ c.prefix }}_qp_solve_k_in_place(ws);
 }
 
-/* tv = -sum_k lam_k u_k = -H^-1 G_W' lam: the primal step of the multipliers lam over W. */
+/* tv = -sum_k lam_k u_k = -H^-1 G_W' lam: the primal step of the multipliers lam over W, one
+ * working row at a time along its u_k (contiguous: SIMD pairs); 0 - a - b = -(a + b) exactly, so
+ * each entry is the negated sum in order over W. */
 static void {{ c.prefix }}_qp_direction({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *lam)
 {
     const int nv = {{ c.prefix_upper }}_QP_NV;
@@ -401,14 +403,17 @@ static void {{ c.prefix }}_qp_direction({{ c.prefix }}_qp_workspace *ws, const {
     int k;
     {{ c.prefix_upper }}_UNROLL
     for (t = 0; t < nv; t++) {
-        {{ c.prefix }}_qp_real a = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix_upper }}_UNROLL
-        for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
-            if (k < nw) {
-                a += lam[k] * ws->u[{{ c.prefix_upper }}_QP_IX(k, t)];
+        ws->tv[t] = {{ c.prefix_upper }}_QP_ZERO;
+    }
+    {{ c.prefix_upper }}_UNROLL
+    for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
+        if (k < nw) {
+            const {{ c.prefix }}_qp_real l = lam[k];
+            {{ c.prefix_upper }}_UNROLL
+            for (t = 0; t < nv; t++) {
+                ws->tv[t] -= l * ws->u[{{ c.prefix_upper }}_QP_IX(k, t)];
             }
         }
-        ws->tv[t] = -a;
     }
 }
 
@@ -497,6 +502,7 @@ static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws)
     return ok;
 }
 
+{% if c.nc >= 8 -%}
 /* r[0..8) = g_j'z - w_j for the eight rows from j0 (G by column), each sum in order over the columns
  * in a local (which a compiler may hold in registers and pair into SIMD operations); returns the
  * largest r[q] above top, or top (a NaN never counts). */
@@ -545,31 +551,7 @@ static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_rows8(const {{ c.prefix }}_qp_pr
     m = (r[7] > m) ? r[7] : m;
     return m;
 }
-
-/* r[q] = g_j'z - w_j for the n rows j = j0 .. j0 + n - 1: eight at a time, the rest one by one, each
- * sum in order over the columns. Returns the largest r[q] above tol, or tol. */
-static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_residuals(const {{ c.prefix }}_qp_problem *p, const {{ c.prefix }}_qp_real *z, int j0, int n, {{ c.prefix }}_qp_real tol,
-                                     {{ c.prefix }}_qp_real *r)
-{
-    {{ c.prefix }}_qp_real top = tol;
-    int t;
-    int q = 0;
-    while ((q + 8) <= n) {
-        top = {{ c.prefix }}_qp_rows8(p, z, j0 + q, top, &r[q]);
-        q += 8;
-    }
-    while (q < n) {
-        {{ c.prefix }}_qp_real acc = {{ c.prefix_upper }}_QP_ZERO;
-        {{ c.prefix_upper }}_UNROLL
-        for (t = 0; t < {{ c.prefix_upper }}_QP_NV; t++) {
-            acc += p->G[(t * {{ c.prefix_upper }}_QP_NC) + j0 + q] * z[t];
-        }
-        r[q] = acc - p->w[j0 + q];
-        top = (r[q] > top) ? r[q] : top;
-        q++;
-    }
-    return top;
-}
+{%- endif %}
 
 /* K_jj = g_j'H^-1 g_j = sum_i (L^-1 g_j)_i^2 D^-1_i: formed once per row while H and G stay (the
  * workspace keeps it beside the factor, problem.factor_kept). */
@@ -597,23 +579,42 @@ static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_row_kjj({{ c.prefix }}_qp_worksp
 }
 
 /* The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the one with
- * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none. */
+ * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none.
+{%- if c.nc >= 8 %} The residuals
+ * come eight rows at a time, the last eight ending at the last row: where nc is not a multiple of
+ * eight they overlap the eight before (the same sums again), whose rows they skip.
+{%- endif %} */
 static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, {{ c.prefix }}_qp_real tol)
 {
     int best = {{ c.prefix_upper }}_QP_NC;
     {{ c.prefix }}_qp_real best_r = {{ c.prefix_upper }}_QP_ZERO;
     int j0;
-    for (j0 = 0; j0 < {{ c.prefix_upper }}_QP_NC; j0 += 16) {
-        {{ c.prefix }}_qp_real res[16];
-        const int left = {{ c.prefix_upper }}_QP_NC - j0;
-        const int n = (left < 16) ? left : 16;
+    for (j0 = 0; j0 < {{ c.prefix_upper }}_QP_NC; j0 += 8) {
+        {{ c.prefix }}_qp_real res[8];
         int q;
+{%- if c.nc >= 8 %}
+        const int s = ((j0 + 8) <= {{ c.prefix_upper }}_QP_NC) ? j0 : ({{ c.prefix_upper }}_QP_NC - 8);
+        const int n = 8;
         /* tol (1 + |w_j|) >= tol: rows within tol of their bounds need no threshold */
-        if (!({{ c.prefix }}_qp_residuals(p, ws->z, j0, n, tol, res) > tol)) {
+        if (!({{ c.prefix }}_qp_rows8(p, ws->z, s, tol, res) > tol)) {
             continue;
         }
+{%- else %}
+        /* fewer than eight rows: one at a time, each sum in order over the columns */
+        const int s = 0;
+        const int n = {{ c.prefix_upper }}_QP_NC;
         for (q = 0; q < n; q++) {
-            const int j = j0 + q;
+            {{ c.prefix }}_qp_real acc = {{ c.prefix_upper }}_QP_ZERO;
+            int t;
+            {{ c.prefix_upper }}_UNROLL
+            for (t = 0; t < {{ c.prefix_upper }}_QP_NV; t++) {
+                acc += p->G[(t * {{ c.prefix_upper }}_QP_NC) + q] * ws->z[t];
+            }
+            res[q] = acc - p->w[q];
+        }
+{%- endif %}
+        for (q = j0 - s; q < n; q++) {
+            const int j = s + q;
             const {{ c.prefix }}_qp_real r = res[q];
             {{ c.prefix }}_qp_real wj;
             if ((!(r > tol)) || ws->in_w[j]) {

@@ -1529,8 +1529,9 @@ use super::Real;
 pub const NV_MAX: usize = super::NV;
 /// Maximum number of inequality rows (this controller's exact size).
 pub const NC_MAX: usize = super::NC;
-/// Rows of the scan's last chunk of sixteen (0: the chunks come out even).
-const TAIL_ROWS: usize = NC_MAX % 16;
+/// Rows of a scan shorter than sixteen, its one chunk (0 from sixteen rows on, where every
+/// chunk has sixteen).
+const TAIL_ROWS: usize = if NC_MAX < 16 { NC_MAX } else { 0 };
 /// The problems have exactly NV_MAX variables and NC_MAX rows (an emitted controller's, which
 /// `qp_solve` refuses otherwise): the sizes are constants, so that the compiler knows the trip
 /// count of every loop over them.  Off where one routine solves QPs of many sizes (the generator).
@@ -1663,7 +1664,7 @@ pub struct QpWorkspace {
     m: [Real; NN],       // slot k: m_k = L⁻¹ g_k
     u: [Real; NN],       // slot k: u_k = H⁻¹ g_k = L⁻ᵀ D⁻¹ m_k
     dw: [Real; NV_MAX],  // slot k: d_k = w_k − g_kᵀ z_u
-    lk: [Real; NN],      // L of K_W, strict lower part
+    lk: [[Real; NV_MAX]; NV_MAX], // L of K_W, strict lower part, by row
     dk: [Real; NV_MAX],  // D of K_W
     dkinv: [Real; NV_MAX],
     lam: [Real; NV_MAX],
@@ -1692,7 +1693,7 @@ impl QpWorkspace {
             m: [0.0; NN],
             u: [0.0; NN],
             dw: [0.0; NV_MAX],
-            lk: [0.0; NN],
+            lk: [[0.0; NV_MAX]; NV_MAX],
             dk: [0.0; NV_MAX],
             dkinv: [0.0; NV_MAX],
             lam: [0.0; NV_MAX],
@@ -1732,6 +1733,23 @@ fn rd(a: &[Real], i: usize) -> Real {
 #[inline(always)]
 fn wr(a: &mut [Real], i: usize, v: Real) {
     if let Some(x) = a.get_mut(i) {
+        *x = v;
+    }
+}
+
+/// Entry (i, c) of the working-set factor, stored by row (0 out of range: never, the rows and
+/// columns being below NV_MAX, which lets the compiler drop both checks).
+#[inline(always)]
+fn rd2(a: &[[Real; NV_MAX]; NV_MAX], i: usize, c: usize) -> Real {
+    match a.get(i).and_then(|row| row.get(c)) {
+        Some(v) => *v,
+        None => 0.0,
+    }
+}
+
+#[inline(always)]
+fn wr2(a: &mut [[Real; NV_MAX]; NV_MAX], i: usize, c: usize, v: Real) {
+    if let Some(x) = a.get_mut(i).and_then(|row| row.get_mut(c)) {
         *x = v;
     }
 }
@@ -1832,7 +1850,7 @@ fn back_h(lh: &[Real; NN], x: &mut [Real; NV_MAX], nv: usize) {
 /// x ← L_K⁻ᵀ x in place over the nw rows of the working set: back substitution with the factor
 /// of K_W.
 #[inline(always)]
-fn back_k(lk: &[Real; NN], x: &mut [Real; NV_MAX], nw: usize) {
+fn back_k(lk: &[[Real; NV_MAX]; NV_MAX], x: &mut [Real; NV_MAX], nw: usize) {
     for ii in 0..NV_MAX {
         if ii >= nw {
             break;
@@ -1840,7 +1858,7 @@ fn back_k(lk: &[Real; NN], x: &mut [Real; NV_MAX], nw: usize) {
         let i = nw - 1 - ii;
         let mut a = rd(x, i);
         for c in (i + 1)..nw {
-            a -= rd(lk, ix(c, i)) * rd(x, c);
+            a -= rd2(lk, c, i) * rd(x, c);
         }
         wr(x, i, a);
     }
@@ -1893,7 +1911,7 @@ fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real)
         }
         let mut a = rd(&ws.ck, i);
         for c in 0..i {
-            a -= rd(&ws.lk, ix(i, c)) * rd(&ws.tv, c);
+            a -= rd2(&ws.lk, i, c) * rd(&ws.tv, c);
         }
         wr(&mut ws.tv, i, a);
         let l = a * rd(&ws.dkinv, i);
@@ -1904,13 +1922,23 @@ fn candidate(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, pivot_tol: Real)
     nw < nv && dnew > 0.0 && dnew > pivot_tol * kjj && (1.0 / dnew).is_finite()
 }
 
+/// g_jᵀx over x's entries, row j of G (G by column: every nc-th entry from j), in order over
+/// the columns; each column exactly nc long, so that the row's range check is the same for all
+/// and leaves the loop.
+#[inline(always)]
+fn row_dot(p: &QpProblem<'_>, j: usize, x: &[Real]) -> Real {
+    let mut a: Real = 0.0;
+    for (col, x) in p.g.chunks_exact(p.nc().max(1)).zip(x.iter()) {
+        if let Some(g) = col.get(j) {
+            a += *g * *x;
+        }
+    }
+    a
+}
+
 /// d_k = w_j − g_jᵀz_u for row j in slot k of W (it moves with f and w; the factor does not).
 fn set_distance(ws: &mut QpWorkspace, p: &QpProblem<'_>, k: usize, j: usize) {
-    let nv = p.nv();
-    let mut gz: Real = 0.0;
-    for t in 0..nv {
-        gz += rd(p.g, t * p.nc() + j) * rd(&ws.zu, t);
-    }
+    let gz = row_dot(p, j, ws.zu.get(..p.nv()).unwrap_or(&[]));
     wr(&mut ws.dw, k, rd(p.w, j) - gz);
 }
 
@@ -1928,7 +1956,7 @@ fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
     }
     for c in 0..nw {
         let v = rd(&ws.cl, c);
-        wr(&mut ws.lk, ix(nw, c), v);
+        wr2(&mut ws.lk, nw, c, v);
     }
     let dnew = rd(&ws.dk, nw);
     wr(&mut ws.dkinv, nw, 1.0 / dnew);
@@ -1954,8 +1982,7 @@ fn append(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize, lam_j: Real) {
 }
 
 /// Remove slot r from W and downdate the factor of K_W.
-fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
-    let nv = nv.min(NV_MAX);
+fn remove(ws: &mut QpWorkspace, r: usize) {
     let nw = ws.nw.min(NV_MAX);
     if r >= nw {
         return;
@@ -1967,18 +1994,18 @@ fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
     }
     // column r below the diagonal, and the pivot of r
     for i in (r + 1)..nw {
-        let v = rd(&ws.lk, ix(i, r));
+        let v = rd2(&ws.lk, i, r);
         wr(&mut ws.tv, i - r - 1, v);
     }
     let mut alpha = rd(&ws.dk, r);
     // shift rows/columns of the factor and the slot data
     for i in (r + 1)..nw {
         for c in 0..i {
-            let v = rd(&ws.lk, ix(i, c));
+            let v = rd2(&ws.lk, i, c);
             if c < r {
-                wr(&mut ws.lk, ix(i - 1, c), v);
+                wr2(&mut ws.lk, i - 1, c, v);
             } else if c > r {
-                wr(&mut ws.lk, ix(i - 1, c - 1), v);
+                wr2(&mut ws.lk, i - 1, c - 1, v);
             }
         }
         let d = rd(&ws.dk, i);
@@ -1989,15 +2016,21 @@ fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
         wr(&mut ws.lam, i - 1, d);
         let d = rd(&ws.dw, i);
         wr(&mut ws.dw, i - 1, d);
-        for t in 0..nv {
-            let v = rd(&ws.m, ix(i, t));
-            wr(&mut ws.m, ix(i - 1, t), v);
-            let v = rd(&ws.u, ix(i, t));
-            wr(&mut ws.u, ix(i - 1, t), v);
-        }
         if let Some(&v) = ws.idx.get(i) {
             if let Some(x) = ws.idx.get_mut(i - 1) {
                 *x = v;
+            }
+        }
+    }
+    // the slot rows of m and u after r, one place down (whole rows: entries past nv are unused)
+    for a in [&mut ws.m, &mut ws.u] {
+        if let Some(block) = a.get_mut(ix(r, 0)..ix(nw, 0)) {
+            let mut rows = block.chunks_exact_mut(NV_MAX);
+            if let Some(mut prev) = rows.next() {
+                for row in rows {
+                    prev.copy_from_slice(row);
+                    prev = row;
+                }
             }
         }
     }
@@ -2013,10 +2046,10 @@ fn remove(ws: &mut QpWorkspace, nv: usize, r: usize) {
         wr(&mut ws.dk, jj, dbar);
         wr(&mut ws.dkinv, jj, q);
         for i in (jj + 1)..n {
-            let tw = rd(&ws.tv, i - r) - pj * rd(&ws.lk, ix(i, jj));
+            let tw = rd(&ws.tv, i - r) - pj * rd2(&ws.lk, i, jj);
             wr(&mut ws.tv, i - r, tw);
-            let l = rd(&ws.lk, ix(i, jj)) + beta * tw;
-            wr(&mut ws.lk, ix(i, jj), l);
+            let l = rd2(&ws.lk, i, jj) + beta * tw;
+            wr2(&mut ws.lk, i, jj, l);
         }
     }
     ws.nw = n;
@@ -2047,11 +2080,7 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
             break;
         }
         let j = ws.idx.get(k).copied().unwrap_or(0);
-        let mut a: Real = 0.0;
-        // row j of G by column: every nc-th entry from j
-        for (g, z) in p.g.get(j..).unwrap_or(&[]).iter().step_by(p.nc().max(1)).zip(ws.z.iter().take(nv)) {
-            a += *g * *z;
-        }
+        let a = row_dot(p, j, ws.z.get(..nv).unwrap_or(&[]));
         wr(&mut ws.lam_star, k, a - rd(p.w, j));
     }
     solve_k_in_place(ws);
@@ -2081,7 +2110,7 @@ fn solve_k_in_place(ws: &mut QpWorkspace) {
         }
         let mut a = rd(&ws.lam_star, i);
         for c in 0..i {
-            a -= rd(&ws.lk, ix(i, c)) * rd(&ws.lam_star, c);
+            a -= rd2(&ws.lk, i, c) * rd(&ws.lam_star, c);
         }
         wr(&mut ws.lam_star, i, a);
     }
@@ -2092,17 +2121,18 @@ fn solve_k_in_place(ws: &mut QpWorkspace) {
     back_k(&ws.lk, &mut ws.lam_star, nw);
 }
 
-/// tv = −Σ_k λ_k u_k = −H⁻¹ G_Wᵀ λ: the primal step of the multipliers `lam` over W (U's
-/// columns by stride: one range check per loop).
+/// tv = −Σ_k λ_k u_k = −H⁻¹ G_Wᵀ λ: the primal step of the multipliers `lam` over W.
 #[inline(always)]
 fn direction(tv: &mut [Real; NV_MAX], u: &[Real; NN], lam: &[Real; NV_MAX], nv: usize, nw: usize) {
-    for t in 0..nv {
-        let mut a: Real = 0.0;
-        // column t of U (row-major, NV_MAX a row)
-        for (l, u) in lam.iter().take(nw).zip(u.get(t..).unwrap_or(&[]).iter().step_by(NV_MAX)) {
-            a += *l * *u;
+    for t in tv.iter_mut().take(nv) {
+        *t = 0.0;
+    }
+    // one working row at a time along its u_k (row-major, NV_MAX a row); 0 − a − b = −(a + b)
+    // exactly, so each entry is the negated sum in order over W
+    for (l, uk) in lam.iter().take(nw).zip(u.chunks_exact(NV_MAX)) {
+        for (t, u) in tv.iter_mut().zip(uk.iter()).take(nv) {
+            *t -= *l * *u;
         }
-        wr(tv, t, -a);
     }
 }
 
@@ -2127,7 +2157,7 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
 fn residuals(p: &QpProblem<'_>, z: &[Real], j0: usize, n: usize, tol: Real, r: &mut [Real; 16]) -> Real {
     let zs = z.get(..p.nv()).unwrap_or(&[]);
     if EXACT && n == TAIL_ROWS && TAIL_ROWS > 0 && TAIL_ROWS < 8 {
-        // the controller's last chunk, short and of constant size: all its sums in locals
+        // the controller's one chunk, short and of constant size: all its sums in locals
         // (one by one, each of its rows would take a range check per term)
         return chunk_residuals::<TAIL_ROWS>(p, zs, j0, tol, r);
     }
@@ -2157,12 +2187,16 @@ fn chunk_residuals<const N: usize>(p: &QpProblem<'_>, zs: &[Real], j0: usize, to
     } else {
         column_sums(p.g, p.nc().max(1), zs, j0, &mut acc);
     }
+    // each residual stored and compared as it is formed, in one pass
+    let mut top = top;
     if let Some(w) = p.w.get(j0..j0 + N) {
         for ((r, acc), w) in r.iter_mut().zip(acc.iter()).zip(w.iter()) {
-            *r = *acc - *w;
+            let v = *acc - *w;
+            *r = v;
+            top = if v > top { v } else { top };
         }
     }
-    r.iter().take(N).fold(top, |top, &rq| if rq > top { rq } else { top })
+    top
 }
 
 /// acc[q] += Σ_t g[t·stride + j0 + q] z_t for the N rows from j0 (G by column, `stride`
@@ -2204,10 +2238,14 @@ fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
     let mut best_r: Real = 0.0;
     let nc = p.nc().min(NC_MAX);
     let mut j0 = 0;
+    // written whole by every chunk from sixteen rows on (below, the one chunk leaves the rest 0)
+    let mut res = [0.0; 16];
     while j0 < nc {
-        let n = if nc - j0 < 16 { nc - j0 } else { 16 };
-        let mut res = [0.0; 16];
-        let chunk = j0;
+        // from sixteen rows on, the last sixteen end at the last row: they overlap the sixteen
+        // before (the same sums again), whose rows they skip
+        let chunk = if nc >= 16 && j0 + 16 > nc { nc - 16 } else { j0 };
+        let n = if nc - chunk < 16 { nc - chunk } else { 16 };
+        let seen = j0 - chunk;
         j0 += 16;
         // tol (1 + |w_j|) ≥ tol: rows within tol of their bounds need no threshold
         if !(residuals(p, &ws.z, chunk, n, tol, &mut res) > tol) {
@@ -2215,9 +2253,9 @@ fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
         }
         // the rows violated by more than tol, one bit each, taken in order (the entries past
         // n stay 0, which tol ≥ 0 never counts)
-        let mut over = res.iter().enumerate().fold(0u32, |m, (q, r)| m | (u32::from(*r > tol) << q));
+        let mut over = res.iter().enumerate().skip(seen).fold(0u32, |m, (q, r)| m | (u32::from(*r > tol) << q));
         while over != 0 {
-            let q = over.trailing_zeros() as usize;
+            let q = (over.trailing_zeros() as usize) & 15; // < 16: the mask has sixteen bits
             over &= over - 1;
             let (j, r) = (chunk + q, rd(&res, q));
             if ws.in_w.get(j).copied().unwrap_or(true) {
@@ -2395,7 +2433,7 @@ pub fn qp_solve(
             if !(all_finite(&ws.lam, nw) && lam_pending.is_finite()) {
                 return fail(QpStatus::NumericalError, act, z);
             }
-            remove(ws, nv, r);
+            remove(ws, r);
             iters += 1;
             continue;
         }
@@ -2457,7 +2495,7 @@ pub fn qp_solve(
         if !all_finite(&ws.lam, nw) {
             return fail(QpStatus::NumericalError, act, z);
         }
-        remove(ws, nv, r);
+        remove(ws, r);
         iters += 1;
     }
 }

@@ -1110,7 +1110,9 @@ static void tcc_flight_thermal_slow_qp_solve_lam_star(tcc_flight_thermal_slow_qp
     tcc_flight_thermal_slow_qp_solve_k_in_place(ws);
 }
 
-/* tv = -sum_k lam_k u_k = -H^-1 G_W' lam: the primal step of the multipliers lam over W. */
+/* tv = -sum_k lam_k u_k = -H^-1 G_W' lam: the primal step of the multipliers lam over W, one
+ * working row at a time along its u_k (contiguous: SIMD pairs); 0 - a - b = -(a + b) exactly, so
+ * each entry is the negated sum in order over W. */
 static void tcc_flight_thermal_slow_qp_direction(tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_real *lam)
 {
     const int nv = TCC_FLIGHT_THERMAL_SLOW_QP_NV;
@@ -1119,14 +1121,17 @@ static void tcc_flight_thermal_slow_qp_direction(tcc_flight_thermal_slow_qp_work
     int k;
     TCC_FLIGHT_THERMAL_SLOW_UNROLL
     for (t = 0; t < nv; t++) {
-        tcc_flight_thermal_slow_qp_real a = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
-        TCC_FLIGHT_THERMAL_SLOW_UNROLL
-        for (k = 0; k < TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX; k++) {
-            if (k < nw) {
-                a += lam[k] * ws->u[TCC_FLIGHT_THERMAL_SLOW_QP_IX(k, t)];
+        ws->tv[t] = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
+    }
+    TCC_FLIGHT_THERMAL_SLOW_UNROLL
+    for (k = 0; k < TCC_FLIGHT_THERMAL_SLOW_QP_NV_MAX; k++) {
+        if (k < nw) {
+            const tcc_flight_thermal_slow_qp_real l = lam[k];
+            TCC_FLIGHT_THERMAL_SLOW_UNROLL
+            for (t = 0; t < nv; t++) {
+                ws->tv[t] -= l * ws->u[TCC_FLIGHT_THERMAL_SLOW_QP_IX(k, t)];
             }
         }
-        ws->tv[t] = -a;
     }
 }
 
@@ -1264,31 +1269,6 @@ static tcc_flight_thermal_slow_qp_real tcc_flight_thermal_slow_qp_rows8(const tc
     return m;
 }
 
-/* r[q] = g_j'z - w_j for the n rows j = j0 .. j0 + n - 1: eight at a time, the rest one by one, each
- * sum in order over the columns. Returns the largest r[q] above tol, or tol. */
-static tcc_flight_thermal_slow_qp_real tcc_flight_thermal_slow_qp_residuals(const tcc_flight_thermal_slow_qp_problem *p, const tcc_flight_thermal_slow_qp_real *z, int j0, int n, tcc_flight_thermal_slow_qp_real tol,
-                                     tcc_flight_thermal_slow_qp_real *r)
-{
-    tcc_flight_thermal_slow_qp_real top = tol;
-    int t;
-    int q = 0;
-    while ((q + 8) <= n) {
-        top = tcc_flight_thermal_slow_qp_rows8(p, z, j0 + q, top, &r[q]);
-        q += 8;
-    }
-    while (q < n) {
-        tcc_flight_thermal_slow_qp_real acc = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
-        TCC_FLIGHT_THERMAL_SLOW_UNROLL
-        for (t = 0; t < TCC_FLIGHT_THERMAL_SLOW_QP_NV; t++) {
-            acc += p->G[(t * TCC_FLIGHT_THERMAL_SLOW_QP_NC) + j0 + q] * z[t];
-        }
-        r[q] = acc - p->w[j0 + q];
-        top = (r[q] > top) ? r[q] : top;
-        q++;
-    }
-    return top;
-}
-
 /* K_jj = g_j'H^-1 g_j = sum_i (L^-1 g_j)_i^2 D^-1_i: formed once per row while H and G stay (the
  * workspace keeps it beside the factor, problem.factor_kept). */
 static tcc_flight_thermal_slow_qp_real tcc_flight_thermal_slow_qp_row_kjj(tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_problem *p, int j)
@@ -1315,23 +1295,25 @@ static tcc_flight_thermal_slow_qp_real tcc_flight_thermal_slow_qp_row_kjj(tcc_fl
 }
 
 /* The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the one with
- * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none. */
+ * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none. The residuals
+ * come eight rows at a time, the last eight ending at the last row: where nc is not a multiple of
+ * eight they overlap the eight before (the same sums again), whose rows they skip. */
 static int tcc_flight_thermal_slow_qp_most_violated(tcc_flight_thermal_slow_qp_workspace *ws, const tcc_flight_thermal_slow_qp_problem *p, tcc_flight_thermal_slow_qp_real tol)
 {
     int best = TCC_FLIGHT_THERMAL_SLOW_QP_NC;
     tcc_flight_thermal_slow_qp_real best_r = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
     int j0;
-    for (j0 = 0; j0 < TCC_FLIGHT_THERMAL_SLOW_QP_NC; j0 += 16) {
-        tcc_flight_thermal_slow_qp_real res[16];
-        const int left = TCC_FLIGHT_THERMAL_SLOW_QP_NC - j0;
-        const int n = (left < 16) ? left : 16;
+    for (j0 = 0; j0 < TCC_FLIGHT_THERMAL_SLOW_QP_NC; j0 += 8) {
+        tcc_flight_thermal_slow_qp_real res[8];
         int q;
+        const int s = ((j0 + 8) <= TCC_FLIGHT_THERMAL_SLOW_QP_NC) ? j0 : (TCC_FLIGHT_THERMAL_SLOW_QP_NC - 8);
+        const int n = 8;
         /* tol (1 + |w_j|) >= tol: rows within tol of their bounds need no threshold */
-        if (!(tcc_flight_thermal_slow_qp_residuals(p, ws->z, j0, n, tol, res) > tol)) {
+        if (!(tcc_flight_thermal_slow_qp_rows8(p, ws->z, s, tol, res) > tol)) {
             continue;
         }
-        for (q = 0; q < n; q++) {
-            const int j = j0 + q;
+        for (q = j0 - s; q < n; q++) {
+            const int j = s + q;
             const tcc_flight_thermal_slow_qp_real r = res[q];
             tcc_flight_thermal_slow_qp_real wj;
             if ((!(r > tol)) || ws->in_w[j]) {
