@@ -10,8 +10,9 @@ use std::io::Write as _;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-/// (name, config text, command tolerance [mil]: f64 1e-3, f32 1e-2).
-const CASES: [(&str, &str, f64); 3] = [
+/// (name, config text, command tolerance [mil]: f64 1e-3, f32 1e-2). The short horizon has
+/// 7 QP rows: fewer than the scan's chunk of eight, so its C scans them one at a time.
+const CASES: [(&str, &str, f64); 4] = [
     (
         "jacobian-scheduled-thermal",
         "[actuator]\nkind = \"thermal\"\ntau_s = 2.0\n[model]\nkind = \"jacobian\"\nprediction = \"scheduled\"\ngrid_points = 5\n[horizon]\np = 15\nm = 3\n[constraints]\nrate_limit_mil_s = 40.0\n[codegen]\nprefix = \"ecu_a\"\nout_dir = \"out\"\n",
@@ -27,6 +28,7 @@ const CASES: [(&str, &str, f64); 3] = [
         "[engine]\ncondition = \"degraded\"\n[actuator]\nkind = \"thermal\"\ntau_s = 1.6\n[model]\ngrid_points = 7\n[horizon]\np = 30\nm = 4\n[constraints]\nrate_limit_mil_s = 60.0\nclearance_limit_mil = 14.0\nclearance_setpoint_mil = 15.0\n[codegen]\nprefix = \"ecu_c\"\nout_dir = \"out\"\n",
         1e-3,
     ),
+    ("rlpv-frozen-short-horizon", "[horizon]\np = 2\nm = 1\n[codegen]\nprefix = \"ecu_d\"\nout_dir = \"out\"\n", 1e-3),
 ];
 
 const DRIVER: &str = r#"
