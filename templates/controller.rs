@@ -437,13 +437,24 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
         Some((if G > 1 && !blend && w >= 1.0 { vb } else { vs }, vb, blend))
     }
 
+    /// The entries of x the block's columns read (`xs` of `chunk_sums`), gathered once per
+    /// product, so that the chunks read them without a range check each.
+    #[inline(always)]
+    fn gather(&self, x: &[Real]) -> [Real; C] {
+        let mut xs = [0.0; C];
+        for (v, c) in xs.iter_mut().zip(self.col.iter()).take(self.cols) {
+            *v = get(x, usize::from(*c));
+        }
+        xs
+    }
+
     /// As the C: the sums of stored rows `at .. at + 8` over the columns, held in locals,
     /// of `va`'s values, or blended with `vb`'s as (1 − w) a + w b.
     #[inline(always)]
-    fn chunk_sums(&self, va: &Columns<C, P>, vb: &Columns<C, P>, blend: bool, w: Real, at: usize, x: &[Real]) -> [Real; 8] {
+    fn chunk_sums(&self, va: &Columns<C, P>, vb: &Columns<C, P>, blend: bool, w: Real, at: usize, xs: &[Real; C]) -> [Real; 8] {
         let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
-        for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
-            let xj = get(x, usize::from(*c));
+        for ((ca, cb), xj) in va.iter().zip(vb.iter()).zip(xs.iter()).take(self.cols) {
+            let xj = *xj;
             let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
             if blend {
                 for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
@@ -471,8 +482,9 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
     /// or 1 (a grid point) the blend is that one grid point's product.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
         let Some((va, vb, blend)) = self.at_weight(seg, w) else { return };
+        let xs = self.gather(x);
         for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
-            let a = self.chunk_sums(va, vb, blend, w, 8 * chunk, x);
+            let a = self.chunk_sums(va, vb, blend, w, 8 * chunk, &xs);
             let first = rows.first().map_or(0, |r| usize::from(*r));
             if self.contiguous {
                 if let Some(run) = out.get_mut(first..first + 8) {
@@ -631,9 +643,10 @@ impl<const G: usize, const C: usize, const P: usize, const FC: usize, const FP: 
     fn fixed_add(&self, x: &[Real; NX], out: &mut [Real; NX]) {
         let b = &self.fixed;
         let Some(f) = b.values.first() else { return };
+        let xs = b.gather(x);
         for (chunk, rows) in b.row.chunks_exact(8).enumerate() {
             let at = 8 * chunk;
-            let acc = b.chunk_sums(f, f, false, 0.0, at, x);
+            let acc = b.chunk_sums(f, f, false, 0.0, at, &xs);
             for (r, y) in rows.iter().zip(acc.iter()).take(b.rows.saturating_sub(at)) {
                 if let Some(o) = out.get_mut(usize::from(*r)) {
                     *o += *y;
@@ -657,9 +670,10 @@ impl<const G: usize, const C: usize, const P: usize, const FC: usize, const FP: 
             set(out, usize::from(*r), 0.0);
         }
         let written = if b.contiguous { P } else { b.rows };
+        let xs = b.gather(x);
         for (chunk, rows) in b.row.chunks_exact(8).enumerate() {
             let at = 8 * chunk;
-            let acc = b.chunk_sums(va, vb, blend, w, at, x);
+            let acc = b.chunk_sums(va, vb, blend, w, at, &xs);
             for (r, y) in rows.iter().zip(acc.iter()).take(written.saturating_sub(at)) {
                 set(out, usize::from(*r), *y);
             }

@@ -715,6 +715,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     int iters;
     int pending;
     {{ c.prefix }}_qp_real lam_pending;
+    {{ c.prefix }}_qp_real fin; /* the sum of x - x over a vector as a loop forms it: NaN exactly when an entry is not finite */
     if ((p == NULL) || (set == NULL) || (ws == NULL) || (as == NULL) || (z == NULL) || (iterations == NULL)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_INVALID_INPUT, (p != NULL) ? p->nv : 0, as, z, iterations);
     }
@@ -798,15 +799,14 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
                 }
             }
             {{ c.prefix }}_qp_back_k(ws, ws->tv);
-            if (!{{ c.prefix }}_qp_all_finite(ws->tv, nw)) {
-                return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
-            }
             r = nw;
             alpha = {{ c.prefix_upper }}_QP_ZERO;
+            fin = {{ c.prefix_upper }}_QP_ZERO;
             {{ c.prefix_upper }}_UNROLL
             for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
                 if (k < nw) {
                     const {{ c.prefix }}_qp_real x = ws->tv[k];
+                    fin += x - x;
                     if (x > {{ c.prefix_upper }}_QP_ZERO) {
                         const {{ c.prefix }}_qp_real ratio = ws->lam[k] / x;
                         if ((r == nw) || (ratio < alpha)) {
@@ -816,22 +816,27 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
                     }
                 }
             }
+            if (!(fin == fin)) {
+                return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            }
             if (r == nw) {
                 return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_INFEASIBLE, iters, ws, as, z, iterations);
             }
             if (!{{ c.prefix }}_qp_isfinite(alpha)) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
+            fin = {{ c.prefix_upper }}_QP_ZERO;
             {{ c.prefix_upper }}_UNROLL
             for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
                 if (k < nw) {
                     const {{ c.prefix }}_qp_real v = ws->lam[k] - (alpha * ws->tv[k]);
-                    ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
+                    const {{ c.prefix }}_qp_real c = ((k != r) && (v > {{ c.prefix_upper }}_QP_ZERO)) ? v : {{ c.prefix_upper }}_QP_ZERO;
+                    ws->lam[k] = c;
+                    fin += c - c;
                 }
             }
-            ws->lam[r] = {{ c.prefix_upper }}_QP_ZERO;
             lam_pending += alpha;
-            if (!({{ c.prefix }}_qp_all_finite(ws->lam, nw) && {{ c.prefix }}_qp_isfinite(lam_pending))) {
+            if (!((fin == fin) && {{ c.prefix }}_qp_isfinite(lam_pending))) {
                 return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             {{ c.prefix }}_qp_remove(ws, r);
@@ -841,15 +846,14 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
 
         {{ c.prefix }}_qp_solve_lam_star(ws);
         nw = ws->nw;
-        if (!{{ c.prefix }}_qp_all_finite(ws->lam_star, nw)) {
-            return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
-        }
         r = nw;
         alpha = {{ c.prefix_upper }}_QP_ZERO;
+        fin = {{ c.prefix_upper }}_QP_ZERO;
         {{ c.prefix_upper }}_UNROLL
         for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
             if (k < nw) {
                 const {{ c.prefix }}_qp_real ls = ws->lam_star[k];
+                fin += ls - ls;
                 if (ls < -set->dual_tol) {
                     const {{ c.prefix }}_qp_real l = ws->lam[k];
                     const {{ c.prefix }}_qp_real ratio = l / (l - ls);
@@ -859,6 +863,9 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
                     }
                 }
             }
+        }
+        if (!(fin == fin)) {
+            return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
         if (r == nw) {
             int j;
@@ -892,16 +899,18 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         if (iters >= set->max_iter) {
             return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_ITERATION_LIMIT, iters, ws, as, z, iterations);
         }
+        fin = {{ c.prefix_upper }}_QP_ZERO;
         {{ c.prefix_upper }}_UNROLL
         for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
             if (k < nw) {
                 const {{ c.prefix }}_qp_real l = ws->lam[k];
                 const {{ c.prefix }}_qp_real v = l + (alpha * (ws->lam_star[k] - l));
-                ws->lam[k] = (v > {{ c.prefix_upper }}_QP_ZERO) ? v : {{ c.prefix_upper }}_QP_ZERO;
+                const {{ c.prefix }}_qp_real c = ((k != r) && (v > {{ c.prefix_upper }}_QP_ZERO)) ? v : {{ c.prefix_upper }}_QP_ZERO;
+                ws->lam[k] = c;
+                fin += c - c;
             }
         }
-        ws->lam[r] = {{ c.prefix_upper }}_QP_ZERO;
-        if (!{{ c.prefix }}_qp_all_finite(ws->lam, nw)) {
+        if (!(fin == fin)) {
             return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
         {{ c.prefix }}_qp_remove(ws, r);

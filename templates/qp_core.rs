@@ -620,13 +620,14 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
         wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
     }
     direction(&mut ws.tv, &ws.u, &ws.lam_star, nv, nw);
-    let mut ok = true;
-    for i in 0..nv {
-        let v = rd(&ws.z, i) + rd(&ws.tv, i);
-        ok = ok && v.is_finite();
-        wr(&mut ws.z, i, v);
+    // x − x summed over the new entries: NaN exactly when one is not finite (no branch per entry)
+    let mut fin: Real = 0.0;
+    for (z, t) in ws.z.iter_mut().zip(ws.tv.iter()).take(nv) {
+        let v = *z + *t;
+        fin += v - v;
+        *z = v;
     }
-    ok
+    !fin.is_nan()
 }
 
 /// lam_star ← K_W⁻¹ lam_star.
@@ -669,13 +670,13 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
     let nv = nv.min(NV_MAX);
     let nw = ws.nw.min(NV_MAX);
     direction(&mut ws.tv, &ws.u, &ws.lam, nv, nw);
-    let mut ok = true;
-    for i in 0..nv {
-        let v = rd(&ws.zu, i) + rd(&ws.tv, i);
-        ok = ok && v.is_finite();
-        wr(&mut ws.z, i, v);
+    let mut fin: Real = 0.0;
+    for ((z, u), t) in ws.z.iter_mut().zip(ws.zu.iter()).zip(ws.tv.iter()).take(nv) {
+        let v = *u + *t;
+        fin += v - v;
+        *z = v;
     }
-    ok
+    !fin.is_nan()
 }
 
 /// r[q] = g_jᵀz − w_j for the n ≤ 16 rows j = j0 .. j0 + n − 1 (G by column), the same
@@ -931,13 +932,13 @@ pub fn qp_solve(
             let nw = ws.nw.min(NV_MAX);
             ws.tv = ws.cl;
             back_k(&ws.lk, &mut ws.tv, nw);
-            if !all_finite(&ws.tv, nw) {
-                return fail(QpStatus::NumericalError, act, z);
-            }
             let mut r = nw;
             let mut alpha: Real = 0.0;
+            // x − x summed as the loop reads the entries: NaN exactly when one is not finite
+            let mut fin: Real = 0.0;
             for k in 0..nw {
                 let x = rd(&ws.tv, k);
+                fin += x - x;
                 if x > 0.0 {
                     let ratio = rd(&ws.lam, k) / x;
                     if r == nw || ratio < alpha {
@@ -946,19 +947,24 @@ pub fn qp_solve(
                     }
                 }
             }
+            if fin.is_nan() {
+                return fail(QpStatus::NumericalError, act, z);
+            }
             if r == nw {
                 return finish(QpStatus::Infeasible, iters, ws, nv, act, z);
             }
             if !alpha.is_finite() {
                 return fail(QpStatus::NumericalError, act, z);
             }
+            let mut fin: Real = 0.0;
             for k in 0..nw {
                 let v = rd(&ws.lam, k) - alpha * rd(&ws.tv, k);
-                wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
+                let c = if k != r && v > 0.0 { v } else { 0.0 };
+                wr(&mut ws.lam, k, c);
+                fin += c - c;
             }
-            wr(&mut ws.lam, r, 0.0);
             lam_pending += alpha;
-            if !(all_finite(&ws.lam, nw) && lam_pending.is_finite()) {
+            if fin.is_nan() || !lam_pending.is_finite() {
                 return fail(QpStatus::NumericalError, act, z);
             }
             remove(ws, r);
@@ -968,13 +974,12 @@ pub fn qp_solve(
 
         solve_lam_star(ws);
         let nw = ws.nw.min(NV_MAX);
-        if !all_finite(&ws.lam_star, nw) {
-            return fail(QpStatus::NumericalError, act, z);
-        }
         let mut r = nw;
         let mut alpha: Real = 0.0;
+        let mut fin: Real = 0.0;
         for k in 0..nw {
             let ls = rd(&ws.lam_star, k);
+            fin += ls - ls;
             if ls < -set.dual_tol {
                 let l = rd(&ws.lam, k);
                 let ratio = l / (l - ls);
@@ -983,6 +988,9 @@ pub fn qp_solve(
                     alpha = ratio;
                 }
             }
+        }
+        if fin.is_nan() {
+            return fail(QpStatus::NumericalError, act, z);
         }
         if r == nw {
             // full step: λ = max(λ*, 0), primal = relaxed optimum over W
@@ -1014,13 +1022,15 @@ pub fn qp_solve(
             return finish(QpStatus::IterationLimit, iters, ws, nv, act, z);
         }
         // partial step towards λ*, drop the first multiplier that reaches zero
+        let mut fin: Real = 0.0;
         for k in 0..nw {
             let l = rd(&ws.lam, k);
             let v = l + alpha * (rd(&ws.lam_star, k) - l);
-            wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
+            let c = if k != r && v > 0.0 { v } else { 0.0 };
+            wr(&mut ws.lam, k, c);
+            fin += c - c;
         }
-        wr(&mut ws.lam, r, 0.0);
-        if !all_finite(&ws.lam, nw) {
+        if fin.is_nan() {
             return fail(QpStatus::NumericalError, act, z);
         }
         remove(ws, r);

@@ -998,13 +998,24 @@ impl<const G: usize, const C: usize, const P: usize> Block<G, C, P> {
         Some((if G > 1 && !blend && w >= 1.0 { vb } else { vs }, vb, blend))
     }
 
+    /// The entries of x the block's columns read (`xs` of `chunk_sums`), gathered once per
+    /// product, so that the chunks read them without a range check each.
+    #[inline(always)]
+    fn gather(&self, x: &[Real]) -> [Real; C] {
+        let mut xs = [0.0; C];
+        for (v, c) in xs.iter_mut().zip(self.col.iter()).take(self.cols) {
+            *v = get(x, usize::from(*c));
+        }
+        xs
+    }
+
     /// As the C: the sums of stored rows `at .. at + 8` over the columns, held in locals,
     /// of `va`'s values, or blended with `vb`'s as (1 − w) a + w b.
     #[inline(always)]
-    fn chunk_sums(&self, va: &Columns<C, P>, vb: &Columns<C, P>, blend: bool, w: Real, at: usize, x: &[Real]) -> [Real; 8] {
+    fn chunk_sums(&self, va: &Columns<C, P>, vb: &Columns<C, P>, blend: bool, w: Real, at: usize, xs: &[Real; C]) -> [Real; 8] {
         let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
-        for ((ca, cb), c) in va.iter().zip(vb.iter()).zip(self.col.iter()).take(self.cols) {
-            let xj = get(x, usize::from(*c));
+        for ((ca, cb), xj) in va.iter().zip(vb.iter()).zip(xs.iter()).take(self.cols) {
+            let xj = *xj;
             let (Some(ea), Some(eb)) = (ca.get(at..at + 8), cb.get(at..at + 8)) else { continue };
             if blend {
                 for ((a, b), (ea, eb)) in a.iter_mut().zip(b.iter_mut()).zip(ea.iter().zip(eb.iter())) {
@@ -1032,8 +1043,9 @@ impl<const G: usize, const C: usize, const P: usize> TablePart for Block<G, C, P
     /// or 1 (a grid point) the blend is that one grid point's product.
     fn add_product(&self, seg: usize, w: Real, x: &[Real], out: &mut [Real]) {
         let Some((va, vb, blend)) = self.at_weight(seg, w) else { return };
+        let xs = self.gather(x);
         for (chunk, rows) in self.row.chunks_exact(8).enumerate().take(self.rows.div_ceil(8)) {
-            let a = self.chunk_sums(va, vb, blend, w, 8 * chunk, x);
+            let a = self.chunk_sums(va, vb, blend, w, 8 * chunk, &xs);
             let first = rows.first().map_or(0, |r| usize::from(*r));
             if self.contiguous {
                 if let Some(run) = out.get_mut(first..first + 8) {
@@ -2092,13 +2104,14 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
         wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
     }
     direction(&mut ws.tv, &ws.u, &ws.lam_star, nv, nw);
-    let mut ok = true;
-    for i in 0..nv {
-        let v = rd(&ws.z, i) + rd(&ws.tv, i);
-        ok = ok && v.is_finite();
-        wr(&mut ws.z, i, v);
+    // x − x summed over the new entries: NaN exactly when one is not finite (no branch per entry)
+    let mut fin: Real = 0.0;
+    for (z, t) in ws.z.iter_mut().zip(ws.tv.iter()).take(nv) {
+        let v = *z + *t;
+        fin += v - v;
+        *z = v;
     }
-    ok
+    !fin.is_nan()
 }
 
 /// lam_star ← K_W⁻¹ lam_star.
@@ -2141,13 +2154,13 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
     let nv = nv.min(NV_MAX);
     let nw = ws.nw.min(NV_MAX);
     direction(&mut ws.tv, &ws.u, &ws.lam, nv, nw);
-    let mut ok = true;
-    for i in 0..nv {
-        let v = rd(&ws.zu, i) + rd(&ws.tv, i);
-        ok = ok && v.is_finite();
-        wr(&mut ws.z, i, v);
+    let mut fin: Real = 0.0;
+    for ((z, u), t) in ws.z.iter_mut().zip(ws.zu.iter()).zip(ws.tv.iter()).take(nv) {
+        let v = *u + *t;
+        fin += v - v;
+        *z = v;
     }
-    ok
+    !fin.is_nan()
 }
 
 /// r[q] = g_jᵀz − w_j for the n ≤ 16 rows j = j0 .. j0 + n − 1 (G by column), the same
@@ -2403,13 +2416,13 @@ pub fn qp_solve(
             let nw = ws.nw.min(NV_MAX);
             ws.tv = ws.cl;
             back_k(&ws.lk, &mut ws.tv, nw);
-            if !all_finite(&ws.tv, nw) {
-                return fail(QpStatus::NumericalError, act, z);
-            }
             let mut r = nw;
             let mut alpha: Real = 0.0;
+            // x − x summed as the loop reads the entries: NaN exactly when one is not finite
+            let mut fin: Real = 0.0;
             for k in 0..nw {
                 let x = rd(&ws.tv, k);
+                fin += x - x;
                 if x > 0.0 {
                     let ratio = rd(&ws.lam, k) / x;
                     if r == nw || ratio < alpha {
@@ -2418,19 +2431,24 @@ pub fn qp_solve(
                     }
                 }
             }
+            if fin.is_nan() {
+                return fail(QpStatus::NumericalError, act, z);
+            }
             if r == nw {
                 return finish(QpStatus::Infeasible, iters, ws, nv, act, z);
             }
             if !alpha.is_finite() {
                 return fail(QpStatus::NumericalError, act, z);
             }
+            let mut fin: Real = 0.0;
             for k in 0..nw {
                 let v = rd(&ws.lam, k) - alpha * rd(&ws.tv, k);
-                wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
+                let c = if k != r && v > 0.0 { v } else { 0.0 };
+                wr(&mut ws.lam, k, c);
+                fin += c - c;
             }
-            wr(&mut ws.lam, r, 0.0);
             lam_pending += alpha;
-            if !(all_finite(&ws.lam, nw) && lam_pending.is_finite()) {
+            if fin.is_nan() || !lam_pending.is_finite() {
                 return fail(QpStatus::NumericalError, act, z);
             }
             remove(ws, r);
@@ -2440,13 +2458,12 @@ pub fn qp_solve(
 
         solve_lam_star(ws);
         let nw = ws.nw.min(NV_MAX);
-        if !all_finite(&ws.lam_star, nw) {
-            return fail(QpStatus::NumericalError, act, z);
-        }
         let mut r = nw;
         let mut alpha: Real = 0.0;
+        let mut fin: Real = 0.0;
         for k in 0..nw {
             let ls = rd(&ws.lam_star, k);
+            fin += ls - ls;
             if ls < -set.dual_tol {
                 let l = rd(&ws.lam, k);
                 let ratio = l / (l - ls);
@@ -2455,6 +2472,9 @@ pub fn qp_solve(
                     alpha = ratio;
                 }
             }
+        }
+        if fin.is_nan() {
+            return fail(QpStatus::NumericalError, act, z);
         }
         if r == nw {
             // full step: λ = max(λ*, 0), primal = relaxed optimum over W
@@ -2486,13 +2506,15 @@ pub fn qp_solve(
             return finish(QpStatus::IterationLimit, iters, ws, nv, act, z);
         }
         // partial step towards λ*, drop the first multiplier that reaches zero
+        let mut fin: Real = 0.0;
         for k in 0..nw {
             let l = rd(&ws.lam, k);
             let v = l + alpha * (rd(&ws.lam_star, k) - l);
-            wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
+            let c = if k != r && v > 0.0 { v } else { 0.0 };
+            wr(&mut ws.lam, k, c);
+            fin += c - c;
         }
-        wr(&mut ws.lam, r, 0.0);
-        if !all_finite(&ws.lam, nw) {
+        if fin.is_nan() {
             return fail(QpStatus::NumericalError, act, z);
         }
         remove(ws, r);

@@ -1407,6 +1407,7 @@ static tcc_flight_thermal_fast_qp_status tcc_flight_thermal_fast_qp_solve(const 
     int iters;
     int pending;
     tcc_flight_thermal_fast_qp_real lam_pending;
+    tcc_flight_thermal_fast_qp_real fin; /* the sum of x - x over a vector as a loop forms it: NaN exactly when an entry is not finite */
     if ((p == NULL) || (set == NULL) || (ws == NULL) || (as == NULL) || (z == NULL) || (iterations == NULL)) {
         return tcc_flight_thermal_fast_qp_fail(TCC_FLIGHT_THERMAL_FAST_QP_INVALID_INPUT, (p != NULL) ? p->nv : 0, as, z, iterations);
     }
@@ -1490,15 +1491,14 @@ static tcc_flight_thermal_fast_qp_status tcc_flight_thermal_fast_qp_solve(const 
                 }
             }
             tcc_flight_thermal_fast_qp_back_k(ws, ws->tv);
-            if (!tcc_flight_thermal_fast_qp_all_finite(ws->tv, nw)) {
-                return tcc_flight_thermal_fast_qp_fail(TCC_FLIGHT_THERMAL_FAST_QP_NUMERICAL_ERROR, nv, as, z, iterations);
-            }
             r = nw;
             alpha = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
+            fin = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
             TCC_FLIGHT_THERMAL_FAST_UNROLL
             for (k = 0; k < TCC_FLIGHT_THERMAL_FAST_QP_NV_MAX; k++) {
                 if (k < nw) {
                     const tcc_flight_thermal_fast_qp_real x = ws->tv[k];
+                    fin += x - x;
                     if (x > TCC_FLIGHT_THERMAL_FAST_QP_ZERO) {
                         const tcc_flight_thermal_fast_qp_real ratio = ws->lam[k] / x;
                         if ((r == nw) || (ratio < alpha)) {
@@ -1508,22 +1508,27 @@ static tcc_flight_thermal_fast_qp_status tcc_flight_thermal_fast_qp_solve(const 
                     }
                 }
             }
+            if (!(fin == fin)) {
+                return tcc_flight_thermal_fast_qp_fail(TCC_FLIGHT_THERMAL_FAST_QP_NUMERICAL_ERROR, nv, as, z, iterations);
+            }
             if (r == nw) {
                 return tcc_flight_thermal_fast_qp_finish(TCC_FLIGHT_THERMAL_FAST_QP_INFEASIBLE, iters, ws, as, z, iterations);
             }
             if (!tcc_flight_thermal_fast_qp_isfinite(alpha)) {
                 return tcc_flight_thermal_fast_qp_fail(TCC_FLIGHT_THERMAL_FAST_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
+            fin = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
             TCC_FLIGHT_THERMAL_FAST_UNROLL
             for (k = 0; k < TCC_FLIGHT_THERMAL_FAST_QP_NV_MAX; k++) {
                 if (k < nw) {
                     const tcc_flight_thermal_fast_qp_real v = ws->lam[k] - (alpha * ws->tv[k]);
-                    ws->lam[k] = (v > TCC_FLIGHT_THERMAL_FAST_QP_ZERO) ? v : TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
+                    const tcc_flight_thermal_fast_qp_real c = ((k != r) && (v > TCC_FLIGHT_THERMAL_FAST_QP_ZERO)) ? v : TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
+                    ws->lam[k] = c;
+                    fin += c - c;
                 }
             }
-            ws->lam[r] = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
             lam_pending += alpha;
-            if (!(tcc_flight_thermal_fast_qp_all_finite(ws->lam, nw) && tcc_flight_thermal_fast_qp_isfinite(lam_pending))) {
+            if (!((fin == fin) && tcc_flight_thermal_fast_qp_isfinite(lam_pending))) {
                 return tcc_flight_thermal_fast_qp_fail(TCC_FLIGHT_THERMAL_FAST_QP_NUMERICAL_ERROR, nv, as, z, iterations);
             }
             tcc_flight_thermal_fast_qp_remove(ws, r);
@@ -1533,15 +1538,14 @@ static tcc_flight_thermal_fast_qp_status tcc_flight_thermal_fast_qp_solve(const 
 
         tcc_flight_thermal_fast_qp_solve_lam_star(ws);
         nw = ws->nw;
-        if (!tcc_flight_thermal_fast_qp_all_finite(ws->lam_star, nw)) {
-            return tcc_flight_thermal_fast_qp_fail(TCC_FLIGHT_THERMAL_FAST_QP_NUMERICAL_ERROR, nv, as, z, iterations);
-        }
         r = nw;
         alpha = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
+        fin = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
         TCC_FLIGHT_THERMAL_FAST_UNROLL
         for (k = 0; k < TCC_FLIGHT_THERMAL_FAST_QP_NV_MAX; k++) {
             if (k < nw) {
                 const tcc_flight_thermal_fast_qp_real ls = ws->lam_star[k];
+                fin += ls - ls;
                 if (ls < -set->dual_tol) {
                     const tcc_flight_thermal_fast_qp_real l = ws->lam[k];
                     const tcc_flight_thermal_fast_qp_real ratio = l / (l - ls);
@@ -1551,6 +1555,9 @@ static tcc_flight_thermal_fast_qp_status tcc_flight_thermal_fast_qp_solve(const 
                     }
                 }
             }
+        }
+        if (!(fin == fin)) {
+            return tcc_flight_thermal_fast_qp_fail(TCC_FLIGHT_THERMAL_FAST_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
         if (r == nw) {
             int j;
@@ -1584,16 +1591,18 @@ static tcc_flight_thermal_fast_qp_status tcc_flight_thermal_fast_qp_solve(const 
         if (iters >= set->max_iter) {
             return tcc_flight_thermal_fast_qp_finish(TCC_FLIGHT_THERMAL_FAST_QP_ITERATION_LIMIT, iters, ws, as, z, iterations);
         }
+        fin = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
         TCC_FLIGHT_THERMAL_FAST_UNROLL
         for (k = 0; k < TCC_FLIGHT_THERMAL_FAST_QP_NV_MAX; k++) {
             if (k < nw) {
                 const tcc_flight_thermal_fast_qp_real l = ws->lam[k];
                 const tcc_flight_thermal_fast_qp_real v = l + (alpha * (ws->lam_star[k] - l));
-                ws->lam[k] = (v > TCC_FLIGHT_THERMAL_FAST_QP_ZERO) ? v : TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
+                const tcc_flight_thermal_fast_qp_real c = ((k != r) && (v > TCC_FLIGHT_THERMAL_FAST_QP_ZERO)) ? v : TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
+                ws->lam[k] = c;
+                fin += c - c;
             }
         }
-        ws->lam[r] = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
-        if (!tcc_flight_thermal_fast_qp_all_finite(ws->lam, nw)) {
+        if (!(fin == fin)) {
             return tcc_flight_thermal_fast_qp_fail(TCC_FLIGHT_THERMAL_FAST_QP_NUMERICAL_ERROR, nv, as, z, iterations);
         }
         tcc_flight_thermal_fast_qp_remove(ws, r);
