@@ -115,14 +115,6 @@ command_driver() {
     step_driver "$1" "$2" -DBENCH_PRINT_COMMANDS
 }
 
-# replay_commands
-command_driver() {
-    local gen="$1" prefix
-    prefix="$(prefix_of "$gen")"
-    gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -DBENCH_PRINT_COMMANDS -DCTL_PREFIX="$prefix" -I"$gen" \
-        "$BENCH/step_driver.c" "$gen/$prefix.c" -o "$2" || die "gcc failed on $gen/$prefix.c"
-}
-
 # replay_commands <binary> <feed> <out>: one "command_mil iterations" line per step of the feed
 replay_commands() {
     "$1" <"$2" | grep -v checksum >"$3" || die "$1 failed on $2"
