@@ -28,22 +28,28 @@ def dump_cost(path: str):
     return trigger, total
 
 
+def dumps(d: str):
+    """The per-call dumps cg.<pid>.<n> in dir d, in call order (n = 1 for the first call)."""
+    files = []
+    for name in os.listdir(d):
+        m = re.fullmatch(r"cg\.\d+\.(\d+)", name)
+        if m:
+            files.append((int(m.group(1)), os.path.join(d, name)))
+    return [path for _, path in sorted(files)]
+
+
 def main() -> int:
     if len(sys.argv) != 2:
         print(__doc__, file=sys.stderr)
         return 2
     d = sys.argv[1]
-    files = []
-    for name in os.listdir(d):
-        m = re.fullmatch(r"cg\.\d+\.(\d+)", name)
-        if m:
-            files.append((int(m.group(1)), name))
-    files.sort()
+    files = dumps(d)
     if not files:
         print(f"error: no per-call dumps (cg.<pid>.<n>) in {d}", file=sys.stderr)
         return 1
-    for _, name in files:
-        trigger, total = dump_cost(os.path.join(d, name))
+    for path in files:
+        trigger, total = dump_cost(path)
+        name = os.path.basename(path)
         if "termination" in trigger.lower():
             continue
         if total is None:

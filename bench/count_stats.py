@@ -8,6 +8,11 @@ import math
 import sys
 
 
+def lower_median(ranked):
+    """The lower median of counts sorted ascending (the median every report uses)."""
+    return ranked[(len(ranked) - 1) // 2]
+
+
 def main() -> int:
     if len(sys.argv) < 2:
         print(__doc__, file=sys.stderr)
@@ -21,7 +26,7 @@ def main() -> int:
         return 1
     counts.sort()
     n = len(counts)
-    median = counts[(n - 1) // 2]
+    median = lower_median(counts)
     p99 = counts[math.ceil(0.99 * n) - 1]
     print(n, median, p99, counts[-1], round(sum(counts) / n))
     return 0

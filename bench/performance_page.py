@@ -19,6 +19,8 @@ import subprocess
 import sys
 import tempfile
 
+from step_split import PARTS
+
 FLASH_TARGET_B = 48 * 1024
 
 
@@ -94,7 +96,6 @@ def warm_path(path):
     return out
 
 
-STEP_PARTS = ("tables", "rest", "qp_scan", "qp_working_set", "qp_primal", "qp_checks", "qp_rest")
 
 
 def step_split(path):
@@ -103,7 +104,7 @@ def step_split(path):
     for line in pathlib.Path(path).read_text().splitlines():
         f = line.split()
         if len(f) == 12 and f[2] in ("median", "worst"):
-            out.setdefault(f[0], []).append((f[1], f[2], int(f[3]), int(f[4]), dict(zip(STEP_PARTS, map(int, f[5:])))))
+            out.setdefault(f[0], []).append((f[1], f[2], int(f[3]), int(f[4]), dict(zip(PARTS, map(int, f[5:])))))
     return out
 
 
@@ -350,7 +351,7 @@ def main():
             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c, steps in split.items():
         for step, role, n, changes, parts in steps:
-            rows.append(f"| {c} | {step} | {role} | {fmt(n)} | {changes} | " + " | ".join(fmt(parts[k]) for k in STEP_PARTS) + " |")
+            rows.append(f"| {c} | {step} | {role} | {fmt(n)} | {changes} | " + " | ".join(fmt(parts[k]) for k in PARTS) + " |")
     spans["step-split"] = "\n".join(rows)
 
     # what worst <= 3x median needs of the QP: with the table products and the rest of each step as

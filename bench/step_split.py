@@ -19,6 +19,9 @@ import pathlib
 import re
 import sys
 
+from callgrind_calls import dump_cost, dumps
+from count_stats import lower_median
+
 # the table products (block and matrix products over the grid points' stored values)
 TABLES = {"block_product", "chunk_blend", "chunk_pair", "chunk_one", "chunk_store", "product",
           "at_weight", "add_entries", "lerp", "set_move_response"}
@@ -63,9 +66,9 @@ def part_of(name, prefix):
 
 
 def line_costs(dump, c_name):
-    """{line: Ir} of the source file c_name in one callgrind dump (positions: line), and the
-    dump's total; call lines' inclusive costs are skipped (their callees are listed too)."""
-    files, costs, current, last, skip, total = {}, {}, None, 0, False, None
+    """{line: Ir} of the source file c_name in one callgrind dump (positions: line); call lines'
+    inclusive costs are skipped (their callees are listed too)."""
+    files, costs, current, last, skip = {}, {}, None, 0, False
     for raw in open(dump, encoding="utf-8", errors="replace"):
         line = raw.rstrip("\n")
         if not line:
@@ -81,8 +84,6 @@ def line_costs(dump, c_name):
                 files[m.group(1)] = m.group(2)
         elif line.startswith("calls="):
             skip = True
-        elif line.startswith("totals:") or (total is None and line.startswith("summary:")):
-            total = int(line.split()[1])
         elif line[0] in "+-*0123456789":
             fields = line.split()
             pos = fields[0]
@@ -91,14 +92,7 @@ def line_costs(dump, c_name):
                 skip = False
             elif current and pathlib.Path(current).name == c_name and len(fields) > 1:
                 costs[last] = costs.get(last, 0) + int(fields[1])
-    return costs, total
-
-
-def dumps(run):
-    """The per-step dumps of a run dir in call order (cg.<pid>.<n>, n = 1 for the first step)."""
-    found = sorted((int(m.group(1)), p) for p in (run / "cg").iterdir()
-                   if (m := re.fullmatch(r"cg\.\d+\.(\d+)", p.name)))
-    return [p for _, p in found]
+    return costs
 
 
 def main():
@@ -112,15 +106,15 @@ def main():
         counts = [int(x) for x in (run / "counts.txt").read_text().split()]
         changes = [int(line.split()[1]) for line in (run / "stdout.txt").read_text().splitlines()
                    if len(line.split()) == 2 and not line.endswith("steps")]
-        files = dumps(run)
+        files = dumps(str(run / "cg"))
         if not (len(counts) == len(changes) and len(files) >= len(counts)):
             raise SystemExit(f"error: {run}: {len(counts)} counts, {len(changes)} printed steps, {len(files)} dumps")
         steps += [(n, run.parent.name, k, changes[k], files[k]) for k, n in enumerate(counts)]
     ranked = sorted(steps, key=lambda s: s[0])
-    chosen = [("median", ranked[(len(ranked) - 1) // 2])] + [("worst", s) for s in ranked[::-1][:worst]]
+    chosen = [("median", lower_median(ranked))] + [("worst", s) for s in ranked[::-1][:worst]]
     owner = functions(c_file)
     for role, (n, scenario, k, changes, dump) in chosen:
-        costs, total = line_costs(dump, c_file.name)
+        costs, (_, total) = line_costs(dump, c_file.name), dump_cost(dump)
         if total != n or sum(costs.values()) != n:
             raise SystemExit(f"error: {dump}: {sum(costs.values())} instructions on {c_file.name}'s lines, "
                              f"total {total}, counted {n}: the step ran code outside the generated file")
