@@ -96,8 +96,6 @@ def warm_path(path):
     return out
 
 
-
-
 def step_split(path):
     """{config: [(step, role, instructions, changes, {part: Ir})]} of a step-split.txt."""
     out = {}
@@ -360,12 +358,15 @@ def main():
             "the costliest step with the median's table products |",
             "|---|---|---|---|---|"]
     for c, steps in split.items():
-        (_, _, med, _, mp), worst = steps[0], [s for s in steps if s[1] == "worst"]
-        if var_now.get((c, "c"), {}).get("p") != 50:
+        if c not in m_sweep:
             continue
+        (_, _, med, _, mp), = [s for s in steps if s[1] == "median"]
+        worst = [s for s in steps if s[1] == "worst"]
         fm, qm = med - qp_part(mp), qp_part(mp)
         over = [s for s in worst if s[2] > 3 * med]
-        ks = [(3 * fm - (n - qp_part(p))) / (qp_part(p) - 3 * qm) for _, _, n, _, p in over]
+        # a step whose QP is at most 3x the median's needs its other parts faster: no k does it
+        ks = [(3 * fm - (n - qp_part(p))) / (qp_part(p) - 3 * qm) if qp_part(p) > 3 * qm else 0.0
+              for _, _, n, _, p in over]
         k = f"{min(ks):.2f}" if over else "(none above)"
         step, _, n, _, p = worst[0]
         grid = n - (p["tables"] - mp["tables"])
