@@ -715,7 +715,9 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     int iters;
     int pending;
     {{ c.prefix }}_qp_real lam_pending;
-    {{ c.prefix }}_qp_real fin; /* the sum of x - x over a vector as a loop forms it: NaN exactly when an entry is not finite */
+    /* x - x summed over a vector as a loop reads it: NaN exactly when an entry is not finite (the
+     * rule of qp_all_finite, folded into the loops that read the multipliers anyway) */
+    {{ c.prefix }}_qp_real fin;
     if ((p == NULL) || (set == NULL) || (ws == NULL) || (as == NULL) || (z == NULL) || (iterations == NULL)) {
         return {{ c.prefix }}_qp_fail({{ c.prefix_upper }}_QP_INVALID_INPUT, (p != NULL) ? p->nv : 0, as, z, iterations);
     }

@@ -1410,7 +1410,9 @@ static tcc_flight_hydraulic_f32_qp_status tcc_flight_hydraulic_f32_qp_solve(cons
     int iters;
     int pending;
     tcc_flight_hydraulic_f32_qp_real lam_pending;
-    tcc_flight_hydraulic_f32_qp_real fin; /* the sum of x - x over a vector as a loop forms it: NaN exactly when an entry is not finite */
+    /* x - x summed over a vector as a loop reads it: NaN exactly when an entry is not finite (the
+     * rule of qp_all_finite, folded into the loops that read the multipliers anyway) */
+    tcc_flight_hydraulic_f32_qp_real fin;
     if ((p == NULL) || (set == NULL) || (ws == NULL) || (as == NULL) || (z == NULL) || (iterations == NULL)) {
         return tcc_flight_hydraulic_f32_qp_fail(TCC_FLIGHT_HYDRAULIC_F32_QP_INVALID_INPUT, (p != NULL) ? p->nv : 0, as, z, iterations);
     }

@@ -2104,7 +2104,7 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
         wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
     }
     direction(&mut ws.tv, &ws.u, &ws.lam_star, nv, nw);
-    // x − x summed over the new entries: NaN exactly when one is not finite (no branch per entry)
+    // `all_finite`'s rule over the new entries, summed as they are formed
     let mut fin: Real = 0.0;
     for (z, t) in ws.z.iter_mut().zip(ws.tv.iter()).take(nv) {
         let v = *z + *t;
@@ -2418,7 +2418,7 @@ pub fn qp_solve(
             back_k(&ws.lk, &mut ws.tv, nw);
             let mut r = nw;
             let mut alpha: Real = 0.0;
-            // x − x summed as the loop reads the entries: NaN exactly when one is not finite
+            // `all_finite`'s rule, summed in the loops that read the values anyway
             let mut fin: Real = 0.0;
             for k in 0..nw {
                 let x = rd(&ws.tv, k);

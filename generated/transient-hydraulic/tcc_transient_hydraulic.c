@@ -1403,7 +1403,9 @@ static tcc_transient_hydraulic_qp_status tcc_transient_hydraulic_qp_solve(const 
     int iters;
     int pending;
     tcc_transient_hydraulic_qp_real lam_pending;
-    tcc_transient_hydraulic_qp_real fin; /* the sum of x - x over a vector as a loop forms it: NaN exactly when an entry is not finite */
+    /* x - x summed over a vector as a loop reads it: NaN exactly when an entry is not finite (the
+     * rule of qp_all_finite, folded into the loops that read the multipliers anyway) */
+    tcc_transient_hydraulic_qp_real fin;
     if ((p == NULL) || (set == NULL) || (ws == NULL) || (as == NULL) || (z == NULL) || (iterations == NULL)) {
         return tcc_transient_hydraulic_qp_fail(TCC_TRANSIENT_HYDRAULIC_QP_INVALID_INPUT, (p != NULL) ? p->nv : 0, as, z, iterations);
     }
