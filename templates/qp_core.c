@@ -16,6 +16,12 @@
  *    with the largest r_j^2 / (g_j'H^-1 g_j) is added, or the routine stops
  *    optimal; otherwise a partial dual step is taken and the
  *    first multiplier reaching zero is removed.
+ *  - The rows come in blocks of eight (row j in block j/8). After an add, the
+ *    next scan reads first the blocks where the last scan found violated rows
+ *    and picks among those; only if none of their rows is violated does it read
+ *    the other blocks, at the same z. The first scan of a call reads them all,
+ *    so "optimal" always means that no row is violated. (Any violated row is a
+ *    valid add: the dual objective still rises.)
  *  - A row whose bordered pivot is <= pivot_tol*K_jj (or |W| = nv) is linearly
  *    dependent: a dual step along the null vector (p, 1) removes a blocking row
  *    and the add is retried; no blocking row means infeasible.
@@ -308,70 +314,58 @@ static void {{ c.prefix }}_qp_append({{ c.prefix }}_qp_workspace *ws, const {{ c
 static void {{ c.prefix }}_qp_remove({{ c.prefix }}_qp_workspace *ws, int r)
 {
     const int nv = {{ c.prefix_upper }}_QP_NV;
+    /* the loops run to |W| (checked to be at most NV_MAX), not to NV_MAX with a test: a removal
+     * takes place where W is small, and the tests would cost more than the work */
     const int nw = ws->nw;
+    const int n = nw - 1;
     int i;
     int c;
     int t;
     int jj;
-    int n;
     {{ c.prefix }}_qp_real alpha;
-    if ((r < 0) || (r >= nw)) {
+    if ((r < 0) || (r >= nw) || (nw > {{ c.prefix_upper }}_QP_NV_MAX)) {
         return;
     }
     ws->in_w[ws->idx[r]] = false;
-    {{ c.prefix_upper }}_UNROLL
-    for (i = r + 1; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
-        if (i < nw) {
-            ws->tv[i - r - 1] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, r)];
-        }
+    for (i = r + 1; i < nw; i++) {
+        ws->tv[i - r - 1] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, r)];
     }
     alpha = ws->dk[r];
-    {{ c.prefix_upper }}_UNROLL
-    for (i = r + 1; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
-        if (i < nw) {
-            {{ c.prefix_upper }}_UNROLL
-            for (c = 0; c < i; c++) {
-                {{ c.prefix }}_qp_real v = ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)];
-                if (c < r) {
-                    ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c)] = v;
-                } else if (c > r) {
-                    ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c - 1)] = v;
-                } else {
-                    /* column r: the removed row's, dropped */
-                }
+    for (i = r + 1; i < nw; i++) {
+        for (c = 0; c < i; c++) {
+            {{ c.prefix }}_qp_real v = ws->lk[{{ c.prefix_upper }}_QP_IX(i, c)];
+            if (c < r) {
+                ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c)] = v;
+            } else if (c > r) {
+                ws->lk[{{ c.prefix_upper }}_QP_IX(i - 1, c - 1)] = v;
+            } else {
+                /* column r: the removed row's, dropped */
             }
-            ws->dk[i - 1] = ws->dk[i];
-            ws->dkinv[i - 1] = ws->dkinv[i];
-            ws->lam[i - 1] = ws->lam[i];
-            ws->dw[i - 1] = ws->dw[i];
-            {{ c.prefix_upper }}_UNROLL
-            for (t = 0; t < nv; t++) {
-                ws->m[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->m[{{ c.prefix_upper }}_QP_IX(i, t)];
-                ws->u[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->u[{{ c.prefix_upper }}_QP_IX(i, t)];
-            }
-            ws->idx[i - 1] = ws->idx[i];
         }
+        ws->dk[i - 1] = ws->dk[i];
+        ws->dkinv[i - 1] = ws->dkinv[i];
+        ws->lam[i - 1] = ws->lam[i];
+        ws->dw[i - 1] = ws->dw[i];
+        {{ c.prefix_upper }}_UNROLL
+        for (t = 0; t < nv; t++) {
+            ws->m[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->m[{{ c.prefix_upper }}_QP_IX(i, t)];
+            ws->u[{{ c.prefix_upper }}_QP_IX(i - 1, t)] = ws->u[{{ c.prefix_upper }}_QP_IX(i, t)];
+        }
+        ws->idx[i - 1] = ws->idx[i];
     }
-    n = nw - 1;
-    {{ c.prefix_upper }}_UNROLL
-    for (jj = r; jj < {{ c.prefix_upper }}_QP_NV_MAX; jj++) {
-        if (jj < n) {
-            const {{ c.prefix }}_qp_real pj = ws->tv[jj - r];
-            const {{ c.prefix }}_qp_real dj = ws->dk[jj];
-            const {{ c.prefix }}_qp_real dbar = dj + ((alpha * pj) * pj);
-            const {{ c.prefix }}_qp_real q = {{ c.prefix_upper }}_QP_ONE / dbar;
-            const {{ c.prefix }}_qp_real beta = (pj * alpha) * q;
-            alpha = (dj * alpha) * q;
-            ws->dk[jj] = dbar;
-            ws->dkinv[jj] = q;
-            {{ c.prefix_upper }}_UNROLL
-            for (i = jj + 1; i < {{ c.prefix_upper }}_QP_NV_MAX; i++) {
-                if (i < n) {
-                    const {{ c.prefix }}_qp_real tw = ws->tv[i - r] - (pj * ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)]);
-                    ws->tv[i - r] = tw;
-                    ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] + (beta * tw);
-                }
-            }
+    for (jj = r; jj < n; jj++) {
+        const {{ c.prefix }}_qp_real pj = ws->tv[jj - r];
+        const {{ c.prefix }}_qp_real dj = ws->dk[jj];
+        const {{ c.prefix }}_qp_real dbar = dj + ((alpha * pj) * pj);
+        const {{ c.prefix }}_qp_real q = {{ c.prefix_upper }}_QP_ONE / dbar;
+        const {{ c.prefix }}_qp_real beta = (pj * alpha) * q;
+        alpha = (dj * alpha) * q;
+        ws->dk[jj] = dbar;
+        ws->dkinv[jj] = q;
+        for (i = jj + 1; i < n; i++) {
+            const {{ c.prefix }}_qp_real tw = ws->tv[i - r] - (pj * ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)]);
+            ws->tv[i - r] = tw;
+            ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] = ws->lk[{{ c.prefix_upper }}_QP_IX(i, jj)] + (beta * tw);
         }
     }
     ws->nw = n;
@@ -427,7 +421,7 @@ static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c
     int t;
     int i;
     const int nw = ws->nw;
-    bool ok = true;
+    {{ c.prefix }}_qp_real fin = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix_upper }}_UNROLL
     for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
         if (k < nw) {
@@ -456,10 +450,10 @@ static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c
     {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         const {{ c.prefix }}_qp_real v = ws->z[i] + ws->tv[i];
-        ok = ok && {{ c.prefix }}_qp_isfinite(v);
+        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
         ws->z[i] = v;
     }
-    return ok;
+    return fin == fin;
 }
 
 static inline void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws)
@@ -491,15 +485,15 @@ static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws)
 {
     const int nv = {{ c.prefix_upper }}_QP_NV;
     int i;
-    bool ok = true;
+    {{ c.prefix }}_qp_real fin = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix }}_qp_direction(ws, ws->lam);
     {{ c.prefix_upper }}_UNROLL
     for (i = 0; i < nv; i++) {
         const {{ c.prefix }}_qp_real v = ws->zu[i] + ws->tv[i];
-        ok = ok && {{ c.prefix }}_qp_isfinite(v);
+        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
         ws->z[i] = v;
     }
-    return ok;
+    return fin == fin;
 }
 
 {% if c.nc >= 8 -%}
@@ -578,20 +572,30 @@ static {{ c.prefix }}_qp_real {{ c.prefix }}_qp_row_kjj({{ c.prefix }}_qp_worksp
     return ws->kjj[j];
 }
 
-/* The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the one with
- * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none.
+/* The row to add: among the rows outside W violated by more than tol (1 + |w_j|) in the blocks
+ * whose bit is set in read (bit b: rows 8b .. 8b + 7; a controller has at most 256 rows, and
+ * unsigned long at least 32 bits), the one with the largest r_j^2 / K_jj (the dual gain of adding
+ * it alone); nc if there is none. *seen gets the bits of the blocks that hold such a row.
 {%- if c.nc >= 8 %} The residuals
  * come eight rows at a time, the last eight ending at the last row: where nc is not a multiple of
  * eight they overlap the eight before (the same sums again), whose rows they skip.
 {%- endif %} */
-static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, {{ c.prefix }}_qp_real tol)
+static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_problem *p, {{ c.prefix }}_qp_real tol,
+                           unsigned long read, unsigned long *seen)
 {
     int best = {{ c.prefix_upper }}_QP_NC;
     {{ c.prefix }}_qp_real best_r = {{ c.prefix_upper }}_QP_ZERO;
+    unsigned long found = 0UL;
+    unsigned long next = 1UL; /* the bit of block j0 / 8 */
     int j0;
     for (j0 = 0; j0 < {{ c.prefix_upper }}_QP_NC; j0 += 8) {
         {{ c.prefix }}_qp_real res[8];
+        const unsigned long bit = next;
         int q;
+        next = next << 1;
+        if ((read & bit) == 0UL) {
+            continue;
+        }
 {%- if c.nc >= 8 %}
         const int s = ((j0 + 8) <= {{ c.prefix_upper }}_QP_NC) ? j0 : ({{ c.prefix_upper }}_QP_NC - 8);
         const int n = 8;
@@ -627,6 +631,7 @@ static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, cons
                 if (!(kjj > {{ c.prefix_upper }}_QP_ZERO)) {
                     return j; /* violated zero row: adding it proves infeasibility */
                 }
+                found |= bit;
                 sc = (r * r) / kjj;
                 if ((best == {{ c.prefix_upper }}_QP_NC) || (sc > best_r)) {
                     best = j;
@@ -635,6 +640,7 @@ static int {{ c.prefix }}_qp_most_violated({{ c.prefix }}_qp_workspace *ws, cons
             }
         }
     }
+    *seen = found;
     return best;
 }
 
@@ -715,6 +721,10 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     int iters;
     int pending;
     {{ c.prefix }}_qp_real lam_pending;
+    /* a scan of this call found violated rows; hot: the bits of their blocks (the last scan's) */
+    bool scanned = false;
+    unsigned long hot = 0UL;
+    unsigned long read;
     /* x - x summed over a vector as a loop reads it: NaN exactly when an entry is not finite (the
      * rule of qp_all_finite, folded into the loops that read the multipliers anyway) */
     {{ c.prefix }}_qp_real fin;
@@ -871,6 +881,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
         }
         if (r == nw) {
             int j;
+            bool rest;
             {{ c.prefix_upper }}_UNROLL
             for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
                 if (k < nw) {
@@ -890,10 +901,21 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
             for (i = 0; i < nv; i++) {
                 ws->zr[i] = ws->z[i];
             }
-            j = {{ c.prefix }}_qp_most_violated(ws, p, set->primal_tol);
+            /* the blocks the last scan found violated first; the others only if none is now */
+            read = scanned ? hot : ~0UL;
+            rest = !scanned;
+            for (;;) {
+                j = {{ c.prefix }}_qp_most_violated(ws, p, set->primal_tol, read, &hot);
+                if ((j < nc) || rest) {
+                    break;
+                }
+                read = ~read;
+                rest = true;
+            }
             if (j >= nc) {
                 return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_OPTIMAL, iters, ws, as, z, iterations);
             }
+            scanned = true;
             pending = j;
             lam_pending = {{ c.prefix_upper }}_QP_ZERO;
             continue;

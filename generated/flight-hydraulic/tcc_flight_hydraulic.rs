@@ -1506,6 +1506,11 @@ mod qp {
 //!   one with the largest r_j² / (g_jᵀ H⁻¹ g_j) is added (the most violated in the H⁻¹
 //!   metric, sqrt-free), or the routine stops with `Optimal`.  Otherwise a partial dual step
 //!   λ ← λ + α(λ* − λ) is taken until the first λ_k hits 0 and row k is removed.
+//! * The scan goes by blocks of eight rows (row j in block j / 8).  After an add, the next
+//!   scan reads first the blocks where the last one found violated rows and picks among
+//!   those; only if none of their rows is violated does it read the other blocks, at the
+//!   same z.  The first scan of a call reads every block, so `Optimal` always means that no
+//!   row is violated.  (Any violated row is a valid add: the dual objective still rises.)
 //! * Adding j is refused when the bordered pivot d_new ≤ pivot_tol · K_jj (or |W| = nv):
 //!   g_j is then (numerically) a combination of the rows in W.  The null vector (p, 1)
 //!   of the bordered K gives a dual direction that leaves the primal unchanged; the
@@ -1541,6 +1546,8 @@ use super::Real;
 pub const NV_MAX: usize = super::NV;
 /// Maximum number of inequality rows (this controller's exact size).
 pub const NC_MAX: usize = super::NC;
+// The scan's blocks of eight rows, one bit each in a u32 (see `most_violated`).
+const _: () = assert!(NC_MAX <= 256, "one u32 holds a bit for each block of eight rows");
 /// Rows of a scan shorter than sixteen, its one chunk (0 from sixteen rows on, where every
 /// chunk has sixteen).
 const TAIL_ROWS: usize = if NC_MAX < 16 { NC_MAX } else { 0 };
@@ -2244,33 +2251,49 @@ fn row_kjj(ws: &mut QpWorkspace, p: &QpProblem<'_>, j: usize) -> Real {
     rd(&ws.kjj, j)
 }
 
-/// The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the
-/// one with the largest r_j² / K_jj (the dual gain of adding it alone); nc if none.
-fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
+/// The row to add: among the rows outside W violated by more than tol (1 + |w_j|) in the
+/// blocks whose bit is set in `read` (bit b: rows 8b .. 8b + 7; at most 256 rows), the one
+/// with the largest r_j² / K_jj (the dual gain of adding it alone); nc if none. `seen` gets
+/// the bits of the blocks that hold such a row.
+fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real, read: u32, seen: &mut u32) -> usize {
     let mut best = p.nc();
     let mut best_r: Real = 0.0;
     let nc = p.nc().min(NC_MAX);
     let mut j0 = 0;
     // written whole by every chunk from sixteen rows on (below, the one chunk leaves the rest 0)
     let mut res = [0.0; 16];
+    let mut found = 0u32;
     while j0 < nc {
         // from sixteen rows on, the last sixteen end at the last row: they overlap the sixteen
         // before (the same sums again), whose rows they skip
         let chunk = if nc >= 16 && j0 + 16 > nc { nc - 16 } else { j0 };
         let n = if nc - chunk < 16 { nc - chunk } else { 16 };
-        let seen = j0 - chunk;
+        let skip = j0 - chunk;
+        // the chunk's rows from j0 are blocks b = j0 / 8 and b + 1, the row bits below `split` b's
+        let b = (j0 / 8) & 31; // < 32: at most 256 rows
+        let whole = chunk == j0 && n == 16;
         j0 += 16;
+        let (start, len, from, rows) = match (read >> b) & 3 {
+            0 => continue,
+            // one block of a chunk that does not overlap: its eight rows alone
+            1 if whole => (chunk, 8, 0, 0xff),
+            2 if whole => (chunk + 8, 8, 0, 0xff),
+            blocks => {
+                let low = (1u32 << (skip + 8)) - 1;
+                (chunk, n, skip, (if blocks & 1 != 0 { low } else { 0 }) | (if blocks & 2 != 0 { !low } else { 0 }))
+            }
+        };
         // tol (1 + |w_j|) ≥ tol: rows within tol of their bounds need no threshold
-        if !(residuals(p, &ws.z, chunk, n, tol, &mut res) > tol) {
+        if !(residuals(p, &ws.z, start, len, tol, &mut res) > tol) {
             continue;
         }
-        // the rows violated by more than tol, one bit each, taken in order (the entries past
-        // n stay 0, which tol ≥ 0 never counts)
-        let mut over = res.iter().enumerate().skip(seen).fold(0u32, |m, (q, r)| m | (u32::from(*r > tol) << q));
+        // the rows of the blocks read violated by more than tol, one bit each, taken in order
+        // (the entries past len that `rows` keeps stay 0, which tol ≥ 0 never counts)
+        let mut over = res.iter().enumerate().skip(from).fold(0u32, |m, (q, r)| m | (u32::from(*r > tol) << q)) & rows;
         while over != 0 {
             let q = (over.trailing_zeros() as usize) & 15; // < 16: the mask has sixteen bits
             over &= over - 1;
-            let (j, r) = (chunk + q, rd(&res, q));
+            let (j, r) = (start + q, rd(&res, q));
             if ws.in_w.get(j).copied().unwrap_or(true) {
                 continue;
             }
@@ -2280,6 +2303,7 @@ fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
                 if kjj <= 0.0 || kjj.is_nan() {
                     return j; // violated zero row: adding it proves infeasibility
                 }
+                found |= 1 << ((j / 8) & 31);
                 let sc = r * r / kjj;
                 if best == p.nc() || sc > best_r {
                     best = j;
@@ -2288,6 +2312,7 @@ fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real) -> usize {
             }
         }
     }
+    *seen = found;
     best
 }
 
@@ -2401,6 +2426,9 @@ pub fn qp_solve(
     let mut iters: u32 = 0;
     let mut pending = nc; // row waiting to be added (nc: none)
     let mut lam_pending: Real = 0.0;
+    // a scan of this call found violated rows; hot: the bits of their blocks (the last scan's)
+    let mut scanned = false;
+    let mut hot = 0u32;
     loop {
         if pending < nc {
             if iters >= set.max_iter {
@@ -2494,10 +2522,21 @@ pub fn qp_solve(
                 let v = rd(&ws.z, i);
                 wr(&mut ws.zr, i, v);
             }
-            let j = most_violated(ws, p, set.primal_tol);
+            // the blocks the last scan found violated first; the others only if none is now
+            let mut read = if scanned { hot } else { u32::MAX };
+            let mut rest = !scanned;
+            let j = loop {
+                let j = most_violated(ws, p, set.primal_tol, read, &mut hot);
+                if j < nc || rest {
+                    break j;
+                }
+                read = !read;
+                rest = true;
+            };
             if j >= nc {
                 return finish(QpStatus::Optimal, iters, ws, nv, act, z);
             }
+            scanned = true;
             pending = j;
             lam_pending = 0.0;
             continue;

@@ -734,6 +734,12 @@ static const matrix HESS = {
  *    with the largest r_j^2 / (g_j'H^-1 g_j) is added, or the routine stops
  *    optimal; otherwise a partial dual step is taken and the
  *    first multiplier reaching zero is removed.
+ *  - The rows come in blocks of eight (row j in block j/8). After an add, the
+ *    next scan reads first the blocks where the last scan found violated rows
+ *    and picks among those; only if none of their rows is violated does it read
+ *    the other blocks, at the same z. The first scan of a call reads them all,
+ *    so "optimal" always means that no row is violated. (Any violated row is a
+ *    valid add: the dual objective still rises.)
  *  - A row whose bordered pivot is <= pivot_tol*K_jj (or |W| = nv) is linearly
  *    dependent: a dual step along the null vector (p, 1) removes a blocking row
  *    and the add is retried; no blocking row means infeasible.
@@ -1026,70 +1032,58 @@ static void tcc_flight_thermal_slow_f32_qp_append(tcc_flight_thermal_slow_f32_qp
 static void tcc_flight_thermal_slow_f32_qp_remove(tcc_flight_thermal_slow_f32_qp_workspace *ws, int r)
 {
     const int nv = TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV;
+    /* the loops run to |W| (checked to be at most NV_MAX), not to NV_MAX with a test: a removal
+     * takes place where W is small, and the tests would cost more than the work */
     const int nw = ws->nw;
+    const int n = nw - 1;
     int i;
     int c;
     int t;
     int jj;
-    int n;
     tcc_flight_thermal_slow_f32_qp_real alpha;
-    if ((r < 0) || (r >= nw)) {
+    if ((r < 0) || (r >= nw) || (nw > TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX)) {
         return;
     }
     ws->in_w[ws->idx[r]] = false;
-    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-    for (i = r + 1; i < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; i++) {
-        if (i < nw) {
-            ws->tv[i - r - 1] = ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, r)];
-        }
+    for (i = r + 1; i < nw; i++) {
+        ws->tv[i - r - 1] = ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, r)];
     }
     alpha = ws->dk[r];
-    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-    for (i = r + 1; i < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; i++) {
-        if (i < nw) {
-            TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-            for (c = 0; c < i; c++) {
-                tcc_flight_thermal_slow_f32_qp_real v = ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, c)];
-                if (c < r) {
-                    ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i - 1, c)] = v;
-                } else if (c > r) {
-                    ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i - 1, c - 1)] = v;
-                } else {
-                    /* column r: the removed row's, dropped */
-                }
+    for (i = r + 1; i < nw; i++) {
+        for (c = 0; c < i; c++) {
+            tcc_flight_thermal_slow_f32_qp_real v = ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, c)];
+            if (c < r) {
+                ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i - 1, c)] = v;
+            } else if (c > r) {
+                ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i - 1, c - 1)] = v;
+            } else {
+                /* column r: the removed row's, dropped */
             }
-            ws->dk[i - 1] = ws->dk[i];
-            ws->dkinv[i - 1] = ws->dkinv[i];
-            ws->lam[i - 1] = ws->lam[i];
-            ws->dw[i - 1] = ws->dw[i];
-            TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-            for (t = 0; t < nv; t++) {
-                ws->m[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i - 1, t)] = ws->m[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, t)];
-                ws->u[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i - 1, t)] = ws->u[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, t)];
-            }
-            ws->idx[i - 1] = ws->idx[i];
         }
+        ws->dk[i - 1] = ws->dk[i];
+        ws->dkinv[i - 1] = ws->dkinv[i];
+        ws->lam[i - 1] = ws->lam[i];
+        ws->dw[i - 1] = ws->dw[i];
+        TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
+        for (t = 0; t < nv; t++) {
+            ws->m[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i - 1, t)] = ws->m[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, t)];
+            ws->u[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i - 1, t)] = ws->u[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, t)];
+        }
+        ws->idx[i - 1] = ws->idx[i];
     }
-    n = nw - 1;
-    TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-    for (jj = r; jj < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; jj++) {
-        if (jj < n) {
-            const tcc_flight_thermal_slow_f32_qp_real pj = ws->tv[jj - r];
-            const tcc_flight_thermal_slow_f32_qp_real dj = ws->dk[jj];
-            const tcc_flight_thermal_slow_f32_qp_real dbar = dj + ((alpha * pj) * pj);
-            const tcc_flight_thermal_slow_f32_qp_real q = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ONE / dbar;
-            const tcc_flight_thermal_slow_f32_qp_real beta = (pj * alpha) * q;
-            alpha = (dj * alpha) * q;
-            ws->dk[jj] = dbar;
-            ws->dkinv[jj] = q;
-            TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
-            for (i = jj + 1; i < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; i++) {
-                if (i < n) {
-                    const tcc_flight_thermal_slow_f32_qp_real tw = ws->tv[i - r] - (pj * ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, jj)]);
-                    ws->tv[i - r] = tw;
-                    ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, jj)] = ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, jj)] + (beta * tw);
-                }
-            }
+    for (jj = r; jj < n; jj++) {
+        const tcc_flight_thermal_slow_f32_qp_real pj = ws->tv[jj - r];
+        const tcc_flight_thermal_slow_f32_qp_real dj = ws->dk[jj];
+        const tcc_flight_thermal_slow_f32_qp_real dbar = dj + ((alpha * pj) * pj);
+        const tcc_flight_thermal_slow_f32_qp_real q = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ONE / dbar;
+        const tcc_flight_thermal_slow_f32_qp_real beta = (pj * alpha) * q;
+        alpha = (dj * alpha) * q;
+        ws->dk[jj] = dbar;
+        ws->dkinv[jj] = q;
+        for (i = jj + 1; i < n; i++) {
+            const tcc_flight_thermal_slow_f32_qp_real tw = ws->tv[i - r] - (pj * ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, jj)]);
+            ws->tv[i - r] = tw;
+            ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, jj)] = ws->lk[TCC_FLIGHT_THERMAL_SLOW_F32_QP_IX(i, jj)] + (beta * tw);
         }
     }
     ws->nw = n;
@@ -1145,7 +1139,7 @@ static bool tcc_flight_thermal_slow_f32_qp_refine(tcc_flight_thermal_slow_f32_qp
     int t;
     int i;
     const int nw = ws->nw;
-    bool ok = true;
+    tcc_flight_thermal_slow_f32_qp_real fin = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO;
     TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
     for (k = 0; k < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; k++) {
         if (k < nw) {
@@ -1174,10 +1168,10 @@ static bool tcc_flight_thermal_slow_f32_qp_refine(tcc_flight_thermal_slow_f32_qp
     TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
     for (i = 0; i < nv; i++) {
         const tcc_flight_thermal_slow_f32_qp_real v = ws->z[i] + ws->tv[i];
-        ok = ok && tcc_flight_thermal_slow_f32_qp_isfinite(v);
+        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
         ws->z[i] = v;
     }
-    return ok;
+    return fin == fin;
 }
 
 static inline void tcc_flight_thermal_slow_f32_qp_solve_k_in_place(tcc_flight_thermal_slow_f32_qp_workspace *ws)
@@ -1209,15 +1203,15 @@ static bool tcc_flight_thermal_slow_f32_qp_compute_primal(tcc_flight_thermal_slo
 {
     const int nv = TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV;
     int i;
-    bool ok = true;
+    tcc_flight_thermal_slow_f32_qp_real fin = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO;
     tcc_flight_thermal_slow_f32_qp_direction(ws, ws->lam);
     TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
     for (i = 0; i < nv; i++) {
         const tcc_flight_thermal_slow_f32_qp_real v = ws->zu[i] + ws->tv[i];
-        ok = ok && tcc_flight_thermal_slow_f32_qp_isfinite(v);
+        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
         ws->z[i] = v;
     }
-    return ok;
+    return fin == fin;
 }
 
 /* r[0..8) = g_j'z - w_j for the eight rows from j0 (G by column), each sum in order over the columns
@@ -1294,18 +1288,28 @@ static tcc_flight_thermal_slow_f32_qp_real tcc_flight_thermal_slow_f32_qp_row_kj
     return ws->kjj[j];
 }
 
-/* The row to add: among the rows outside W violated by more than tol (1 + |w_j|), the one with
- * the largest r_j^2 / K_jj (the dual gain of adding it alone); nc if there is none. The residuals
+/* The row to add: among the rows outside W violated by more than tol (1 + |w_j|) in the blocks
+ * whose bit is set in read (bit b: rows 8b .. 8b + 7; a controller has at most 256 rows, and
+ * unsigned long at least 32 bits), the one with the largest r_j^2 / K_jj (the dual gain of adding
+ * it alone); nc if there is none. *seen gets the bits of the blocks that hold such a row. The residuals
  * come eight rows at a time, the last eight ending at the last row: where nc is not a multiple of
  * eight they overlap the eight before (the same sums again), whose rows they skip. */
-static int tcc_flight_thermal_slow_f32_qp_most_violated(tcc_flight_thermal_slow_f32_qp_workspace *ws, const tcc_flight_thermal_slow_f32_qp_problem *p, tcc_flight_thermal_slow_f32_qp_real tol)
+static int tcc_flight_thermal_slow_f32_qp_most_violated(tcc_flight_thermal_slow_f32_qp_workspace *ws, const tcc_flight_thermal_slow_f32_qp_problem *p, tcc_flight_thermal_slow_f32_qp_real tol,
+                           unsigned long read, unsigned long *seen)
 {
     int best = TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC;
     tcc_flight_thermal_slow_f32_qp_real best_r = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO;
+    unsigned long found = 0UL;
+    unsigned long next = 1UL; /* the bit of block j0 / 8 */
     int j0;
     for (j0 = 0; j0 < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC; j0 += 8) {
         tcc_flight_thermal_slow_f32_qp_real res[8];
+        const unsigned long bit = next;
         int q;
+        next = next << 1;
+        if ((read & bit) == 0UL) {
+            continue;
+        }
         const int s = ((j0 + 8) <= TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC) ? j0 : (TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC - 8);
         const int n = 8;
         /* tol (1 + |w_j|) >= tol: rows within tol of their bounds need no threshold */
@@ -1326,6 +1330,7 @@ static int tcc_flight_thermal_slow_f32_qp_most_violated(tcc_flight_thermal_slow_
                 if (!(kjj > TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO)) {
                     return j; /* violated zero row: adding it proves infeasibility */
                 }
+                found |= bit;
                 sc = (r * r) / kjj;
                 if ((best == TCC_FLIGHT_THERMAL_SLOW_F32_QP_NC) || (sc > best_r)) {
                     best = j;
@@ -1334,6 +1339,7 @@ static int tcc_flight_thermal_slow_f32_qp_most_violated(tcc_flight_thermal_slow_
             }
         }
     }
+    *seen = found;
     return best;
 }
 
@@ -1407,6 +1413,10 @@ static tcc_flight_thermal_slow_f32_qp_status tcc_flight_thermal_slow_f32_qp_solv
     int iters;
     int pending;
     tcc_flight_thermal_slow_f32_qp_real lam_pending;
+    /* a scan of this call found violated rows; hot: the bits of their blocks (the last scan's) */
+    bool scanned = false;
+    unsigned long hot = 0UL;
+    unsigned long read;
     /* x - x summed over a vector as a loop reads it: NaN exactly when an entry is not finite (the
      * rule of qp_all_finite, folded into the loops that read the multipliers anyway) */
     tcc_flight_thermal_slow_f32_qp_real fin;
@@ -1563,6 +1573,7 @@ static tcc_flight_thermal_slow_f32_qp_status tcc_flight_thermal_slow_f32_qp_solv
         }
         if (r == nw) {
             int j;
+            bool rest;
             TCC_FLIGHT_THERMAL_SLOW_F32_UNROLL
             for (k = 0; k < TCC_FLIGHT_THERMAL_SLOW_F32_QP_NV_MAX; k++) {
                 if (k < nw) {
@@ -1582,10 +1593,21 @@ static tcc_flight_thermal_slow_f32_qp_status tcc_flight_thermal_slow_f32_qp_solv
             for (i = 0; i < nv; i++) {
                 ws->zr[i] = ws->z[i];
             }
-            j = tcc_flight_thermal_slow_f32_qp_most_violated(ws, p, set->primal_tol);
+            /* the blocks the last scan found violated first; the others only if none is now */
+            read = scanned ? hot : ~0UL;
+            rest = !scanned;
+            for (;;) {
+                j = tcc_flight_thermal_slow_f32_qp_most_violated(ws, p, set->primal_tol, read, &hot);
+                if ((j < nc) || rest) {
+                    break;
+                }
+                read = ~read;
+                rest = true;
+            }
             if (j >= nc) {
                 return tcc_flight_thermal_slow_f32_qp_finish(TCC_FLIGHT_THERMAL_SLOW_F32_QP_OPTIMAL, iters, ws, as, z, iterations);
             }
+            scanned = true;
             pending = j;
             lam_pending = TCC_FLIGHT_THERMAL_SLOW_F32_QP_ZERO;
             continue;

@@ -47,8 +47,9 @@ use nalgebra::DVector;
 pub type Real = f64;
 /// Largest QP of a valid config: m ≤ 10 moves + the slack.
 pub const NV: usize = 11;
-/// Largest row count: p ≤ MAX_HORIZON_P (clearance and both stroke rows), 2m rate rows, the slack row.
-pub const NC: usize = 3 * crate::config::MAX_HORIZON_P + 2 * crate::config::MAX_HORIZON_M + 1;
+/// Largest row count: p ≤ MAX_HORIZON_P clearance rows, at most m stroke stages with two rows
+/// each, 2m rate rows, the slack row (≤ 256, which the routine's scan needs).
+pub const NC: usize = crate::config::MAX_HORIZON_P + 4 * crate::config::MAX_HORIZON_M + 1;
 /// The routine solves QPs of every size up to NV × NC here.
 const QP_EXACT_SIZE: bool = false;
 
@@ -457,4 +458,31 @@ fn falsify_worst(t: &ControllerTables, tally: &Tally, budget: usize, ws: &mut qp
         input: QpInput::at(t, &found.at.x).named(t),
         warm_rows: found.at.rows,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{MAX_HORIZON_M, MAX_HORIZON_P};
+    use crate::design::qp_layout::QpLayout;
+
+    /// The routine here is compiled for NC rows (and its scan holds one bit per block of
+    /// eight rows in a u32, which the template asserts at compile time): every layout a
+    /// valid config can have fits, and the largest one has exactly NC.
+    #[test]
+    fn every_valid_layout_fits_the_routines_rows() {
+        let mut largest = 0;
+        for kind in [ModelKind::Rlpv, ModelKind::Jacobian] {
+            for m in 1..=MAX_HORIZON_M {
+                for p in [m, m + 1, 50, MAX_HORIZON_P] {
+                    for rate_limited in [false, true] {
+                        let rows = QpLayout::new(kind, (p, m), 0.02, 0.1, 1e4, rate_limited).rows(true);
+                        assert!(rows <= NC, "{kind:?} p = {p}, m = {m}: {rows} rows");
+                        largest = largest.max(rows);
+                    }
+                }
+            }
+        }
+        assert_eq!(largest, NC);
+    }
 }
