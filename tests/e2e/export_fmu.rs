@@ -390,7 +390,22 @@ fn an_fmu_whose_config_was_swapped_refuses_to_instantiate_and_says_why() {
 
 /// A Python venv with FMPy, cached under target/ across runs; None (after a
 /// SKIP, which fails under CI=true) when python3, venv or the network is missing.
+/// The tests that need it run on parallel threads: the first makes the venv
+/// while the others wait (two `python3 -m venv` on one folder race: one
+/// recreates it under the other's `pip`).
 pub(crate) fn fmpy_python() -> Option<PathBuf> {
+    static VENV: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    match VENV.get_or_init(fmpy_venv) {
+        Ok(python) => Some(python.clone()),
+        Err(why) => {
+            skip(why);
+            None
+        }
+    }
+}
+
+/// The venv's python with FMPy, made if need be, or why it cannot be.
+fn fmpy_venv() -> Result<PathBuf, String> {
     let venv = workspace_root().join("target").join("fmpy-venv");
     let python = venv.join("bin").join("python");
     let has_fmpy = |p: &Path| {
@@ -400,20 +415,20 @@ pub(crate) fn fmpy_python() -> Option<PathBuf> {
             .is_ok_and(|o| o.status.success())
     };
     if has_fmpy(&python) {
-        return Some(python);
+        return Ok(python);
     }
     let made = Command::new("python3").args(["-m", "venv"]).arg(&venv).output();
     if !made.as_ref().is_ok_and(|o| o.status.success()) {
-        skip("python3 -m venv failed (apt-get install -y python3-venv): FMPy did not check the exported FMU");
-        return None;
+        return Err(
+            "python3 -m venv failed (apt-get install -y python3-venv): FMPy did not check the exported FMU".into()
+        );
     }
     let pip = Command::new(venv.join("bin").join("pip")).args(["install", "-q", "fmpy==0.3.32"]).output();
     if !pip.as_ref().is_ok_and(|o| o.status.success()) || !has_fmpy(&python) {
         let why = pip.map(|o| String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or("").to_string());
-        skip(&format!("pip install fmpy==0.3.32 failed ({why:?}): FMPy did not check the exported FMU"));
-        return None;
+        return Err(format!("pip install fmpy==0.3.32 failed ({why:?}): FMPy did not check the exported FMU"));
     }
-    Some(python)
+    Ok(python)
 }
 
 #[test]
