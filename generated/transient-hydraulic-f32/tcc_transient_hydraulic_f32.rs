@@ -2261,7 +2261,7 @@ fn most_violated(ws: &mut QpWorkspace, p: &QpProblem<'_>, tol: Real, read: u32, 
         let chunk = if nc >= 16 && j0 + 16 > nc { nc - 16 } else { j0 };
         let n = if nc - chunk < 16 { nc - chunk } else { 16 };
         let skip = j0 - chunk;
-        // the chunk's rows from j0 are blocks b = j0 / 8 and b + 1, the row bits below `split` b's
+        // the chunk's rows from j0 are blocks b = j0 / 8 and b + 1 (row bits below skip + 8: b's)
         let b = (j0 / 8) & 31; // < 32: at most 256 rows
         let whole = chunk == j0 && n == 16;
         j0 += 16;
