@@ -74,15 +74,16 @@ def build_times(path):
 
 
 def commands(path):
-    """{config: (steps, largest |dcommand| [mil], steps with another iteration count)} of a commands.txt."""
+    """{(config, precision): (steps, largest |dcommand| [mil], |dcommand| where the two first differ
+    (the largest over the scenarios), steps with another iteration count)} of a commands.txt."""
     out = {}
     if not pathlib.Path(path).exists():
         raise SystemExit(f"error: no {path}: run bench/commands.sh (bench/performance.sh runs it)")
     for line in pathlib.Path(path).read_text().splitlines():
         f = line.split()
-        if len(f) == 5 and f[2].isdigit():
-            steps, d, k = out.get(f[0], (0, 0.0, 0))
-            out[f[0]] = (steps + int(f[2]), max(d, float(f[3])), k + int(f[4]))
+        if len(f) == 7 and f[3].isdigit():
+            steps, d, first, k = out.get((f[0], f[1]), (0, 0.0, 0.0, 0))
+            out[(f[0], f[1])] = (steps + int(f[3]), max(d, float(f[4])), max(first, float(f[5])), k + int(f[6]))
     return out
 
 
@@ -323,12 +324,14 @@ def main():
         rows.append(f"| {p} | {fmt(macs)} | {fmt(extra)} | {extra / macs:.2f} | {fmt(budget)} | {budget / macs:.2f} |")
     spans["scheduled-floor"] = "\n".join(rows)
 
-    rows = ["| config | steps (four scenarios) | largest \\|command now − before\\| [mil] | steps with another QP iteration count |",
-            "|---|---|---|---|"]
+    rows = ["| config | precision | steps (four scenarios) | largest \\|command now − before\\| [mil] | "
+            "\\|command now − before\\| where they first differ [mil] (the largest of the four) | "
+            "steps with another QP iteration count |",
+            "|---|---|---|---|---|---|"]
     cmd = commands(now_dir / "commands.txt")
-    for c in sorted(cmd, key=lambda c: (not c.startswith("transient"), c)):
-        steps, d, k = cmd[c]
-        rows.append(f"| {c} | {fmt(steps)} | {d:.1e} | {k} |")
+    for c, prec in sorted(cmd, key=lambda cp: (not cp[0].startswith("transient"), cp[0], cp[1] != "f64")):
+        steps, d, first, k = cmd[(c, prec)]
+        rows.append(f"| {c} | {prec} | {fmt(steps)} | {d:.1e} | {first:.1e} | {k} |")
     spans["commands"] = "\n".join(rows)
 
     rows = ["| config (p, m, rows) | steps | most changes, emitted QP warm | at (scenario:step) | DAQP warm there | "
