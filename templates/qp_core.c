@@ -721,8 +721,7 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
     int iters;
     int pending;
     {{ c.prefix }}_qp_real lam_pending;
-    /* a scan of this call found violated rows; hot: the bits of their blocks (the last scan's) */
-    bool scanned = false;
+    /* the bits of the blocks where the last scan of this call found violated rows (0: none yet) */
     unsigned long hot = 0UL;
     unsigned long read;
     /* x - x summed over a vector as a loop reads it: NaN exactly when an entry is not finite (the
@@ -902,8 +901,8 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
                 ws->zr[i] = ws->z[i];
             }
             /* the blocks the last scan found violated first; the others only if none is now */
-            read = scanned ? hot : ~0UL;
-            rest = !scanned;
+            rest = hot == 0UL;
+            read = rest ? ~0UL : hot;
             for (;;) {
                 j = {{ c.prefix }}_qp_most_violated(ws, p, set->primal_tol, read, &hot);
                 if ((j < nc) || rest) {
@@ -915,7 +914,6 @@ static {{ c.prefix }}_qp_status {{ c.prefix }}_qp_solve(const {{ c.prefix }}_qp_
             if (j >= nc) {
                 return {{ c.prefix }}_qp_finish({{ c.prefix_upper }}_QP_OPTIMAL, iters, ws, as, z, iterations);
             }
-            scanned = true;
             pending = j;
             lam_pending = {{ c.prefix_upper }}_QP_ZERO;
             continue;

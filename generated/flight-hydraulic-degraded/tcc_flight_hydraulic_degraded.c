@@ -1416,8 +1416,7 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
     int iters;
     int pending;
     tcc_flight_hydraulic_degraded_qp_real lam_pending;
-    /* a scan of this call found violated rows; hot: the bits of their blocks (the last scan's) */
-    bool scanned = false;
+    /* the bits of the blocks where the last scan of this call found violated rows (0: none yet) */
     unsigned long hot = 0UL;
     unsigned long read;
     /* x - x summed over a vector as a loop reads it: NaN exactly when an entry is not finite (the
@@ -1597,8 +1596,8 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
                 ws->zr[i] = ws->z[i];
             }
             /* the blocks the last scan found violated first; the others only if none is now */
-            read = scanned ? hot : ~0UL;
-            rest = !scanned;
+            rest = hot == 0UL;
+            read = rest ? ~0UL : hot;
             for (;;) {
                 j = tcc_flight_hydraulic_degraded_qp_most_violated(ws, p, set->primal_tol, read, &hot);
                 if ((j < nc) || rest) {
@@ -1610,7 +1609,6 @@ static tcc_flight_hydraulic_degraded_qp_status tcc_flight_hydraulic_degraded_qp_
             if (j >= nc) {
                 return tcc_flight_hydraulic_degraded_qp_finish(TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_OPTIMAL, iters, ws, as, z, iterations);
             }
-            scanned = true;
             pending = j;
             lam_pending = TCC_FLIGHT_HYDRAULIC_DEGRADED_QP_ZERO;
             continue;

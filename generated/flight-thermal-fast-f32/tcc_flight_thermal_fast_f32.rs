@@ -2423,8 +2423,7 @@ pub fn qp_solve(
     let mut iters: u32 = 0;
     let mut pending = nc; // row waiting to be added (nc: none)
     let mut lam_pending: Real = 0.0;
-    // a scan of this call found violated rows; hot: the bits of their blocks (the last scan's)
-    let mut scanned = false;
+    // the bits of the blocks where the last scan of this call found violated rows (0: none yet)
     let mut hot = 0u32;
     loop {
         if pending < nc {
@@ -2520,8 +2519,8 @@ pub fn qp_solve(
                 wr(&mut ws.zr, i, v);
             }
             // the blocks the last scan found violated first; the others only if none is now
-            let mut read = if scanned { hot } else { u32::MAX };
-            let mut rest = !scanned;
+            let mut rest = hot == 0;
+            let mut read = if rest { u32::MAX } else { hot };
             let j = loop {
                 let j = most_violated(ws, p, set.primal_tol, read, &mut hot);
                 if j < nc || rest {
@@ -2533,7 +2532,6 @@ pub fn qp_solve(
             if j >= nc {
                 return finish(QpStatus::Optimal, iters, ws, nv, act, z);
             }
-            scanned = true;
             pending = j;
             lam_pending = 0.0;
             continue;

@@ -1413,8 +1413,7 @@ static tcc_flight_thermal_slow_qp_status tcc_flight_thermal_slow_qp_solve(const 
     int iters;
     int pending;
     tcc_flight_thermal_slow_qp_real lam_pending;
-    /* a scan of this call found violated rows; hot: the bits of their blocks (the last scan's) */
-    bool scanned = false;
+    /* the bits of the blocks where the last scan of this call found violated rows (0: none yet) */
     unsigned long hot = 0UL;
     unsigned long read;
     /* x - x summed over a vector as a loop reads it: NaN exactly when an entry is not finite (the
@@ -1594,8 +1593,8 @@ static tcc_flight_thermal_slow_qp_status tcc_flight_thermal_slow_qp_solve(const 
                 ws->zr[i] = ws->z[i];
             }
             /* the blocks the last scan found violated first; the others only if none is now */
-            read = scanned ? hot : ~0UL;
-            rest = !scanned;
+            rest = hot == 0UL;
+            read = rest ? ~0UL : hot;
             for (;;) {
                 j = tcc_flight_thermal_slow_qp_most_violated(ws, p, set->primal_tol, read, &hot);
                 if ((j < nc) || rest) {
@@ -1607,7 +1606,6 @@ static tcc_flight_thermal_slow_qp_status tcc_flight_thermal_slow_qp_solve(const 
             if (j >= nc) {
                 return tcc_flight_thermal_slow_qp_finish(TCC_FLIGHT_THERMAL_SLOW_QP_OPTIMAL, iters, ws, as, z, iterations);
             }
-            scanned = true;
             pending = j;
             lam_pending = TCC_FLIGHT_THERMAL_SLOW_QP_ZERO;
             continue;
