@@ -411,6 +411,22 @@ static void {{ c.prefix }}_qp_direction({{ c.prefix }}_qp_workspace *ws, const {
     }
 }
 
+/* z = base + tv (base may be z itself); false if an entry is not finite (qp_all_finite's rule,
+ * summed as the entries are formed). */
+static bool {{ c.prefix }}_qp_step_primal({{ c.prefix }}_qp_workspace *ws, const {{ c.prefix }}_qp_real *base)
+{
+    const int nv = {{ c.prefix_upper }}_QP_NV;
+    int i;
+    {{ c.prefix }}_qp_real fin = {{ c.prefix_upper }}_QP_ZERO;
+    {{ c.prefix_upper }}_UNROLL
+    for (i = 0; i < nv; i++) {
+        const {{ c.prefix }}_qp_real v = base[i] + ws->tv[i];
+        fin += v - v;
+        ws->z[i] = v;
+    }
+    return fin == fin;
+}
+
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
  * lambda <- max(lambda + d, 0), z <- z - H^-1 G_W' d (as a correction).
  * Returns false if z is not finite. */
@@ -419,9 +435,7 @@ static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c
     const int nv = {{ c.prefix_upper }}_QP_NV;
     int k;
     int t;
-    int i;
     const int nw = ws->nw;
-    {{ c.prefix }}_qp_real fin = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix_upper }}_UNROLL
     for (k = 0; k < {{ c.prefix_upper }}_QP_NV_MAX; k++) {
         if (k < nw) {
@@ -447,13 +461,7 @@ static bool {{ c.prefix }}_qp_refine({{ c.prefix }}_qp_workspace *ws, const {{ c
         }
     }
     {{ c.prefix }}_qp_direction(ws, ws->lam_star);
-    {{ c.prefix_upper }}_UNROLL
-    for (i = 0; i < nv; i++) {
-        const {{ c.prefix }}_qp_real v = ws->z[i] + ws->tv[i];
-        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
-        ws->z[i] = v;
-    }
-    return fin == fin;
+    return {{ c.prefix }}_qp_step_primal(ws, ws->z);
 }
 
 static inline void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspace *ws)
@@ -483,17 +491,8 @@ static inline void {{ c.prefix }}_qp_solve_k_in_place({{ c.prefix }}_qp_workspac
 
 static bool {{ c.prefix }}_qp_compute_primal({{ c.prefix }}_qp_workspace *ws)
 {
-    const int nv = {{ c.prefix_upper }}_QP_NV;
-    int i;
-    {{ c.prefix }}_qp_real fin = {{ c.prefix_upper }}_QP_ZERO;
     {{ c.prefix }}_qp_direction(ws, ws->lam);
-    {{ c.prefix_upper }}_UNROLL
-    for (i = 0; i < nv; i++) {
-        const {{ c.prefix }}_qp_real v = ws->zu[i] + ws->tv[i];
-        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
-        ws->z[i] = v;
-    }
-    return fin == fin;
+    return {{ c.prefix }}_qp_step_primal(ws, ws->zu);
 }
 
 {% if c.nc >= 8 -%}

@@ -1129,6 +1129,22 @@ static void tcc_flight_thermal_fast_qp_direction(tcc_flight_thermal_fast_qp_work
     }
 }
 
+/* z = base + tv (base may be z itself); false if an entry is not finite (qp_all_finite's rule,
+ * summed as the entries are formed). */
+static bool tcc_flight_thermal_fast_qp_step_primal(tcc_flight_thermal_fast_qp_workspace *ws, const tcc_flight_thermal_fast_qp_real *base)
+{
+    const int nv = TCC_FLIGHT_THERMAL_FAST_QP_NV;
+    int i;
+    tcc_flight_thermal_fast_qp_real fin = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
+    TCC_FLIGHT_THERMAL_FAST_UNROLL
+    for (i = 0; i < nv; i++) {
+        const tcc_flight_thermal_fast_qp_real v = base[i] + ws->tv[i];
+        fin += v - v;
+        ws->z[i] = v;
+    }
+    return fin == fin;
+}
+
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
  * lambda <- max(lambda + d, 0), z <- z - H^-1 G_W' d (as a correction).
  * Returns false if z is not finite. */
@@ -1137,9 +1153,7 @@ static bool tcc_flight_thermal_fast_qp_refine(tcc_flight_thermal_fast_qp_workspa
     const int nv = TCC_FLIGHT_THERMAL_FAST_QP_NV;
     int k;
     int t;
-    int i;
     const int nw = ws->nw;
-    tcc_flight_thermal_fast_qp_real fin = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
     TCC_FLIGHT_THERMAL_FAST_UNROLL
     for (k = 0; k < TCC_FLIGHT_THERMAL_FAST_QP_NV_MAX; k++) {
         if (k < nw) {
@@ -1165,13 +1179,7 @@ static bool tcc_flight_thermal_fast_qp_refine(tcc_flight_thermal_fast_qp_workspa
         }
     }
     tcc_flight_thermal_fast_qp_direction(ws, ws->lam_star);
-    TCC_FLIGHT_THERMAL_FAST_UNROLL
-    for (i = 0; i < nv; i++) {
-        const tcc_flight_thermal_fast_qp_real v = ws->z[i] + ws->tv[i];
-        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
-        ws->z[i] = v;
-    }
-    return fin == fin;
+    return tcc_flight_thermal_fast_qp_step_primal(ws, ws->z);
 }
 
 static inline void tcc_flight_thermal_fast_qp_solve_k_in_place(tcc_flight_thermal_fast_qp_workspace *ws)
@@ -1201,17 +1209,8 @@ static inline void tcc_flight_thermal_fast_qp_solve_k_in_place(tcc_flight_therma
 
 static bool tcc_flight_thermal_fast_qp_compute_primal(tcc_flight_thermal_fast_qp_workspace *ws)
 {
-    const int nv = TCC_FLIGHT_THERMAL_FAST_QP_NV;
-    int i;
-    tcc_flight_thermal_fast_qp_real fin = TCC_FLIGHT_THERMAL_FAST_QP_ZERO;
     tcc_flight_thermal_fast_qp_direction(ws, ws->lam);
-    TCC_FLIGHT_THERMAL_FAST_UNROLL
-    for (i = 0; i < nv; i++) {
-        const tcc_flight_thermal_fast_qp_real v = ws->zu[i] + ws->tv[i];
-        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
-        ws->z[i] = v;
-    }
-    return fin == fin;
+    return tcc_flight_thermal_fast_qp_step_primal(ws, ws->zu);
 }
 
 /* r[0..8) = g_j'z - w_j for the eight rows from j0 (G by column), each sum in order over the columns

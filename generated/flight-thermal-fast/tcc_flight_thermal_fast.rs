@@ -2108,14 +2108,8 @@ fn refine(ws: &mut QpWorkspace, p: &QpProblem<'_>) -> bool {
         wr(&mut ws.lam, k, if v > 0.0 { v } else { 0.0 });
     }
     direction(&mut ws.tv, &ws.u, &ws.lam_star, nv, nw);
-    // `all_finite`'s rule over the new entries, summed as they are formed
-    let mut fin: Real = 0.0;
-    for (z, t) in ws.z.iter_mut().zip(ws.tv.iter()).take(nv) {
-        let v = *z + *t;
-        fin += v - v;
-        *z = v;
-    }
-    !fin.is_nan()
+    let base = ws.z;
+    step_primal(&mut ws.z, &base, &ws.tv, nv)
 }
 
 /// lam_star ← K_W⁻¹ lam_star.
@@ -2158,9 +2152,16 @@ fn compute_primal(ws: &mut QpWorkspace, nv: usize) -> bool {
     let nv = nv.min(NV_MAX);
     let nw = ws.nw.min(NV_MAX);
     direction(&mut ws.tv, &ws.u, &ws.lam, nv, nw);
+    step_primal(&mut ws.z, &ws.zu, &ws.tv, nv)
+}
+
+/// z = base + tv over the nv entries; false if one is not finite (`all_finite`'s rule, summed
+/// as the entries are formed).
+#[inline(always)]
+fn step_primal(z: &mut [Real; NV_MAX], base: &[Real; NV_MAX], tv: &[Real; NV_MAX], nv: usize) -> bool {
     let mut fin: Real = 0.0;
-    for ((z, u), t) in ws.z.iter_mut().zip(ws.zu.iter()).zip(ws.tv.iter()).take(nv) {
-        let v = *u + *t;
+    for ((z, b), t) in z.iter_mut().zip(base.iter()).zip(tv.iter()).take(nv) {
+        let v = *b + *t;
         fin += v - v;
         *z = v;
     }

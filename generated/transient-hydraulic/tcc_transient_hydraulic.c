@@ -1125,6 +1125,22 @@ static void tcc_transient_hydraulic_qp_direction(tcc_transient_hydraulic_qp_work
     }
 }
 
+/* z = base + tv (base may be z itself); false if an entry is not finite (qp_all_finite's rule,
+ * summed as the entries are formed). */
+static bool tcc_transient_hydraulic_qp_step_primal(tcc_transient_hydraulic_qp_workspace *ws, const tcc_transient_hydraulic_qp_real *base)
+{
+    const int nv = TCC_TRANSIENT_HYDRAULIC_QP_NV;
+    int i;
+    tcc_transient_hydraulic_qp_real fin = TCC_TRANSIENT_HYDRAULIC_QP_ZERO;
+    TCC_TRANSIENT_HYDRAULIC_UNROLL
+    for (i = 0; i < nv; i++) {
+        const tcc_transient_hydraulic_qp_real v = base[i] + ws->tv[i];
+        fin += v - v;
+        ws->z[i] = v;
+    }
+    return fin == fin;
+}
+
 /* One step of iterative refinement: r_k = g_k'z - w_k over W, K d = r,
  * lambda <- max(lambda + d, 0), z <- z - H^-1 G_W' d (as a correction).
  * Returns false if z is not finite. */
@@ -1133,9 +1149,7 @@ static bool tcc_transient_hydraulic_qp_refine(tcc_transient_hydraulic_qp_workspa
     const int nv = TCC_TRANSIENT_HYDRAULIC_QP_NV;
     int k;
     int t;
-    int i;
     const int nw = ws->nw;
-    tcc_transient_hydraulic_qp_real fin = TCC_TRANSIENT_HYDRAULIC_QP_ZERO;
     TCC_TRANSIENT_HYDRAULIC_UNROLL
     for (k = 0; k < TCC_TRANSIENT_HYDRAULIC_QP_NV_MAX; k++) {
         if (k < nw) {
@@ -1161,13 +1175,7 @@ static bool tcc_transient_hydraulic_qp_refine(tcc_transient_hydraulic_qp_workspa
         }
     }
     tcc_transient_hydraulic_qp_direction(ws, ws->lam_star);
-    TCC_TRANSIENT_HYDRAULIC_UNROLL
-    for (i = 0; i < nv; i++) {
-        const tcc_transient_hydraulic_qp_real v = ws->z[i] + ws->tv[i];
-        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
-        ws->z[i] = v;
-    }
-    return fin == fin;
+    return tcc_transient_hydraulic_qp_step_primal(ws, ws->z);
 }
 
 static inline void tcc_transient_hydraulic_qp_solve_k_in_place(tcc_transient_hydraulic_qp_workspace *ws)
@@ -1197,17 +1205,8 @@ static inline void tcc_transient_hydraulic_qp_solve_k_in_place(tcc_transient_hyd
 
 static bool tcc_transient_hydraulic_qp_compute_primal(tcc_transient_hydraulic_qp_workspace *ws)
 {
-    const int nv = TCC_TRANSIENT_HYDRAULIC_QP_NV;
-    int i;
-    tcc_transient_hydraulic_qp_real fin = TCC_TRANSIENT_HYDRAULIC_QP_ZERO;
     tcc_transient_hydraulic_qp_direction(ws, ws->lam);
-    TCC_TRANSIENT_HYDRAULIC_UNROLL
-    for (i = 0; i < nv; i++) {
-        const tcc_transient_hydraulic_qp_real v = ws->zu[i] + ws->tv[i];
-        fin += v - v; /* qp_all_finite's rule over the new entries, summed as they are formed */
-        ws->z[i] = v;
-    }
-    return fin == fin;
+    return tcc_transient_hydraulic_qp_step_primal(ws, ws->zu);
 }
 
 /* r[0..8) = g_j'z - w_j for the eight rows from j0 (G by column), each sum in order over the columns
