@@ -12,7 +12,7 @@
 # measurements; the generated C of this checkout and of BENCH_BEFORE (each built from its own
 # commit's version of the config, gcc -std=c99 -O2), in f64 and in f32 (mpcgen build --precision),
 # replays them through bench/step_driver.c printing every command. The report gives the largest
-# |command now - command before| [mil], the difference at the first step where the two differ
+# |command now - command before| [mil], the difference at the first step whose commands differ
 # (later steps carry it on: the estimator's input is the controller's own command), and the
 # number of steps whose QP iteration count differs.
 set -euo pipefail
@@ -84,7 +84,7 @@ name, precision, scenario = sys.argv[3:6]
 if len(now) != len(before) or not now:
     raise SystemExit(f"error: {name} {precision} / {scenario}: {len(now)} commands now, {len(before)} before")
 diff = [abs(float(a[0]) - float(b[0])) for a, b in zip(now, before)]
-first = next((d for d, a, b in zip(diff, now, before) if a != b), 0.0)
+first = next((d for d in diff if d > 0), 0.0)
 k = sum(a[1] != b[1] for a, b in zip(now, before))
 print(f"{name:<28} {precision:<9} {scenario:<15} {len(now):>6} {max(diff):>22.3g} {first:>22.3g} {k:>20}")
 EOF

@@ -74,7 +74,7 @@ def build_times(path):
 
 
 def commands(path):
-    """{(config, precision): (steps, largest |dcommand| [mil], |dcommand| where the two first differ
+    """{(config, precision): (steps, largest |dcommand| [mil], |dcommand| where the commands first differ
     (the largest over the scenarios), steps with another iteration count)} of a commands.txt."""
     out = {}
     if not pathlib.Path(path).exists():
@@ -325,7 +325,7 @@ def main():
     spans["scheduled-floor"] = "\n".join(rows)
 
     rows = ["| config | precision | steps (four scenarios) | largest \\|command now − before\\| [mil] | "
-            "\\|command now − before\\| where they first differ [mil] (the largest of the four) | "
+            "\\|command now − before\\| where the commands first differ [mil] (the largest of the four) | "
             "steps with another QP iteration count |",
             "|---|---|---|---|---|---|"]
     cmd = commands(now_dir / "commands.txt")
