@@ -30,7 +30,7 @@ QP_PARTS = {
     "qp_scan": {"rows8", "residuals", "most_violated", "row_kjj"},
     "qp_working_set": {"candidate", "append", "remove", "forward_g", "back_h", "back_k",
                        "solve_k_in_place", "solve_lam_star", "set_distance", "holds"},
-    "qp_primal": {"direction", "compute_primal", "refine"},
+    "qp_primal": {"direction", "compute_primal", "refine", "step_primal"},
     "qp_checks": {"all_finite", "isfinite", "tol_ok"},
     "qp_rest": {"solve", "finish", "fail", "solve_unconstrained", "factor_h", "default_settings"},
 }
